@@ -1,0 +1,32 @@
+"""mudrive: the μDrive rule language for adjusting an autonomous vehicle's planner.
+
+Parse, check, format and compile programs, generate the strict JSON Schema for LLM
+function calling, and embed the interpreter in a planner::
+
+    import mudrive
+    program = mudrive.parse(text)
+    mudrive.check(program)
+    decision = mudrive.Interpreter(program).step(state, time_s)
+
+Importing the package does no work: the grammar is built on first use.
+"""
+
+from __future__ import annotations
+
+from stlrobust._lazy import lazy_exports
+
+
+__version__ = "0.1.0"
+
+# public name -> module that defines it (loaded on first access, PEP 562)
+_EXPORTS: dict[str, str] = {
+    "PlannerParameters": "mudrive.parameters",
+    "APOLLO_9_DEFAULTS": "mudrive.parameters",
+    "Manoeuvre": "mudrive.parameters",
+    "ManoeuvreRequest": "mudrive.parameters",
+}
+_SUBMODULES: set[str] = {"parameters"}
+
+
+
+__getattr__, __dir__, __all__ = lazy_exports(__name__, _EXPORTS, _SUBMODULES)
