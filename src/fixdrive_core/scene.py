@@ -12,6 +12,8 @@ ego's ``x_m, y_m`` is the centre of its box.
 
 from __future__ import annotations
 
+import os
+
 from dataclasses import dataclass, field
 from enum import Enum, IntEnum
 
@@ -68,11 +70,13 @@ class TurnSignal(IntEnum):
 
 
 class PlannedTurn(IntEnum):
-    """LawBreaker's ``direction``: the planned turn (planning ``vehicle_signal``)."""
+    """LawBreaker's ``direction``: the planned turn (Apollo planning
+    ``decision.vehicle_signal.turn_signal``; 3 is the hazard code that field may carry)."""
 
     FORWARD = 0
     LEFT = 1
     RIGHT = 2
+    HAZARD = 3
 
 
 @dataclass(frozen=True, slots=True)
@@ -88,6 +92,10 @@ class Box:
 
 @dataclass(frozen=True, slots=True)
 class Ego:
+    """The ego vehicle. ``box`` is its footprint (centre of the box, not the localisation
+    point: Apollo localises the rear axle); ``accel_mps2`` is the magnitude of the
+    acceleration (LawBreaker's ``acc``)."""
+
     box: Box
     speed_mps: float
     accel_mps2: float = 0.0
@@ -147,6 +155,12 @@ class RoadContext:
     is_fast_lane: bool | None = None
     speed_limit_kmh: float | None = None
     is_traffic_jam: bool | None = None
+    # the ego lane's turn code (LawBreaker currentLane.direction): 0 forward, 1 left,
+    # 2 right, 3 U-turn, 4 forward/left, 5 forward/right, 6 forward/left/right, 7 left/right
+    lane_turn: int | None = None
+    min_speed_limit_kmh: float | None = None
+    honking_allowed: bool | None = None
+    street_lights_on: bool | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -156,10 +170,22 @@ class Weather:
     snow: float = 0.0  # 0..1
     wetness: float = 0.0  # 0..1
     visibility_m: float = 100.0
+    sunny: float = 0.0  # 0..1 (LGSVL's weather dial; LawBreaker passes it through as a signal)
 
 
 @dataclass(frozen=True, slots=True)
 class Scene:
+    """The world at one time.
+
+    ``time_s`` is seconds from the producer's clock (the record's first scene need not be
+    0). ``sequence_num`` is the producer's message counter when it has one (the
+    localisation ``header.sequence_num`` LawBreaker uses as its time base).
+    ``destination_distance_m`` is the distance from the ego's footprint to the routing end
+    point. ``extras`` carries producer-specific signals by their LawBreaker signal name
+    (``isLaneChanging``, ``PriorityNPCAhead``, ``NPCAhead``, ...): a converter uses an extra
+    in place of deriving that signal (see docs/records.md).
+    """
+
     time_s: float
     ego: Ego
     agents: tuple[Agent, ...] = ()
@@ -170,6 +196,14 @@ class Scene:
     destination_distance_m: float | None = None
     # producer-specific extra signals (LawBreaker flags such as isLaneChanging), by name
     extras: tuple[tuple[str, float], ...] = ()
+    sequence_num: int | None = None
+
+    def extra(self, name: str, default: float | None = None) -> float | None:
+        """The value of the extra signal ``name``, or ``default`` when absent."""
+        for key, value in self.extras:
+            if key == name:
+                return value
+        return default
 
 
 # ------------------------------------------------------------------------- the map
@@ -240,12 +274,33 @@ class RecordMeta:
     destination: Point | None = None
     outcome: str | None = None  # "arrived" | "collision" | "stuck" | "timeout" | ...
     warnings: tuple[str, ...] = ()
+    # the producer's own scalar facts that are not per-scene (LawBreaker's minEgoObsDist, ...)
+    attributes: tuple[tuple[str, float | str | bool], ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
 class Record:
+    """A driving record: scenes in time order plus metadata.
+
+    ``save`` / ``load`` use the project's record format (JSON lines, optionally Parquet;
+    ``fixdrive_core.records.format``, docs/records.md).
+    """
+
     scenes: tuple[Scene, ...]
     meta: RecordMeta = field(default_factory=RecordMeta)
 
     def __len__(self) -> int:
         return len(self.scenes)
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the record to ``path`` (``.jsonl`` / ``.jsonl.gz``; ``.parquet`` needs pyarrow)."""
+        from .records.format import save_record
+
+        save_record(self, path)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> "Record":
+        """Read a record written by ``save`` (errors name the line and the JSON path)."""
+        from .records.format import load_record
+
+        return load_record(path)

@@ -1,0 +1,415 @@
+"""LawBreaker / LGSVL JSON records -> ``Record`` of scenes.
+
+The format is the one LawBreaker's bridge writes (``bridge/lgsvl_method.py``) and its
+``TracePreprocess.py`` reads; ``notes/lawbreaker-dialect.md`` §2 and §4 describe it. A top
+level object with ``time``, ``weather``, ``ego``, ``AgentNames``, ... and ``trace``: one
+state per localisation message with ``timestamp`` (the localisation
+``header.sequence_num``), ``ego`` (pose, size, ``Chasis``, ``currentLane``, the map
+distances and manoeuvre flags), ``truth`` (``obsList`` and the names of ``NPCAhead``,
+``NearestNPC``, ``NPCOpposite``) and ``traffic_lights``.
+
+What the bridge decided with its map (which vehicle is ``NPCAhead``, the lane-change and
+priority flags) cannot be recomputed without that map, so it travels in ``Scene.extras``
+under the LawBreaker signal names; ``fixdrive_core.records.signals`` uses it as is.
+
+Every field LawBreaker reads is checked: a missing or ill-typed one is a ``RecordError``
+naming its JSON path (``trace[12].ego.Chasis.speed``). Time stamps out of order are an error
+unless ``reorder=True`` (then the states are sorted and a warning is recorded in
+``Record.meta.warnings``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from ..scene import (
+    Agent,
+    AgentType,
+    Box,
+    Ego,
+    LightColor,
+    PlannedTurn,
+    Record,
+    RecordMeta,
+    RoadContext,
+    Scene,
+    TrafficLightState,
+    TurnSignal,
+    Weather,
+)
+from .errors import RecordError
+
+__all__ = ["read_lawbreaker_json", "parse_lawbreaker_json", "from_lawbreaker_dict", "EGO_GPS_OFFSET_M", "NO_FEATURE_M"]
+
+# TracePreprocess.get_ego_polygon: the localisation point sits 1.348649 m behind the centre
+# of the ego's box (gps_offset = -1.348649; the front edge is at length/2 - gps_offset).
+EGO_GPS_OFFSET_M = 1.348649
+# The bridge writes 200 for "no crosswalk / junction / stop line / stop sign within the
+# 200 m look-ahead rectangle" (notes §2); scenes store that as +inf ("none ahead").
+NO_FEATURE_M = 200.0
+
+# Apollo PerceptionObstacle.Type (modules/perception/proto/perception_obstacle.proto)
+_OBSTACLE_TYPES = {
+    0: AgentType.UNKNOWN,  # UNKNOWN
+    1: AgentType.UNKNOWN,  # UNKNOWN_MOVABLE
+    2: AgentType.UNKNOWN,  # UNKNOWN_UNMOVABLE
+    3: AgentType.PEDESTRIAN,
+    4: AgentType.CYCLIST,  # BICYCLE
+    5: AgentType.VEHICLE,
+}
+_UNMOVABLE = 2
+
+# Bridge flags that become signals of the same name (TracePreprocess appends them as 0/1).
+_FLAG_EXTRAS = ("isLaneChanging", "isOverTaking", "isTurningAround", "PriorityNPCAhead", "PriorityPedsAhead")
+# truth.<role> names an obstacle of obsList; its distToEgo / speed become <role> / <role>.speed.
+_ROLES = ("NPCAhead", "NearestNPC", "NPCOpposite")
+
+
+class _Ctx:
+    __slots__ = ("source",)
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, path: str, message: str, hint: str | None = None) -> RecordError:
+        return RecordError(message, source=self.source, path=path, hint=hint)
+
+    def get(self, obj: Any, key: str, path: str) -> Any:
+        if not isinstance(obj, dict):
+            raise self.fail(path, f"expected an object, got {_show(obj)}")
+        try:
+            return obj[key]
+        except KeyError:
+            raise self.fail(f"{path}.{key}", "missing field") from None
+
+    def obj(self, obj: Any, key: str, path: str) -> dict:
+        value = self.get(obj, key, path)
+        if not isinstance(value, dict):
+            raise self.fail(f"{path}.{key}", f"expected an object, got {_show(value)}")
+        return value
+
+    def num(self, obj: Any, key: str, path: str) -> float:
+        value = self.get(obj, key, path)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(f"{path}.{key}", f"expected a number, got {_show(value)}")
+        x = float(value)
+        if math.isnan(x):
+            raise self.fail(f"{path}.{key}", "the value is NaN")
+        return x
+
+    def flag(self, obj: Any, key: str, path: str) -> bool:
+        # TracePreprocess.append_boolean_value: any truthy value is 1, anything else 0
+        value = self.get(obj, key, path)
+        if value is None or isinstance(value, (bool, int, float)):
+            return bool(value)
+        raise self.fail(f"{path}.{key}", f"expected true/false, got {_show(value)}")
+
+    def code(self, obj: Any, key: str, path: str, allowed: range) -> int:
+        value = self.get(obj, key, path)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value) or int(value) not in allowed:
+            raise self.fail(
+                f"{path}.{key}", f"expected an integer code in {allowed.start}..{allowed.stop - 1}, got {_show(value)}"
+            )
+        return int(value)
+
+
+def _show(value: Any) -> str:
+    text = json.dumps(value) if isinstance(value, (dict, list, str, int, float, bool)) or value is None else repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+# --------------------------------------------------------------------------- entry points
+def read_lawbreaker_json(path: str | Path, *, reorder: bool = False) -> Record:
+    """Read a LawBreaker JSON record file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RecordError(f"cannot read the file: {exc}", source=str(path)) from None
+    return parse_lawbreaker_json(text, source=str(path), reorder=reorder)
+
+
+def parse_lawbreaker_json(text: str, *, source: str = "<string>", reorder: bool = False) -> Record:
+    """Parse the text of a LawBreaker JSON record."""
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        truncated = exc.pos >= len(text.rstrip())
+        raise RecordError(
+            f"malformed JSON: {exc.msg}" + (" (the file ends early: truncated?)" if truncated else ""),
+            source=source,
+            line=exc.lineno,
+            column=exc.colno,
+        ) from None
+    return from_lawbreaker_dict(data, source=source, reorder=reorder)
+
+
+def from_lawbreaker_dict(data: Any, *, source: str = "<string>", reorder: bool = False) -> Record:
+    """Convert an already-parsed LawBreaker record (the JSON object) into a ``Record``."""
+    ctx = _Ctx(source)
+    if not isinstance(data, dict):
+        raise ctx.fail("$", f"expected the record object, got {_show(data)}")
+    states = ctx.get(data, "trace", "$")
+    if not isinstance(states, list):
+        raise ctx.fail("trace", f"expected an array of states, got {_show(states)}")
+    if not states:
+        raise ctx.fail("trace", "the record has no states (no ego messages were recorded)")
+    warnings: list[str] = []
+
+    clock = ctx.obj(data, "time", "$")
+    # monitor.py: Time = int(hour) + int(minute)/60, constant over the record
+    time_of_day_h = int(ctx.num(clock, "hour", "time")) + int(ctx.num(clock, "minute", "time")) / 60
+    weather = _weather(ctx, ctx.obj(data, "weather", "$"))
+
+    stamps: list[int] = []
+    for i, state in enumerate(states):
+        if not isinstance(state, dict):
+            raise ctx.fail(f"trace[{i}]", f"expected a state object, got {_show(state)}")
+        stamps.append(int(ctx.code(state, "timestamp", f"trace[{i}]", range(0, 2**63))))
+    order = list(range(len(states)))
+    bad = next((i for i in range(1, len(stamps)) if stamps[i] <= stamps[i - 1]), None)
+    if bad is not None:
+        if not reorder:
+            kind = "repeats" if stamps[bad] == stamps[bad - 1] else "is before"
+            raise ctx.fail(
+                f"trace[{bad}].timestamp",
+                f"time stamp {stamps[bad]} {kind} the previous state's ({stamps[bad - 1]})",
+                hint="states must be in increasing timestamp order; pass reorder=True (CLI: --reorder) "
+                "to sort them and drop repeated stamps",
+            )
+        order = sorted(order, key=lambda k: (stamps[k], k))
+        kept: list[int] = []
+        for k in order:
+            if kept and stamps[kept[-1]] == stamps[k]:
+                warnings.append(f"trace[{kept[-1]}] dropped: its timestamp {stamps[k]} repeats in trace[{k}]")
+                kept[-1] = k
+            else:
+                kept.append(k)
+        warnings.insert(0, f"states reordered by timestamp ({len(states) - len(kept)} dropped)")
+        order = kept
+
+    seconds = _seconds_per_step(ctx, states, stamps, order, warnings)
+    seq0 = stamps[order[0]]
+    scenes = tuple(
+        _scene(ctx, states[k], f"trace[{k}]", (stamps[k] - seq0) * seconds, stamps[k], weather, time_of_day_h)
+        for k in order
+    )
+
+    attributes = []
+    for key in ("minEgoObsDist", "destinationReached", "completed", "testResult", "groundTruthPerception"):
+        value = data.get(key)
+        if isinstance(value, (bool, str)) or (isinstance(value, (int, float)) and math.isfinite(value)):
+            attributes.append((key, value if isinstance(value, (bool, str)) else float(value)))
+    reached = data.get("destinationReached")
+    meta = RecordMeta(
+        source="lawbreaker-json",
+        scenario=data.get("ScenarioName") if isinstance(data.get("ScenarioName"), str) else None,
+        map_name=data.get("map") if isinstance(data.get("map"), str) else None,
+        outcome="arrived" if reached is True else None,
+        warnings=tuple(warnings),
+        attributes=tuple(attributes),
+    )
+    return Record(scenes=scenes, meta=meta)
+
+
+# ------------------------------------------------------------------------------ parts
+def _weather(ctx: _Ctx, w: dict) -> Weather:
+    def opt(key: str) -> float:
+        return ctx.num(w, key, "weather") if key in w else 0.0
+
+    # monitor.py passes every key of the weather dict through as a constant signal; the
+    # usual keys are rain, sunny, wetness and fog (snow only in some scenario files)
+    return Weather(rain=opt("rain"), fog=opt("fog"), snow=opt("snow"), wetness=opt("wetness"), sunny=opt("sunny"))
+
+
+def _seconds_per_step(ctx: _Ctx, states: list, stamps: list[int], order: list[int], warnings: list[str]) -> float:
+    """Seconds per sequence number, from the chassis clock (whole seconds) over the record.
+
+    LawBreaker itself never converts: its time unit is sequence/10 (notes §4). The chassis
+    clock gives the real rate (about 12.3 Hz on the example record); with less than 5 s of
+    clock the rate is unknown and 10 sequence numbers are taken as one second.
+    """
+    first, last = order[0], order[-1]
+    try:
+        c0 = _clock_s(ctx, states[first], first)
+        c1 = _clock_s(ctx, states[last], last)
+    except RecordError:
+        c0 = c1 = 0.0
+    span_seq = stamps[last] - stamps[first]
+    if c1 - c0 >= 5.0 and span_seq > 0:
+        return (c1 - c0) / span_seq
+    if span_seq > 0:
+        warnings.append("the chassis clock spans less than 5 s: time_s assumes 10 localisation messages per second")
+    return 0.1
+
+
+def _clock_s(ctx: _Ctx, state: dict, k: int) -> float:
+    ch = ctx.obj(ctx.obj(state, "ego", f"trace[{k}]"), "Chasis", f"trace[{k}].ego")
+    p = f"trace[{k}].ego.Chasis"
+    return ctx.num(ch, "day", p) * 86400 + ctx.num(ch, "hours", p) * 3600 + ctx.num(ch, "minutes", p) * 60 + ctx.num(ch, "seconds", p)
+
+
+def _distance(ctx: _Ctx, ego: dict, key: str, path: str) -> float:
+    d = ctx.num(ego, key, path)
+    return math.inf if d == NO_FEATURE_M else d
+
+
+def _scene(
+    ctx: _Ctx, state: dict, path: str, time_s: float, seq: int, weather: Weather, time_of_day_h: float
+) -> Scene:
+    ego = ctx.obj(state, "ego", path)
+    ep = f"{path}.ego"
+    pose = ctx.obj(ego, "pose", ep)
+    pp = f"{ep}.pose"
+    position = ctx.obj(pose, "position", pp)
+    x = ctx.num(position, "x", f"{pp}.position")
+    y = ctx.num(position, "y", f"{pp}.position")
+    heading = ctx.num(pose, "heading", pp)
+    acc = ctx.obj(pose, "linearAcceleration", pp)
+    ap = f"{pp}.linearAcceleration"
+    ax, ay, az = ctx.num(acc, "x", ap), ctx.num(acc, "y", ap), ctx.num(acc, "z", ap)
+    size = ctx.obj(ego, "size", ep)
+    length = ctx.num(size, "length", f"{ep}.size")
+    width = ctx.num(size, "width", f"{ep}.size")
+    ch = ctx.obj(ego, "Chasis", ep)
+    cp = f"{ep}.Chasis"
+    lane = ctx.obj(ego, "currentLane", ep)
+    lp = f"{ep}.currentLane"
+    lane_id = lane.get("currentLaneId")
+    error_code = ctx.get(ch, "error_code", cp)
+
+    box = Box(
+        x + EGO_GPS_OFFSET_M * math.cos(heading),
+        y + EGO_GPS_OFFSET_M * math.sin(heading),
+        heading,
+        length,
+        width,
+    )
+    ego_state = Ego(
+        box=box,
+        speed_mps=ctx.num(ch, "speed", cp),
+        # TracePreprocess.convert_velocity_to_speed: the 3-D norm, computed the same way
+        accel_mps2=math.sqrt(ax * ax + ay * ay + az * az),
+        gear=ctx.code(ch, "gear", cp, range(0, 7)),
+        brake_pct=ctx.num(ch, "brake", cp),
+        low_beam=ctx.flag(ch, "lowBeamOn", cp),
+        high_beam=ctx.flag(ch, "highBeamOn", cp),
+        horn=ctx.flag(ch, "hornOn", cp),
+        engine_on=ctx.flag(ch, "engineOn", cp),
+        turn_signal=TurnSignal(ctx.code(ch, "turnSignal", cp, range(0, 4))),
+        planned_turn=PlannedTurn(ctx.code(ego, "planning_of_turn", ep, range(0, 4))),
+        lane_id=lane_id if isinstance(lane_id, str) else None,
+        # TracePreprocess: manualIntervention is error_code == 3 (or "3")
+        manual_intervention=error_code == 3 or error_code == "3",
+    )
+    lane_number = ctx.num(lane, "number", lp)
+    lane_turn = lane.get("turn")
+    road = RoadContext(
+        junction_ahead_m=_distance(ctx, ego, "junctionAhead", ep),
+        stop_line_ahead_m=_distance(ctx, ego, "stoplineAhead", ep),
+        crosswalk_ahead_m=_distance(ctx, ego, "crosswalkAhead", ep),
+        stop_sign_ahead_m=_distance(ctx, ego, "stopSignAhead", ep),
+        lane_number=int(lane_number) if lane_number == int(lane_number) else None,
+        is_traffic_jam=ctx.flag(ego, "isTrafficJam", ep),
+        lane_turn=int(lane_turn) if isinstance(lane_turn, int) and not isinstance(lane_turn, bool) else None,
+    )
+    if road.lane_number is None:
+        raise ctx.fail(f"{lp}.number", f"expected a whole number of lanes, got {lane_number!r}")
+
+    extras: list[tuple[str, float]] = [(name, 1.0 if ctx.flag(ego, name, ep) else 0.0) for name in _FLAG_EXTRAS]
+    truth = ctx.obj(state, "truth", path)
+    tp = f"{path}.truth"
+    obs_list = ctx.get(truth, "obsList", tp)
+    if not isinstance(obs_list, list):
+        raise ctx.fail(f"{tp}.obsList", f"expected an array of obstacles, got {_show(obs_list)}")
+    agents = []
+    by_name: dict[str, tuple[float, float]] = {}
+    for j, obs in enumerate(obs_list):
+        agent = _agent(ctx, obs, f"{tp}.obsList[{j}]")
+        agents.append(agent)
+        # TracePreprocess matches by name; a later duplicate wins, as in its loop
+        by_name[agent.id] = (agent.distance_to_ego_m, agent.speed_mps)  # type: ignore[assignment]
+    for role in _ROLES:
+        name = ctx.get(truth, role, tp)
+        if name is None:
+            extras.append((role, math.inf))
+            extras.append((f"{role}.speed", 0.0))
+            continue
+        if not isinstance(name, str):
+            raise ctx.fail(f"{tp}.{role}", f"expected an agent name or null, got {_show(name)}")
+        if name not in by_name:
+            raise ctx.fail(f"{tp}.{role}", f"names the agent {name!r}, which is not in obsList")
+        dist, speed = by_name[name]
+        extras.append((role, dist))
+        extras.append((f"{role}.speed", speed))
+
+    return Scene(
+        time_s=time_s,
+        ego=ego_state,
+        agents=tuple(agents),
+        traffic_lights=_lights(ctx, ctx.get(state, "traffic_lights", path), f"{path}.traffic_lights"),
+        road=road,
+        weather=weather,
+        time_of_day_h=time_of_day_h,
+        extras=tuple(extras),
+        sequence_num=seq,
+    )
+
+
+def _agent(ctx: _Ctx, obs: Any, path: str) -> Agent:
+    if not isinstance(obs, dict):
+        raise ctx.fail(path, f"expected an obstacle object, got {_show(obs)}")
+    name = obs.get("name")
+    if not isinstance(name, str):
+        raw_id = obs.get("id")
+        if raw_id is None:
+            raise ctx.fail(f"{path}.name", "missing field (the obstacle has neither a name nor an id)")
+        name = str(raw_id)
+    position = ctx.obj(obs, "position", path)
+    type_code = ctx.code(obs, "type", path, range(0, 6))
+    return Agent(
+        id=name,
+        type=_OBSTACLE_TYPES[type_code],
+        box=Box(
+            ctx.num(position, "x", f"{path}.position"),
+            ctx.num(position, "y", f"{path}.position"),
+            ctx.num(obs, "theta", path),
+            ctx.num(obs, "length", path),
+            ctx.num(obs, "width", path),
+        ),
+        speed_mps=ctx.num(obs, "speed", path),
+        is_static=type_code == _UNMOVABLE,
+        distance_to_ego_m=ctx.num(obs, "distToEgo", path),
+    )
+
+
+def _lights(ctx: _Ctx, tl: Any, path: str) -> tuple[TrafficLightState, ...]:
+    if not isinstance(tl, dict):
+        raise ctx.fail(path, f"expected an object, got {_show(tl)}")
+    if not tl or not ctx.flag(tl, "containLights", path):
+        return ()
+    lights = ctx.get(tl, "trafficLightList", path)
+    if not isinstance(lights, list):
+        raise ctx.fail(f"{path}.trafficLightList", f"expected an array, got {_show(lights)}")
+    if not lights:
+        # LawBreaker's TracePreprocess fails on this (it indexes trafficLightList[0])
+        raise ctx.fail(f"{path}.trafficLightList", "containLights is true but the list is empty")
+    stop = tl.get("trafficLightStopLine")
+    stop_m = float(stop) if isinstance(stop, (int, float)) and not isinstance(stop, bool) else None
+    out = []
+    for j, light in enumerate(lights):
+        lp = f"{path}.trafficLightList[{j}]"
+        lid = ctx.get(light, "id", lp)
+        out.append(
+            TrafficLightState(
+                id=str(lid),
+                color=LightColor(ctx.code(light, "color", lp, range(0, 5))),
+                blink=ctx.flag(light, "blink", lp),
+                # the bridge measures one stop line for the whole list (the first light's)
+                stop_line_distance_m=stop_m if j == 0 else None,
+            )
+        )
+    return tuple(out)
