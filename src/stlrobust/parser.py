@@ -1,0 +1,910 @@
+"""Text -> AST, for the LawBreaker dialect and the plain STL surface.
+
+The only module that imports Lark. The grammars are the files ``grammars/lawbreaker_stl.lark``
+and ``grammars/plain_stl.lark`` (shipped in the wheel as ``stlrobust/_grammars``); each parser
+is built once, lazily, on first use. Every Lark error becomes an ``StlSyntaxError`` carrying
+the source name, line, column, an excerpt with a caret, the expected tokens and a hint; the
+transformer callbacks raise ``StlSyntaxError`` themselves (unwrapped from Lark's
+``VisitError``).
+
+Which surface a text is (``dialect``):
+
+* ``"lawbreaker"``: a LawBreaker file of ``;``-statements, or one bare LawBreaker formula;
+* ``"plain"``: one plain STL formula;
+* ``"auto"`` (default): LawBreaker when the text (outside comments and strings) contains
+  ``;`` or ``|=``; otherwise plain, falling back to LawBreaker when the plain parse fails
+  (a text both surfaces accept means the same in both). When both fail, the error of the
+  surface that read further is reported.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib.resources
+import math
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from lark import Lark, Token, Transformer, Tree, v_args
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
+
+from . import ast
+from .errors import Diagnostic, StlError, StlSyntaxError
+from .signals import LAWBREAKER_CONSTANTS
+from .span import SourceSpan
+
+__all__ = ["parse", "parse_document", "Document", "Definition", "Dialect"]
+
+Dialect = Literal["auto", "lawbreaker", "plain"]
+_GRAMMAR_FILES = {"lawbreaker": "lawbreaker_stl.lark", "plain": "plain_stl.lark"}
+
+# LawBreaker's scenario constructors and frames (AVScenarios.g4): a call to one of these is a
+# scenario value, kept out of every formula.
+SCENARIO_CALLS = frozenset(
+    "AV Vehicle Pedestrian Obstacle Environment Waypoint Intersection SpeedLimit load ENU IMU WGS84 "
+    "uniform Uniform W WP w wp waypoint range EGO".split()
+)
+# LawBreaker's position/perception statements between scenario agents (dis, diff, vel, spd,
+# acc with two arguments); they need agent geometry, not per-sample signals.
+_AGENT_STATEMENTS = frozenset({"dis", "diff", "vel", "spd"})
+
+
+# ------------------------------------------------------------------------ grammar loading
+
+
+def grammar_text(dialect: str) -> str:
+    """The grammar of ``dialect`` (``"lawbreaker"`` or ``"plain"``) as shipped."""
+    name = _GRAMMAR_FILES[dialect]
+    packaged = importlib.resources.files("stlrobust").joinpath("_grammars", name)
+    if packaged.is_file():  # installed wheel
+        return packaged.read_text(encoding="utf-8")
+    # editable install / source tree: the reference files at the top of the repository
+    return (Path(__file__).resolve().parents[2] / "grammars" / name).read_text(encoding="utf-8")
+
+
+@functools.cache
+def _lark(dialect: str) -> Lark:
+    return Lark(grammar_text(dialect), parser="lalr", propagate_positions=True, maybe_placeholders=True)
+
+
+# ------------------------------------------------------------------------------ results
+
+
+@dataclass(frozen=True)
+class Definition:
+    """A named statement of a LawBreaker file: ``name = <body>;``.
+
+    ``kind`` is ``"formula"`` (a sub-formula macro), ``"term"`` (a named number or numeric
+    expression), ``"alias"`` (a bare name: a boolean signal, or a term, depending on use) or
+    ``"scenario"`` (a scenario value; ``node`` is ``None``).
+    """
+
+    name: str
+    kind: Literal["formula", "term", "alias", "scenario"]
+    node: ast.Node | None
+    span: SourceSpan
+
+
+@dataclass(frozen=True)
+class Document:
+    """Everything a parse of one source text found.
+
+    ``formula`` is the asserted formula with macros inlined (the conjunction of every
+    ``trace |= ...`` in file order, or the plain formula). ``laws`` lists the top-level
+    conjuncts of the assertions as ``(name, formula)``: a conjunct that is a macro name keeps
+    that name; any other conjunct is named ``<trace>#<position>`` (``trace#2``). ``laws`` is
+    empty for a plain formula and for an assertion that is a single unnamed formula.
+    """
+
+    dialect: Literal["lawbreaker", "plain"]
+    source_name: str
+    text: str
+    formula: ast.Node
+    definitions: tuple[Definition, ...] = ()
+    laws: tuple[tuple[str, ast.Node], ...] = ()
+    traces: tuple[str, ...] = ()
+    # places where a bare name was read as the boolean `name == 1`, and where `name(r)` was
+    # read as the distance test `name <= r`: the checker verifies the signal's kind there
+    boolean_uses: tuple[tuple[str, SourceSpan], ...] = ()
+    distance_uses: tuple[tuple[str, SourceSpan, float], ...] = ()
+    clock_uses: tuple[SourceSpan, ...] = field(default=())
+
+
+# -------------------------------------------------------------------------- error helpers
+
+# User-facing names of the grammars' terminals (Preql's terminal_desc idea). Terminals that
+# are one literal string are shown quoted, so only the patterns need an entry here.
+_TERMINAL_DESC = {
+    "NAME": "a name",
+    "NUMBER": "a number",
+    "CLOCK": "a time HH:MM",
+    "STRING": 'a string "..."',
+    "COMPARE_OP": "a comparison (== != < <= > >=)",
+    "DOT_OP": "a dotted operator (.+ .- .* ./)",
+    "$END": "end of input",
+}
+
+
+def _describe_terminal(parser: Lark, name: str) -> str:
+    if name in _TERMINAL_DESC:
+        return _TERMINAL_DESC[name]
+    for term in parser.terminals:
+        if term.name == name:
+            if term.pattern.type == "str":
+                return f"'{term.pattern.value}'"
+            return name.lower()
+    return name.lower()
+
+
+def _span_of_token(tok: Token) -> SourceSpan:
+    return SourceSpan(tok.start_pos, tok.end_pos, tok.line, tok.column, tok.end_line, tok.end_column)
+
+
+def _span_at(text: str, offset: int, length: int = 1) -> SourceSpan:
+    offset = max(0, min(offset, len(text)))
+    end = min(len(text), offset + length) if offset < len(text) else offset
+    return SourceSpan.from_offsets(text, offset, end)
+
+
+def _syntax_error(
+    text: str,
+    source_name: str,
+    message: str,
+    span: SourceSpan | None,
+    *,
+    expected: Iterable[str] = (),
+    hint: str | None = None,
+) -> StlSyntaxError:
+    return StlSyntaxError(
+        [
+            Diagnostic(
+                message,
+                span=span,
+                source_name=source_name,
+                source_text=text,
+                expected=tuple(expected),
+                hint=hint,
+                code="syntax",
+            )
+        ]
+    )
+
+
+def _convert_lark_error(exc: UnexpectedInput, dialect: str, text: str, source_name: str) -> StlSyntaxError:
+    parser = _lark(dialect)
+    hint: str | None = None
+    expected_names: set[str] = set()
+    if isinstance(exc, UnexpectedCharacters):
+        offset = exc.pos_in_stream
+        char = text[offset] if offset < len(text) else ""
+        span = _span_at(text, offset)
+        message = f"unexpected character {char!r}"
+        expected_names = set(exc.allowed or ())
+        rest = text[offset:]
+        if rest.startswith("/*"):
+            message = "unterminated comment"
+            hint = "a block comment opened with /* needs a closing */"
+        elif char == '"':
+            message = "unterminated string"
+            hint = 'a string needs its closing " on the same line'
+        elif char == "." and dialect == "lawbreaker" and rest[1:2].isdigit():
+            hint = "LawBreaker numbers need a digit before the point: write 0.5"
+        elif char == "!" and dialect == "lawbreaker":
+            hint = "LawBreaker writes negation as ~ and inequality as !="
+        elif char == "|" and dialect == "plain":
+            hint = "the plain surface has no |= assertions; write LawBreaker statements (name = ...; trace |= ...;)"
+        elif char == "." and dialect == "plain":
+            hint = "the plain surface writes arithmetic as + - * / (LawBreaker's dotted .+ is not plain STL)"
+    else:
+        token: Token | None = getattr(exc, "token", None)
+        if isinstance(exc, UnexpectedEOF) or token is None or token.type == "$END":
+            span = _span_at(text, len(text), 0) if text else SourceSpan(0, 0, 1, 1, 1, 1)
+            if text:
+                # point at the last character instead of past the end
+                last = len(text.rstrip()) - 1
+                span = _span_at(text, max(last, 0))
+            message = "unexpected end of input"
+        else:
+            span = _span_of_token(token)
+            message = f"unexpected {_describe_terminal(parser, token.type)}"
+            if token.type in ("NAME", "NUMBER", "STRING", "CLOCK"):
+                message += f" {str(token)!r}"
+        if isinstance(exc, UnexpectedToken):
+            expected_names = set(exc.accepts or exc.expected or ())
+        else:
+            expected_names = set(getattr(exc, "expected", ()) or ())
+        hint = _token_hint(dialect, token, expected_names, text)
+    expected = sorted({_describe_terminal(parser, n) for n in expected_names if not n.startswith("__")})
+    return _syntax_error(text, source_name, message, span, expected=expected, hint=hint)
+
+
+def _token_hint(dialect: str, token: Token | None, expected: set[str], text: str) -> str | None:
+    value = "" if token is None else str(token)
+    kind = "$END" if token is None else token.type
+    if dialect == "lawbreaker":
+        if "SEMICOLON" in expected and kind in ("$END", "NAME", "TRACE"):
+            return "every LawBreaker statement ends with ';'"
+        if value in ("and", "or", "not", "always", "eventually", "implies"):
+            return "LawBreaker writes & | ~ G F -> (the words are the plain surface's; use dialect='plain')"
+        if kind == "NAME" and value[:1] in "eE" and token is not None and token.start_pos > 0 and text[token.start_pos - 1].isdigit():
+            return "LawBreaker numbers have no exponent: write the number out"
+        if kind == "EQUAL" and "__ANON_0" not in expected:
+            return "a statement is `name = ...;`, `Trace name = EXE(scenario);` or `trace |= formula;`"
+    else:
+        if kind in ("IMPLIES", "IFF") or value in ("implies", "->", "iff", "<->"):
+            return "implies and iff are not associative: add parentheses, e.g. (a -> b) -> c"
+        if value in ("until", "U", "since", "S"):
+            return "until and since are not associative: add parentheses"
+        if kind == "COMPARE_OP":
+            return "comparisons do not chain: write (a < b) and (b < c)"
+        if kind == "NAME" and token is not None and token.start_pos > 0 and text[token.start_pos - 1].isdigit():
+            return (
+                "interval bounds and constants are plain numbers; bounds are in the trace's time unit "
+                "(the unit of Trace.time), with no unit suffix"
+            )
+        if kind in ("SEMICOLON", "EQUAL") or value in (";", "="):
+            return "LawBreaker statements need dialect='lawbreaker' (or dialect='auto')"
+    return None
+
+
+# ---------------------------------------------------------------------- transformer values
+
+
+class _Value:
+    """An intermediate value of the transformer that is not (yet) an AST node."""
+
+    __slots__ = ("span",)
+
+    def __init__(self, span: SourceSpan) -> None:
+        self.span = span
+
+
+class _Ident(_Value):
+    """A bare name: a signal when used as a number, ``name == 1`` when used as a formula."""
+
+    __slots__ = ("name",)
+
+    def __init__(self, name: str, span: SourceSpan) -> None:
+        super().__init__(span)
+        self.name = name
+
+
+class _Scenario(_Value):
+    """A LawBreaker scenario value (string, tuple, AV(...), CreateScenario{...}, ...)."""
+
+    __slots__ = ("what",)
+
+    def __init__(self, what: str, span: SourceSpan) -> None:
+        super().__init__(span)
+        self.what = what
+
+
+class _Clock(_Value):
+    """A time of day ``HH:MM`` (LawBreaker), as hours."""
+
+    __slots__ = ("hours",)
+
+    def __init__(self, hours: float, span: SourceSpan) -> None:
+        super().__init__(span)
+        self.hours = hours
+
+
+class _PlainArith(_Value):
+    """LawBreaker's plain ``+ - * /``: legal only inside API arguments (``NPCAhead(8 + 2)``)."""
+
+    __slots__ = ("term", "op_span")
+
+    def __init__(self, term: ast.Node, span: SourceSpan, op_span: SourceSpan) -> None:
+        super().__init__(span)
+        self.term = term
+        self.op_span = op_span
+
+
+def _meta_span(meta: Any) -> SourceSpan | None:
+    if getattr(meta, "empty", True):
+        return None
+    return SourceSpan(meta.start_pos, meta.end_pos, meta.line, meta.column, meta.end_line, meta.end_column)
+
+
+def _span_of(value: Any) -> SourceSpan | None:
+    return getattr(value, "span", None)
+
+
+def _with_span(node: ast.Node, span: SourceSpan | None) -> ast.Node:
+    import dataclasses
+
+    return dataclasses.replace(node, span=span)  # type: ignore[type-var]
+
+
+def _join(a: SourceSpan | None, b: SourceSpan | None) -> SourceSpan | None:
+    if a is None or b is None:
+        return a or b
+    return SourceSpan(a.start, b.end, a.line, a.column, b.end_line, b.end_column)
+
+
+def _describe(value: Any) -> str:
+    if isinstance(value, _Scenario):
+        return f"a scenario value ({value.what})"
+    if isinstance(value, _Clock):
+        return "a time of day"
+    if isinstance(value, _PlainArith):
+        return "a plain arithmetic expression"
+    if isinstance(value, _Ident):
+        return f"the name {value.name!r}"
+    if isinstance(value, ast.TERM_NODES):
+        return "a number"
+    return "a formula"
+
+
+@v_args(meta=True)
+class _Builder(Transformer):
+    """Shared parts of the two surfaces' transformers: coercions and spans."""
+
+    def __init__(self, text: str, source_name: str, dialect: str) -> None:
+        super().__init__(visit_tokens=False)
+        self.text = text
+        self.source_name = source_name
+        self.dialect = dialect
+        self.boolean_uses: list[tuple[str, SourceSpan]] = []
+        self.distance_uses: list[tuple[str, SourceSpan, float]] = []
+        self.clock_uses: list[SourceSpan] = []
+        self.signal_uses: list[tuple[str, SourceSpan]] = []
+
+    # -- errors
+    def fail(self, message: str, span: SourceSpan | None, hint: str | None = None) -> StlSyntaxError:
+        return _syntax_error(self.text, self.source_name, message, span, hint=hint)
+
+    # -- coercions
+    def as_term(self, value: Any, where: str) -> ast.Node:
+        if isinstance(value, _Ident):
+            self.signal_uses.append((value.name, value.span))
+            return ast.Signal(value.name, span=value.span)
+        if isinstance(value, ast.TERM_NODES):
+            return value
+        if isinstance(value, _PlainArith):
+            raise self.fail(
+                f"plain arithmetic in {where}",
+                value.op_span,
+                "LawBreaker predicates use the dotted operators .+ .- .* ./; plain + - * / are only "
+                "for API arguments such as NPCAhead(8 + 2)",
+            )
+        if isinstance(value, _Clock):
+            raise self.fail(
+                f"a time of day in {where}", value.span, "a time HH:MM can only be compared with Time, as in Time <= 20:00"
+            )
+        raise self.fail(
+            f"expected a number in {where}, found {_describe(value)}",
+            _span_of(value),
+            "formulas combine with & | -> ~; only numbers can be compared or added" if not isinstance(value, _Scenario) else None,
+        )
+
+    def as_formula(self, value: Any, where: str) -> ast.Node:
+        if isinstance(value, _Ident):
+            # A bare name is a 0/1 boolean signal: LawBreaker reads `b` as `b == 1`.
+            self.boolean_uses.append((value.name, value.span))
+            self.signal_uses.append((value.name, value.span))
+            return ast.Compare("==", ast.Signal(value.name, span=value.span), ast.Const(1.0, span=value.span), span=value.span)
+        if isinstance(value, ast.FORMULA_NODES):
+            return value
+        if isinstance(value, ast.TERM_NODES) or isinstance(value, _PlainArith):
+            raise self.fail(
+                f"expected a formula in {where}, found a number",
+                _span_of(value),
+                "compare the number with == != < <= > >= to make a formula, e.g. speed > 0.5",
+            )
+        if isinstance(value, _Clock):
+            raise self.fail(f"expected a formula in {where}, found a time of day", value.span, "write Time <= 20:00")
+        if isinstance(value, _Scenario):
+            raise self.fail(
+                f"expected a formula in {where}, found {_describe(value)}",
+                value.span,
+                "scenario values (strings, tuples, AV(...), ...) describe the scenario and cannot be part of a formula",
+            )
+        raise self.fail(f"expected a formula in {where}", _span_of(value))
+
+    def literal_after_sign(self, operand: Any) -> bool:
+        """Whether ``operand`` is a number literal written right after a sign (``-1``)."""
+        if not isinstance(operand, ast.Const) or operand.span is None:
+            return False
+        return self.text[operand.span.start : operand.span.start + 1] != "("
+
+    # -- shared rules
+    def number(self, meta: Any, children: list[Any]) -> ast.Node:
+        tok = children[0]
+        return ast.Const(float(tok), span=_span_of_token(tok))
+
+    def paren(self, meta: Any, children: list[Any]) -> Any:
+        inner = children[0]
+        if isinstance(inner, ast.Const):
+            # keep the parentheses in the span: `-(1)` is a negation, `-1` a literal
+            return _with_span(inner, _meta_span(meta))
+        return inner
+
+    def compare_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        left, op, right = children
+        span = _meta_span(meta)
+        if isinstance(right, _Clock) and isinstance(left, _Ident) and left.name == "Time":
+            self.clock_uses.append(right.span)
+            right = ast.Const(right.hours, span=right.span)
+        where = f"the comparison {op}"
+        return ast.Compare(str(op), self.as_term(left, where), self.as_term(right, where), span=span)  # type: ignore[arg-type]
+
+    def _binary(self, cls: type, meta: Any, left: Any, right: Any, word: str) -> ast.Node:
+        where = f"the operand of {word}"
+        return cls(self.as_formula(left, where), self.as_formula(right, where), span=_meta_span(meta))
+
+    def and_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return self._binary(ast.And, meta, children[0], children[-1], "'and'")
+
+    def or_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return self._binary(ast.Or, meta, children[0], children[-1], "'or'")
+
+    def not_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return ast.Not(self.as_formula(children[-1], "the operand of 'not'"), span=_meta_span(meta))
+
+    def _temporal(self, cls: type, meta: Any, children: list[Any], word: str) -> ast.Node:
+        interval, arg = children[-2], children[-1]
+        return cls(self.as_formula(arg, f"the operand of {word}"), interval, span=_meta_span(meta))
+
+    def always_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return self._temporal(ast.Always, meta, children, "always")
+
+    def eventually_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return self._temporal(ast.Eventually, meta, children, "eventually")
+
+    def until_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        left, interval, right = children[0], children[-2], children[-1]
+        where = "the operand of until"
+        return ast.Until(self.as_formula(left, where), self.as_formula(right, where), interval, span=_meta_span(meta))
+
+    def make_interval(self, meta: Any, lo: float, hi: float) -> ast.Interval:
+        return ast.Interval(lo, hi, span=_meta_span(meta))
+
+
+# ---------------------------------------------------------------------------- plain surface
+
+
+@v_args(meta=True)
+class _PlainBuilder(_Builder):
+    def start(self, meta: Any, children: list[Any]) -> ast.Node:
+        return self.as_formula(children[0], "the formula")
+
+    def name(self, meta: Any, children: list[Any]) -> Any:
+        tok = children[0]
+        return _Ident(str(tok), _span_of_token(tok))
+
+    def infinity(self, meta: Any, children: list[Any]) -> ast.Node:
+        return ast.Const(math.inf, span=_meta_span(meta))
+
+    def true(self, meta: Any, children: list[Any]) -> ast.Node:
+        return ast.BoolConst(True, span=_meta_span(meta))
+
+    def false(self, meta: Any, children: list[Any]) -> ast.Node:
+        return ast.BoolConst(False, span=_meta_span(meta))
+
+    def abs_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return ast.Abs(self.as_term(children[0], "abs(...)"), span=_meta_span(meta))
+
+    def neg_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        operand = children[-1]
+        if self.literal_after_sign(operand):
+            return ast.Const(-operand.value, span=_meta_span(meta))
+        return ast.Neg(self.as_term(operand, "the operand of '-'"), span=_meta_span(meta))
+
+    def pos_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        operand = children[-1]
+        if self.literal_after_sign(operand):
+            return ast.Const(operand.value, span=_meta_span(meta))
+        return self.as_term(operand, "the operand of '+'")
+
+    def arith_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        left, op, right = children
+        where = f"the operand of {op}"
+        return ast.Arith(str(op), self.as_term(left, where), self.as_term(right, where), span=_meta_span(meta))  # type: ignore[arg-type]
+
+    def implies_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return self._binary(ast.Implies, meta, children[0], children[-1], "'implies'")
+
+    def iff_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return self._binary(ast.Iff, meta, children[0], children[-1], "'iff'")
+
+    def since_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        left, interval, right = children[0], children[-2], children[-1]
+        where = "the operand of since"
+        return ast.Since(self.as_formula(left, where), self.as_formula(right, where), interval, span=_meta_span(meta))
+
+    def historically_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return self._temporal(ast.Historically, meta, children, "historically")
+
+    def once_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return self._temporal(ast.Once, meta, children, "once")
+
+    def next_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return ast.Next(self.as_formula(children[-1], "the operand of next"), span=_meta_span(meta))
+
+    def previous_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return ast.Previous(self.as_formula(children[-1], "the operand of previous"), span=_meta_span(meta))
+
+    def strong_next_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return ast.Next(self.as_formula(children[-1], "the operand of strong next"), strong=True, span=_meta_span(meta))
+
+    def strong_previous_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        arg = self.as_formula(children[-1], "the operand of strong previous")
+        return ast.Previous(arg, strong=True, span=_meta_span(meta))
+
+    def bound(self, meta: Any, children: list[Any]) -> float:
+        sign, tok = children
+        value = float(tok)
+        return -value if sign is not None and str(sign) == "-" else value
+
+    def inf_bound(self, meta: Any, children: list[Any]) -> float:
+        return math.inf
+
+    def closed_interval(self, meta: Any, children: list[Any]) -> ast.Interval:
+        return self.make_interval(meta, children[0], children[1])
+
+    def open_interval(self, meta: Any, children: list[Any]) -> ast.Interval:
+        lo, hi = children
+        if not math.isinf(hi):
+            raise self.fail(
+                "an interval can only be open at infinity",
+                _meta_span(meta),
+                f"write [{lo:g}, {hi:g}] (intervals are closed) or [{lo:g}, inf)",
+            )
+        return self.make_interval(meta, lo, hi)
+
+
+# --------------------------------------------------------------------- LawBreaker dialect
+
+
+@v_args(meta=True)
+class _LawBreakerBuilder(_Builder):
+    """Transforms one LawBreaker expression, given the definitions made before it."""
+
+    def __init__(self, text: str, source_name: str) -> None:
+        super().__init__(text, source_name, "lawbreaker")
+        self.env: dict[str, Definition] = {}
+
+    def name(self, meta: Any, children: list[Any]) -> Any:
+        tok = children[0]
+        name, span = str(tok), _span_of_token(tok)
+        definition = self.env.get(name)
+        if definition is not None:
+            if definition.kind == "scenario":
+                return _Scenario(f"the scenario name {name!r}", span)
+            if definition.kind == "alias":
+                return _Ident(definition.node.name, span)  # type: ignore[union-attr]
+            return definition.node  # macros are inlined where used
+        if name in LAWBREAKER_CONSTANTS:
+            return ast.Const(LAWBREAKER_CONSTANTS[name], span=span)
+        return _Ident(name, span)
+
+    def clock(self, meta: Any, children: list[Any]) -> _Clock:
+        tok = children[0]
+        hours, minutes = (int(part) for part in str(tok).split(":"))
+        span = _span_of_token(tok)
+        if hours > 24 or minutes > 59 or (hours == 24 and minutes):
+            raise self.fail(f"{tok} is not a time of day", span, "write HH:MM with HH in 0..24 and MM in 0..59")
+        return _Clock(hours + minutes / 60.0, span)
+
+    def sign_op(self, meta: Any, children: list[Any]) -> Any:
+        sign, operand = children
+        span = _meta_span(meta)
+        if isinstance(operand, _PlainArith):
+            operand = operand.term
+        if self.literal_after_sign(operand):
+            value = operand.value
+            return ast.Const(-value if str(sign) == "-" else value, span=span)
+        term = self.as_term(operand, f"the operand of {sign}")
+        return ast.Neg(term, span=span) if str(sign) == "-" else term
+
+    def dotted_arith(self, meta: Any, children: list[Any]) -> ast.Node:
+        left, op, right = children
+        where = f"the operand of {op}"
+        return ast.Arith(str(op)[1], self.as_term(left, where), self.as_term(right, where), span=_meta_span(meta))  # type: ignore[arg-type]
+
+    def plain_arith(self, meta: Any, children: list[Any]) -> _PlainArith:
+        left, op, right = children
+        where = f"the operand of {op}"
+        left = left.term if isinstance(left, _PlainArith) else left
+        right = right.term if isinstance(right, _PlainArith) else right
+        span = _meta_span(meta)
+        term = ast.Arith(str(op), self.as_term(left, where), self.as_term(right, where), span=span)  # type: ignore[arg-type]
+        return _PlainArith(term, span or _span_of_token(op), _span_of_token(op))
+
+    def implies_op(self, meta: Any, children: list[Any]) -> Any:
+        left, right = children
+        if isinstance(left, _Scenario):  # a lane position: "lane_8"->5
+            return _Scenario("a lane position", _meta_span(meta))
+        return self._binary(ast.Implies, meta, left, right, "'->'")
+
+    def next_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        interval, arg = children
+        if interval is not None:
+            raise self.fail(
+                "X takes no interval",
+                interval.span,
+                "next (X) looks at the next sample; for a time window use F[a,b] or G[a,b]",
+            )
+        return ast.Next(self.as_formula(arg, "the operand of X"), span=_meta_span(meta))
+
+    def bound(self, meta: Any, children: list[Any]) -> float:
+        sign, tok = children
+        value = float(tok)
+        return -value if sign is not None and str(sign) == "-" else value
+
+    def interval(self, meta: Any, children: list[Any]) -> ast.Interval:
+        return self.make_interval(meta, children[0], children[1])
+
+    def call(self, meta: Any, children: list[Any]) -> Any:
+        tok, *args = children
+        name, span = str(tok), _meta_span(meta)
+        if name in SCENARIO_CALLS:
+            return _Scenario(f"{name}(...)", span)  # type: ignore[arg-type]
+        if name in _AGENT_STATEMENTS or (name == "acc" and len(args) == 2):
+            raise self.fail(
+                f"{name}(...) between scenario agents is not supported",
+                span,
+                "stlrobust reads per-sample signals; use the distance APIs (NPCAhead(r), NearestNPC(r), ...)",
+            )
+        if name in self.env and self.env[name].kind != "alias":
+            raise self.fail(f"{name!r} is a {self.env[name].kind}, not an API that takes an argument", _span_of_token(tok))
+        present = [a for a in args if a is not None]
+        if len(args) != 1 or len(present) != 1:
+            raise self.fail(
+                f"{name}(...) takes exactly one argument (a distance in metres), got {len(present)}",
+                span,
+                f"write {name}(r), meaning {name} <= r",
+            )
+        radius = self.constant_value(present[0], f"the argument of {name}(...)")
+        name_span = _span_of_token(tok)
+        self.distance_uses.append((name, name_span, radius))
+        self.signal_uses.append((name, name_span))
+        return ast.Compare("<=", ast.Signal(name, span=name_span), ast.Const(radius, span=_span_of(present[0])), span=span)
+
+    def constant_value(self, value: Any, where: str) -> float:
+        term = value.term if isinstance(value, _PlainArith) else value
+        if isinstance(term, (ast.FORMULA_NODES)) or not isinstance(term, ast.TERM_NODES):
+            raise self.fail(f"expected a number in {where}, found {_describe(value)}", _span_of(value))
+        result = _evaluate_constant(term)
+        if result is None:
+            raise self.fail(f"{where} must be a constant number", _span_of(value), "for example NPCAhead(8)")
+        return result
+
+    # -- scenario values
+    def scenario_string(self, meta: Any, children: list[Any]) -> _Scenario:
+        return _Scenario("a string", _meta_span(meta))  # type: ignore[arg-type]
+
+    def scenario_tuple(self, meta: Any, children: list[Any]) -> _Scenario:
+        return _Scenario("a tuple", _meta_span(meta))  # type: ignore[arg-type]
+
+    def scenario_braces(self, meta: Any, children: list[Any]) -> _Scenario:
+        return _Scenario("a {...} group", _meta_span(meta))  # type: ignore[arg-type]
+
+    def scenario_create(self, meta: Any, children: list[Any]) -> _Scenario:
+        return _Scenario("CreateScenario{...}", _meta_span(meta))  # type: ignore[arg-type]
+
+    def scenario_heading(self, meta: Any, children: list[Any]) -> _Scenario:
+        return _Scenario("a heading", _meta_span(meta))  # type: ignore[arg-type]
+
+
+def _evaluate_constant(term: ast.Node) -> float | None:
+    """The value of a term made of constants only, or ``None``."""
+    if isinstance(term, ast.Const):
+        return term.value
+    if isinstance(term, ast.Neg):
+        inner = _evaluate_constant(term.arg)
+        return None if inner is None else -inner
+    if isinstance(term, ast.Abs):
+        inner = _evaluate_constant(term.arg)
+        return None if inner is None else abs(inner)
+    if isinstance(term, ast.Arith):
+        a, b = _evaluate_constant(term.left), _evaluate_constant(term.right)
+        if a is None or b is None:
+            return None
+        if term.op == "+":
+            return a + b
+        if term.op == "-":
+            return a - b
+        if term.op == "*":
+            return a * b
+        return a / b if b != 0 else None
+    return None
+
+
+# -------------------------------------------------------------------------------- drivers
+
+
+def _lawbreaker_document(tree: Tree, text: str, source_name: str) -> Document:
+    builder = _LawBreakerBuilder(text, source_name)
+    if tree.data == "bare_formula":
+        formula = builder.as_formula(builder.transform(tree.children[0]), "the formula")
+        return Document(
+            "lawbreaker", source_name, text, formula,
+            boolean_uses=tuple(builder.boolean_uses), distance_uses=tuple(builder.distance_uses),
+            clock_uses=tuple(builder.clock_uses),
+        )
+    definitions: list[Definition] = []
+    traces: dict[str, SourceSpan] = {}
+    assertions: list[tuple[str, SourceSpan, ast.Node, list[tuple[str | None, ast.Node]]]] = []
+    first_use: dict[str, SourceSpan] = {}
+
+    for stmt in tree.children:
+        if stmt.data == "trace_binding":
+            name_tok = stmt.children[0]
+            traces[str(name_tok)] = _span_of_token(name_tok)
+            continue
+        name_tok, expr = stmt.children
+        name, name_span = str(name_tok), _span_of_token(name_tok)
+        before = len(builder.signal_uses)
+        if stmt.data == "trace_assertion":
+            if traces and name not in traces:
+                known = ", ".join(sorted(traces))
+                raise builder.fail(
+                    f"unknown trace {name!r}",
+                    name_span,
+                    f"the file binds {known} with `Trace {known} = EXE(...)`; assert on that name",
+                )
+            formula = builder.as_formula(builder.transform(expr), "the assertion")
+            conjuncts = [
+                (_conjunct_name(leaf, builder.env), builder.as_formula(builder.transform(leaf), "the assertion"))
+                for leaf in _top_conjuncts(expr)
+            ]
+            assertions.append((name, name_span, formula, conjuncts))
+        else:
+            if name in traces:
+                raise builder.fail(
+                    f"{name!r} names the trace (Trace {name} = EXE(...)) and cannot be assigned",
+                    name_span,
+                    f"to state what the trace must satisfy, write `{name} |= ...;`",
+                )
+            if name in builder.env:
+                first = builder.env[name].span
+                raise builder.fail(
+                    f"{name!r} is defined twice (first on line {first.line})", name_span, "give each definition its own name"
+                )
+            if name in LAWBREAKER_CONSTANTS:
+                raise builder.fail(f"{name!r} is a LawBreaker constant and cannot be redefined", name_span)
+            definitions.append(_definition(builder, name, name_span, builder.transform(expr)))
+            builder.env[name] = definitions[-1]
+        for used, span in builder.signal_uses[before:]:
+            first_use.setdefault(used, span)
+    # "usable only after definition": a name read as a signal before its macro existed
+    for definition in definitions:
+        use = first_use.get(definition.name)
+        if use is not None and use.start < definition.span.start and definition.kind != "scenario":
+            raise builder.fail(
+                f"{definition.name!r} is used before its definition on line {definition.span.line}",
+                use,
+                "LawBreaker definitions are macros: define a sub-formula before the statements that use it",
+            )
+    if not assertions:
+        raise _syntax_error(
+            text, source_name, "no assertion in the file", _span_at(text, max(len(text.rstrip()) - 1, 0)) if text.strip() else None,
+            hint="a LawBreaker file states what the trace must satisfy with `trace |= formula;`",
+        )
+    formula = assertions[0][2]
+    for _, _, extra, _ in assertions[1:]:
+        formula = ast.And(formula, extra, span=extra.span)
+    laws: dict[str, ast.Node] = {}
+    single_anonymous = len(assertions) == 1 and len(assertions[0][3]) == 1 and assertions[0][3][0][0] is None
+    if not single_anonymous:
+        for trace_name, _, _, conjuncts in assertions:
+            for position, (law_name, law) in enumerate(conjuncts, start=1):
+                laws.setdefault(law_name or f"{trace_name}#{position}", law)
+    return Document(
+        "lawbreaker",
+        source_name,
+        text,
+        formula,
+        definitions=tuple(definitions),
+        laws=tuple(laws.items()),
+        traces=tuple(traces),
+        boolean_uses=tuple(builder.boolean_uses),
+        distance_uses=tuple(builder.distance_uses),
+        clock_uses=tuple(builder.clock_uses),
+    )
+
+
+def _definition(builder: _LawBreakerBuilder, name: str, span: SourceSpan, value: Any) -> Definition:
+    if isinstance(value, (_Scenario, _Clock)):
+        return Definition(name, "scenario", None, span)
+    if isinstance(value, _Ident):
+        return Definition(name, "alias", ast.Signal(value.name, span=value.span), span)
+    if isinstance(value, _PlainArith):
+        return Definition(name, "term", value.term, span)
+    if isinstance(value, ast.TERM_NODES):
+        return Definition(name, "term", value, span)
+    return Definition(name, "formula", value, span)
+
+
+def _top_conjuncts(expr: Tree) -> list[Any]:
+    """The operands of the top-level chain of ``&`` (through parentheses), left to right."""
+    while isinstance(expr, Tree) and expr.data == "paren":
+        expr = expr.children[0]
+    if isinstance(expr, Tree) and expr.data == "and_op":
+        return [*_top_conjuncts(expr.children[0]), *_top_conjuncts(expr.children[-1])]
+    return [expr]
+
+
+def _conjunct_name(leaf: Any, env: dict[str, Definition]) -> str | None:
+    while isinstance(leaf, Tree) and leaf.data == "paren":
+        leaf = leaf.children[0]
+    if isinstance(leaf, Tree) and leaf.data == "name":
+        name = str(leaf.children[0])
+        if name in env and env[name].kind == "formula":
+            return name
+    return None
+
+
+_STRIP = re.compile(r'//[^\n]*|/\*.*?(\*/|\Z)|"[^"\n]*"?', re.S)
+
+
+def _looks_like_lawbreaker_file(text: str) -> bool:
+    stripped = _STRIP.sub(" ", text)
+    return ";" in stripped or "|=" in stripped
+
+
+def _parse_with(dialect: Literal["lawbreaker", "plain"], text: str, source_name: str) -> Document:
+    try:
+        tree = _lark(dialect).parse(text)
+    except UnexpectedInput as exc:
+        raise _convert_lark_error(exc, dialect, text, source_name) from None
+    try:
+        if dialect == "plain":
+            builder = _PlainBuilder(text, source_name, "plain")
+            formula = builder.transform(tree)
+            return Document(
+                "plain", source_name, text, formula,
+                boolean_uses=tuple(builder.boolean_uses), distance_uses=(), clock_uses=(),
+            )
+        return _lawbreaker_document(tree, text, source_name)
+    except VisitError as exc:
+        if isinstance(exc.orig_exc, StlError):
+            raise exc.orig_exc from None
+        raise
+    except RecursionError:
+        raise _syntax_error(
+            text, source_name, "the formula is nested too deeply", SourceSpan.from_offsets(text, 0, min(len(text), 1)),
+            hint="split it into named sub-formulas",
+        ) from None
+
+
+def parse_document(text: str, *, dialect: Dialect = "auto", source_name: str = "<string>") -> Document:
+    """Parse ``text`` into a ``Document`` (formula, definitions, laws); see the module doc."""
+    if not isinstance(text, str):
+        raise TypeError(f"expected the spec as a str, got {type(text).__name__}")
+    if dialect not in ("auto", "lawbreaker", "plain"):
+        raise StlSyntaxError(
+            [Diagnostic(f"unknown dialect {dialect!r}", source_name=source_name, hint="use 'auto', 'lawbreaker' or 'plain'")]
+        )
+    try:
+        if dialect != "auto":
+            return _parse_with(dialect, text, source_name)
+        if _looks_like_lawbreaker_file(text):
+            return _parse_with("lawbreaker", text, source_name)
+        try:
+            return _parse_with("plain", text, source_name)
+        except StlSyntaxError as plain_error:
+            try:
+                return _parse_with("lawbreaker", text, source_name)
+            except StlSyntaxError as lawbreaker_error:
+                plain_at = plain_error.span.start if plain_error.span else -1
+                lawbreaker_at = lawbreaker_error.span.start if lawbreaker_error.span else -1
+                raise (lawbreaker_error if lawbreaker_at > plain_at else plain_error) from None
+    except RecursionError:
+        raise _syntax_error(
+            text, source_name, "the formula is nested too deeply", None, hint="split it into named sub-formulas"
+        ) from None
+
+
+def parse(text: str, *, dialect: Dialect = "auto", source_name: str = "<string>") -> ast.Node:
+    """Parse a formula or a LawBreaker file; returns the asserted formula (macros inlined).
+
+    >>> str(parse("G[0, 2] (speed > 0.5)"))
+    'always[0, 2] (speed > 0.5)'
+    """
+    return parse_document(text, dialect=dialect, source_name=source_name).formula
