@@ -1,0 +1,666 @@
+"""Bird's-eye pictures of one scene: the images of the FixDrive prompt.
+
+The FixDrive paper sends two Apollo Dreamview screenshots to the model (the near-miss and
+the violation moment; ``notes/fixdrive-method.md``, step 2). Dreamview cannot run here, so
+this module draws the same content with Pillow:
+
+* the ego as a solid blue box with a white outline and an arrow (labelled ``EGO``);
+* other road users as boxes: vehicles green, pedestrians yellow, cyclists blue (outlined,
+  lighter than the ego), unknown objects purple; each labelled with its distance to the
+  ego (outline to outline, metres) and its speed (km/h);
+* predicted paths as lines in the road user's colour;
+* lanes, junctions, stop lines and crosswalks when the record has a map; without a map,
+  the stop line, junction and crosswalk the record measured ahead of the ego are drawn
+  at their recorded distances and marked "(from record)";
+* a dashboard panel: the moment, time, traffic light (an icon and the colour in words),
+  ego speed, steering angle, acceleration, gear, turn signal, lights, weather, the law
+  being checked and its robustness, and a colour legend.
+
+The view turns with the ego (its heading points up), so "ahead" is always up. One frame
+takes a few milliseconds (``benchmarks/bench_fixdrive_front.py``).
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+
+from .scene import Agent, AgentType, Box, LightColor, Record, RoadMap, Scene, TurnSignal
+
+__all__ = [
+    "RenderOptions",
+    "COLOURS",
+    "render_scene",
+    "render_moment",
+    "png_bytes",
+    "data_url",
+    "box_distance_m",
+    "describe_weather",
+    "light_ahead",
+    "scene_index_at",
+]
+
+Rgb = tuple[int, int, int]
+
+#: The colour code of the pictures (the prompt's "background" part describes it).
+COLOURS: dict[str, Rgb] = {
+    "ego": (30, 110, 255),
+    "vehicle": (40, 200, 70),
+    "pedestrian": (255, 214, 0),
+    "cyclist": (80, 170, 255),
+    "unknown": (185, 80, 225),
+    "background": (28, 31, 36),
+    "road": (62, 66, 72),
+    "junction": (78, 84, 92),
+    "lane_mark": (200, 200, 200),
+    "stop_line": (245, 245, 245),
+    "crosswalk": (225, 225, 225),
+    "panel": (14, 16, 20),
+    "text": (235, 238, 242),
+    "muted": (150, 156, 165),
+    "red": (235, 45, 45),
+    "yellow": (255, 200, 0),
+    "green": (40, 210, 80),
+    "violation": (240, 60, 60),
+    "near_miss": (255, 150, 30),
+}
+
+_LIGHT_RGB: dict[LightColor, Rgb] = {
+    LightColor.RED: COLOURS["red"],
+    LightColor.YELLOW: COLOURS["yellow"],
+    LightColor.GREEN: COLOURS["green"],
+}
+
+_AGENT_KEY = {
+    AgentType.VEHICLE: "vehicle",
+    AgentType.PEDESTRIAN: "pedestrian",
+    AgentType.CYCLIST: "cyclist",
+    AgentType.UNKNOWN: "unknown",
+}
+
+
+@dataclass(frozen=True, slots=True)
+class RenderOptions:
+    """Picture geometry. The bird's-eye view is square; the dashboard sits on its right.
+
+    ``metres_ahead`` / ``metres_behind``: how much road the view shows in front of and
+    behind the ego's centre (their sum spans the view's height).
+    """
+
+    view_px: int = 640
+    panel_px: int = 384
+    metres_ahead: float = 38.0
+    metres_behind: float = 14.0
+    font_px: int = 17
+
+    def __post_init__(self) -> None:
+        if self.view_px < 200 or self.panel_px < 200:
+            raise ValueError("view_px and panel_px must be at least 200 pixels")
+        if self.metres_ahead <= 0 or self.metres_behind < 0:
+            raise ValueError("metres_ahead must be > 0 and metres_behind >= 0")
+
+    @property
+    def px_per_m(self) -> float:
+        return self.view_px / (self.metres_ahead + self.metres_behind)
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return (self.view_px + self.panel_px, self.view_px)
+
+
+@lru_cache(maxsize=16)
+def _font(size_px: int) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:
+    # Pillow >= 10.1 ships a scalable default font (needs FreeType, which wheels include)
+    return ImageFont.load_default(size=size_px)
+
+
+# ------------------------------------------------------------------- geometry
+
+
+def _box_corners(box: Box) -> np.ndarray:
+    """The four corners (front-left, front-right, rear-right, rear-left), map frame."""
+    c, s = math.cos(box.heading_rad), math.sin(box.heading_rad)
+    hl, hw = box.length_m / 2.0, box.width_m / 2.0
+    local = np.array([[hl, hw], [hl, -hw], [-hl, -hw], [-hl, hw]])
+    rot = np.array([[c, -s], [s, c]])
+    return local @ rot.T + np.array([box.x_m, box.y_m])
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    ab = b - a
+    denom = float(ab @ ab)
+    t = 0.0 if denom == 0.0 else min(1.0, max(0.0, float((p - a) @ ab) / denom))
+    return float(np.hypot(*(p - (a + t * ab))))
+
+
+def _separated(pa: np.ndarray, pb: np.ndarray) -> bool:
+    # separating-axis test for two convex quadrilaterals
+    for poly in (pa, pb):
+        for i in range(4):
+            edge = poly[(i + 1) % 4] - poly[i]
+            axis = np.array([-edge[1], edge[0]])
+            a, b = pa @ axis, pb @ axis
+            if a.max() < b.min() or b.max() < a.min():
+                return True
+    return False
+
+
+def box_distance_m(a: Box, b: Box) -> float:
+    """Distance between two oriented boxes' outlines in metres; 0 when they overlap.
+
+    The same measure LawBreaker's ``distToEgo`` uses (polygon to polygon,
+    ``notes/lawbreaker-dialect.md`` §2).
+    """
+    pa, pb = _box_corners(a), _box_corners(b)
+    if not _separated(pa, pb):
+        return 0.0
+    best = math.inf
+    for p, q in ((pa, pb), (pb, pa)):
+        for i in range(4):
+            for j in range(4):
+                best = min(best, _segment_distance(p[i], q[j], q[(j + 1) % 4]))
+    return best
+
+
+class _View:
+    """Map frame -> pixels: ego-centred, ego heading pointing up."""
+
+    def __init__(self, ego: Box, opts: RenderOptions) -> None:
+        self.cx, self.cy = ego.x_m, ego.y_m
+        # rotate the map by (pi/2 - heading) so the ego heading becomes +y (up)
+        ang = math.pi / 2.0 - ego.heading_rad
+        self.c, self.s = math.cos(ang), math.sin(ang)
+        self.k = opts.px_per_m
+        self.ox = opts.view_px / 2.0
+        self.oy = opts.metres_ahead * self.k
+        self.size = opts.view_px
+
+    def px(self, pts: np.ndarray) -> np.ndarray:
+        d = np.asarray(pts, dtype=np.float64).reshape(-1, 2) - (self.cx, self.cy)
+        x = d[:, 0] * self.c - d[:, 1] * self.s
+        y = d[:, 0] * self.s + d[:, 1] * self.c
+        return np.column_stack((self.ox + x * self.k, self.oy - y * self.k))
+
+    def local_px(self, forward_m: float, left_m: float) -> tuple[float, float]:
+        """A point given in the ego frame (metres ahead, metres to the left)."""
+        return (self.ox - left_m * self.k, self.oy - forward_m * self.k)
+
+    def visible(self, pts_px: np.ndarray, margin: float = 0.0) -> bool:
+        lo, hi = -margin, self.size + margin
+        return bool(
+            (pts_px[:, 0].max() >= lo)
+            and (pts_px[:, 0].min() <= hi)
+            and (pts_px[:, 1].max() >= lo)
+            and (pts_px[:, 1].min() <= hi)
+        )
+
+
+def _poly(pts_px: np.ndarray) -> list[tuple[float, float]]:
+    return [(float(x), float(y)) for x, y in pts_px]
+
+
+def _offset_polyline(line: np.ndarray, offset_m: float) -> np.ndarray:
+    """The polyline shifted sideways by ``offset_m`` (left positive)."""
+    if len(line) < 2:
+        return line
+    d = np.gradient(line, axis=0)
+    n = np.hypot(d[:, 0], d[:, 1])
+    n[n == 0] = 1.0
+    normal = np.column_stack((-d[:, 1] / n, d[:, 0] / n))
+    return line + normal * offset_m
+
+
+def _dashed(draw: ImageDraw.ImageDraw, pts: np.ndarray, fill: Rgb, width: int, dash_px: float = 14.0) -> None:
+    for (x0, y0), (x1, y1) in zip(pts[:-1], pts[1:]):
+        seg = math.hypot(x1 - x0, y1 - y0)
+        if seg == 0:
+            continue
+        n = int(seg // dash_px)
+        for i in range(0, n + 1, 2):
+            t0, t1 = i * dash_px / seg, min(1.0, (i + 1) * dash_px / seg)
+            draw.line(
+                [(x0 + (x1 - x0) * t0, y0 + (y1 - y0) * t0), (x0 + (x1 - x0) * t1, y0 + (y1 - y0) * t1)],
+                fill=fill,
+                width=width,
+            )
+
+
+def _label(draw: ImageDraw.ImageDraw, xy: tuple[float, float], text: str, fill: Rgb, size_px: int, limit: int) -> None:
+    """Text on a dark rounded plate, kept inside the view."""
+    font = _font(size_px)
+    l, t, r, b = draw.textbbox((0, 0), text, font=font)
+    w, h = r - l + 8, b - t + 6
+    x = min(max(2.0, xy[0]), limit - w - 2.0)
+    y = min(max(2.0, xy[1]), limit - h - 2.0)
+    draw.rounded_rectangle([x, y, x + w, y + h], radius=4, fill=(0, 0, 0, 185))
+    draw.text((x + 4 - l, y + 3 - t), text, fill=fill, font=font)
+
+
+# ------------------------------------------------------------------- the scene
+
+
+def light_ahead(scene: Scene):
+    """The traffic light that governs the ego: the one with the nearest stop line, else the first."""
+    lights = scene.traffic_lights
+    if not lights:
+        return None
+    with_dist = [tl for tl in lights if tl.stop_line_distance_m is not None]
+    if with_dist:
+        return min(with_dist, key=lambda tl: tl.stop_line_distance_m)
+    return lights[0]
+
+
+def describe_weather(scene: Scene) -> str:
+    """One phrase: "clear, visibility 100 m" or "rain 0.6, fog 0.3, visibility 40 m"."""
+    w = scene.weather
+    parts = [f"{name} {value:.1f}" for name, value in (("rain", w.rain), ("fog", w.fog), ("snow", w.snow)) if value > 0.05]
+    head = ", ".join(parts) if parts else "clear"
+    return f"{head}, visibility {w.visibility_m:.0f} m"
+
+
+def _draw_map(draw: ImageDraw.ImageDraw, view: _View, road_map: RoadMap) -> None:
+    margin = 200.0
+    for lane in road_map.lanes:
+        line = np.asarray(lane.centerline, dtype=np.float64)
+        if len(line) < 2:
+            continue
+        left, right = _offset_polyline(line, lane.width_m / 2), _offset_polyline(line, -lane.width_m / 2)
+        poly = view.px(np.vstack((left, right[::-1])))
+        if not view.visible(poly, margin):
+            continue
+        draw.polygon(_poly(poly), fill=COLOURS["road"])
+    for junction in road_map.junctions:
+        poly = view.px(junction.polygon)
+        if len(poly) >= 3 and view.visible(poly, margin):
+            draw.polygon(_poly(poly), fill=COLOURS["junction"], outline=(110, 116, 124))
+    for lane in road_map.lanes:
+        line = np.asarray(lane.centerline, dtype=np.float64)
+        if len(line) < 2:
+            continue
+        for side in (lane.width_m / 2, -lane.width_m / 2):
+            edge = view.px(_offset_polyline(line, side))
+            if view.visible(edge, margin):
+                _dashed(draw, edge, COLOURS["lane_mark"], 1)
+    for cw in road_map.crosswalks:
+        poly = view.px(cw.polygon)
+        if len(poly) >= 3 and view.visible(poly, margin):
+            _zebra(draw, poly)
+    for sl in road_map.stop_lines:
+        pts = view.px(sl.line)
+        if len(pts) >= 2 and view.visible(pts, margin):
+            draw.line(_poly(pts), fill=COLOURS["stop_line"], width=max(3, int(view.k * 0.5)))
+    for sign in road_map.stop_signs:
+        (x, y), = view.px([sign.position])
+        r = max(6.0, view.k * 0.9)
+        octagon = [(x + r * math.cos(math.pi / 8 + i * math.pi / 4), y + r * math.sin(math.pi / 8 + i * math.pi / 4)) for i in range(8)]
+        draw.polygon(octagon, fill=COLOURS["red"], outline=(255, 255, 255))
+
+
+def _zebra(draw: ImageDraw.ImageDraw, poly: np.ndarray) -> None:
+    draw.polygon(_poly(poly), fill=(90, 94, 100), outline=COLOURS["crosswalk"])
+    # stripes across the longer side of the polygon's bounding rectangle
+    xs, ys = poly[:, 0], poly[:, 1]
+    x0, x1, y0, y1 = xs.min(), xs.max(), ys.min(), ys.max()
+    step = 10.0
+    if x1 - x0 >= y1 - y0:
+        for x in np.arange(x0 + 3, x1 - 2, step):
+            draw.rectangle([x, y0 + 2, x + step / 2, y1 - 2], fill=COLOURS["crosswalk"])
+    else:
+        for y in np.arange(y0 + 3, y1 - 2, step):
+            draw.rectangle([x0 + 2, y, x1 - 2, y + step / 2], fill=COLOURS["crosswalk"])
+
+
+def _draw_recorded_features(draw: ImageDraw.ImageDraw, view: _View, scene: Scene, opts: RenderOptions) -> None:
+    """Without a map: draw what the record measured ahead, at its distance from the front bumper."""
+    road = scene.road
+    front = scene.ego.box.length_m / 2.0
+    half = 7.0  # metres either side of the ego's path
+    size = opts.font_px - 2
+    jd = road.junction_ahead_m
+    if jd is not None and math.isfinite(jd) and jd < opts.metres_ahead:
+        start = front + max(jd, 0.0)
+        x0, y0 = view.local_px(min(start + 30.0, opts.metres_ahead + 5), half + 3)
+        x1, y1 = view.local_px(start, -half - 3)
+        draw.rectangle([x0, y0, x1, y1], fill=(*COLOURS["junction"], 200), outline=(120, 126, 134))
+        # the distance is on the dashboard; the band only needs a caption
+        _label(draw, (x0 + 4, (y0 + y1) / 2 - 10), "junction (from record)", COLOURS["muted"], size, view.size)
+    cd = road.crosswalk_ahead_m
+    if cd is not None and math.isfinite(cd) and cd < opts.metres_ahead:
+        start = front + max(cd, 0.0)
+        x0, y0 = view.local_px(start + 4.0, half)
+        x1, y1 = view.local_px(start, -half)
+        _zebra(draw, np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]))
+        _label(draw, (x1 + 6, y0), f"crosswalk {cd:.1f} m (from record)", COLOURS["muted"], size, view.size)
+    sd = road.stop_line_ahead_m
+    if sd is not None and math.isfinite(sd) and sd < opts.metres_ahead:
+        d = front + max(sd, 0.0)
+        xa, ya = view.local_px(d, half)
+        xb, yb = view.local_px(d, -half)
+        draw.line([(xa, ya), (xb, yb)], fill=COLOURS["stop_line"], width=max(4, int(view.k * 0.6)))
+        _label(draw, (xb + 6, yb - 12), f"STOP LINE {sd:.1f} m", COLOURS["stop_line"], opts.font_px, view.size)
+
+
+def _agent_label(agent: Agent, ego_box: Box) -> str:
+    dist = agent.distance_to_ego_m
+    if dist is None:
+        dist = box_distance_m(agent.box, ego_box)
+    return f"{dist:.1f} m | {agent.speed_mps * 3.6:.0f} km/h"
+
+
+def _draw_agents(draw: ImageDraw.ImageDraw, view: _View, scene: Scene, opts: RenderOptions) -> int:
+    """Draw paths, boxes and labels; return how many agents are outside the view."""
+    hidden = 0
+    placed: list[tuple[float, float]] = []
+    drawn: list[tuple[Agent, np.ndarray, Rgb]] = []
+    for agent in scene.agents:
+        colour = COLOURS[_AGENT_KEY.get(agent.type, "unknown")]
+        corners = view.px(_box_corners(agent.box))
+        if len(agent.predicted_path) >= 2:
+            path = view.px(agent.predicted_path)
+            if view.visible(path):
+                draw.line(_poly(path), fill=(*colour, 200), width=2)
+                for x, y in path[:: max(1, len(path) // 8)]:
+                    draw.ellipse([x - 2, y - 2, x + 2, y + 2], fill=colour)
+        if not view.visible(corners):
+            hidden += 1
+            continue
+        drawn.append((agent, corners, colour))
+    for agent, corners, colour in drawn:
+        # pedestrians and cyclists are small: never draw them below a legible size
+        if view.k * max(agent.box.length_m, agent.box.width_m) < 14:
+            x, y = corners.mean(axis=0)
+            r = 7.0
+            draw.ellipse([x - r, y - r, x + r, y + r], fill=(*colour, 120), outline=colour, width=3)
+        else:
+            draw.polygon(_poly(corners), fill=(*colour, 90), outline=colour, width=3)
+            # the front edge, brighter, shows the heading
+            draw.line(_poly(corners[:2]), fill=(255, 255, 255), width=2)
+        text = _agent_label(agent, scene.ego.box)
+        l, _, r, _ = draw.textbbox((0, 0), text, font=_font(opts.font_px - 1))
+        x = float(corners[:, 0].max()) + 6
+        if x + (r - l) + 10 > view.size:  # no room on the right: put the label on the left
+            x = float(corners[:, 0].min()) - (r - l) - 14
+        y = float(corners[:, 1].mean()) - 10
+        for px, py in placed:  # keep labels from sitting on each other
+            if abs(px - x) < 150 and abs(py - y) < 22:
+                y = py + 24
+        placed.append((x, y))
+        _label(draw, (x, y), text, colour, opts.font_px - 1, view.size)
+    return hidden
+
+
+def _draw_ego(draw: ImageDraw.ImageDraw, view: _View, scene: Scene, opts: RenderOptions) -> None:
+    corners = view.px(_box_corners(scene.ego.box))
+    draw.polygon(_poly(corners), fill=COLOURS["ego"], outline=(255, 255, 255), width=2)
+    # an arrow in the box pointing along the heading
+    fl, fr, rr, rl = corners
+    front = (fl + fr) / 2
+    back = (rl + rr) / 2
+    tip = front + (front - back) * 0.12
+    mid = back + (front - back) * 0.55
+    draw.polygon(_poly(np.array([tip, mid + (fl - fr) * 0.35, mid - (fl - fr) * 0.35])), fill=(255, 255, 255))
+    cx, cy = corners.mean(axis=0)
+    _label(draw, (cx + 16, cy + 10), "EGO", COLOURS["ego"], opts.font_px, view.size)
+
+
+def _draw_scale(draw: ImageDraw.ImageDraw, view: _View, opts: RenderOptions) -> None:
+    k = view.k
+    x0, y = 14, opts.view_px - 18
+    draw.line([(x0, y), (x0 + 10 * k, y)], fill=COLOURS["text"], width=3)
+    for x in (x0, x0 + 10 * k):
+        draw.line([(x, y - 5), (x, y + 5)], fill=COLOURS["text"], width=2)
+    draw.text((x0, y - 24), "10 m", fill=COLOURS["text"], font=_font(opts.font_px - 2))
+
+
+def _draw_grid(draw: ImageDraw.ImageDraw, view: _View, opts: RenderOptions) -> None:
+    # faint 10 m lines in the ego frame, so distances can be read without a map
+    step = 10.0 * view.k
+    colour = (44, 48, 54)
+    y = view.oy % step
+    while y < opts.view_px:
+        draw.line([(0, y), (opts.view_px, y)], fill=colour, width=1)
+        y += step
+    x = view.ox % step
+    while x < opts.view_px:
+        draw.line([(x, 0), (x, opts.view_px)], fill=colour, width=1)
+        x += step
+
+
+# ------------------------------------------------------------------- dashboard
+
+
+def _draw_light_icon(draw: ImageDraw.ImageDraw, x: float, y: float, colour: LightColor | None, blink: bool) -> None:
+    w, h, r = 46, 124, 15
+    draw.rounded_rectangle([x, y, x + w, y + h], radius=8, fill=(40, 42, 46), outline=(120, 120, 120), width=2)
+    for i, c in enumerate((LightColor.RED, LightColor.YELLOW, LightColor.GREEN)):
+        cx, cy = x + w / 2, y + 21 + i * 41
+        rgb = _LIGHT_RGB[c]
+        on = colour == c
+        fill = rgb if on else tuple(v // 5 for v in rgb)
+        draw.ellipse([cx - r, cy - r, cx + r, cy + r], fill=fill, outline=(255, 255, 255) if on else (70, 70, 70), width=3 if on else 1)
+        if on and blink:
+            draw.ellipse([cx - r - 5, cy - r - 5, cx + r + 5, cy + r + 5], outline=rgb, width=2)
+
+
+def _signal_text(scene: Scene) -> str:
+    ego = scene.ego
+    sig = {TurnSignal.NONE: "off", TurnSignal.LEFT: "LEFT", TurnSignal.RIGHT: "RIGHT", TurnSignal.HAZARD: "HAZARD"}
+    return sig.get(ego.turn_signal, str(ego.turn_signal))
+
+
+def _lights_text(scene: Scene) -> str:
+    ego = scene.ego
+    on = [name for name, flag in (("low beam", ego.low_beam), ("high beam", ego.high_beam), ("fog", ego.fog_light), ("horn", ego.horn)) if flag]
+    return ", ".join(on) if on else "none"
+
+
+_GEARS = {0: "N", 1: "D", 2: "R", 3: "P", 4: "L"}
+
+
+def _time_of_day(hours: float) -> str:
+    h = int(hours) % 24
+    m = int(round((hours - int(hours)) * 60)) % 60
+    return f"{h:02d}:{m:02d}"
+
+
+def _draw_panel(
+    img: Image.Image,
+    draw: ImageDraw.ImageDraw,
+    scene: Scene,
+    opts: RenderOptions,
+    *,
+    moment: str | None,
+    law: str | None,
+    law_title: str | None,
+    robustness: float | None,
+    hidden: int,
+) -> None:
+    x0 = opts.view_px
+    W = opts.panel_px
+    draw.rectangle([x0, 0, x0 + W, opts.view_px], fill=COLOURS["panel"])
+    draw.line([(x0, 0), (x0, opts.view_px)], fill=(70, 74, 80), width=2)
+    f, fs, fb, fh = _font(opts.font_px), _font(opts.font_px - 2), _font(opts.font_px + 6), _font(opts.font_px + 18)
+    pad = x0 + 16
+    y = 12
+    if moment:
+        key = "violation" if "violation" in moment.lower() else "near_miss" if "near" in moment.lower() else None
+        colour = COLOURS[key] if key else COLOURS["text"]
+        draw.rounded_rectangle([pad - 6, y - 4, x0 + W - 10, y + 30], radius=5, fill=(*colour, 60), outline=colour, width=2)
+        draw.text((pad, y), moment.upper(), fill=colour, font=fb)
+        y += 42
+    draw.text((pad, y), f"t = {scene.time_s:.2f} s   time of day {_time_of_day(scene.time_of_day_h)}", fill=COLOURS["text"], font=f)
+    y += 30
+
+    # traffic light
+    tl = light_ahead(scene)
+    _draw_light_icon(draw, pad, y, tl.color if tl else None, bool(tl.blink) if tl else False)
+    tx = pad + 62
+    draw.text((tx, y), "traffic light", fill=COLOURS["muted"], font=fs)
+    if tl is None:
+        draw.text((tx, y + 22), "none", fill=COLOURS["text"], font=fb)
+    else:
+        name = tl.color.name
+        draw.text((tx, y + 22), name + (" (blinking)" if tl.blink else ""), fill=_LIGHT_RGB.get(tl.color, COLOURS["text"]), font=fb)
+    # the record's own stop-line distance is what the laws read; the light's is a fallback
+    stop = scene.road.stop_line_ahead_m
+    if (stop is None or not math.isfinite(stop)) and tl is not None and tl.stop_line_distance_m is not None:
+        stop = tl.stop_line_distance_m
+    if stop is not None and math.isfinite(stop):
+        draw.text((tx, y + 58), f"stop line {stop:.1f} m ahead", fill=COLOURS["text"], font=f)
+    jd = scene.road.junction_ahead_m
+    if jd is not None and math.isfinite(jd):
+        draw.text((tx, y + 84), f"junction {jd:.1f} m ahead", fill=COLOURS["text"], font=f)
+    y += 136
+
+    # speed and controls
+    ego = scene.ego
+    draw.text((pad, y), "ego speed", fill=COLOURS["muted"], font=fs)
+    draw.text((pad, y + 18), f"{ego.speed_mps * 3.6:.1f} km/h", fill=COLOURS["text"], font=fh)
+    y += 66
+    steer = ego.steering_deg
+    side = "left" if steer > 0.5 else "right" if steer < -0.5 else "straight"
+    rows = [
+        ("steering", f"{steer:+.1f}° ({side})"),
+        ("acceleration", f"{ego.accel_mps2:+.2f} m/s^2"),
+        ("gear / brake", f"{_GEARS.get(ego.gear, str(ego.gear))} / {ego.brake_pct:.0f} %"),
+        ("turn signal", _signal_text(scene)),
+        ("lights", _lights_text(scene)),
+        ("weather", describe_weather(scene)),
+    ]
+    for key, value in rows:
+        draw.text((pad, y), key, fill=COLOURS["muted"], font=fs)
+        draw.text((pad + 122, y - 1), value, fill=COLOURS["text"], font=f)
+        y += 25
+    y += 6
+
+    # the law
+    draw.line([(pad, y), (x0 + W - 16, y)], fill=(60, 64, 70), width=1)
+    y += 8
+    if law:
+        draw.text((pad, y), "law checked", fill=COLOURS["muted"], font=fs)
+        draw.text((pad + 122, y - 1), law, fill=COLOURS["text"], font=f)
+        y += 24
+        if law_title:
+            draw.text((pad, y), _clip(draw, law_title, f, W - 32), fill=COLOURS["text"], font=f)
+            y += 24
+        if robustness is not None:
+            verdict = "violated" if robustness <= 0 else "satisfied so far"
+            colour = COLOURS["violation"] if robustness <= 0 else COLOURS["text"]
+            draw.text((pad, y), f"robustness rho = {robustness:.2f} ({verdict})", fill=colour, font=f)
+            y += 24
+    if hidden:
+        draw.text((pad, y), f"{hidden} road user(s) outside the view", fill=COLOURS["muted"], font=fs)
+
+    # legend, at the bottom
+    ly = opts.view_px - 30
+    lx = pad
+    for key, name in (("ego", "ego"), ("vehicle", "vehicle"), ("pedestrian", "pedestrian"), ("cyclist", "cyclist"), ("unknown", "unknown")):
+        colour = COLOURS[key]
+        if key == "ego":
+            draw.rectangle([lx, ly + 3, lx + 12, ly + 15], fill=colour, outline=(255, 255, 255))
+        else:
+            draw.rectangle([lx, ly + 3, lx + 12, ly + 15], fill=(*colour, 90), outline=colour, width=2)
+        draw.text((lx + 16, ly), name, fill=COLOURS["text"], font=fs)
+        lx += 16 + int(draw.textlength(name, font=fs)) + 7
+
+
+def _clip(draw: ImageDraw.ImageDraw, text: str, font, width_px: int) -> str:
+    if draw.textlength(text, font=font) <= width_px:
+        return text
+    while text and draw.textlength(text + "…", font=font) > width_px:
+        text = text[:-1]
+    return text + "…"
+
+
+# ------------------------------------------------------------------- public API
+
+
+def render_scene(
+    scene: Scene,
+    *,
+    road_map: RoadMap | None = None,
+    moment: str | None = None,
+    law: str | None = None,
+    law_title: str | None = None,
+    robustness: float | None = None,
+    options: RenderOptions | None = None,
+) -> Image.Image:
+    """Draw one scene: the bird's-eye view and the dashboard, as an RGB image.
+
+    ``moment`` is a caption for the dashboard ("violation moment", "near-miss moment");
+    ``law`` / ``law_title`` / ``robustness`` say what is being checked and how it stands.
+    """
+    opts = options or RenderOptions()
+    img = Image.new("RGB", opts.size, COLOURS["background"])
+    # an "RGBA" draw on an RGB image blends translucent fills
+    draw = ImageDraw.Draw(img, "RGBA")
+    view = _View(scene.ego.box, opts)
+    _draw_grid(draw, view, opts)
+    if road_map is not None:
+        _draw_map(draw, view, road_map)
+    else:
+        _draw_recorded_features(draw, view, scene, opts)
+    hidden = _draw_agents(draw, view, scene, opts)
+    _draw_ego(draw, view, scene, opts)
+    _draw_scale(draw, view, opts)
+    _draw_panel(img, draw, scene, opts, moment=moment, law=law, law_title=law_title, robustness=robustness, hidden=hidden)
+    return img
+
+
+def render_moment(
+    record: Record,
+    index: int,
+    *,
+    moment: str | None = None,
+    law: str | None = None,
+    robustness: float | None = None,
+    options: RenderOptions | None = None,
+) -> Image.Image:
+    """Draw scene ``index`` of ``record`` with the record's map (when it has one)."""
+    from .errors import FixdriveInputError
+
+    n = len(record.scenes)
+    if not -n <= index < n:
+        raise FixdriveInputError(f"scene index {index} is outside the record (it has {n} scenes, 0..{n - 1})")
+    title = None
+    if law:
+        from .prompt import law_statement
+
+        stmt = law_statement(law)
+        title = stmt.title if stmt else None
+    return render_scene(
+        record.scenes[index],
+        road_map=record.meta.road_map,
+        moment=moment,
+        law=law,
+        law_title=title,
+        robustness=robustness,
+        options=options,
+    )
+
+
+def png_bytes(image: Image.Image, *, compress_level: int = 3) -> bytes:
+    """The image as PNG bytes (level 3: a good size for a fraction of level 9's time)."""
+    buf = io.BytesIO()
+    image.save(buf, format="PNG", compress_level=compress_level)
+    return buf.getvalue()
+
+
+def data_url(image: Image.Image | bytes) -> str:
+    """A ``data:image/png;base64,...`` URL, the form OpenAI-compatible servers accept."""
+    raw = image if isinstance(image, bytes) else png_bytes(image)
+    return "data:image/png;base64," + base64.b64encode(raw).decode("ascii")
+
+
+def scene_index_at(record: Record, time_s: float) -> int:
+    """The index of the last scene at or before ``time_s`` (the first scene if earlier)."""
+    times = [s.time_s for s in record.scenes]
+    i = int(np.searchsorted(np.asarray(times), time_s, side="right")) - 1
+    return max(0, i)
+
