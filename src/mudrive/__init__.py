@@ -24,8 +24,26 @@ _EXPORTS: dict[str, str] = {
     "APOLLO_9_DEFAULTS": "mudrive.parameters",
     "Manoeuvre": "mudrive.parameters",
     "ManoeuvreRequest": "mudrive.parameters",
+    "parse": "mudrive.parser",
+    "format": "mudrive.api",
+    "check": "mudrive.checker",
+    "diagnose": "mudrive.checker",
+    "normalize": "mudrive.checker",
+    "Catalogue": "mudrive.catalogue",
+    "default_catalogue": "mudrive.catalogue",
+    "load_catalogue": "mudrive.catalogue",
+    "Program": "mudrive.ast",
+    "Rule": "mudrive.ast",
+    "Diagnostic": "mudrive.errors",
+    "JsonPath": "mudrive.errors",
+    "MudriveError": "mudrive.errors",
+    "MudriveSyntaxError": "mudrive.errors",
+    "MudriveCheckError": "mudrive.errors",
+    "MudriveSchemaError": "mudrive.errors",
+    "MudriveCompileError": "mudrive.errors",
+    "MudriveCatalogueError": "mudrive.errors",
 }
-_SUBMODULES: set[str] = {"parameters"}
+_SUBMODULES: set[str] = {"parameters", "ast", "catalogue", "errors"}
 
 
 

@@ -72,6 +72,14 @@ class PlannerParameters:
     allow_lane_change_left: bool = True
     allow_lane_change_right: bool = True
     allow_lane_borrow: bool = True
+    # scenario Preparation_distance (μDrive prep_dist, Rule.md@7c942c9); None = each
+    # scenario's own config (PlanGuard user_intercation.cc scenario:<sce>:Preparation_distance)
+    scenario_preparation_distance_m: float | None = None
+    # weather factors of the PlanGuard pattern language (μDrive decrease_ratio /
+    # expansion_factor, Rule.md@7c942c9): the fraction by which speeds are reduced and
+    # distances lengthened; 0 = Apollo unchanged (ExtractUserIntercationListener.py trans_weather)
+    speed_reduction_ratio: float = 0.0
+    distance_expansion_ratio: float = 0.0
 
     def replace(self, **changes: Any) -> "PlannerParameters":
         return dataclasses.replace(self, **changes)
@@ -111,6 +119,7 @@ class Manoeuvre(str, Enum):
     CHANGE_LANE = "change_lane"  # args: direction ("left"|"right"), times (int)
     BORROW_LANE = "borrow_lane"  # pass a static obstacle through the neighbouring lane
     LANE_FOLLOW = "lane_follow"  # keep the lane, no borrowing
+    CANCEL = "cancel"  # cancel the manoeuvre named by ManoeuvreRequest.target (cancle_manoeuvre_control, Rule.md@7c942c9)
 
 
 @dataclass(frozen=True, slots=True)
@@ -119,3 +128,4 @@ class ManoeuvreRequest:
     direction: str | None = None  # "left" | "right" for CHANGE_LANE
     times: int = 1
     rule: str | None = None  # the rule that asked for it
+    target: Manoeuvre | None = None  # for CANCEL: the manoeuvre cancelled
