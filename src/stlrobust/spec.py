@@ -55,25 +55,42 @@ class Spec:
 
     # ------------------------------------------------------------ evaluation
     def robustness(self, trace: "Trace", **kwargs: Any) -> float:
-        """ρ(φ, trace) at the first sample (offline)."""
+        """ρ(φ, trace) at the first sample (offline); ``profile="lawbreaker"`` gives
+        LawBreaker's numbers (rtamt 0.2.8 dense time, ``stlrobust.lawbreaker``)."""
+        if kwargs.get("profile") == "lawbreaker":
+            from . import lawbreaker
+
+            return lawbreaker.robustness(self, trace, **_without_profile(kwargs))
         from .offline import robustness
 
         return robustness(self, trace, **kwargs)
 
     def robustness_signal(self, trace: "Trace", **kwargs: Any) -> "np.ndarray":
         """ρ(φ, trace, t) at every sample t (offline)."""
+        if kwargs.get("profile") == "lawbreaker":
+            from . import lawbreaker
+
+            return lawbreaker.robustness_signal(self, trace, **_without_profile(kwargs))
         from .offline import robustness_signal
 
         return robustness_signal(self, trace, **kwargs)
 
     def prefix_robustness(self, trace: "Trace", mode: str = "truncated", **kwargs: Any) -> "np.ndarray":
         """ρ(φ, trace[:k+1]) for every k; an (n, 2) array of [lo, hi] in ``interval`` mode."""
+        if kwargs.get("profile") == "lawbreaker":
+            from . import lawbreaker
+
+            return lawbreaker.prefix_robustness(self, trace, mode=mode, **_without_profile(kwargs))
         from .prefix import prefix_robustness
 
         return prefix_robustness(self, trace, mode=mode, **kwargs)
 
     def first_below(self, trace: "Trace", delta: Any = 0.0, mode: str = "truncated", **kwargs: Any) -> Any:
         """The smallest prefix index k with ρ_k ≤ δ, or ``None`` (several deltas at once)."""
+        if kwargs.get("profile") == "lawbreaker":
+            from . import lawbreaker
+
+            return lawbreaker.first_below(self, trace, delta, mode=mode, **_without_profile(kwargs))
         from .prefix import first_below
 
         return first_below(self, trace, delta, mode=mode, **kwargs)
@@ -83,3 +100,8 @@ class Spec:
         from .online import OnlineMonitor
 
         return OnlineMonitor(self, **kwargs)
+
+
+def _without_profile(kwargs: dict[str, Any]) -> dict[str, Any]:
+    # the "lawbreaker" profile is evaluated by stlrobust.lawbreaker (rtamt 0.2.8 semantics)
+    return {k: v for k, v in kwargs.items() if k != "profile"}

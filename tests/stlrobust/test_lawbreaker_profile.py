@@ -1,0 +1,134 @@
+"""The ``lawbreaker`` robustness profile against rtamt 0.2.8 (LawBreaker's monitor).
+
+Golden values come from ``fixtures/make_rtamt028_golden.py`` run with rtamt 0.2.8 in its
+own environment: 400 random formulas on random piecewise-constant traces, and LawBreaker's
+laws on LawBreaker's example record.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stlrobust import ast, lawbreaker
+from stlrobust.errors import StlEvaluationError, TraceError
+from stlrobust.spec import Spec
+from stlrobust.trace import Trace
+
+FIXTURES = Path(__file__).parent / "fixtures"
+
+
+def build(tree: list) -> ast.Node:
+    kind = tree[0]
+    if kind == "sig":
+        return ast.Signal(tree[1])
+    if kind == "const":
+        return ast.Const(float(tree[1]))
+    if kind == "arith":
+        return ast.Arith(tree[1], build(tree[2]), build(tree[3]))
+    if kind == "cmp":
+        return ast.Compare(tree[1], build(tree[2]), build(tree[3]))
+    if kind == "not":
+        return ast.Not(build(tree[1]))
+    if kind in ("and", "or", "implies"):
+        cls = {"and": ast.And, "or": ast.Or, "implies": ast.Implies}[kind]
+        return cls(build(tree[1]), build(tree[2]))
+    if kind in ("always", "eventually"):
+        cls = ast.Always if kind == "always" else ast.Eventually
+        iv = None if tree[2] is None else ast.Interval(float(tree[2][0]), float(tree[2][1]))
+        return cls(build(tree[1]), iv)
+    if kind == "until":
+        return ast.Until(build(tree[1]), build(tree[2]), ast.Interval(float(tree[3][0]), float(tree[3][1])))
+    raise AssertionError(kind)
+
+
+def trace_of(signals: dict) -> Trace:
+    first = next(iter(signals.values()))
+    return Trace([p[0] for p in first], {k: [p[1] for p in v] for k, v in signals.items()})
+
+
+RANDOM = json.loads((FIXTURES / "rtamt028_random.json").read_text())["cases"]
+
+
+@pytest.mark.parametrize("case", RANDOM, ids=[str(i) for i in range(len(RANDOM))])
+def test_random_formulas_match_rtamt_028(case):
+    node = build(case["tree"])
+    trace = trace_of(case["signals"])
+    got = lawbreaker.evaluate(node, trace)
+    want = [tuple(p) for p in case["result"]]
+    assert len(got) == len(want), case["rtamt"]
+    np.testing.assert_allclose(np.array(got), np.array(want), rtol=0, atol=1e-12, err_msg=case["rtamt"])
+    if want:
+        assert lawbreaker.robustness(node, trace) == pytest.approx(want[0][1], abs=1e-12)
+    else:  # LawBreaker's rob[0][1] fails on rtamt's empty answer; here it is a clear error
+        with pytest.raises(TraceError, match="empty"):
+            lawbreaker.robustness(node, trace)
+
+
+def _y_gt(c: float) -> ast.Node:
+    return ast.Compare(">", ast.Signal("y"), ast.Const(c))
+
+
+def test_last_sample_is_not_seen_by_bounded_eventually():
+    # notes/lawbreaker-dialect.md §5: F[0,2](y > 0.5) with y = 0,0,0,0,0,1 is -0.5 everywhere
+    trace = Trace([0, 1, 2, 3, 4, 5], {"y": [0, 0, 0, 0, 0, 1]})
+    node = ast.Eventually(_y_gt(0.5), ast.Interval(0, 2))
+    assert lawbreaker.evaluate(node, trace) == [(0.0, -0.5), (5.0, -0.5)]
+    # ... while a top-level always does see it
+    always = ast.Always(ast.Compare("<", ast.Signal("y"), ast.Const(0.5)))
+    assert lawbreaker.robustness(always, trace) == -0.5
+
+
+def test_piecewise_constant_without_interpolation():
+    # notes §5: a >= 4 on [[0,0],[2,10]] is -4 on [0, 2)
+    trace = Trace([0, 2], {"a": [0, 10]})
+    node = ast.Compare(">=", ast.Signal("a"), ast.Const(4))
+    assert lawbreaker.evaluate(node, trace) == [(0.0, -4.0), (2.0, 6.0)]
+    sig = lawbreaker.robustness_signal(ast.Eventually(node, ast.Interval(0, 1)), trace)
+    assert sig[0] == -4.0 and math.isnan(sig[1]) is False
+
+
+def test_spec_dispatches_on_profile():
+    trace = Trace([0, 1, 2, 3, 4, 5], {"y": [0, 0, 0, 0, 0, 1]})
+    node = ast.Always(ast.Implies(_y_gt(-1.0), ast.Eventually(_y_gt(0.5), ast.Interval(0, 2))))
+    spec = Spec(formula=node, kernel=node)
+    assert spec.robustness(trace, profile="lawbreaker") == -0.5
+    rho = spec.prefix_robustness(trace, profile="lawbreaker")
+    np.testing.assert_array_equal(rho, [-0.5] * 6)
+    assert spec.first_below(trace, 0.0, profile="lawbreaker") == 0
+    assert spec.first_below(trace, [-1.0, 0.0], profile="lawbreaker") == [None, 0]
+
+
+def test_prefix_is_the_robustness_of_each_prefix():
+    rng = np.random.default_rng(7)
+    t = np.cumsum(rng.choice([0.2, 0.5, 1.0], size=15)) - 0.2
+    trace = Trace(t, {"y": rng.choice([0.0, 1.0, 2.0], size=15)})
+    node = ast.Always(ast.Implies(_y_gt(1.5), ast.Eventually(ast.Compare("<", ast.Signal("y"), ast.Const(0.5)), ast.Interval(0, 1))))
+    rho = lawbreaker.prefix_robustness(node, trace)
+    for k in range(1, 16):
+        assert rho[k - 1] == lawbreaker.robustness(node, trace.prefix(k))
+
+
+@pytest.mark.parametrize(
+    "node",
+    [
+        ast.Next(_y_gt(0.0)),
+        ast.Until(_y_gt(0.0), _y_gt(1.0)),  # rtamt 0.2.8's dense monitor fails on unbounded until
+        ast.Once(_y_gt(0.0)),
+        ast.Always(_y_gt(0.0), ast.Interval(1, math.inf)),
+    ],
+)
+def test_unsupported_operators_are_refused_clearly(node):
+    with pytest.raises(StlEvaluationError, match="rtamt 0.2.8"):
+        lawbreaker.robustness(node, Trace([0, 1], {"y": [0, 1]}))
+
+
+def test_missing_signal_and_options():
+    with pytest.raises(TraceError, match="'y'"):
+        lawbreaker.robustness(_y_gt(0.0), Trace([0, 1], {"x": [0, 1]}))
+    with pytest.raises(StlEvaluationError, match="no option"):
+        lawbreaker.robustness(_y_gt(0.0), Trace([0, 1], {"y": [0, 1]}), dt=0.1)
