@@ -132,3 +132,66 @@ def test_missing_signal_and_options():
         lawbreaker.robustness(_y_gt(0.0), Trace([0, 1], {"x": [0, 1]}))
     with pytest.raises(StlEvaluationError, match="no option"):
         lawbreaker.robustness(_y_gt(0.0), Trace([0, 1], {"y": [0, 1]}), dt=0.1)
+
+
+# ------------------------------------------------------- LawBreaker's laws, its record
+LAW_INPUTS = json.loads((FIXTURES / "rtamt028_laws_inputs.json").read_text())
+LAW_GOLDEN = json.loads((FIXTURES / "rtamt028_laws.json").read_text())["laws"]
+
+
+@pytest.fixture(scope="module")
+def law_spec(shared_reference):
+    import stlrobust
+
+    path = shared_reference / LAW_INPUTS["spec_file"]
+    return stlrobust.compile(path.read_text(), dialect="lawbreaker", source_name=path.name)
+
+
+@pytest.fixture(scope="module")
+def example_signals():
+    """The example record's signals by canonical name, as the goldens were computed on."""
+    from stlrobust.signals import LAWBREAKER_SIGNALS
+
+    by_rtamt = {info.monitor_name: name for name, info in LAWBREAKER_SIGNALS.items()}
+    sig = LAW_INPUTS["signals"]
+    first = next(iter(sig.values()))
+    return Trace([p[0] for p in first], {by_rtamt[k]: [p[1] for p in v] for k, v in sig.items()}, time_unit="lb")
+
+
+def _law(law_spec, name):
+    import stlrobust
+
+    if name == "trace":
+        return law_spec
+    if name == "no_collision":
+        return stlrobust.compile("G(~NearestNPC(0.1))", dialect="lawbreaker")
+    return law_spec.laws[name]
+
+
+@pytest.mark.parametrize("name", sorted(LAW_GOLDEN))
+def test_every_law_on_the_example_record_matches_lawbreaker(law_spec, example_signals, name):
+    from stlrobust.printer import to_lawbreaker_rtamt
+    from stlrobust.signals import LAWBREAKER_SIGNALS
+
+    spec = _law(law_spec, name)
+    golden = LAW_GOLDEN[name]
+    # the golden was computed on exactly this formula, as LawBreaker hands it to rtamt
+    names = {n: info.monitor_name for n, info in LAWBREAKER_SIGNALS.items()}
+    assert to_lawbreaker_rtamt(spec.formula, names) == golden["rtamt"]
+    assert spec.robustness(example_signals, profile="lawbreaker") == golden["robustness"]
+    if "prefix" in golden:
+        np.testing.assert_array_equal(spec.prefix_robustness(example_signals, profile="lawbreaker"), golden["prefix"])
+
+
+def test_the_example_record_facts_lawbreaker_reports(law_spec, example_signals):
+    # notes §5: the full spec scores exactly 0.0 (the yellow-light sub-rule), every other
+    # law above 0; the violation moment of law38 is the first yellow sample near the line
+    assert law_spec.robustness(example_signals, profile="lawbreaker") == 0.0
+    others = {n: s.robustness(example_signals, profile="lawbreaker") for n, s in law_spec.laws.items() if n != "law38"}
+    assert all(v > 0 for v in others.values()), others
+    k = law_spec.laws["law38"].first_below(example_signals, 0.0, profile="lawbreaker")
+    first_yellow = int(np.flatnonzero(example_signals["trafficLightAhead.color"] == 2)[0])
+    assert k == first_yellow == 44
+    assert _law(law_spec, "no_collision").robustness(example_signals, profile="lawbreaker") == pytest.approx(
+        28.82561805418092 - 0.1, abs=1e-12
+    )
