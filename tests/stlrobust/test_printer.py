@@ -1,0 +1,76 @@
+"""The canonical printer: its output parses back to an equal tree (Hypothesis round trip)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from formula_gen import formulas, terms
+from hypothesis import given
+
+import stlrobust as stl
+from stlrobust import ast
+from stlrobust.normalize import normalize
+from stlrobust.printer import format_number, to_lawbreaker_rtamt, to_text
+
+
+@given(formulas())
+def test_printed_formula_parses_back_to_an_equal_tree(formula: ast.Node) -> None:
+    text = to_text(formula)
+    assert stl.parse(text, dialect="plain") == formula, text
+    assert str(formula) == text
+
+
+@given(formulas())
+def test_auto_dialect_reads_printed_formulas_as_plain(formula: ast.Node) -> None:
+    assert stl.parse(str(formula)) == formula
+
+
+@given(formulas())
+def test_printing_is_a_fixed_point(formula: ast.Node) -> None:
+    text = to_text(formula)
+    assert to_text(stl.parse(text, dialect="plain")) == text
+
+
+@given(formulas())
+def test_normalised_formula_round_trips_too(formula: ast.Node) -> None:
+    kernel = normalize(formula)
+    assert stl.parse(str(kernel), dialect="plain") == kernel
+
+
+@given(terms())
+def test_terms_round_trip_inside_a_comparison(term: ast.Node) -> None:
+    formula = ast.Compare("<", term, ast.Const(0.0))
+    assert stl.parse(str(formula), dialect="plain") == formula
+
+
+@pytest.mark.parametrize(
+    ("value", "text"),
+    [(2.0, "2"), (0.5, "0.5"), (-3.0, "-3"), (1e-7, "1e-07"), (math.inf, "inf"), (-math.inf, "-inf"), (-0.0, "-0")],
+)
+def test_format_number_is_short_and_exact(value: float, text: str) -> None:
+    assert format_number(value) == text
+    assert float(text) == value
+
+
+def test_prefix_operands_are_parenthesised_and_sign_literals_kept_apart() -> None:
+    f = ast.Always(ast.Compare(">", ast.Neg(ast.Const(1.0)), ast.Const(-1.0)), ast.Interval(0.0, 2.0))
+    assert str(f) == "always[0, 2] (-(1) > -1)"
+    g = ast.Eventually(ast.Compare(">", ast.Signal("x"), ast.Const(0.0)), ast.Interval(1.0, math.inf))
+    assert str(g) == "eventually[1, inf) (x > 0)"
+
+
+def test_associativity_shows_in_parentheses() -> None:
+    a, b, c = (ast.Compare("==", ast.Signal(n), ast.Const(1.0)) for n in "abc")
+    assert str(ast.And(ast.And(a, b), c)) == "a == 1 and b == 1 and c == 1"
+    assert str(ast.And(a, ast.And(b, c))) == "a == 1 and (b == 1 and c == 1)"
+    assert str(ast.Implies(ast.Implies(a, b), c)) == "(a == 1 implies b == 1) implies c == 1"
+    assert str(ast.Arith("-", ast.Signal("x"), ast.Arith("-", ast.Signal("y"), ast.Const(1.0)))) == "x - (y - 1)"
+
+
+def test_rtamt_form_uses_lawbreaker_variable_names() -> None:
+    spec = stl.compile("law = G(~NearestNPC(0.1) & trafficLightAhead.color == red);\ntrace |= law;")
+    names = {n: i.monitor_name for n, i in stl.LAWBREAKER_SIGNALS.items()}
+    assert to_lawbreaker_rtamt(spec.formula, names) == (
+        "(always ((not (NearestNPCAhead<=0.1)) and (trafficLightAheadcolor==1)))"
+    )
