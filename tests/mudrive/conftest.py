@@ -28,3 +28,9 @@ def reference_programs(shared_reference: Path) -> dict[str, str]:
             assert blocks, f"{path.name} holds no program"
             out[path.name] = "\n".join(blocks)
     return out
+
+
+@pytest.fixture(scope="session")
+def mudrive_fixtures() -> Path:
+    """tests/mudrive/fixtures (golden files)."""
+    return FIXTURES

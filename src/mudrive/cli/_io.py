@@ -1,0 +1,53 @@
+"""Shared plumbing of the mudrive commands: reading programs and reporting errors."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import typer
+
+from ..ast import Program
+from ..errors import Diagnostic, MudriveError
+
+__all__ = ["read_text", "load_program", "fail", "emit_diagnostics"]
+
+
+def read_text(path: Path) -> str:
+    """The file's text (``-`` is standard input); exit 2 with a message when unreadable."""
+    if str(path) == "-":
+        return sys.stdin.read()
+    try:
+        return path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        typer.echo(f"mudrive: cannot read {path}: {exc}", err=True)
+        raise typer.Exit(2) from None
+
+
+def load_program(path: Path) -> Program:
+    """Parse a ``.mud`` file, or read a ``.json`` file as an LLM answer (``from_json``)."""
+    from ..jsonio import from_json
+    from ..parser import parse
+
+    text = read_text(path)
+    if path.suffix == ".json":
+        return from_json(text, source_name=str(path))
+    return parse(text, source_name=str(path))
+
+
+def emit_diagnostics(diagnostics: tuple[Diagnostic, ...] | list[Diagnostic], as_json: bool) -> None:
+    if as_json:
+        typer.echo(json.dumps([d.to_dict() for d in diagnostics], indent=2))
+        return
+    for d in diagnostics:
+        typer.echo(d.render() + "\n", err=True)
+
+
+def fail(exc: MudriveError, as_json: bool = False) -> None:
+    """Report a MudriveError (rendered, or as JSON on stdout) and exit 1."""
+    if as_json:
+        typer.echo(json.dumps(exc.to_dict(), indent=2))
+    else:
+        typer.echo(str(exc), err=True)
+    raise typer.Exit(1)
