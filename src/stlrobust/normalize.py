@@ -6,7 +6,7 @@
 * an explicit ``[0, inf)`` interval becomes ``None`` (the same unbounded window);
 * constant folding, only where the result is exactly what evaluation would give:
   arithmetic, negation and ``abs`` over constants (IEEE arithmetic is the same at compile
-  time as at run time; a division by zero is left alone), ``not not a`` -> ``a``,
+  time as at run time; a division by zero and a NaN result are left alone), ``not not a`` -> ``a``,
   ``not true`` -> ``false``, and ``true``/``false`` absorbed by ``and``/``or``
   (robustness +inf/-inf are the neutral/absorbing elements of min and max).
 
@@ -42,7 +42,8 @@ def fold_term(term: ast.Node) -> ast.Node:
         left, right = fold_term(term.left), fold_term(term.right)
         if isinstance(left, ast.Const) and isinstance(right, ast.Const):
             value = _arith(term.op, left.value, right.value)
-            if value is not None:
+            # 0 * inf and inf - inf stay as written: a NaN constant could not be printed
+            if value is not None and not math.isnan(value):
                 return ast.Const(value, span=term.span)
         return ast.Arith(term.op, left, right, span=term.span)
     raise TypeError(f"not a term node: {term!r}")

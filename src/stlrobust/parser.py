@@ -50,6 +50,17 @@ SCENARIO_CALLS = frozenset(
 # LawBreaker's position/perception statements between scenario agents (dis, diff, vel, spd,
 # acc with two arguments); they need agent geometry, not per-sample signals.
 _AGENT_STATEMENTS = frozenset({"dis", "diff", "vel", "spd"})
+# the plain surface's words, and what LawBreaker writes instead
+_PLAIN_WORDS = {
+    "always": "LawBreaker writes G",
+    "eventually": "LawBreaker writes F",
+    "next": "LawBreaker writes X",
+    "not": "LawBreaker writes ~",
+    "historically": "LawBreaker has no past-time operators",
+    "once": "LawBreaker has no past-time operators",
+    "previous": "LawBreaker has no past-time operators",
+    "abs": "LawBreaker has no abs",
+}
 
 
 # ------------------------------------------------------------------------ grammar loading
@@ -139,6 +150,13 @@ def _describe_terminal(parser: Lark, name: str) -> str:
     return name.lower()
 
 
+def _describe_token(tok: Token) -> str:
+    kinds = {"NAME": "name", "NUMBER": "number", "STRING": "string", "CLOCK": "time"}
+    if tok.type in kinds:
+        return f"{kinds[tok.type]} {str(tok)!r}"
+    return f"'{tok}'"
+
+
 def _span_of_token(tok: Token) -> SourceSpan:
     return SourceSpan(tok.start_pos, tok.end_pos, tok.line, tok.column, tok.end_line, tok.end_column)
 
@@ -184,10 +202,7 @@ def _convert_lark_error(exc: UnexpectedInput, dialect: str, text: str, source_na
         message = f"unexpected character {char!r}"
         expected_names = set(exc.allowed or ())
         rest = text[offset:]
-        if rest.startswith("/*"):
-            message = "unterminated comment"
-            hint = "a block comment opened with /* needs a closing */"
-        elif char == '"':
+        if char == '"':
             message = "unterminated string"
             hint = 'a string needs its closing " on the same line'
         elif char == "." and dialect == "lawbreaker" and rest[1:2].isdigit():
@@ -209,9 +224,7 @@ def _convert_lark_error(exc: UnexpectedInput, dialect: str, text: str, source_na
             message = "unexpected end of input"
         else:
             span = _span_of_token(token)
-            message = f"unexpected {_describe_terminal(parser, token.type)}"
-            if token.type in ("NAME", "NUMBER", "STRING", "CLOCK"):
-                message += f" {str(token)!r}"
+            message = f"unexpected {_describe_token(token)}"
         if isinstance(exc, UnexpectedToken):
             expected_names = set(exc.accepts or exc.expected or ())
         else:
@@ -644,6 +657,12 @@ class _LawBreakerBuilder(_Builder):
         name, span = str(tok), _meta_span(meta)
         if name in SCENARIO_CALLS:
             return _Scenario(f"{name}(...)", span)  # type: ignore[arg-type]
+        if name in _PLAIN_WORDS:
+            raise self.fail(
+                f"{name!r} is a word of the plain STL surface",
+                _span_of_token(tok),
+                f"{_PLAIN_WORDS[name]}; or compile the text with dialect='plain'",
+            )
         if name in _AGENT_STATEMENTS or (name == "acc" and len(args) == 2):
             raise self.fail(
                 f"{name}(...) between scenario agents is not supported",
@@ -848,7 +867,25 @@ def _looks_like_lawbreaker_file(text: str) -> bool:
     return ";" in stripped or "|=" in stripped
 
 
+_COMMENTS = re.compile(r'//[^\n]*|/\*.*?\*/|"[^"\n]*"|(/\*)', re.S)
+
+
+def _unterminated_comment(text: str, source_name: str) -> StlSyntaxError | None:
+    if "/*" not in text:
+        return None
+    for match in _COMMENTS.finditer(text):
+        if match.group(1):
+            return _syntax_error(
+                text, source_name, "unterminated comment", _span_at(text, match.start(1), 2),
+                hint="a block comment opened with /* needs a closing */",
+            )
+    return None
+
+
 def _parse_with(dialect: Literal["lawbreaker", "plain"], text: str, source_name: str) -> Document:
+    unterminated = _unterminated_comment(text, source_name)
+    if unterminated is not None:
+        raise unterminated
     try:
         tree = _lark(dialect).parse(text)
     except UnexpectedInput as exc:

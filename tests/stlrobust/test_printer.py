@@ -74,3 +74,41 @@ def test_rtamt_form_uses_lawbreaker_variable_names() -> None:
     assert to_lawbreaker_rtamt(spec.formula, names) == (
         "(always ((not (NearestNPCAhead<=0.1)) and (trafficLightAheadcolor==1)))"
     )
+
+
+# ------------------------------------------------------------------------------ normaliser
+
+
+def _nodes(node: ast.Node) -> list[ast.Node]:
+    out, stack = [], [node]
+    while stack:
+        current = stack.pop()
+        out.append(current)
+        stack.extend(ast.children(current))
+    return out
+
+
+@given(formulas())
+def test_normalised_formula_uses_kernel_operators_only(formula: ast.Node) -> None:
+    kernel = normalize(formula)
+    kinds = {type(n) for n in _nodes(kernel) if type(n) in ast.FORMULA_NODES}
+    assert kinds <= set(ast.KERNEL_NODES)
+    assert normalize(kernel) == kernel  # idempotent
+
+
+def test_implies_and_iff_are_rewritten() -> None:
+    a, b2 = ast.Compare(">", ast.Signal("a"), ast.Const(0.0)), ast.Compare(">", ast.Signal("b"), ast.Const(0.0))
+    assert normalize(ast.Implies(a, b2)) == ast.Or(ast.Not(a), b2)
+    assert normalize(ast.Iff(a, b2)) == ast.And(ast.Or(ast.Not(a), b2), ast.Or(ast.Not(b2), a))
+    assert normalize(ast.Implies(ast.Not(a), b2)) == ast.Or(a, b2)  # not not a -> a
+
+
+def test_constant_folding_is_exact_only() -> None:
+    f = stl.parse("x > 2 * 3 - abs(-1) and true", dialect="plain")
+    assert normalize(f) == ast.Compare(">", ast.Signal("x"), ast.Const(5.0))
+    assert normalize(stl.parse("x > 1 / 0", dialect="plain")).right == ast.Arith("/", ast.Const(1.0), ast.Const(0.0))
+    assert normalize(stl.parse("x > 0 or false", dialect="plain")) == ast.Compare(">", ast.Signal("x"), ast.Const(0.0))
+    assert normalize(stl.parse("x > 0 and false", dialect="plain")) == ast.BoolConst(False)
+    # temporal operators over constants stay: an empty window decides on a finite trace
+    assert normalize(stl.parse("always true", dialect="plain")) == ast.Always(ast.BoolConst(True))
+    assert normalize(stl.parse("F[0, inf) (x > 0)", dialect="plain")).interval is None

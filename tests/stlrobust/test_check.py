@@ -1,0 +1,144 @@
+"""The checker: names resolved against the signal table, intervals, every diagnostic at once."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+import stlrobust as stl
+from stlrobust import ast
+from stlrobust.signals import LAWBREAKER_CONSTANTS, LAWBREAKER_SIGNALS, SignalInfo, SignalTable
+
+# The 49 variables LawBreaker's monitor declares on its example trace (notes §2, the rtamt
+# column of the signal table), written out here independently of stlrobust.signals.
+LAWBREAKER_RTAMT_VARIABLES = {
+    "speed", "acc", "brake", "gear", "engineOn", "highBeamOn", "lowBeamOn", "hornOn", "turnSignal",
+    "fogLightOn", "warningflashOn", "manualIntervention", "direction", "isLaneChanging", "isOverTaking",
+    "isTurningAround", "currentLanenumber", "currentLanedirection", "speedLimitlowerLimit",
+    "speedLimitupperLimit", "crosswalkAhead", "junctionAhead", "stopSignAhead", "stoplineAhead",
+    "signalAhead", "honkingAllowed", "streetLightOn", "specialLocationAheadlocation",
+    "specialLocationAheadtype", "trafficLightAheadcolor", "trafficLightAheadblink",
+    "trafficLightAheadArrowDirectioncolor", "trafficLightAheadArrowDirectionblink", "PriorityNPCAhead",
+    "PriorityPedsAhead", "isTrafficJam", "NPCAheadAhead", "NPCAheadspeed", "NearestNPCAhead",
+    "NearestNPCspeed", "NPCOppositeAhead", "NPCOppositespeed", "rain", "fog", "sunny", "wetness", "snow",
+    "visibility", "Time",
+}
+
+
+def test_table_holds_lawbreakers_49_signals_plus_dest() -> None:
+    assert len(LAWBREAKER_RTAMT_VARIABLES) == 49
+    monitor_names = {info.monitor_name for info in LAWBREAKER_SIGNALS.values()}
+    assert monitor_names == LAWBREAKER_RTAMT_VARIABLES | {"dest"}
+    assert LAWBREAKER_SIGNALS["speed"].unit == "km/h"
+    assert LAWBREAKER_SIGNALS["NPCAhead.speed"].unit == "m/s"  # mixed units, as LawBreaker (notes §5)
+    assert LAWBREAKER_SIGNALS["stoplineAhead"].default == 200.0
+    assert LAWBREAKER_SIGNALS["NearestNPC"].default == 1000.0
+    assert LAWBREAKER_SIGNALS["trafficLightAhead.color"].default == LAWBREAKER_CONSTANTS["green"]
+    distance_apis = {n for n, i in LAWBREAKER_SIGNALS.items() if i.distance_api}
+    assert distance_apis == {
+        "crosswalkAhead", "junctionAhead", "stopSignAhead", "stoplineAhead", "specialLocationAhead",
+        "NPCAhead", "NearestNPC", "NPCOpposite", "dest",
+    }
+
+
+def test_unknown_signal_gets_a_did_you_mean() -> None:
+    with pytest.raises(stl.StlCheckError) as info:
+        stl.compile("trace |= G(sped < 60);")
+    (d,) = info.value.diagnostics
+    assert d.message == "unknown signal 'sped'" and d.hint == "did you mean 'speed'?"
+    assert (d.span.line, d.span.column) == (1, 12)
+
+
+def test_rtamt_spelling_suggests_the_spec_name() -> None:
+    with pytest.raises(stl.StlCheckError) as info:
+        stl.compile("trace |= G(trafficLightAheadcolor == 1);")
+    assert info.value.diagnostics[0].hint == "did you mean 'trafficLightAhead.color'?"
+
+
+def test_every_diagnostic_is_reported_at_once_in_source_order() -> None:
+    text = "a = G[3,1](speed > 1);\nb = F[0, 2](spede > 1) & isLaneChangin & speed;\ntrace |= a & b & currentLane.number(2);"
+    with pytest.raises(stl.StlCheckError) as info:
+        stl.compile(text)
+    codes = [d.code for d in info.value.diagnostics]
+    assert codes == ["interval-order", "unknown-signal", "unknown-signal", "not-boolean", "not-distance"]
+    lines = [d.span.line for d in info.value.diagnostics]
+    assert lines == [1, 2, 2, 2, 3]
+    data = info.value.to_dict()
+    assert data["error"] == "StlCheckError" and len(data["diagnostics"]) == 5
+
+
+@pytest.mark.parametrize(
+    ("interval", "code"),
+    [
+        (ast.Interval(3, 1), "interval-order"),
+        (ast.Interval(math.nan, 1), "interval-nan"),
+        (ast.Interval(0, math.nan), "interval-nan"),
+        (ast.Interval(-3, -1), "interval-negative"),
+        (ast.Interval(math.inf, math.inf), "interval-lower-inf"),
+    ],
+)
+def test_ill_formed_intervals(interval: ast.Interval, code: str) -> None:
+    formula = ast.Eventually(ast.Compare(">", ast.Signal("x"), ast.Const(0.0)), interval)
+    with pytest.raises(stl.StlCheckError) as info:
+        stl.compile(formula)
+    assert [d.code for d in info.value.diagnostics] == [code]
+
+
+def test_negative_lower_bound_is_a_warning() -> None:
+    spec = stl.compile("trace |= F[-1,2](hornOn);")
+    (w,) = spec.options["warnings"]
+    assert w.severity == "warning" and w.code == "interval-negative-lower"
+
+
+def test_nan_constant_and_negative_radius() -> None:
+    with pytest.raises(stl.StlCheckError, match="NaN"):
+        stl.compile(ast.Compare("<", ast.Signal("x"), ast.Const(math.nan)))
+    with pytest.raises(stl.StlCheckError, match="metres"):
+        stl.compile("trace |= G(~NPCAhead(0 - 1));")
+
+
+def test_definitions_may_not_shadow_signals() -> None:
+    with pytest.raises(stl.StlCheckError, match="shadows the signal"):
+        stl.compile("speed = 5; trace |= G(acc < speed);")
+
+
+def test_users_extend_the_table() -> None:
+    text = "trace |= G(gap_m > 2 & ~braking & ~obstacle(5));"
+    with pytest.raises(stl.StlCheckError):
+        stl.compile(text)
+    table = LAWBREAKER_SIGNALS.extend(
+        SignalInfo("gap_m", "number", "m"),
+        SignalInfo("braking", "bool"),
+        SignalInfo("obstacle", "number", "m", distance_api=True),
+    )
+    spec = stl.compile(text, signals=table)
+    assert spec.signals == {"gap_m", "braking", "obstacle"}
+    assert len(table) == len(LAWBREAKER_SIGNALS) + 3 and "gap_m" not in LAWBREAKER_SIGNALS
+
+
+def test_plain_formulas_resolve_names_only_when_a_table_is_given() -> None:
+    assert stl.compile("always (gap > 2)").signals == {"gap"}
+    with pytest.raises(stl.StlCheckError, match="unknown signal 'gap'"):
+        stl.compile("always (gap > 2)", signals=["dist"])
+    assert stl.compile("always (gap > 2 and stopped)", signals={"gap": "number", "stopped": "bool"}).signals == {
+        "gap",
+        "stopped",
+    }
+    with pytest.raises(stl.StlCheckError, match="not a boolean"):
+        stl.compile("always (gap)", signals={"gap": "number"})
+
+
+def test_signal_info_validates() -> None:
+    with pytest.raises(ValueError):
+        SignalInfo("x", "float")  # type: ignore[arg-type]
+    with pytest.raises(ValueError):
+        SignalInfo("x", default=math.nan)
+    with pytest.raises(TypeError):
+        SignalTable(["speed"])  # type: ignore[list-item]
+
+
+def test_check_errors_are_value_errors_and_stl_errors() -> None:
+    with pytest.raises(ValueError):
+        stl.compile("trace |= G(nothing_like_this > 1);")
+    assert issubclass(stl.StlCheckError, stl.StlError)
