@@ -1,9 +1,9 @@
 """Plane geometry for records: box corners, convex-polygon distance and overlap (numpy).
 
 LawBreaker measures agent distances with shapely's ``Polygon.distance`` (0 when the
-polygons overlap, notes §2); for the convex polygons used here (boxes, map polygons split
-by the caller when concave) the same number is the smallest point-to-segment distance
-between the two boundaries, or 0 when one polygon meets the other.
+polygons overlap, notes §2); for simple polygons the same number is the smallest
+point-to-segment distance between the two boundaries, or 0 when one polygon meets the
+other.
 """
 
 from __future__ import annotations
@@ -14,7 +14,16 @@ import numpy as np
 
 from ..scene import Box
 
-__all__ = ["box_corners", "polygon_distance", "polygons_overlap", "point_segment_distance", "ahead_rectangle"]
+__all__ = [
+    "box_corners",
+    "polygon_distance",
+    "polygons_overlap",
+    "polyline_distance",
+    "polyline_touches",
+    "point_segment_distance",
+    "point_polyline_distance",
+    "ahead_rectangle",
+]
 
 
 def box_corners(box: Box) -> np.ndarray:
@@ -53,13 +62,18 @@ def point_segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> 
     return np.linalg.norm(p - closest, axis=-1)
 
 
-def _inside_convex(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
-    """Which of ``points`` lie inside or on the convex polygon ``poly`` (either winding)."""
+def _inside(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Which of ``points`` lie inside the simple polygon ``poly`` (even-odd rule, so
+    concave map polygons work too; points on the boundary may go either way, and the
+    callers measure those as distance 0 through the boundary distances)."""
     a, b = _edges(poly)
-    cross = (b[None, :, 0] - a[None, :, 0]) * (points[:, None, 1] - a[None, :, 1]) - (
-        b[None, :, 1] - a[None, :, 1]
-    ) * (points[:, None, 0] - a[None, :, 0])
-    return np.all(cross >= -1e-12, axis=1) | np.all(cross <= 1e-12, axis=1)
+    px, py = points[:, None, 0], points[:, None, 1]
+    ax, ay, bx, by = a[None, :, 0], a[None, :, 1], b[None, :, 0], b[None, :, 1]
+    straddles = (ay > py) != (by > py)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_cross = ax + (py - ay) * (bx - ax) / (by - ay)
+    hits = straddles & (px < x_cross)
+    return (np.count_nonzero(hits, axis=1) % 2) == 1
 
 
 def _segments_cross(a1: np.ndarray, b1: np.ndarray, a2: np.ndarray, b2: np.ndarray) -> bool:
@@ -74,14 +88,15 @@ def _segments_cross(a1: np.ndarray, b1: np.ndarray, a2: np.ndarray, b2: np.ndarr
 
 
 def polygons_overlap(p: np.ndarray, q: np.ndarray) -> bool:
-    """True when the convex polygons ``p`` and ``q`` (k, 2) share at least one point."""
-    if np.any(_inside_convex(p, q)) or np.any(_inside_convex(q, p)):
+    """True when the polygons ``p`` and ``q`` (k, 2) share an interior point or their
+    boundaries cross."""
+    if np.any(_inside(p, q)) or np.any(_inside(q, p)):
         return True
     return _segments_cross(*_edges(p), *_edges(q))
 
 
 def polygon_distance(p: np.ndarray, q: np.ndarray) -> float:
-    """Distance between convex polygons ``p`` and ``q`` (0 when they overlap), in metres."""
+    """Distance between polygons ``p`` and ``q`` (0 when they overlap), in metres."""
     p = np.asarray(p, dtype=np.float64)
     q = np.asarray(q, dtype=np.float64)
     if polygons_overlap(p, q):
@@ -89,3 +104,37 @@ def polygon_distance(p: np.ndarray, q: np.ndarray) -> float:
     pa, pb = _edges(p)
     qa, qb = _edges(q)
     return float(min(point_segment_distance(p, qa, qb).min(), point_segment_distance(q, pa, pb).min()))
+
+
+def polyline_touches(poly: np.ndarray, line: np.ndarray) -> bool:
+    """True when the open polyline ``line`` (k, 2) meets the polygon ``poly``."""
+    line = np.asarray(line, dtype=np.float64)
+    if np.any(_inside(line, poly)):
+        return True
+    if len(line) < 2:
+        return False
+    return _segments_cross(*_edges(poly), line[:-1], line[1:])
+
+
+def polyline_distance(poly: np.ndarray, line: np.ndarray) -> float:
+    """Distance from the polygon ``poly`` to the open polyline ``line`` (0 when they meet)."""
+    poly = np.asarray(poly, dtype=np.float64)
+    line = np.asarray(line, dtype=np.float64)
+    if polyline_touches(poly, line):
+        return 0.0
+    pa, pb = _edges(poly)
+    d = point_segment_distance(line, pa, pb).min()
+    if len(line) >= 2:
+        d = min(d, point_segment_distance(poly, line[:-1], line[1:]).min())
+    return float(d)
+
+
+def point_polyline_distance(point: tuple[float, float], line: np.ndarray) -> tuple[float, int]:
+    """Distance from ``point`` to the polyline and the index of the nearest segment."""
+    line = np.asarray(line, dtype=np.float64)
+    p = np.asarray([point], dtype=np.float64)
+    if len(line) == 1:
+        return float(np.linalg.norm(p[0] - line[0])), 0
+    d = point_segment_distance(p, line[:-1], line[1:])[0]
+    j = int(np.argmin(d))
+    return float(d[j]), j
