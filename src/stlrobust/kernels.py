@@ -1,0 +1,589 @@
+"""The numba kernels: flat loops over arrays, no Python objects.
+
+One incremental evaluator runs every mode (docs/engine.md):
+
+* ``step`` brings every node of a ``Program`` up to date for the prefix that ends at
+  sample ``k``. Each node keeps ``fin[node]``, the number of leading samples whose value
+  is final (its windows are closed: no later sample can enter them, eq. 9, and its
+  operands are final there); a step recomputes only the samples from ``fin`` to ``k``.
+  Offline evaluation is a single step at ``k = n - 1`` with nothing final yet.
+* ``run_prefix`` calls ``step`` for k = 0 .. n-1 and records the root's value at the first
+  sample (eq. 18, the truncated prefix robustness, or eq. 20's interval).
+* ``law_prefix`` is the O(n log n) every-prefix kernel for the law shape
+  ``G (A | F[a,b] B)`` / ``G (A | G[a,b] B)`` with pointwise A, B.
+
+Planes: ``W[0]`` holds the value (truncated mode) or the lower bound of the robust
+satisfaction interval (interval mode), ``W[1]`` the upper bound (eqs. 19-20).
+
+No ``fastmath``: ±inf are meaningful robustness values. Compiled lazily on first call
+(no ``cache=True``). ``error_model="numpy"`` makes ``x / 0`` IEEE (±inf), as eq. 2 says.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .program import (
+    C_EQ,
+    C_GT,
+    C_LT,
+    NEED_FIRST,
+    OP_AND,
+    OP_BOOL,
+    OP_CMP,
+    OP_F,
+    OP_G,
+    OP_H,
+    OP_NOT,
+    OP_O,
+    OP_OR,
+    OP_S,
+    OP_U,
+    OP_X,
+    OP_Y,
+    T_ABS,
+    T_ADD,
+    T_CONST,
+    T_DIV,
+    T_MUL,
+    T_NEG,
+    T_SIG,
+    T_SUB,
+)
+
+INF = np.inf
+MODE_TRUNCATED = 0
+MODE_INTERVAL = 1
+
+_jit = njit(error_model="numpy", nogil=True)
+
+
+@_jit
+def lower_bound(t, x, lo, hi):
+    """First j in [lo, hi] with t[j] >= x, or hi + 1."""
+    a = lo
+    b = hi + 1
+    while a < b:
+        m = (a + b) >> 1
+        if t[m] < x:
+            a = m + 1
+        else:
+            b = m
+    return a
+
+
+@_jit
+def upper_bound(t, x, lo, hi):
+    """First j in [lo, hi] with t[j] > x, or hi + 1."""
+    a = lo
+    b = hi + 1
+    while a < b:
+        m = (a + b) >> 1
+        if t[m] <= x:
+            a = m + 1
+        else:
+            b = m
+    return a
+
+
+@_jit
+def atom_value(tcode, targ, ts, te, sig, i, stack, cmp):
+    """Robustness of the atom ``left cmp right`` at sample i (eqs. 2-4); the postfix code
+    computes d = left - right. A NaN difference (inf - inf, 0 * inf) scores 0 (eq. 4)."""
+    sp = 0
+    for p in range(ts, te):
+        c = tcode[p]
+        if c == T_CONST:
+            stack[sp] = targ[p]
+            sp += 1
+        elif c == T_SIG:
+            stack[sp] = sig[np.int64(targ[p]), i]
+            sp += 1
+        elif c == T_NEG:
+            stack[sp - 1] = -stack[sp - 1]
+        elif c == T_ABS:
+            stack[sp - 1] = abs(stack[sp - 1])
+        else:
+            y = stack[sp - 1]
+            x = stack[sp - 2]
+            sp -= 1
+            if c == T_ADD:
+                r = x + y
+            elif c == T_SUB:
+                r = x - y
+            elif c == T_MUL:
+                r = x * y
+            else:  # T_DIV
+                r = x / y
+            stack[sp - 1] = r
+    d = stack[0]
+    if d != d:
+        return 0.0
+    if cmp == C_LT:
+        return -d
+    if cmp == C_GT:
+        return d
+    if cmp == C_EQ:
+        return -abs(d)
+    return abs(d)
+
+
+@_jit
+def slide(src, t, k, lo_i, hi_i, a, b, is_max, dq, out):
+    """out[i] = max (or min) of src[j] over the samples j <= k with a <= t[j] - t[i] <= b,
+    for i in [lo_i, hi_i] (eqs. 10, 11, 14, 15); an empty window gives -inf (max) / +inf.
+
+    Both window ends move forward with i, so a monotone deque of candidate indices makes
+    the sweep O(hi_i - lo_i + window) (Lemire's streaming min/max)."""
+    ident = -INF if is_max else INF
+    head = 0
+    tail = 0
+    nxt = lower_bound(t, t[lo_i] + a, 0, k)
+    for i in range(lo_i, hi_i + 1):
+        ta = t[i] + a
+        tb = t[i] + b
+        while nxt <= k and t[nxt] < ta:
+            nxt += 1
+        while nxt <= k and t[nxt] <= tb:
+            v = src[nxt]
+            if is_max:
+                while tail > head and src[dq[tail - 1]] <= v:
+                    tail -= 1
+            else:
+                while tail > head and src[dq[tail - 1]] >= v:
+                    tail -= 1
+            dq[tail] = nxt
+            tail += 1
+            nxt += 1
+        while head < tail and t[dq[head]] < ta:
+            head += 1
+        out[i] = src[dq[head]] if head < tail else ident
+
+
+@_jit
+def _closed(op, c1, c2, blo, bhi, fin, t, nd, i, k):
+    """Is node nd's value at sample i final once samples 0..k are known? (docs/engine.md)"""
+    o = op[nd]
+    if o == OP_BOOL or o == OP_CMP:
+        return True
+    if o == OP_NOT:
+        return i < fin[c1[nd]]
+    if o == OP_AND or o == OP_OR:
+        return i < fin[c1[nd]] and i < fin[c2[nd]]
+    if o == OP_F or o == OP_G or o == OP_U:
+        b = bhi[nd]
+        if b == INF:
+            return False
+        tb = t[i] + b
+        if tb > t[k]:
+            return False  # a later sample may still enter the window
+        en = upper_bound(t, tb, 0, k) - 1
+        if en >= fin[c1[nd]]:
+            return False
+        if o == OP_U and en >= fin[c2[nd]]:
+            return False
+        return True
+    if o == OP_X:
+        return i + 1 <= k and i + 1 < fin[c1[nd]]
+    if o == OP_Y:
+        return i - 1 < fin[c1[nd]]
+    # past windows lie inside 0..i
+    pe = upper_bound(t, t[i] - blo[nd], 0, k) - 1
+    if o == OP_S:
+        return i < fin[c1[nd]] and pe < fin[c2[nd]]
+    return pe < fin[c1[nd]]
+
+
+@_jit
+def step(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow,
+         sig, t, k, W, aux, fin, auxfin, fold, foldpos, mode, dq, tmp, stack):
+    """Bring every node up to date for the prefix ending at sample k (see module doc)."""
+    nplanes = W.shape[0]
+    nn = op.shape[0]
+    for nd in range(nn):
+        o = op[nd]
+        first = need[nd] == NEED_FIRST
+        f0 = fin[nd]
+        lo_i = f0
+        hi_i = k
+        if first:
+            lo_i = 0
+            hi_i = 0 if f0 == 0 else -1
+        a = blo[nd]
+        b = bhi[nd]
+        ca = c1[nd]
+        cb = c2[nd]
+        if hi_i >= lo_i:
+            if o == OP_BOOL:
+                for p in range(nplanes):
+                    for i in range(lo_i, hi_i + 1):
+                        W[p, nd, i] = a
+            elif o == OP_CMP:
+                for i in range(lo_i, hi_i + 1):
+                    v = atom_value(tcode, targ, tstart[nd], tend[nd], sig, i, stack, flag[nd])
+                    for p in range(nplanes):
+                        W[p, nd, i] = v
+            elif o == OP_NOT:
+                for i in range(lo_i, hi_i + 1):
+                    if nplanes == 1:
+                        W[0, nd, i] = -W[0, ca, i]
+                    else:
+                        lo_v = -W[1, ca, i]
+                        W[1, nd, i] = -W[0, ca, i]
+                        W[0, nd, i] = lo_v
+            elif o == OP_AND:
+                for p in range(nplanes):
+                    for i in range(lo_i, hi_i + 1):
+                        W[p, nd, i] = min(W[p, ca, i], W[p, cb, i])
+            elif o == OP_OR:
+                for p in range(nplanes):
+                    for i in range(lo_i, hi_i + 1):
+                        W[p, nd, i] = max(W[p, ca, i], W[p, cb, i])
+            elif o == OP_X:
+                for p in range(nplanes):
+                    if mode == MODE_INTERVAL:
+                        pad = -INF if p == 0 else INF
+                    else:
+                        pad = -INF if flag[nd] == 1 else INF
+                    for i in range(lo_i, hi_i + 1):
+                        W[p, nd, i] = W[p, ca, i + 1] if i + 1 <= k else pad
+            elif o == OP_Y:
+                pad = -INF if flag[nd] == 1 else INF
+                for p in range(nplanes):
+                    for i in range(lo_i, hi_i + 1):
+                        W[p, nd, i] = W[p, ca, i - 1] if i >= 1 else pad
+            elif (o == OP_F or o == OP_G or o == OP_U) and first and b == INF:
+                _fold_first(o, ca, cb, nd, a, t, k, W, fin, fold, foldpos, mode, nplanes)
+            elif o == OP_F or o == OP_G:
+                is_max = o == OP_F
+                for p in range(nplanes):
+                    slide(W[p, ca], t, k, lo_i, hi_i, a, b, is_max, dq, W[p, nd])
+                    # eq. 20: an open window may still receive any value
+                    if mode == MODE_INTERVAL and ((p == 1) == is_max):
+                        pad = INF if is_max else -INF
+                        for i in range(lo_i, hi_i + 1):
+                            if t[i] + b > t[k]:
+                                W[p, nd, i] = pad
+            elif o == OP_U:
+                for p in range(nplanes):
+                    open_pad = mode == MODE_INTERVAL and p == 1
+                    if b == INF:
+                        _until_unbounded(W[p, ca], W[p, cb], t, k, lo_i, hi_i, a, open_pad, tmp, W[p, nd])
+                    else:
+                        _until_bounded(W[p, ca], W[p, cb], t, k, lo_i, hi_i, a, b, open_pad, W[p, nd])
+            elif o == OP_O or o == OP_H:
+                is_max = o == OP_O
+                if b == INF:
+                    r = auxrow[nd]
+                    for p in range(nplanes):
+                        _prefix_agg(W[p, ca], auxfin[nd], k, is_max, aux[p, r])
+                        ident = -INF if is_max else INF
+                        for i in range(lo_i, hi_i + 1):
+                            pe = upper_bound(t, t[i] - a, 0, k) - 1
+                            W[p, nd, i] = aux[p, r, pe] if pe >= 0 else ident
+                    auxfin[nd] = min(fin[ca], k + 1)
+                else:
+                    for p in range(nplanes):
+                        slide(W[p, ca], t, k, lo_i, hi_i, -b, -a, is_max, dq, W[p, nd])
+            else:  # OP_S
+                if b == INF:
+                    r = auxrow[nd]
+                    for p in range(nplanes):
+                        _since_unbounded(W[p, ca], W[p, cb], t, k, lo_i, hi_i, a, auxfin[nd], aux[p, r], W[p, nd])
+                    auxfin[nd] = min(fin[ca], fin[cb], k + 1)
+                else:
+                    for p in range(nplanes):
+                        _since_bounded(W[p, ca], W[p, cb], t, k, lo_i, hi_i, a, b, W[p, nd])
+        # advance the finality frontier
+        if first:
+            if f0 == 0 and _closed(op, c1, c2, blo, bhi, fin, t, nd, 0, k):
+                fin[nd] = 1
+        else:
+            f = f0
+            while f <= k and _closed(op, c1, c2, blo, bhi, fin, t, nd, f, k):
+                f += 1
+            fin[nd] = f
+
+
+@_jit
+def _fold_first(o, ca, cb, nd, a, t, k, W, fin, fold, foldpos, mode, nplanes):
+    """Value at the first sample of an unbounded F / G / U whose parent reads only that
+    sample (the top-level ``always`` of a law): a running fold over the operands' final
+    values plus a scan of their non-final tail, O(tail) per step (docs/engine.md)."""
+    ta = t[0] + a
+    limit = fin[ca]
+    if o == OP_U:
+        limit = min(limit, fin[cb])
+    limit = min(limit, k + 1)
+    for p in range(nplanes):
+        best = fold[p, nd, 0]
+        m1 = fold[p, nd, 1]
+        # commit the operands' newly final samples
+        for j in range(foldpos[nd], limit):
+            if o == OP_U:
+                m1 = min(m1, W[p, ca, j])
+                if t[j] >= ta:
+                    best = max(best, min(W[p, cb, j], m1))
+            elif t[j] >= ta:
+                if o == OP_F:
+                    best = max(best, W[p, ca, j])
+                else:
+                    best = min(best, W[p, ca, j])
+        fold[p, nd, 0] = best
+        fold[p, nd, 1] = m1
+        # the non-final tail, not committed
+        for j in range(limit, k + 1):
+            if o == OP_U:
+                m1 = min(m1, W[p, ca, j])
+                if t[j] >= ta:
+                    best = max(best, min(W[p, cb, j], m1))
+            elif t[j] >= ta:
+                if o == OP_F:
+                    best = max(best, W[p, ca, j])
+                else:
+                    best = min(best, W[p, ca, j])
+        if mode == MODE_INTERVAL:
+            # the window [t0 + a, inf) is always open (eq. 20)
+            if o == OP_F and p == 1:
+                best = INF
+            elif o == OP_G and p == 0:
+                best = -INF
+            elif o == OP_U and p == 1:
+                best = max(best, m1)
+        W[p, nd, 0] = best
+    foldpos[nd] = max(foldpos[nd], limit)
+
+
+@_jit
+def _until_bounded(s1, s2, t, k, lo_i, hi_i, a, b, open_pad, out):
+    """eq. 13 by a direct scan of each window: O(window) per sample."""
+    for i in range(lo_i, hi_i + 1):
+        ta = t[i] + a
+        tb = t[i] + b
+        best = -INF
+        m1 = INF
+        j = i
+        while j <= k and t[j] <= tb:
+            m1 = min(m1, s1[j])
+            if t[j] >= ta:
+                best = max(best, min(s2[j], m1))
+            j += 1
+        if open_pad and tb > t[k]:
+            best = max(best, m1)
+        out[i] = best
+
+
+@_jit
+def _until_unbounded(s1, s2, t, k, lo_i, hi_i, a, open_pad, tmp, out):
+    """eq. 13 with I = [a, inf): U0(j) = max(min(r2, r1), min(r1, U0(j+1))) backwards from
+    the prefix end (eq. 13a), then U(i) = min(min r1 over [i, st(i)), U0(st(i)))."""
+    pad = INF if open_pad else -INF
+    s0 = lower_bound(t, t[lo_i] + a, 0, k)
+    tmp[k + 1] = pad
+    for j in range(k, s0 - 1, -1):
+        r1 = s1[j]
+        tmp[j] = max(min(s2[j], r1), min(r1, tmp[j + 1]))
+    st = s0
+    for i in range(lo_i, hi_i + 1):
+        ta = t[i] + a
+        while st <= k and t[st] < ta:
+            st += 1
+        m1 = INF
+        for j in range(i, st):
+            m1 = min(m1, s1[j])
+        out[i] = min(m1, tmp[st])
+
+
+@_jit
+def _since_bounded(s1, s2, t, k, lo_i, hi_i, a, b, out):
+    """eq. 17 by a direct scan of each window: O(window) per sample."""
+    for i in range(lo_i, hi_i + 1):
+        ta = t[i] - b
+        tb = t[i] - a
+        best = -INF
+        m1 = INF
+        j = i
+        while j >= 0 and t[j] >= ta:
+            m1 = min(m1, s1[j])
+            if t[j] <= tb:
+                best = max(best, min(s2[j], m1))
+            j -= 1
+        out[i] = best
+
+
+@_jit
+def _prefix_agg(src, start, k, is_max, acc):
+    """acc[j] = max (min) of src[0..j] for j in [start, k] (eqs. 14-15, unbounded)."""
+    for j in range(start, k + 1):
+        v = src[j]
+        if j > 0:
+            v = max(v, acc[j - 1]) if is_max else min(v, acc[j - 1])
+        acc[j] = v
+
+
+@_jit
+def _since_unbounded(s1, s2, t, k, lo_i, hi_i, a, start, acc, out):
+    """eq. 17 with I = [a, inf): S0(j) = max(min(r2, r1), min(r1, S0(j-1))) forwards
+    (eq. 17a), then S(i) = min(min r1 over (pe(i), i], S0(pe(i)))."""
+    for j in range(start, k + 1):
+        r1 = s1[j]
+        prev = acc[j - 1] if j > 0 else -INF
+        acc[j] = max(min(s2[j], r1), min(r1, prev))
+    for i in range(lo_i, hi_i + 1):
+        pe = upper_bound(t, t[i] - a, 0, k) - 1
+        m1 = INF
+        for j in range(max(pe + 1, 0), i + 1):
+            m1 = min(m1, s1[j])
+        out[i] = min(m1, acc[pe]) if pe >= 0 else -INF
+
+
+@_jit
+def run_prefix(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow,
+               sig, t, W, aux, fin, auxfin, fold, foldpos, mode, dq, tmp, stack, k0, k1, out):
+    """Steps k = k0 .. k1 - 1; out[k - k0, p] = plane p of the root at the first sample."""
+    root = op.shape[0] - 1
+    for k in range(k0, k1):
+        step(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow,
+             sig, t, k, W, aux, fin, auxfin, fold, foldpos, mode, dq, tmp, stack)
+        for p in range(W.shape[0]):
+            out[k - k0, p] = W[p, root, 0]
+
+
+@_jit
+def _seg_set(tree, size, pos, v):
+    i = pos + size
+    tree[i] = v
+    i >>= 1
+    while i >= 1:
+        tree[i] = min(tree[2 * i], tree[2 * i + 1])
+        i >>= 1
+
+
+@_jit
+def law_prefix(A, B, t, a, b, is_max, out):
+    """Every-prefix robustness of G (A | F[a,b] B) (is_max) or G (A | G[a,b] B), truncated
+    mode (eq. 18), for pointwise A, B and a >= 0: out[k] = ρ(φ, π^k).
+
+    ρ(φ, π^k) = min over i <= k of max(A_i, M_k(i)), M_k(i) the max (min) of B over the
+    window of i cut at k. A sample i is *final* once a sample beyond t_i + b arrived; the
+    minimum over final samples is a running minimum. The live samples are grouped into
+    blocks of equal M_k (M_k is monotone in i, so blocks are contiguous); a new B_k
+    merges the right-most blocks whose value it dominates. A block's contribution is
+    max(min A over the block, its M); a segment tree over block ids keeps the minimum of
+    the contributions, monotone deques keep min A of the left-most block and of the samples
+    whose window has not started. Each sample enters and leaves every structure once:
+    O(n log n) in total, independent of the window length (docs/engine.md §3).
+    """
+    n = A.shape[0]
+    size = 1
+    while size < n + 1:
+        size *= 2
+    tree = np.full(2 * size, INF)
+    g_lo = np.empty(n + 1, dtype=np.int64)
+    g_hi = np.empty(n + 1, dtype=np.int64)
+    g_val = np.empty(n + 1)
+    g_minA = np.empty(n + 1)
+    g_first = 0
+    g_last = -1
+    # monotone deque of A over the left-most block (indices, increasing A)
+    dl = np.empty(n + 1, dtype=np.int64)
+    dl_h = 0
+    dl_t = 0
+    dl_upto = -1  # the left-most block's samples up to here are in dl
+    # monotone deque of A over the pending samples (window not started yet)
+    dp = np.empty(n + 1, dtype=np.int64)
+    dp_h = 0
+    dp_t = 0
+    p_lo = 0
+    p_hi = -1
+    finals = INF
+    c = 0
+    for k in range(n):
+        tk = t[k]
+        # 1. samples whose window ended before t_k are final
+        while c < k and t[c] + b < tk:
+            if g_first <= g_last:
+                g = g_first
+                e = max(A[c], g_val[g])
+                g_lo[g] += 1
+                if g_lo[g] > g_hi[g]:
+                    _seg_set(tree, size, g, INF)
+                    g_first += 1
+                    dl_h = 0
+                    dl_t = 0
+                    dl_upto = -1
+                else:
+                    # keep the deque of the left-most block in step
+                    if dl_upto < g_lo[g] - 1:
+                        dl_h = 0
+                        dl_t = 0
+                        dl_upto = g_lo[g] - 1
+                    while dl_upto < g_hi[g]:
+                        dl_upto += 1
+                        v = A[dl_upto]
+                        while dl_t > dl_h and A[dl[dl_t - 1]] >= v:
+                            dl_t -= 1
+                        dl[dl_t] = dl_upto
+                        dl_t += 1
+                    while dl_h < dl_t and dl[dl_h] < g_lo[g]:
+                        dl_h += 1
+                    g_minA[g] = A[dl[dl_h]]
+                    _seg_set(tree, size, g, max(g_minA[g], g_val[g]))
+            else:
+                e = A[c] if is_max else INF
+                p_lo += 1
+                while dp_h < dp_t and dp[dp_h] < p_lo:
+                    dp_h += 1
+            finals = min(finals, e)
+            c += 1
+        # 2. sample k joins the pending samples
+        if p_lo > p_hi:
+            p_lo = k
+            dp_h = 0
+            dp_t = 0
+        p_hi = k
+        v = A[k]
+        while dp_t > dp_h and A[dp[dp_t - 1]] >= v:
+            dp_t -= 1
+        dp[dp_t] = k
+        dp_t += 1
+        # 3. pending samples whose window starts at t_k
+        q = p_lo
+        mina_new = INF
+        while q <= p_hi and t[q] + a <= tk:
+            mina_new = min(mina_new, A[q])
+            q += 1
+        bk = B[k]
+        new_lo = p_lo
+        new_hi = q - 1
+        merged = q > p_lo
+        # 4. B_k dominates the right-most blocks: merge them
+        while g_last >= g_first and ((g_val[g_last] <= bk) if is_max else (g_val[g_last] >= bk)):
+            new_lo = g_lo[g_last]
+            if not merged:
+                new_hi = g_hi[g_last]
+            merged = True
+            mina_new = min(mina_new, g_minA[g_last])
+            _seg_set(tree, size, g_last, INF)
+            g_last -= 1
+        if merged:
+            g_last += 1
+            g_lo[g_last] = new_lo
+            g_hi[g_last] = new_hi
+            g_val[g_last] = bk
+            g_minA[g_last] = mina_new
+            _seg_set(tree, size, g_last, max(mina_new, bk))
+            if g_last == g_first:
+                dl_h = 0
+                dl_t = 0
+                dl_upto = -1
+        if q > p_lo:
+            p_lo = q
+            while dp_h < dp_t and dp[dp_h] < p_lo:
+                dp_h += 1
+        # 5. the prefix value
+        r = min(finals, tree[1])
+        if is_max and p_lo <= p_hi:
+            r = min(r, A[dp[dp_h]])
+        out[k] = r

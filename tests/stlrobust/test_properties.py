@@ -1,0 +1,111 @@
+"""Differential properties: the numba engine against the literal reference evaluator
+(tests/stlrobust/reference.py, the equations of docs/semantics.md), on random formulas of
+depth <= 5 over every operator and random traces (irregular stamps, ties, ±inf)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from stlrobust import ast, offline, prefix
+from stlrobust import strategies as sts
+from stlrobust.online import OnlineMonitor
+
+import reference
+
+SIGNALS = ("x", "y")
+pairs = st.tuples(sts.formulas(SIGNALS, max_depth=5), sts.traces(SIGNALS, max_size=9))
+
+
+def _sig(trace):
+    return {n: trace[n] for n in trace.names}
+
+
+def _same(a, b):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    assert a.shape == b.shape
+    assert np.array_equal(a, b), f"\nengine    {a.tolist()}\nreference {b.tolist()}"
+
+
+@given(pairs)
+def test_offline_signal_equals_reference(case):
+    phi, trace = case
+    _same(offline.robustness_signal(phi, trace), reference.signal_at(phi, trace.time, _sig(trace)))
+
+
+@given(pairs)
+def test_truncated_prefix_equals_reference_on_every_prefix(case):
+    phi, trace = case
+    _same(prefix.prefix_robustness(phi, trace), reference.prefix_values(phi, trace.time, _sig(trace)))
+
+
+@given(pairs)
+def test_interval_prefix_equals_reference_and_is_ordered(case):
+    phi, trace = case
+    got = prefix.prefix_robustness(phi, trace, mode="interval")
+    _same(got, reference.prefix_values(phi, trace.time, _sig(trace), "interval"))
+    assert np.all(got[:, 0] <= got[:, 1])
+
+
+@given(pairs)
+def test_truncated_value_and_final_value_lie_in_every_interval(case):
+    # soundness of eq. 20: the whole trace is one continuation of each of its prefixes
+    phi, trace = case
+    box = prefix.prefix_robustness(phi, trace, mode="interval")
+    trunc = prefix.prefix_robustness(phi, trace)
+    final = offline.robustness(phi, trace)
+    assert np.all((box[:, 0] <= trunc) & (trunc <= box[:, 1]))
+    assert np.all((box[:, 0] <= final) & (final <= box[:, 1]))
+
+
+@given(pairs, st.sampled_from(["truncated", "interval"]))
+def test_online_equals_prefix(case, mode):
+    phi, trace = case
+    expected = prefix.prefix_robustness(phi, trace, mode=mode)
+    mon = OnlineMonitor(phi, mode=mode)
+    names = trace.names
+    got = []
+    for i, t in enumerate(trace.time):
+        got.append(mon.update(float(t), {n: float(trace[n][i]) for n in names}))
+    _same(np.array(got), expected)
+    mon.reset()
+    _same(mon.update_many(trace.time, _sig(trace)), expected)
+
+
+@given(pairs)
+def test_negation_flips_the_sign(case):
+    phi, trace = case
+    _same(offline.robustness_signal(ast.Not(phi), trace), -offline.robustness_signal(phi, trace))
+    _same(prefix.prefix_robustness(ast.Not(phi), trace), -prefix.prefix_robustness(phi, trace))
+
+
+@pytest.mark.slow
+@settings(max_examples=2000)
+@given(pairs, st.sampled_from(["truncated", "interval"]))
+def test_prefix_equals_reference_long_run(case, mode):
+    phi, trace = case
+    _same(prefix.prefix_robustness(phi, trace, mode=mode), reference.prefix_values(phi, trace.time, _sig(trace), mode))
+
+
+# one temporal operator over small sub-formulas: every branch of every kernel is hit often
+_sub = sts.formulas(SIGNALS, max_depth=2)
+_one_op = st.one_of(
+    st.builds(ast.Eventually, _sub, sts.intervals(allow_negative=True)),
+    st.builds(ast.Always, _sub, sts.intervals(allow_negative=True)),
+    st.builds(ast.Until, _sub, _sub, sts.intervals()),
+    st.builds(ast.Since, _sub, _sub, sts.intervals()),
+    st.builds(ast.Once, _sub, sts.intervals()),
+    st.builds(ast.Historically, _sub, sts.intervals()),
+    st.builds(ast.Next, _sub, st.booleans()),
+    st.builds(ast.Previous, _sub, st.booleans()),
+)
+_wrapped = st.one_of(_one_op, st.builds(ast.Always, _one_op), st.builds(ast.Eventually, _one_op, sts.intervals()))
+
+
+@settings(max_examples=150)
+@given(_wrapped, sts.traces(SIGNALS, max_size=8), st.sampled_from(["truncated", "interval"]))
+def test_each_operator_prefix_and_offline_equal_reference(phi, trace, mode):
+    _same(prefix.prefix_robustness(phi, trace, mode=mode), reference.prefix_values(phi, trace.time, _sig(trace), mode))
+    _same(offline.robustness_signal(phi, trace), reference.signal_at(phi, trace.time, _sig(trace)))
