@@ -54,7 +54,7 @@ from .catalogue import (
 from .errors import Diagnostic, MudriveCheckError
 from .parameters import Manoeuvre
 
-__all__ = ["check", "diagnose", "bind", "normalize", "signature", "effects"]
+__all__ = ["check", "diagnose", "bind", "normalize", "signature", "param_expectation", "effects"]
 
 _KIND_OF_NODE: dict[type, Kind] = {ast.Event: "event", ast.Until: "event", ast.Condition: "condition", ast.Action: "action"}
 
@@ -66,7 +66,7 @@ def signature(spec: EventSpec | ConditionSpec | ActionSpec) -> str:
     return f"{spec.name}({', '.join(p.name for p in spec.params)})"
 
 
-def _param_expectation(p: ParamSpec) -> str:
+def param_expectation(p: ParamSpec) -> str:
     if p.type == "bool":
         return f"{p.name}: true or false"
     if p.type == "enum":
@@ -113,7 +113,7 @@ def _arg_diagnostics(spec: EventSpec | ConditionSpec | ActionSpec, call: ast.Cal
                 call.span,
                 "arity",
                 expected=(signature(spec),),
-                hint=("write it bare: " + spec.name) if want == 0 else "; ".join(_param_expectation(p) for p in spec.params),
+                hint=("write it bare: " + spec.name) if want == 0 else "; ".join(param_expectation(p) for p in spec.params),
             )
         )
         return out
@@ -133,12 +133,12 @@ def _one_arg(spec: Any, p: ParamSpec, arg: Any, kind: Kind) -> Diagnostic | None
                 f"{where} must be a number, got {_describe_arg(arg)}",
                 span,
                 "type",
-                expected=(_param_expectation(p),),
+                expected=(param_expectation(p),),
                 hint="write the number without quotes or units" if isinstance(arg, ast.String) else None,
             )
         value = arg.value
         if p.type == "integer" and not float(value).is_integer():
-            return Diagnostic(f"{where} must be an integer, got {value!r}", span, "type", expected=(_param_expectation(p),))
+            return Diagnostic(f"{where} must be an integer, got {value!r}", span, "type", expected=(param_expectation(p),))
         assert p.min is not None and p.max is not None  # the catalogue guarantees ranges
         if value < p.min or value > p.max:
             if p.unit == "ratio" and 1 < value <= 100:
@@ -146,14 +146,14 @@ def _one_arg(spec: Any, p: ParamSpec, arg: Any, kind: Kind) -> Diagnostic | None
                     f"{where} is a ratio (a fraction of 1), got {value!r}",
                     span,
                     "unit",
-                    expected=(_param_expectation(p),),
+                    expected=(param_expectation(p),),
                     hint=f"write {value / 100!r} (or {value!r}% in DSL text)",
                 )
             return Diagnostic(
                 f"{where} = {value!r} is out of range {p.range_text()}",
                 span,
                 "range",
-                expected=(_param_expectation(p),),
+                expected=(param_expectation(p),),
                 hint="values out of range are rejected, never clamped",
             )
         if p.unit == "km/h" and 0 < value < 1:
@@ -204,7 +204,9 @@ def _unknown(cat: Catalogue, kind: Kind, call: ast.Call) -> Diagnostic:
     close = difflib.get_close_matches(call.name, cat.names(kind, aliases=True), n=3, cutoff=0.6)
     others = cat.other_kinds_with(call.name, kind)
     role = {"event": "an event", "condition": "a condition", "action": "an action"}
-    if others:
+    if call.name in ("and", "or", "not", "AND", "OR", "NOT"):
+        hint = "conditions are ANDed by listing them; there is no 'or'; negate with a leading '!'"
+    elif others:
         hint = f"{call.name!r} is {role[others[0]]}, not {role[kind]}"
     elif close:
         hint = f"did you mean {' or '.join(repr(c) for c in close)}?"
@@ -415,7 +417,9 @@ def diagnose(program: ast.Program, *, catalogue: Catalogue | None = None) -> tup
                     )
                 )
             seen[eff.target] = eff
-        if ok and not _satisfiable(cat, literals):
+        # literals come only from calls that checked, so a contradiction among them is real
+        # even when another part of the rule has an error
+        if not _satisfiable(cat, literals):
             out.append(
                 Diagnostic(
                     f"rule {rule.name!r} can never fire: its trigger and conditions contradict each other",

@@ -24,7 +24,7 @@ from typing import Any
 
 from . import ast
 from .catalogue import Catalogue, ParamSpec, default_catalogue
-from .checker import bind, normalize
+from .checker import bind, normalize, param_expectation
 from .errors import Diagnostic, JsonPath, MudriveSchemaError
 
 __all__ = ["to_json", "from_json"]
@@ -169,14 +169,14 @@ class _Reader:
                 return None
         # numbers
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(path, f"{where} must be a number, got {_type_name(value)}", code="type", expected=(p.describe(),))
+            self.fail(path, f"{where} must be a number, got {_type_name(value)}", code="type", expected=(param_expectation(p),))
             return None
         if isinstance(value, float) and not math.isfinite(value):
             self.fail(path, f"{where} must be finite", code="type")
             return None
         if p.type == "integer":
             if not float(value).is_integer():
-                self.fail(path, f"{where} must be an integer, got {value!r}", code="type", expected=(f"an integer in {p.range_text()}",))
+                self.fail(path, f"{where} must be an integer, got {value!r}", code="type", expected=(param_expectation(p),))
                 return None
             value = int(value)
         assert p.min is not None and p.max is not None
@@ -184,7 +184,7 @@ class _Reader:
             hint = "values out of range are rejected, never clamped"
             if p.unit == "ratio" and 1 < value <= 100:
                 hint = f"ratios are fractions of 1: write {value / 100!r}"
-            self.fail(path, f"{where} = {value!r} is out of range {p.range_text()}", code="range", expected=(p.describe(),), hint=hint)
+            self.fail(path, f"{where} = {value!r} is out of range {p.range_text()}", code="range", expected=(param_expectation(p),), hint=hint)
             return None
         return ast.Number(value=value)
 
@@ -279,8 +279,9 @@ class _Reader:
                     hint=f"did you mean {' or '.join(repr(c) for c in close)}?" if close else None,
                 )
                 ok = False
-        conditions = self.items(value.get("conditions", []), path / "conditions", "condition", allow_empty=True)
-        actions = self.items(value.get("actions", []), path / "actions", "action", allow_empty=False)
+        # a missing key was reported by obj(); do not report it a second time
+        conditions = self.items(value["conditions"], path / "conditions", "condition", allow_empty=True) if "conditions" in value else None
+        actions = self.items(value["actions"], path / "actions", "action", allow_empty=False) if "actions" in value else None
         until_ok, until = self.until(value.get("until"), path / "until")
         if not (ok and until_ok and conditions is not None and actions is not None and trigger is not None):
             return None

@@ -239,6 +239,10 @@ def _hint_for(token: Token | None, text: str, expected: tuple[str, ...], prev: s
         return f"keywords are lowercase: write {value.lower()!r}"
     if token.type == "NAME" and prev == "NUMBER":
         return "write numbers without units: the catalogue fixes each parameter's unit (km/h, m, fraction)"
+    if token.type == "NOT" and '"always"' in expected:
+        return "a trigger cannot be negated: trigger always and put the negated state in the condition block"
+    if token.type == "$END" and expected == ('"rule"',):
+        return 'a program needs at least one rule: rule "<name>" trigger ... then ... end'
     if token.type == "$END" and '"end"' in expected:
         return 'every rule is closed by "end"'
     if token.type == "NAME" and '"end"' in expected and value in ("and", "or", "&&", "||"):
