@@ -21,8 +21,34 @@ _EXPORTS: dict[str, str] = {
     "Record": "fixdrive_core.scene",
     "RecordMeta": "fixdrive_core.scene",
     "RoadMap": "fixdrive_core.scene",
+    # the front half of the method: localise, draw, prompt, propose
+    "FixdriveError": "fixdrive_core.errors",
+    "FixdriveInputError": "fixdrive_core.errors",
+    "PluginError": "fixdrive_core.errors",
+    "ProposalError": "fixdrive_core.errors",
+    "PipelineError": "fixdrive_core.errors",
+    "localise": "fixdrive_core.localise",
+    "localise_record": "fixdrive_core.localise",
+    "Localisation": "fixdrive_core.localise",
+    "LawMoments": "fixdrive_core.localise",
+    "Moment": "fixdrive_core.localise",
+    "plot_robustness": "fixdrive_core.localise",
+    "render_scene": "fixdrive_core.render",
+    "render_moment": "fixdrive_core.render",
+    "build_prompt": "fixdrive_core.prompt",
+    "Prompt": "fixdrive_core.prompt",
+    "law_statement": "fixdrive_core.prompt",
+    "LlmProposer": "fixdrive_core.llm",
+    "OpenAiClient": "fixdrive_core.llm",
+    "LlmClient": "fixdrive_core.protocols",
+    "LlmRequest": "fixdrive_core.protocols",
+    "LlmReply": "fixdrive_core.protocols",
+    "RepairProposer": "fixdrive_core.protocols",
+    "RepairRequest": "fixdrive_core.protocols",
+    "RepairCandidate": "fixdrive_core.protocols",
+    "Proposals": "fixdrive_core.protocols",
 }
-_SUBMODULES: set[str] = {"scene"}
+_SUBMODULES: set[str] = {"scene", "errors", "localise", "render", "prompt", "llm", "protocols", "testing"}
 
 
 

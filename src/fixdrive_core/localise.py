@@ -1,0 +1,445 @@
+"""Problem localisation: the violation and near-miss moments of a trace (FixDrive step 1).
+
+For a property φ and a trace π = ⟨π0 … πn⟩, with π^k the prefix ⟨π0 … πk⟩
+(``notes/fixdrive-method.md``, "Pipeline"):
+
+* the **violation moment** is the smallest k with ρ(φ, π^k) ≤ 0;
+* the **near-miss moment** is the smallest k with ρ(φ, π^k) ≤ δ (the paper's best δ is 15).
+
+The paper finds them by recomputing robustness for every prefix (134–205 s per trace);
+here every prefix value comes from one pass of stlrobust's prefix engine
+(``Spec.prefix_robustness``), so the search is a scan of one array.
+
+Modes (``stlrobust``'s prefix semantics): ``truncated`` evaluates each prefix as if the
+trace ended there (FixDrive, REDriver); ``interval`` gives the robust satisfaction interval
+[lo, hi] over every continuation, and a moment is the first k whose *upper* bound is ≤ the
+threshold: from there on the violation (or the near miss) is certain whatever happens next.
+
+A multi-law file is localised law by law (each broken law is reported), and the sub-rule
+responsible at a moment is named: a law is split into its conjuncts (``G`` distributes over
+``&``: G(a & b) = G a & G b in both modes), each conjunct is named after the LawBreaker
+definition it came from (``law38_sub2_2``), and the one with the smallest robustness at the
+moment is the culprit (ρ of a conjunction is the min of its conjuncts, eq. ∧ = min).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .errors import FixdriveInputError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from stlrobust import Spec, Trace
+
+    from .scene import Record
+
+__all__ = [
+    "MODES",
+    "DEFAULT_DELTA",
+    "Moment",
+    "LawMoments",
+    "Localisation",
+    "localise",
+    "localise_record",
+    "split_sub_rules",
+    "plot_robustness",
+]
+
+MODES = ("truncated", "interval")
+#: The paper's threshold study found δ = 15 the only value that works for all eight scenarios.
+DEFAULT_DELTA = 15.0
+
+
+@dataclass(frozen=True, slots=True)
+class Moment:
+    """One critical moment of one law.
+
+    ``index`` is the prefix end (a sample index of the trace, and the scene index of the
+    record it came from); ``time`` is that sample's time stamp in the trace's time unit;
+    ``robustness`` is ρ of the prefix (its upper bound in ``interval`` mode, with
+    ``robustness_interval`` holding [lo, hi]); ``sub_rule`` names the conjunct of the law
+    with the smallest robustness at this prefix, and ``sub_rule_robustness`` its value.
+    """
+
+    kind: str  # "violation" | "near_miss"
+    law: str
+    index: int
+    time: float
+    robustness: float
+    threshold: float
+    sub_rule: str | None = None
+    sub_rule_robustness: float | None = None
+    robustness_interval: tuple[float, float] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kind": self.kind,
+            "law": self.law,
+            "index": self.index,
+            "time": self.time,
+            "robustness": _json_float(self.robustness),
+            "threshold": self.threshold,
+            "sub_rule": self.sub_rule,
+            "sub_rule_robustness": _json_float(self.sub_rule_robustness),
+            "robustness_interval": None
+            if self.robustness_interval is None
+            else [_json_float(v) for v in self.robustness_interval],
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class LawMoments:
+    """The moments of one law, and its robustness for every prefix (read-only array)."""
+
+    law: str
+    robustness: float  # ρ of the whole trace (its upper bound in interval mode)
+    violation: Moment | None
+    near_miss: Moment | None
+    prefix: np.ndarray = field(repr=False)  # (n,) truncated, (n, 2) interval
+    sub_rules: tuple[str, ...] = ()
+
+    @property
+    def violated(self) -> bool:
+        return self.violation is not None
+
+    def to_dict(self, *, include_prefix: bool = False) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "law": self.law,
+            "robustness": _json_float(self.robustness),
+            "violated": self.violated,
+            "violation": None if self.violation is None else self.violation.to_dict(),
+            "near_miss": None if self.near_miss is None else self.near_miss.to_dict(),
+            "sub_rules": list(self.sub_rules),
+        }
+        if include_prefix:
+            out["prefix"] = [_json_float(v) if np.ndim(v) == 0 else [_json_float(x) for x in v] for v in self.prefix.tolist()]
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class Localisation:
+    """Every law's moments for one trace."""
+
+    laws: tuple[LawMoments, ...]
+    delta: float
+    mode: str
+    time: np.ndarray = field(repr=False)
+    time_unit: str = "s"
+
+    @property
+    def broken(self) -> tuple[LawMoments, ...]:
+        """The laws with a violation moment, earliest violation first."""
+        hits = [lm for lm in self.laws if lm.violation is not None]
+        return tuple(sorted(hits, key=lambda lm: lm.violation.index))  # type: ignore[union-attr]
+
+    def law(self, name: str) -> LawMoments:
+        for lm in self.laws:
+            if lm.law == name:
+                return lm
+        raise FixdriveInputError(
+            f"no law named {name!r} was localised", hint="localised laws: " + ", ".join(lm.law for lm in self.laws)
+        )
+
+    def to_dict(self, *, include_prefix: bool = False) -> dict[str, Any]:
+        return {
+            "delta": self.delta,
+            "mode": self.mode,
+            "samples": int(self.time.shape[0]),
+            "time_unit": self.time_unit,
+            "broken": [lm.law for lm in self.broken],
+            "laws": [lm.to_dict(include_prefix=include_prefix) for lm in self.laws],
+        }
+
+
+def _json_float(v: float | None) -> float | str | None:
+    if v is None:
+        return None
+    v = float(v)
+    if math.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    return v
+
+
+# ------------------------------------------------------------------ sub-rules
+
+
+def split_sub_rules(formula: Any, definitions: Mapping[str, Any], law: str) -> list[tuple[str, Any]]:
+    """Split a law's formula into named conjuncts.
+
+    ``And`` splits into its operands; ``Always`` over an ``And`` distributes (same interval);
+    a part equal to a LawBreaker definition takes its name (the innermost named conjunct
+    wins, so ``G(law38_sub2_1 & law38_sub2_2)`` names both halves). Unnamed parts are
+    ``law#1``, ``law#2`` … in formula order. A formula that does not split is one part
+    named after the law.
+    """
+    from stlrobust import ast
+
+    by_node: dict[Any, str] = {}
+    for name, node in definitions.items():
+        by_node.setdefault(node, name)
+
+    def name_of(node: Any) -> str | None:
+        got = by_node.get(node)
+        if got is None and isinstance(node, ast.Always):
+            got = by_node.get(node.arg)
+        return got
+
+    def parts(node: Any) -> list[Any]:
+        if isinstance(node, ast.And):
+            return parts(node.left) + parts(node.right)
+        if isinstance(node, ast.Always) and isinstance(node.arg, ast.And):
+            return [ast.Always(p, node.interval) for p in parts(node.arg)]
+        return [node]
+
+    pieces = parts(formula)
+    if len(pieces) == 1:
+        return [(law, formula)]
+    out: list[tuple[str, Any]] = []
+    seen: set[str] = set()
+    for i, node in enumerate(pieces, start=1):
+        name = name_of(node) or f"{law}#{i}"
+        if name in seen or name == law:
+            name = f"{law}#{i}"
+        seen.add(name)
+        out.append((name, node))
+    return out
+
+
+# ------------------------------------------------------------------ localise
+
+
+def _check_mode(mode: str) -> None:
+    if mode not in MODES:
+        raise FixdriveInputError(f"unknown mode {mode!r}", hint="use one of: " + ", ".join(MODES))
+
+
+def _upper(prefix: np.ndarray) -> np.ndarray:
+    return prefix[:, 1] if prefix.ndim == 2 else prefix
+
+
+def _first_at_most(values: np.ndarray, threshold: float) -> int | None:
+    hits = np.flatnonzero(values <= threshold)
+    return int(hits[0]) if hits.size else None
+
+
+def _law_specs(spec: "Spec", laws: Sequence[str] | None) -> list[tuple[str, "Spec"]]:
+    available = dict(spec.laws) if spec.laws else {spec.name or "property": spec}
+    if laws is None:
+        return list(available.items())
+    out = []
+    for name in laws:
+        if name not in available:
+            import difflib
+
+            close = difflib.get_close_matches(name, list(available), n=1)
+            raise FixdriveInputError(
+                f"the spec has no law named {name!r}",
+                hint=(f"did you mean {close[0]!r}? " if close else "") + "laws in the spec: " + ", ".join(available),
+            )
+        out.append((name, available[name]))
+    return out
+
+
+def localise(
+    spec: "Spec",
+    trace: "Trace",
+    *,
+    delta: float = DEFAULT_DELTA,
+    mode: str = "truncated",
+    laws: Sequence[str] | None = None,
+    sub_rules: bool = True,
+) -> Localisation:
+    """The violation (ρ ≤ 0) and near-miss (ρ ≤ δ) moments of every law of ``spec``.
+
+    ``laws`` restricts the search to some laws by name (all laws of a multi-law file by
+    default; a single-formula spec counts as one law named after the spec). ``delta`` is in
+    the robustness unit of the law (LawBreaker's laws mix km/h, m and 0/1 flags). The
+    results hold every prefix value, for plots and reports.
+    """
+    import stlrobust
+
+    _check_mode(mode)
+    delta = float(delta)
+    if not math.isfinite(delta) or delta < 0:
+        raise FixdriveInputError(f"delta must be a finite number >= 0, got {delta!r}")
+    results: list[LawMoments] = []
+    for name, law_spec in _law_specs(spec, laws):
+        prefix = np.asarray(law_spec.prefix_robustness(trace, mode=mode), dtype=np.float64)
+        upper = _upper(prefix)
+        parts: list[tuple[str, np.ndarray]] = []
+        k_violation = _first_at_most(upper, 0.0)
+        k_near = _first_at_most(upper, delta)
+        if sub_rules and (k_violation is not None or k_near is not None):
+            split = split_sub_rules(law_spec.formula, spec.definitions, name)
+            if len(split) > 1:
+                for part_name, node in split:
+                    part = stlrobust.compile(node)
+                    parts.append((part_name, _upper(np.asarray(part.prefix_robustness(trace, mode=mode), dtype=np.float64))))
+
+        def moment(kind: str, k: int | None, threshold: float) -> Moment | None:
+            if k is None:
+                return None
+            sub, sub_rho = None, None
+            if parts:
+                sub, values = min(parts, key=lambda p: p[1][k])
+                sub_rho = float(values[k])
+            return Moment(
+                kind=kind,
+                law=name,
+                index=k,
+                time=float(trace.time[k]),
+                robustness=float(upper[k]),
+                threshold=threshold,
+                sub_rule=sub,
+                sub_rule_robustness=sub_rho,
+                robustness_interval=(float(prefix[k, 0]), float(prefix[k, 1])) if prefix.ndim == 2 else None,
+            )
+
+        prefix = prefix.copy()
+        prefix.setflags(write=False)
+        results.append(
+            LawMoments(
+                law=name,
+                robustness=float(upper[-1]),
+                violation=moment("violation", k_violation, 0.0),
+                near_miss=moment("near_miss", k_near, delta),
+                prefix=prefix,
+                sub_rules=tuple(p for p, _ in parts),
+            )
+        )
+    return Localisation(laws=tuple(results), delta=delta, mode=mode, time=trace.time, time_unit=trace.time_unit)
+
+
+def localise_record(
+    record: "Record",
+    spec: "Spec",
+    *,
+    delta: float = DEFAULT_DELTA,
+    mode: str = "truncated",
+    laws: Sequence[str] | None = None,
+    profile: str | None = None,
+) -> tuple[Localisation, "Trace"]:
+    """Build the record's LawBreaker-signal trace and localise ``spec`` on it.
+
+    Trace sample k is scene k of the record, so a moment's ``index`` picks the scene to draw.
+    """
+    from .records import signals
+
+    kwargs = {} if profile is None else {"profile": profile}
+    trace = signals.to_trace(record, **kwargs)
+    return localise(spec, trace, delta=delta, mode=mode, laws=laws), trace
+
+
+# ------------------------------------------------------------------ plot
+
+
+def plot_robustness(localisation: Localisation, path: str | Path, *, laws: Iterable[str] | None = None) -> Path:
+    """Plot ρ of every prefix over time for the chosen laws (default: the broken ones, or all).
+
+    Uses matplotlib when it is installed (the ``plot`` extra) and Pillow otherwise; marks
+    ρ = 0, ρ = δ and each law's moments. Returns the path written (PNG).
+    """
+    path = Path(path)
+    if laws is None:
+        chosen = list(localisation.broken) or list(localisation.laws)
+    else:
+        chosen = [localisation.law(n) for n in laws]
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        _plot_pillow(localisation, chosen, path)
+    else:
+        _plot_matplotlib(localisation, chosen, path)
+    return path
+
+
+_PALETTE = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189), (255, 127, 14), (23, 190, 207), (140, 86, 75)]
+
+
+def _finite_range(series: list[np.ndarray], delta: float) -> tuple[float, float]:
+    vals = np.concatenate([s[np.isfinite(s)] for s in series] + [np.array([0.0, delta])])
+    lo, hi = float(vals.min()), float(vals.max())
+    if hi - lo < 1e-9:
+        hi = lo + 1.0
+    pad = (hi - lo) * 0.08
+    return lo - pad, hi + pad
+
+
+def _plot_matplotlib(loc: Localisation, chosen: list[LawMoments], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(9, 4.5), dpi=110)
+    t = loc.time
+    for i, lm in enumerate(chosen):
+        colour = tuple(c / 255 for c in _PALETTE[i % len(_PALETTE)])
+        ax.step(t, _upper(lm.prefix), where="post", color=colour, label=lm.law)
+        for m, marker in ((lm.near_miss, "o"), (lm.violation, "X")):
+            if m is not None:
+                ax.plot([m.time], [m.robustness], marker=marker, color=colour, markersize=9)
+    ax.axhline(0.0, color="black", linewidth=1)
+    ax.axhline(loc.delta, color="grey", linewidth=1, linestyle="--", label=f"δ = {loc.delta:g}")
+    lo, hi = _finite_range([_upper(lm.prefix) for lm in chosen], loc.delta)
+    ax.set_ylim(lo, hi)
+    ax.set_xlabel(f"time ({loc.time_unit})")
+    ax.set_ylabel("robustness of the prefix")
+    ax.set_title(f"prefix robustness ({loc.mode}); o near-miss, X violation")
+    ax.legend(loc="best")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _plot_pillow(loc: Localisation, chosen: list[LawMoments], path: Path) -> None:
+    from PIL import Image, ImageDraw
+
+    from .render import _font
+
+    W, H, L, R, T, B = 960, 480, 70, 20, 40, 50
+    img = Image.new("RGB", (W, H), (255, 255, 255))
+    d = ImageDraw.Draw(img)
+    t = loc.time
+    t0, t1 = float(t[0]), float(t[-1]) if t[-1] > t[0] else float(t[0]) + 1.0
+    lo, hi = _finite_range([_upper(lm.prefix) for lm in chosen], loc.delta)
+    font = _font(14)
+
+    def xy(tt: float, v: float) -> tuple[float, float]:
+        v = min(max(v, lo), hi)
+        return (L + (tt - t0) / (t1 - t0) * (W - L - R), T + (hi - v) / (hi - lo) * (H - T - B))
+
+    d.rectangle([L, T, W - R, H - B], outline=(0, 0, 0))
+    for v, colour, label in ((0.0, (0, 0, 0), "0"), (loc.delta, (150, 150, 150), f"delta={loc.delta:g}")):
+        y = xy(t0, v)[1]
+        d.line([(L, y), (W - R, y)], fill=colour, width=1)
+        d.text((6, y - 8), label, fill=colour, font=font)
+    for frac in (0.0, 0.25, 0.5, 0.75, 1.0):
+        tt = t0 + frac * (t1 - t0)
+        x = xy(tt, lo)[0]
+        d.text((x - 15, H - B + 6), f"{tt:.1f}", fill=(0, 0, 0), font=font)
+    d.text((W // 2 - 60, H - 22), f"time ({loc.time_unit})", fill=(0, 0, 0), font=font)
+    d.text((L, 10), f"prefix robustness ({loc.mode}); o near-miss, X violation", fill=(0, 0, 0), font=font)
+    for i, lm in enumerate(chosen):
+        colour = _PALETTE[i % len(_PALETTE)]
+        vals = _upper(lm.prefix)
+        pts: list[tuple[float, float]] = []
+        for k in range(len(t)):  # a step plot: hold each value until the next sample
+            if k:
+                pts.append(xy(float(t[k]), float(vals[k - 1])))
+            pts.append(xy(float(t[k]), float(vals[k])))
+        if len(pts) > 1:
+            d.line(pts, fill=colour, width=2)
+        for m, mark in ((lm.near_miss, "o"), (lm.violation, "X")):
+            if m is not None:
+                x, y = xy(m.time, m.robustness)
+                d.ellipse([x - 5, y - 5, x + 5, y + 5], outline=colour, width=2)
+                d.text((x + 6, y - 18), mark, fill=colour, font=font)
+        d.text((W - R - 150, T + 6 + 18 * i), lm.law, fill=colour, font=font)
+    img.save(path, format="PNG")

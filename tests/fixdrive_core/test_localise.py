@@ -1,0 +1,180 @@
+"""Violation and near-miss moments: the paper's definitions, against a plain reference."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import stlrobust
+from fixdrive_core.errors import FixdriveInputError
+from fixdrive_core.localise import localise, plot_robustness, split_sub_rules
+from fixdrive_core.scene import LightColor
+
+from front_helpers import (  # noqa: F401 (fixtures)
+    lawbreaker_localised,
+    lawbreaker_record,
+    lawbreaker_record_path,
+    lawbreaker_spec,
+    lawbreaker_spec_path,
+)
+
+
+def reference_moment(spec, trace, threshold: float) -> int | None:
+    """The definition, literally: recompute ρ of each prefix from scratch (offline engine)."""
+    for k in range(len(trace)):
+        if spec.robustness(trace.prefix(k + 1)) <= threshold:
+            return k
+    return None
+
+
+def test_the_papers_worked_example():
+    # notes/fixdrive-method.md: G(speed < 60) on 0, 1, ..., 90 km/h; δ = 5 -> near-miss 55, violation 60
+    spec = stlrobust.compile("always (speed < 60)")
+    trace = stlrobust.Trace(np.arange(91.0), {"speed": np.arange(91.0)})
+    loc = localise(spec, trace, delta=5)
+    (law,) = loc.laws
+    assert law.violation.index == reference_moment(spec, trace, 0.0)
+    assert law.near_miss.index == reference_moment(spec, trace, 5.0)
+    assert (law.near_miss.index, law.violation.index) == (55, 60)
+    assert law.robustness == pytest.approx(spec.robustness(trace))
+    assert law.violation.robustness <= 0 < spec.robustness(trace.prefix(law.violation.index))
+
+
+_FORMULAS = [
+    "always (x < 3)",
+    "always ((x > 2) -> eventually[0, 2] (y > 1))",
+    "always ((x > 1) -> always[0, 1.5] (y < 4))",
+    "eventually[0, 3] (x > 4) and always (y > -2)",
+]
+
+
+@settings(max_examples=40)
+@given(
+    formula=st.sampled_from(_FORMULAS),
+    steps=st.lists(st.floats(0.1, 1.5), min_size=1, max_size=25),
+    data=st.data(),
+    delta=st.sampled_from([0.0, 0.5, 1.0, 3.0]),
+)
+def test_moments_equal_a_prefix_by_prefix_scan(formula, steps, data, delta):
+    n = len(steps)
+    values = st.lists(st.floats(-5, 5, allow_nan=False), min_size=n, max_size=n)
+    trace = stlrobust.Trace(np.cumsum(steps), {"x": data.draw(values), "y": data.draw(values)})
+    spec = stlrobust.compile(formula)
+    (law,) = localise(spec, trace, delta=delta).laws
+    v = reference_moment(spec, trace, 0.0)
+    nm = reference_moment(spec, trace, delta)
+    assert (law.violation.index if law.violation else None) == v
+    assert (law.near_miss.index if law.near_miss else None) == nm
+    if law.violation is not None:
+        assert law.violation.time == trace.time[v]
+
+
+def _two_law_spec():
+    return stlrobust.compile(
+        "slow = G(speed <= 30);\n"
+        "stop = G((trafficLightAhead.color == red & stoplineAhead(2)) -> F[0,1](speed < 0.5));\n"
+        "trace |= slow & stop;\n"
+    )
+
+
+def _two_law_trace():
+    n = 12
+    speed = np.array([10, 20, 25, 28, 31, 35, 20, 10, 5, 3, 3, 3], dtype=float)
+    colour = np.full(n, 3.0)
+    colour[2:] = 1.0  # red from sample 2
+    stopline = np.array([50, 40, 30, 1.5, 1.0, 0.5, 0.2, 0, 0, 0, 0, 0], dtype=float)
+    return stlrobust.Trace(np.arange(n, dtype=float), {"speed": speed, "trafficLightAhead.color": colour, "stoplineAhead": stopline})
+
+
+def test_every_broken_law_is_reported_earliest_first():
+    spec, trace = _two_law_spec(), _two_law_trace()
+    loc = localise(spec, trace, delta=2.0)
+    assert [lm.law for lm in loc.laws] == ["slow", "stop"]
+    broken = loc.broken
+    assert {lm.law for lm in broken} == {"slow", "stop"}
+    assert [lm.violation.index for lm in broken] == sorted(lm.violation.index for lm in broken)
+    for lm in broken:
+        assert lm.violation.index == reference_moment(spec.laws[lm.law], trace, 0.0)
+        assert lm.near_miss.index == reference_moment(spec.laws[lm.law], trace, 2.0)
+    only = localise(spec, trace, laws=["stop"])
+    assert [lm.law for lm in only.laws] == ["stop"]
+
+
+def test_unknown_law_name_is_an_input_error_with_a_suggestion():
+    with pytest.raises(FixdriveInputError, match="no law named 'stp'") as err:
+        localise(_two_law_spec(), _two_law_trace(), laws=["stp"])
+    assert "did you mean 'stop'" in str(err.value)
+
+
+@pytest.mark.parametrize("kwargs, message", [({"mode": "lazy"}, "unknown mode"), ({"delta": -1.0}, "delta"), ({"delta": float("nan")}, "delta")])
+def test_bad_options_are_input_errors(kwargs, message):
+    with pytest.raises(FixdriveInputError, match=message):
+        localise(_two_law_spec(), _two_law_trace(), **kwargs)
+
+
+def test_interval_mode_reports_the_moment_the_violation_becomes_certain():
+    spec, trace = _two_law_spec(), _two_law_trace()
+    truncated = localise(spec, trace, laws=["stop"]).laws[0]
+    interval = localise(spec, trace, laws=["stop"], mode="interval").laws[0]
+    assert interval.prefix.shape == (len(trace), 2)
+    assert np.all(interval.prefix[:, 0] <= interval.prefix[:, 1])
+    lo, hi = interval.violation.robustness_interval
+    assert lo <= hi == interval.violation.robustness <= 0
+    # certainty can only come at or after the truncated-prefix verdict
+    assert interval.violation.index >= truncated.violation.index
+    assert np.flatnonzero(interval.prefix[:, 1] <= 0)[0] == interval.violation.index
+
+
+def test_results_are_read_only_and_json_ready():
+    loc = localise(_two_law_spec(), _two_law_trace())
+    with pytest.raises(ValueError):
+        loc.laws[0].prefix[0] = 1.0
+    data = json.loads(json.dumps(loc.to_dict(include_prefix=True)))
+    assert data["broken"] == [lm.law for lm in loc.broken]
+    assert len(data["laws"][0]["prefix"]) == 12
+
+
+def test_sub_rules_split_conjunctions_and_distribute_always(lawbreaker_spec):
+    parts = split_sub_rules(lawbreaker_spec.laws["law38"].formula, lawbreaker_spec.definitions, "law38")
+    names = [name for name, _ in parts]
+    assert names == ["law38_sub1", "law38_sub2_1", "law38_sub2_2", "law38_sub3_1", "law38_sub3_2"]
+    # each part is a law of its own: min over the parts is the law (ρ(a ∧ b) = min)
+    trace = _two_law_trace()
+    signals = {n: np.zeros(len(trace)) for n in lawbreaker_spec.laws["law38"].signals}
+    signals.update({k: v for k, v in trace.signals.items() if k in signals})
+    tr = stlrobust.Trace(trace.time, signals)
+    whole = lawbreaker_spec.laws["law38"].robustness(tr)
+    assert whole == pytest.approx(min(stlrobust.compile(node).robustness(tr) for _, node in parts))
+
+
+# ------------------------------------------------------------------ LawBreaker's example
+
+
+def test_lawbreaker_example_violation_is_the_first_yellow_sample_near_the_stop_line(
+    lawbreaker_localised, lawbreaker_record, lawbreaker_spec
+):
+    loc, trace = lawbreaker_localised
+    assert [lm.law for lm in loc.broken] == ["law38"]
+    v = loc.law("law38").violation
+    scenes = lawbreaker_record.scenes
+    first_yellow = next(i for i, s in enumerate(scenes) if s.traffic_lights and s.traffic_lights[0].color == LightColor.YELLOW)
+    assert v.index == first_yellow
+    assert 0.5 < scenes[v.index].road.stop_line_ahead_m < 3.5  # the yellow rule's "close to the line" band
+    assert v.sub_rule == "law38_sub2_2"  # stop before the line on yellow
+    assert v.robustness == 0.0  # LawBreaker's laws score exactly 0 when broken
+    assert v.index == reference_moment(lawbreaker_spec.laws["law38"], trace, 0.0)
+
+
+def test_plot_writes_a_png_with_the_curve(tmp_path, lawbreaker_localised):
+    from PIL import Image
+
+    loc, _ = lawbreaker_localised
+    out = plot_robustness(loc, tmp_path / "rho.png")
+    img = np.asarray(Image.open(out).convert("RGB"))
+    assert img.shape[0] > 200 and img.shape[1] > 400
+    # the law's curve colour is present (the first palette colour)
+    assert np.all(np.abs(img.astype(int) - (31, 119, 180)) <= 30, axis=-1).sum() > 100

@@ -1,0 +1,208 @@
+"""The bird's-eye pictures: what a reader (person or model) needs is actually drawn."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fixdrive_core.errors import FixdriveInputError
+from fixdrive_core.render import COLOURS, RenderOptions, box_distance_m, render_moment, render_scene
+from fixdrive_core.scene import (
+    Agent,
+    AgentType,
+    Box,
+    Crosswalk,
+    Ego,
+    Junction,
+    Lane,
+    LightColor,
+    Record,
+    RecordMeta,
+    RoadContext,
+    RoadMap,
+    Scene,
+    StopLine,
+    TrafficLightState,
+    Weather,
+)
+
+from front_helpers import lawbreaker_record, lawbreaker_record_path  # noqa: F401 (fixtures)
+
+OPTS = RenderOptions()
+
+
+def near(img: np.ndarray, colour: tuple[int, int, int], tol: int = 24) -> np.ndarray:
+    """Mask of the pixels within ``tol`` of ``colour`` on every channel."""
+    return np.all(np.abs(img.astype(int) - np.array(colour)) <= tol, axis=-1)
+
+
+def to_px(forward_m: float, left_m: float, opts: RenderOptions = OPTS) -> tuple[int, int]:
+    """Where a point of the ego frame lands in the picture (the view's documented layout:
+    ego centre at mid-width, ``metres_ahead`` below the top edge, heading up)."""
+    k = opts.px_per_m
+    return int(round(opts.view_px / 2 - left_m * k)), int(round(opts.metres_ahead * k - forward_m * k))
+
+
+def region(img: np.ndarray, centre: tuple[int, int], half: int) -> np.ndarray:
+    x, y = centre
+    return img[max(0, y - half) : y + half + 1, max(0, x - half) : x + half + 1]
+
+
+def ego_at(x: float = 100.0, y: float = 50.0, heading: float = math.pi / 2, speed_kmh: float = 30.0) -> Ego:
+    return Ego(box=Box(x, y, heading, 4.7, 2.06), speed_mps=speed_kmh / 3.6)
+
+
+def scene_with(agents=(), light=None, road=None, weather=None, ego=None) -> Scene:
+    return Scene(
+        time_s=12.5,
+        ego=ego or ego_at(),
+        agents=tuple(agents),
+        traffic_lights=() if light is None else (TrafficLightState("tl", light),),
+        road=road or RoadContext(),
+        weather=weather or Weather(),
+    )
+
+
+# ------------------------------------------------------------------ geometry
+
+
+def test_box_distance_is_outline_to_outline_and_zero_on_overlap():
+    a = Box(0.0, 0.0, 0.0, 4.0, 2.0)
+    assert box_distance_m(a, Box(7.0, 0.0, 0.0, 4.0, 2.0)) == pytest.approx(3.0)
+    assert box_distance_m(a, Box(0.0, 5.0, 0.0, 4.0, 2.0)) == pytest.approx(3.0)
+    assert box_distance_m(a, Box(1.0, 0.5, 0.3, 4.0, 2.0)) == 0.0
+    # a box turned by 90 degrees: its half-length now lies along y
+    assert box_distance_m(a, Box(0.0, 6.0, math.pi / 2, 4.0, 2.0)) == pytest.approx(6.0 - 1.0 - 2.0)
+    # symmetric
+    b = Box(5.0, 4.0, 0.7, 3.0, 1.5)
+    assert box_distance_m(a, b) == pytest.approx(box_distance_m(b, a))
+
+
+# ------------------------------------------------------------------ the colour code
+
+
+def test_every_road_user_is_drawn_in_its_colour_where_it_is():
+    ego = ego_at()
+    agents = [
+        Agent("car", AgentType.VEHICLE, Box(100.0, 70.0, math.pi / 2, 4.5, 2.0), 5.0),  # 20 m ahead
+        Agent("ped", AgentType.PEDESTRIAN, Box(94.0, 60.0, 0.0, 0.6, 0.6), 1.0),  # 10 m ahead, 6 m left
+        Agent("bike", AgentType.CYCLIST, Box(104.0, 40.0, math.pi / 2, 1.8, 0.7), 4.0),  # 10 m behind, 4 m right
+        Agent("thing", AgentType.UNKNOWN, Box(92.0, 80.0, 0.0, 2.0, 2.0), 0.0),  # 30 m ahead, 8 m left
+    ]
+    img = np.asarray(render_scene(scene_with(agents, ego=ego)))
+    assert near(region(img, to_px(0, 0), 12), COLOURS["ego"]).sum() > 50
+    assert near(region(img, to_px(20, 0), 30), COLOURS["vehicle"]).sum() > 40
+    assert near(region(img, to_px(10, 6), 12), COLOURS["pedestrian"]).sum() > 20
+    assert near(region(img, to_px(-10, -4), 16), COLOURS["cyclist"], tol=12).sum() > 20
+    assert near(region(img, to_px(30, 8), 16), COLOURS["unknown"]).sum() > 20
+    # and nothing green where no vehicle is (the empty road right of the ego)
+    assert near(region(img, to_px(0, -15), 20), COLOURS["vehicle"]).sum() == 0
+
+
+def test_view_turns_with_the_ego_so_ahead_is_always_up():
+    # the same situation, the ego heading east instead of north: the car ahead is still drawn above it
+    ego = ego_at(heading=0.0)
+    car = Agent("car", AgentType.VEHICLE, Box(120.0, 50.0, 0.0, 4.5, 2.0), 5.0)
+    img = np.asarray(render_scene(scene_with([car], ego=ego)))
+    assert near(region(img, to_px(20, 0), 30), COLOURS["vehicle"]).sum() > 40
+
+
+def test_predicted_path_is_drawn_as_a_line_in_the_agents_colour():
+    path = tuple((100.0 + 1.5 * i, 75.0 - 1.5 * i) for i in range(12))  # from 25 m ahead, to the right and back
+    car = Agent("car", AgentType.VEHICLE, Box(100.0, 75.0, 0.0, 4.5, 2.0), 8.0, predicted_path=path)
+    img = np.asarray(render_scene(scene_with([car])))
+    assert near(region(img, to_px(13, -12), 6), COLOURS["vehicle"], tol=40).sum() > 3
+    plain = np.asarray(render_scene(scene_with([Agent("car", AgentType.VEHICLE, car.box, 8.0)])))
+    assert near(region(plain, to_px(13, -12), 6), COLOURS["vehicle"], tol=40).sum() == 0
+
+
+def _panel_top(img: np.ndarray) -> np.ndarray:
+    # the dashboard's upper half (moment, time, light, speed): the legend is below it
+    return img[: OPTS.view_px // 2, OPTS.view_px :]
+
+
+@pytest.mark.parametrize("light", [LightColor.RED, LightColor.YELLOW, LightColor.GREEN])
+def test_dashboard_lights_exactly_the_current_colour(light):
+    img = np.asarray(render_scene(scene_with(light=light)))
+    panel = _panel_top(img)
+    counts = {c: int(near(panel, COLOURS[c.name.lower()], tol=10).sum()) for c in (LightColor.RED, LightColor.YELLOW, LightColor.GREEN)}
+    assert counts[light] > 400  # the lit lamp and the colour's name
+    for other, n in counts.items():
+        if other != light:
+            assert n < 40
+
+
+def test_dashboard_without_a_light_lights_nothing():
+    panel = _panel_top(np.asarray(render_scene(scene_with())))
+    for name in ("red", "yellow", "green"):
+        assert near(panel, COLOURS[name], tol=10).sum() < 40
+
+
+def test_moment_caption_is_coloured_by_kind():
+    v = _panel_top(np.asarray(render_scene(scene_with(), moment="violation moment")))
+    n = _panel_top(np.asarray(render_scene(scene_with(), moment="near-miss moment")))
+    assert near(v, COLOURS["violation"], tol=10).sum() > 200
+    assert near(n, COLOURS["near_miss"], tol=10).sum() > 200
+    assert near(n, COLOURS["violation"], tol=10).sum() < 20
+
+
+# ------------------------------------------------------------------ the road
+
+
+def test_recorded_stop_line_is_drawn_at_its_distance_without_a_map():
+    d = 6.0
+    img = np.asarray(render_scene(scene_with(road=RoadContext(stop_line_ahead_m=d))))
+    # measured from the front bumper (LawBreaker's stoplineAhead), across the ego's path
+    x, y = to_px(4.7 / 2 + d, 0)
+    white = near(img[y - 4 : y + 5, x - 60 : x + 60], COLOURS["stop_line"], tol=12)
+    assert white.any(axis=0).sum() > 100
+    empty = np.asarray(render_scene(scene_with()))
+    assert not near(empty[y - 4 : y + 5, x - 60 : x + 60], COLOURS["stop_line"], tol=12).any()
+
+
+def test_map_lanes_junctions_crosswalks_and_stop_lines_are_drawn():
+    lanes = (Lane("l", ((100.0, -50.0), (100.0, 58.0)), 3.5), Lane("r", ((103.5, -50.0), (103.5, 58.0)), 3.5))
+    road_map = RoadMap(
+        lanes=lanes,
+        junctions=(Junction("j", ((95.0, 62.0), (110.0, 62.0), (110.0, 80.0), (95.0, 80.0))),),
+        crosswalks=(Crosswalk("c", ((97.0, 58.5), (106.0, 58.5), (106.0, 61.5), (97.0, 61.5))),),
+        stop_lines=(StopLine("s", ((98.0, 57.5), (102.0, 57.5))),),
+    )
+    img = np.asarray(render_scene(scene_with(), road_map=road_map))
+    assert near(region(img, to_px(-10, 0), 4), COLOURS["road"], tol=4).sum() > 10  # lane surface behind the ego
+    assert near(region(img, to_px(20, 0), 6), COLOURS["junction"], tol=4).sum() > 30  # junction 20 m ahead
+    assert near(region(img, to_px(10, 0), 18), COLOURS["crosswalk"], tol=10).sum() > 60  # zebra stripes
+    assert near(region(img, to_px(7.5, 0), 3), COLOURS["stop_line"], tol=12).sum() > 5
+    # without the map none of it is there
+    bare = np.asarray(render_scene(scene_with()))
+    assert near(region(bare, to_px(20, 0), 6), COLOURS["junction"], tol=4).sum() == 0
+
+
+def test_render_moment_rejects_an_index_outside_the_record():
+    rec = Record((scene_with(),), RecordMeta())
+    with pytest.raises(FixdriveInputError, match="outside the record"):
+        render_moment(rec, 5)
+
+
+def test_render_options_validate():
+    with pytest.raises(ValueError):
+        RenderOptions(view_px=10)
+
+
+# ------------------------------------------------------------------ LawBreaker's example
+
+
+def test_lawbreaker_violation_picture_shows_ego_yellow_light_and_stop_line(lawbreaker_record):
+    rec = lawbreaker_record
+    k = next(i for i, s in enumerate(rec.scenes) if s.traffic_lights and s.traffic_lights[0].color == LightColor.YELLOW)
+    scene = rec.scenes[k]
+    img = np.asarray(render_moment(rec, k, moment="violation moment", law="law38", robustness=0.0))
+    assert img.shape == (OPTS.view_px, OPTS.view_px + OPTS.panel_px, 3)
+    assert near(region(img, to_px(0, 0), 12), COLOURS["ego"]).sum() > 50
+    panel = _panel_top(img)
+    assert near(panel, COLOURS["yellow"], tol=10).sum() > 400
+    assert near(panel, COLOURS["green"], tol=10).sum() < 40
+    x, y = to_px(scene.ego.box.length_m / 2 + scene.road.stop_line_ahead_m, 0)
+    assert near(img[y - 4 : y + 5, x - 60 : x + 60], COLOURS["stop_line"], tol=12).any(axis=0).sum() > 100
