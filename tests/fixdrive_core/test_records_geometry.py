@@ -58,3 +58,14 @@ def test_known_gap():
     assert polygon_distance(a, b) == 6.0
     c = box_corners(Box(2.5, 1.5, math.pi / 2, 1, 1))  # touches a's corner region
     assert polygon_distance(a, c) == 0.0
+
+
+@given(boxes, st.lists(boxes, min_size=1, max_size=5))
+def test_batched_distances_equal_one_by_one(ego, others):
+    from fixdrive_core.records.geometry import polygon_distances
+
+    p = box_corners(ego)
+    polys = [box_corners(b) for b in others]
+    batched = polygon_distances(p, polys)
+    single = [polygon_distance(p, q) for q in polys]
+    np.testing.assert_allclose(batched, single, rtol=0, atol=1e-9)

@@ -17,6 +17,7 @@ from ..scene import Box
 __all__ = [
     "box_corners",
     "polygon_distance",
+    "polygon_distances",
     "polygons_overlap",
     "polyline_distance",
     "polyline_touches",
@@ -138,3 +139,42 @@ def point_polyline_distance(point: tuple[float, float], line: np.ndarray) -> tup
     d = point_segment_distance(p, line[:-1], line[1:])[0]
     j = int(np.argmin(d))
     return float(d[j]), j
+
+
+def polygon_distances(p: np.ndarray, polys: list[np.ndarray]) -> np.ndarray:
+    """Distances from the convex polygon ``p`` to each convex polygon of ``polys`` at once
+    (0 on overlap, by the separating-axis test), for many agents per scene."""
+    if not polys:
+        return np.zeros(0)
+    p = np.asarray(p, dtype=np.float64)
+    k = max(len(q) for q in polys)
+    # pad with the last vertex: a zero-length edge changes neither distances nor SAT
+    Q = np.stack([np.concatenate([q, np.repeat(q[-1:], k - len(q), axis=0)]) for q in polys])
+    Qb = np.roll(Q, -1, axis=1)
+    Pb = np.roll(p, -1, axis=0)
+
+    def seg_dist(pts: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        # pts (..., m, 2) against segments a, b (..., s, 2) -> (..., m, s)
+        ab = b[..., None, :, :] - a[..., None, :, :]
+        ap = pts[..., :, None, :] - a[..., None, :, :]
+        den = np.sum(ab * ab, axis=-1)
+        t = np.clip(np.sum(ap * ab, axis=-1) / np.where(den > 0, den, 1.0), 0.0, 1.0)
+        t = np.where(den > 0, t, 0.0)
+        diff = ap - t[..., None] * ab
+        return np.sqrt(np.sum(diff * diff, axis=-1))
+
+    n = len(polys)
+    d1 = seg_dist(np.broadcast_to(p, (n, *p.shape)), Q, Qb).reshape(n, -1).min(axis=1)
+    d2 = seg_dist(Q, np.broadcast_to(p, (n, *p.shape)), np.broadcast_to(Pb, (n, *p.shape))).reshape(n, -1).min(axis=1)
+    dist = np.minimum(d1, d2)
+
+    edges_p = Pb - p  # (m, 2)
+    edges_q = Qb - Q  # (n, k, 2)
+    axes = np.concatenate([np.broadcast_to(edges_p, (n, *edges_p.shape)), edges_q], axis=1)
+    axes = np.stack([-axes[..., 1], axes[..., 0]], axis=-1)  # normals (n, m + k, 2)
+    proj_p = np.einsum("nai,vi->nav", axes, p)  # (n, axes, m)
+    proj_q = np.einsum("nai,nvi->nav", axes, Q)  # (n, axes, k)
+    separated = (proj_p.max(axis=2) < proj_q.min(axis=2)) | (proj_q.max(axis=2) < proj_p.min(axis=2))
+    overlap = ~np.any(separated, axis=1)
+    dist[overlap] = 0.0
+    return dist

@@ -1,0 +1,358 @@
+"""Apollo cyber ``.record`` files -> ``Record`` of scenes (extra ``apollo``: cyber_record).
+
+One scene per ``/apollo/localization/pose`` message (the localisation clock). The other
+topics are sampled and held: each scene sees the latest message of every topic written at
+or before its localisation message (record write time, nanoseconds):
+
+=================================== ====================================================
+topic                               scene fields
+=================================== ====================================================
+``/apollo/localization/pose``       ego box (centre = pose + ``gps_offset_m`` along the
+                                    heading), heading, acceleration (3-D norm)
+``/apollo/canbus/chassis``          speed, gear, brake, throttle, engine, beams, horn,
+                                    hazard lights, turn signal, manual intervention
+                                    (``error_code == MANUAL_INTERVENTION``, LawBreaker)
+``/apollo/perception/obstacles``    agents: type, box, speed (velocity norm), polygon;
+                                    distance to the ego polygon to polygon (0 on overlap)
+``/apollo/perception/traffic_light`` traffic lights: colour, blink (none when
+                                    ``contain_lights`` is false)
+``/apollo/planning``                planned turn (``decision.vehicle_signal``), the
+                                    ``isOverTaking`` extra (an overtake or nudge decision)
+``/apollo/routing_response``        destination: the last routing waypoint; distance
+                                    from the ego polygon to it
+=================================== ====================================================
+
+Map-dependent context (junction / stop line / crosswalk / stop sign distances, lane
+number, speed limit) comes from the ``road_map`` the caller passes (see ``roadmap``);
+without one it stays unknown. A light whose id names a traffic-light site of the map gets
+the distance to that site's stop line.
+
+Defaults follow LawBreaker's ego (4.7 m × 2.06 m, localisation point 1.348649 m behind the
+centre; ``TracePreprocess.get_ego_polygon``); pass your vehicle's values otherwise.
+"""
+
+from __future__ import annotations
+
+import bisect
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..scene import (
+    Agent,
+    AgentType,
+    Box,
+    Ego,
+    LightColor,
+    PlannedTurn,
+    Record,
+    RecordMeta,
+    RoadContext,
+    RoadMap,
+    Scene,
+    TrafficLightState,
+    TurnSignal,
+)
+from .errors import RecordError
+
+__all__ = ["read_apollo_record", "TOPICS"]
+
+LOCALIZATION = "/apollo/localization/pose"
+CHASSIS = "/apollo/canbus/chassis"
+OBSTACLES = "/apollo/perception/obstacles"
+TRAFFIC_LIGHT = "/apollo/perception/traffic_light"
+PLANNING = "/apollo/planning"
+ROUTING = "/apollo/routing_response"
+TOPICS: dict[str, str] = {
+    LOCALIZATION: "apollo.localization.LocalizationEstimate",
+    CHASSIS: "apollo.canbus.Chassis",
+    OBSTACLES: "apollo.perception.PerceptionObstacles",
+    TRAFFIC_LIGHT: "apollo.perception.TrafficLightDetection",
+    PLANNING: "apollo.planning.ADCTrajectory",
+    ROUTING: "apollo.routing.RoutingResponse",
+}
+_MANUAL_INTERVENTION = 3  # apollo.canbus.Chassis.ErrorCode
+_AGENT_TYPES = {3: AgentType.PEDESTRIAN, 4: AgentType.CYCLIST, 5: AgentType.VEHICLE}
+_UNMOVABLE = 2
+
+
+def _cyber_record():
+    try:
+        from cyber_record.record import Record as CyberRecord
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise RecordError(
+            f"reading Apollo records needs the cyber_record package ({exc})",
+            hint="pip install 'fixdrive[apollo]'",
+        ) from None
+    return CyberRecord
+
+
+def read_apollo_record(
+    path: str | Path,
+    *,
+    road_map: RoadMap | None = None,
+    ego_length_m: float = 4.7,
+    ego_width_m: float = 2.06,
+    gps_offset_m: float = 1.348649,
+    time_of_day_h: float = 12.0,
+) -> Record:
+    """Read an Apollo cyber record (see the module docstring for what is taken from where)."""
+    path = Path(path)
+    source = str(path)
+    CyberRecord = _cyber_record()
+    streams: dict[str, list[tuple[int, Any]]] = {topic: [] for topic in TOPICS}
+    try:
+        rec = CyberRecord(source)
+    except Exception as exc:  # noqa: BLE001 - cyber_record raises many kinds on bad files
+        raise RecordError(f"not a readable cyber record: {type(exc).__name__}: {exc}", source=source) from None
+    try:
+        for topic, msg, t_ns in rec.read_messages(topics=list(TOPICS)):
+            expected = TOPICS.get(topic)
+            if expected is None:
+                continue
+            got = msg.DESCRIPTOR.full_name
+            if got != expected:
+                raise RecordError(
+                    f"unexpected message type {got} on {topic}",
+                    source=source,
+                    path=topic,
+                    hint=f"this reader expects {expected}",
+                )
+            streams[topic].append((int(t_ns), msg))
+    except RecordError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a truncated or corrupt file
+        raise RecordError(f"the record is corrupt or truncated: {type(exc).__name__}: {exc}", source=source) from None
+    finally:
+        close = getattr(rec, "close", None)
+        if callable(close):
+            close()
+
+    warnings: list[str] = []
+    poses = streams[LOCALIZATION]
+    if not poses:
+        raise RecordError(
+            f"the record has no ego messages ({LOCALIZATION})",
+            source=source,
+            path=LOCALIZATION,
+            hint="record the localisation topic: the scenes follow its clock",
+        )
+    for topic in (CHASSIS, OBSTACLES, TRAFFIC_LIGHT, PLANNING, ROUTING):
+        if not streams[topic]:
+            warnings.append(f"no {topic} messages: the fields it gives keep their defaults")
+    for topic, items in streams.items():
+        if any(items[i][0] < items[i - 1][0] for i in range(1, len(items))):
+            items.sort(key=lambda item: item[0])
+            warnings.append(f"{topic}: messages out of time order were sorted")
+
+    held = {topic: _Held(items) for topic, items in streams.items() if topic != LOCALIZATION}
+    site_lines = _light_stop_lines(road_map)
+    prepared = None
+    if road_map is not None:
+        from .roadmap import _Prepared
+
+        prepared = _Prepared(road_map)
+    destination: tuple[float, float] | None = None
+
+    scenes: list[Scene] = []
+    last_time = -math.inf
+    dropped = 0
+    for k, (t_ns, loc) in enumerate(poses):
+        time_s = loc.header.timestamp_sec if loc.header.timestamp_sec > 0 else t_ns / 1e9
+        if not time_s > last_time:
+            dropped += 1
+            continue
+        last_time = time_s
+        pose = loc.pose
+        where = f"{LOCALIZATION}[{k}].pose"
+        x = _need(pose.position, "x", f"{where}.position", source)
+        y = _need(pose.position, "y", f"{where}.position", source)
+        heading = _need(pose, "heading", where, source)
+        box = Box(x + gps_offset_m * math.cos(heading), y + gps_offset_m * math.sin(heading), heading, ego_length_m, ego_width_m)
+        ax, ay, az = (_f(pose.linear_acceleration, c) for c in "xyz")
+        chassis = held[CHASSIS].at(t_ns)
+        plan = held[PLANNING].at(t_ns)
+        routing = held[ROUTING].at(t_ns)
+        ego = _ego(box, chassis, plan, pose, math.sqrt(ax * ax + ay * ay + az * az))
+        ego_poly = _corners(box)
+        agents = _agents(held[OBSTACLES].at(t_ns), ego_poly)
+        lights = _lights(held[TRAFFIC_LIGHT].at(t_ns), site_lines, ego_poly)
+        if routing is not None and len(routing.routing_request.waypoint):
+            end = routing.routing_request.waypoint[-1].pose
+            if end.HasField("x") and end.HasField("y"):
+                destination = (_f(end, "x"), _f(end, "y"))
+        dest_m = None if destination is None else _point_distance(ego_poly, destination)
+        extras: tuple[tuple[str, float], ...] = ()
+        if plan is not None:
+            extras = (("isOverTaking", 1.0 if _overtaking(plan) else 0.0),)
+        road = RoadContext()
+        if prepared is not None:
+            from .roadmap import road_context
+
+            road = road_context(box, prepared)
+            if ego.lane_id is None:
+                from .roadmap import _lane_of
+
+                lane = _lane_of(prepared, box)
+                if lane is not None:
+                    ego = dataclasses.replace(ego, lane_id=lane.id)
+        scenes.append(
+            Scene(
+                time_s=time_s,
+                ego=ego,
+                agents=agents,
+                traffic_lights=lights,
+                road=road,
+                time_of_day_h=time_of_day_h,
+                destination_distance_m=dest_m,
+                extras=extras,
+                sequence_num=int(loc.header.sequence_num) if loc.header.HasField("sequence_num") else None,
+            )
+        )
+    if dropped:
+        warnings.append(f"{LOCALIZATION}: {dropped} message(s) with a repeated or earlier time stamp dropped")
+    meta = RecordMeta(
+        source="apollo-record",
+        road_map=road_map,
+        destination=destination,
+        warnings=tuple(warnings),
+    )
+    return Record(scenes=tuple(scenes), meta=meta)
+
+
+def _f(msg: Any, name: str, default: float = 0.0) -> float:
+    """A float field; Apollo's protos default unset floats to NaN, which means "not given"."""
+    if not msg.HasField(name):
+        return default
+    value = float(getattr(msg, name))
+    return default if math.isnan(value) else value
+
+
+def _need(msg: Any, name: str, where: str, source: str) -> float:
+    value = float(getattr(msg, name)) if msg.HasField(name) else math.nan
+    if math.isnan(value):
+        raise RecordError("missing field (the ego pose needs it)", source=source, path=f"{where}.{name}")
+    return value
+
+
+class _Held:
+    """Sample-and-hold lookup: the latest message written at or before a time."""
+
+    def __init__(self, items: list[tuple[int, Any]]) -> None:
+        self.times = [t for t, _ in items]
+        self.msgs = [m for _, m in items]
+
+    def at(self, t_ns: int) -> Any:
+        i = bisect.bisect_right(self.times, t_ns) - 1
+        return self.msgs[i] if i >= 0 else None
+
+
+def _ego(box: Box, chassis: Any, plan: Any, pose: Any, accel: float) -> Ego:
+    if chassis is None:
+        v = pose.linear_velocity
+        return Ego(box=box, speed_mps=math.hypot(_f(v, "x"), _f(v, "y")), accel_mps2=accel)
+    signal = chassis.signal
+    turn = int(signal.turn_signal) if chassis.HasField("signal") else 0
+    planned = int(plan.decision.vehicle_signal.turn_signal) if plan is not None else 0
+    return Ego(
+        box=box,
+        speed_mps=_f(chassis, "speed_mps"),
+        accel_mps2=accel,
+        gear=int(chassis.gear_location),
+        brake_pct=_f(chassis, "brake_percentage"),
+        throttle_pct=_f(chassis, "throttle_percentage"),
+        low_beam=bool(signal.low_beam or chassis.low_beam_signal),
+        high_beam=bool(signal.high_beam or chassis.high_beam_signal),
+        horn=bool(signal.horn or chassis.horn),
+        hazard_lights=bool(signal.emergency_light),
+        engine_on=bool(chassis.engine_started),
+        turn_signal=TurnSignal(turn) if turn in (0, 1, 2, 3) else TurnSignal.NONE,
+        planned_turn=PlannedTurn(planned) if planned in (0, 1, 2, 3) else PlannedTurn.FORWARD,
+        manual_intervention=int(chassis.error_code) == _MANUAL_INTERVENTION,
+    )
+
+
+def _corners(box: Box) -> np.ndarray:
+    from .geometry import box_corners
+
+    return box_corners(box)
+
+
+def _agents(msg: Any, ego_poly: np.ndarray) -> tuple[Agent, ...]:
+    if msg is None or not len(msg.perception_obstacle):
+        return ()
+    from .geometry import box_corners, polygon_distances
+
+    polys, agents = [], []
+    for o in msg.perception_obstacle:
+        box = Box(_f(o.position, "x"), _f(o.position, "y"), _f(o, "theta"), _f(o, "length"), _f(o, "width"))
+        if len(o.polygon_point) >= 3:
+            polys.append(np.array([[_f(p, "x"), _f(p, "y")] for p in o.polygon_point]))
+        else:
+            polys.append(box_corners(box))
+        v = o.velocity
+        agents.append(
+            (
+                str(o.id),
+                _AGENT_TYPES.get(int(o.type), AgentType.UNKNOWN),
+                box,
+                math.sqrt(sum(_f(v, c) ** 2 for c in "xyz")),
+                int(o.type) == _UNMOVABLE,
+            )
+        )
+    dists = polygon_distances(ego_poly, polys)
+    return tuple(
+        Agent(id=i, type=t, box=b, speed_mps=s, is_static=st, distance_to_ego_m=float(d))
+        for (i, t, b, s, st), d in zip(agents, dists)
+    )
+
+
+def _light_stop_lines(road_map: RoadMap | None) -> dict[str, np.ndarray]:
+    if road_map is None:
+        return {}
+    lines = {s.id: np.asarray(s.line, dtype=np.float64) for s in road_map.stop_lines}
+    return {t.id: lines[t.stop_line] for t in road_map.traffic_lights if t.stop_line in lines}
+
+
+def _lights(msg: Any, site_lines: dict[str, np.ndarray], ego_poly: np.ndarray) -> tuple[TrafficLightState, ...]:
+    if msg is None or not msg.contain_lights:
+        return ()
+    from .geometry import polyline_distance
+
+    out = []
+    for light in msg.traffic_light:
+        line = site_lines.get(light.id)
+        color = int(light.color)
+        out.append(
+            TrafficLightState(
+                id=light.id,
+                color=LightColor(color) if color in (0, 1, 2, 3, 4) else LightColor.UNKNOWN,
+                blink=bool(light.blink),
+                stop_line_distance_m=None if line is None else polyline_distance(ego_poly, line),
+            )
+        )
+    return tuple(out)
+
+
+def _overtaking(plan: Any) -> bool:
+    # LawBreaker's bridge: an object decision with overtake.distance_s != 0 or
+    # nudge.distance_l != 0 means the ego is overtaking
+    for obstacle in plan.decision.object_decision.decision:
+        for d in obstacle.object_decision:
+            if d.HasField("overtake") and d.overtake.distance_s != 0:
+                return True
+            if d.HasField("nudge") and d.nudge.distance_l != 0:
+                return True
+    return False
+
+
+def _point_distance(poly: np.ndarray, point: tuple[float, float]) -> float:
+    from .geometry import _inside, point_segment_distance
+
+    p = np.asarray([point], dtype=np.float64)
+    if _inside(p, poly)[0]:
+        return 0.0
+    return float(point_segment_distance(p, poly, np.roll(poly, -1, axis=0)).min())
