@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import pytest
 
@@ -142,3 +144,56 @@ def test_check_errors_are_value_errors_and_stl_errors() -> None:
     with pytest.raises(ValueError):
         stl.compile("trace |= G(nothing_like_this > 1);")
     assert issubclass(stl.StlCheckError, stl.StlError)
+
+
+# ------------------------------------------------------------------------- stlrobust check
+
+EXAMPLE = Path(stl.__file__).parent / "examples" / "traffic_laws.txt"
+
+
+def _cli(*args: str) -> "object":
+    from typer.testing import CliRunner
+
+    from stlrobust.cli import app
+
+    return CliRunner().invoke(app, ["check", *args])
+
+
+def test_cli_check_prints_each_law_in_canonical_form() -> None:
+    result = _cli(str(EXAMPLE))
+    assert result.exit_code == 0, result.output
+    lines = result.stdout.splitlines()
+    assert lines[0] == f"{EXAMPLE}: ok (5 laws)"
+    spec = stl.compile(EXAMPLE)
+    assert lines[1:] == [f"  {name}: {law}" for name, law in spec.laws.items()]
+    assert "  no_collision: always (not (NearestNPC <= 0.1))" in lines
+
+
+def test_cli_check_reports_diagnostics_and_fails(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.txt"
+    bad.write_text("trace |= G(sped < 1) & F[2,1](isLaneChanging);\n", encoding="utf-8")
+    result = _cli(str(EXAMPLE), str(bad))
+    assert result.exit_code == 1
+    assert f"{bad}:1:12: error: unknown signal 'sped'" in result.output
+    assert "hint: did you mean 'speed'?" in result.output
+    assert "the interval [2, 1] is empty" in result.output
+
+
+def test_cli_check_json(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.txt"
+    bad.write_text("trace |= G(speed < );\n", encoding="utf-8")
+    result = _cli("--json", str(EXAMPLE), str(bad))
+    assert result.exit_code == 1
+    data = json.loads(result.stdout)
+    good, broken = data["files"]
+    assert data["ok"] is False and good["ok"] is True and list(good["laws"])[-1] == "no_collision"
+    assert broken["error"] == "StlSyntaxError" and broken["diagnostics"][0]["span"]["line"] == 1
+
+
+def test_cli_check_plain_formula_file_and_missing_file(tmp_path: Path) -> None:
+    plain = tmp_path / "phi.stl"
+    plain.write_text("always (gap > 2 -> eventually[0, 5] (speed < 1))\n", encoding="utf-8")
+    result = _cli(str(plain))
+    assert result.exit_code == 0 and "formula: always (gap > 2 implies eventually[0, 5] (speed < 1))" in result.stdout
+    result = _cli(str(tmp_path / "missing.txt"))
+    assert result.exit_code == 1 and "cannot read the spec" in result.output

@@ -1,0 +1,64 @@
+"""``stlrobust check FILE...``: parse and check spec files, print each law's canonical form.
+
+Exit status 0 when every file checks, 1 otherwise. ``--json`` prints one JSON document
+(``{"files": [...]}``) with each file's laws or diagnostics, for tools and LLM repair loops.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from . import app
+
+
+def _check_one(path: Path, dialect: str) -> tuple[bool, dict[str, Any]]:
+    from ..compiler import compile as compile_spec
+    from ..errors import StlError
+
+    try:
+        spec = compile_spec(path, dialect=dialect)  # type: ignore[arg-type]
+    except StlError as exc:
+        data = exc.to_dict()
+        data.update(file=str(path), ok=False, rendered=str(exc))
+        return False, data
+    laws = {name: str(law) for name, law in spec.laws.items()} or {"formula": str(spec)}
+    warnings = [d.to_dict() for d in spec.options.get("warnings", ())]
+    rendered_warnings = [d.render() for d in spec.options.get("warnings", ())]
+    return True, {
+        "file": str(path),
+        "ok": True,
+        "dialect": spec.options.get("dialect"),
+        "laws": laws,
+        "signals": sorted(spec.signals),
+        "warnings": warnings,
+        "rendered_warnings": rendered_warnings,
+    }
+
+
+@app.command()
+def check(
+    files: list[Path] = typer.Argument(..., help="spec files (LawBreaker dialect or a plain STL formula)"),
+    json_output: bool = typer.Option(False, "--json", help="print the results as JSON"),
+    dialect: str = typer.Option("auto", "--dialect", help="auto, lawbreaker or plain"),
+) -> None:
+    """Parse and check spec files; print the canonical form of each law, or the diagnostics."""
+    results = [_check_one(path, dialect) for path in files]
+    ok = all(good for good, _ in results)
+    if json_output:
+        payload = [{k: v for k, v in data.items() if not k.startswith("rendered")} for _, data in results]
+        typer.echo(json.dumps({"ok": ok, "files": payload}, indent=2))
+    else:
+        for good, data in results:
+            if good:
+                typer.echo(f"{data['file']}: ok ({len(data['laws'])} law{'s' if len(data['laws']) != 1 else ''})")
+                for name, text in data["laws"].items():
+                    typer.echo(f"  {name}: {text}")
+                for warning in data["rendered_warnings"]:
+                    typer.echo(warning, err=True)
+            else:
+                typer.echo(data["rendered"], err=True)
+    raise typer.Exit(0 if ok else 1)
