@@ -301,6 +301,10 @@ class Catalogue:
             out += [a for s in self.specs(kind) for a in s.aliases]
         return tuple(out)
 
+    def markdown(self) -> str:
+        """The catalogue as Markdown tables (``docs/mudrive.md`` embeds this; a test keeps them equal)."""
+        return _markdown(self)
+
     def other_kinds_with(self, name: str, kind: Kind) -> tuple[Kind, ...]:
         """The kinds other than ``kind`` that know ``name`` (for "did you mean" hints)."""
         return tuple(k for k in KINDS if k != kind and name in self._index[k])
@@ -402,3 +406,78 @@ def load_catalogue(path: str | Path) -> Catalogue:
     except (OSError, json.JSONDecodeError) as exc:
         raise MudriveCatalogueError(f"{path}: cannot read the catalogue: {exc}") from None
     return _build(data, str(path))
+
+
+def _md_params(params: tuple[ParamSpec, ...]) -> str:
+    if not params:
+        return "—"
+    out = []
+    for p in params:
+        if p.type in ("number", "integer"):
+            out.append(f"`{p.name}` {p.type} {p.range_text()}")
+        elif p.type == "enum":
+            aliases = f" (aliases {', '.join(f'{a}={t}' for a, t in p.enum_aliases.items())})" if p.enum_aliases else ""
+            out.append(f"`{p.name}` ∈ {{{', '.join(p.enum or ())}}}{aliases}")
+        else:
+            out.append(f"`{p.name}` bool")
+    return "; ".join(out)
+
+
+def _md_pred(pred: Predicate | None) -> str:
+    if pred is None:
+        return "— (command)"
+    if pred.comparison == "always":
+        return "true"
+    operand = pred.operand
+    rhs = "" if operand is None else (f"`{operand.param}`" if operand.param is not None else json.dumps(operand.const))
+    return f"`{pred.sensed}` {pred.comparison} {rhs}"
+
+
+def _md_atom(atom: BackendAtom | None) -> str:
+    if atom is None:
+        return "**none**"
+    suffix = {"<=": "L", ">=": "H", "==": ""}[atom.comparison]
+    return f"`{atom.key}{suffix}(…)` ({atom.format})"
+
+
+def _md_names(spec: Spec) -> str:
+    aliases = f" = {', '.join(f'`{a}`' for a in spec.aliases)}" if spec.aliases else ""
+    return f"`{spec.name}`{aliases}"
+
+
+def _markdown(cat: Catalogue) -> str:
+    lines = ["#### Events", "", "| Event | Class | Predicate (level form) | Backend | Meaning |", "|---|---|---|---|---|"]
+    for e in cat.events:
+        if e.backend is None:
+            backend = "**none**"
+        elif e.backend.header == "always":
+            backend = "`[always:]`"
+        else:
+            backend = _md_atom(e.backend.atom)
+        lines.append(f"| {_md_names(e)} | {e.cls} | {_md_pred(e.predicate)} | {backend} | {e.description} |")
+    lines += ["", "#### Conditions", "", "| Condition | Parameters | Reads | Backend atom | Meaning |", "|---|---|---|---|---|"]
+    for c in cat.conditions:
+        lines.append(f"| {_md_names(c)} | {_md_params(c.params)} | {_md_pred(c.sensed)} | {_md_atom(c.backend)} | {c.description} |")
+    lines += [
+        "",
+        "#### Actions",
+        "",
+        "| Action | Parameters | Sets / requests | Apollo parameter (9.0 default) | once.txt | Meaning |",
+        "|---|---|---|---|---|---|",
+    ]
+    for a in cat.actions:
+        effect = ", ".join(f"`{f}`" for f in (s.parameter for s in a.sets))
+        if a.requests is not None:
+            effect = f"manoeuvre `{a.requests.manoeuvre.value}`"
+        if a.apollo is None:
+            apollo = "—"
+        else:
+            default = "none" if a.apollo.default is None else f"{a.apollo.default} {a.apollo.default_unit}".replace(" ratio", "").replace(" bool", "")
+            apollo = f"{a.apollo.parameter} ({default})"
+        backend = "**none**" if a.backend is None else "<br>".join(f"`{ln.key}`" for ln in a.backend.lines)
+        lines.append(f"| {_md_names(a)} | {_md_params(a.params)} | {effect} | {apollo} | {backend} | {a.description} |")
+    lines += ["", "#### Sensed variables", "", "| Variable | Type | Backend key | Meaning |", "|---|---|---|---|"]
+    for v in cat.sensed:
+        kind = v.unit if v.type == "number" else (f"enum {{{', '.join(v.enum or ())}}}" if v.type == "enum" else "bool")
+        lines.append(f"| `{v.name}` | {kind} | {'`' + v.backend_key + '`' if v.backend_key else '**none**'} | {v.description} |")
+    return "\n".join(lines) + "\n"

@@ -68,7 +68,9 @@ def test_v1_features_percent_comment_negated_exit_and_abbreviated_enum(reference
 
 
 def test_one_line_rule_from_the_fixdrive_paper() -> None:
-    rule = mudrive.parse(FIXDRIVE_PAPER_ONE_LINE).rules[0]
+    program = mudrive.parse(FIXDRIVE_PAPER_ONE_LINE)
+    assert mudrive.check(program) == ()
+    rule = program.rules[0]
     assert rule.trigger == ast.Event(name="entering_junction")
     assert rule.until == ast.Until(name="exiting_junction")
     assert len(rule.actions) == 2
