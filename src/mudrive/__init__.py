@@ -48,8 +48,16 @@ _EXPORTS: dict[str, str] = {
     "MudriveSchemaError": "mudrive.errors",
     "MudriveCompileError": "mudrive.errors",
     "MudriveCatalogueError": "mudrive.errors",
+    "Interpreter": "mudrive.interpreter",
+    "Decision": "mudrive.interpreter",
+    "Conflict": "mudrive.interpreter",
+    "MudriveRuntimeError": "mudrive.compile_rules",
+    "SensedState": "mudrive.state",
+    "SensedStateError": "mudrive.state",
+    "from_lawbreaker_trace": "mudrive.state",
+    "Timeline": "mudrive.replay",
 }
-_SUBMODULES: set[str] = {"parameters", "ast", "catalogue", "errors"}
+_SUBMODULES: set[str] = {"parameters", "ast", "catalogue", "errors", "state", "interpreter", "compile_rules", "replay"}
 
 
 

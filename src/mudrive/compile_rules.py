@@ -1,0 +1,359 @@
+"""μDrive events and conditions -> stlrobust formulas, and the one monitor that runs them.
+
+This is the only module of mudrive that depends on the stlrobust engine. Each rule of a
+program becomes one past-time STL formula whose value at tick k says whether the rule is
+active at k (docs/interpreter.md §2); the rules of a program are joined into one formula and
+evaluated by one incremental monitor (``ProgramMonitor``), which reads every rule's value
+at the current tick.
+
+Truth values. A formula holds at tick k when its robustness there is > 0. To make that
+reading exact at the thresholds, every atom is written so its robustness is never 0 on the
+values it must decide (docs/interpreter.md §2.1):
+
+* ``x <= d`` becomes ``x < nextafter(d, +inf)`` (robustness ``d⁺ - x``, > 0 exactly when
+  ``x <= d``: in IEEE arithmetic ``a - b`` is 0 only when ``a == b``); ``x >= d`` becomes
+  ``x > nextafter(d, -inf)``. The backend's ``v_f_disL(10)`` passes at exactly 10 m
+  (notes §3.3), and so does ``front_vehicle_closer_than(10)`` here;
+* a boolean (stored 0/1) becomes ``b > 0.5`` or ``b < 0.5`` (robustness ±0.5);
+* an enum (stored as its index in the catalogue's value list) equal to value c becomes
+  ``abs(x - c) < 0.5``.
+
+Events (notes §7.3.1, the catalogue's event classes):
+
+* a ``state`` event reads its predicate (``always`` is ``true``);
+* an ``edge`` event fires on the tick its predicate becomes true:
+  ``p and previous(not p)`` with the *strong* ``previous`` (false at the first tick), so no
+  edge fires on the first tick of a run: an edge needs a tick before it;
+* a ``command`` event is the signal ``command.<name>``: 1 on the ticks where the caller
+  injects it (``Interpreter.step(..., commands={"stopping"})``), else 0.
+
+Rules (notes §7.3.2-3):
+
+* without ``until`` (level): ``state(trigger) and c1 and ... and cn``, where the state of an
+  edge event is its predicate (``entering_junction`` reads "inside the junction") and the
+  state of a command is its pulse;
+* with ``until`` (latched): ``(not exit) since (fires(trigger) and c1 ... cn and not exit)``,
+  i.e. active at k when the trigger fired with the conditions true at some j <= k and the
+  exit event has not fired in [j, k]. It switches off on the tick the exit fires. With
+  ``recheck_conditions_while_latched`` the conditions join the left operand too.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from stlrobust import ast as stl
+
+from . import ast
+from .catalogue import Catalogue, EventSpec, Predicate, default_catalogue
+from .checker import bind, operand_value
+from .errors import MudriveError
+
+__all__ = [
+    "CompiledRule",
+    "CompiledProgram",
+    "ProgramMonitor",
+    "compile_program",
+    "command_signal",
+    "predicate_formula",
+    "MudriveRuntimeError",
+]
+
+COMMAND_PREFIX = "command."
+
+
+class MudriveRuntimeError(MudriveError, ValueError):
+    """Bad input at run time: an unknown command, a time stamp that goes back, a NaN."""
+
+
+def command_signal(event_name: str) -> str:
+    """The monitor signal that carries the pulses of a command event (``command.stopping``)."""
+    return COMMAND_PREFIX + event_name
+
+
+# ----------------------------------------------------------------------------- atoms
+
+
+def _sig(name: str) -> stl.Signal:
+    return stl.Signal(name)
+
+
+def _const(value: float) -> stl.Const:
+    return stl.Const(float(value))
+
+
+def _true_at(name: str, value: bool) -> stl.Node:
+    # booleans are stored 0/1: robustness +-0.5, never 0
+    return stl.Compare(">" if value else "<", _sig(name), _const(0.5))
+
+
+def _enum_is(name: str, code: int) -> stl.Node:
+    return stl.Compare("<", stl.Abs(stl.Arith("-", _sig(name), _const(code))), _const(0.5))
+
+
+def predicate_formula(pred: Predicate, values: dict[str, Any], catalogue: Catalogue) -> stl.Node:
+    """The atom of a catalogue predicate (``sensed comparison operand``) with bound ``values``."""
+    if pred.comparison == "always":
+        return stl.BoolConst(True)
+    assert pred.sensed is not None
+    sensed = catalogue.sensed_variable(pred.sensed)
+    operand = operand_value(pred.operand, values)
+    if sensed is None:  # pragma: no cover - the catalogue validates its predicates
+        raise MudriveError(f"the catalogue predicate reads the undeclared sensed variable {pred.sensed!r}")
+    if sensed.type == "bool":
+        want = bool(operand)
+        if pred.comparison != "==":  # pragma: no cover - the catalogue uses == for booleans
+            raise MudriveError(f"{pred.sensed}: a boolean compares with ==, not {pred.comparison}")
+        return _true_at(pred.sensed, want)
+    if sensed.type == "enum":
+        assert sensed.enum is not None
+        return _enum_is(pred.sensed, sensed.enum.index(operand))
+    d = float(operand)
+    if pred.comparison == "<=":
+        return stl.Compare("<", _sig(pred.sensed), _const(math.nextafter(d, math.inf)))
+    if pred.comparison == ">=":
+        return stl.Compare(">", _sig(pred.sensed), _const(math.nextafter(d, -math.inf)))
+    # numeric equality: |x - d| < the smallest positive float, i.e. x == d exactly
+    return stl.Compare("<", stl.Abs(stl.Arith("-", _sig(pred.sensed), _const(d))), _const(5e-324))
+
+
+def _and(parts: Sequence[stl.Node]) -> stl.Node:
+    parts = [p for p in parts if not (isinstance(p, stl.BoolConst) and p.value)]
+    if not parts:
+        return stl.BoolConst(True)
+    out = parts[0]
+    for p in parts[1:]:
+        out = stl.And(out, p)
+    return out
+
+
+def _not(node: stl.Node) -> stl.Node:
+    if isinstance(node, stl.BoolConst):
+        return stl.BoolConst(not node.value)
+    return stl.Not(node)
+
+
+# ----------------------------------------------------------------------------- events
+
+
+def _event_spec(catalogue: Catalogue, call: ast.Call) -> EventSpec:
+    spec = catalogue.event(call.name)
+    if spec is None:  # pragma: no cover - the interpreter checks the program first
+        raise MudriveError(f"unknown event {call.name!r}")
+    return spec
+
+
+def event_state(catalogue: Catalogue, trigger: ast.Always | ast.Event) -> stl.Node:
+    """The level reading of a trigger: its predicate (a command: its pulse)."""
+    if isinstance(trigger, ast.Always):
+        return stl.BoolConst(True)
+    spec = _event_spec(catalogue, trigger)
+    if spec.cls == "command":
+        return _true_at(command_signal(spec.name), True)
+    assert spec.predicate is not None
+    return predicate_formula(spec.predicate, bind(spec, trigger), catalogue)
+
+
+def event_fires(catalogue: Catalogue, event: ast.Always | ast.Event | ast.Until) -> stl.Node:
+    """When an event fires: a state event while it holds (negated: while it does not), an
+    edge event on the tick its predicate becomes true, a command on its pulse."""
+    if isinstance(event, ast.Always):
+        return stl.BoolConst(True)
+    spec = _event_spec(catalogue, event)
+    negated = isinstance(event, ast.Until) and event.negated
+    if spec.cls == "command":
+        return _true_at(command_signal(spec.name), True)
+    assert spec.predicate is not None
+    p = predicate_formula(spec.predicate, bind(spec, event), catalogue)
+    if spec.cls == "edge":
+        # rising edge; strong previous: no edge on the first tick
+        return stl.And(p, stl.Previous(_not(p), strong=True))
+    return _not(p) if negated else p
+
+
+# ----------------------------------------------------------------------------- rules
+
+
+@dataclass(frozen=True)
+class CompiledRule:
+    """One rule as formulas: ``active`` is what the monitor evaluates."""
+
+    index: int
+    name: str
+    latched: bool
+    trigger: stl.Node  # level rule: the trigger's state; latched rule: when it fires
+    condition: stl.Node  # the conjunction of the conditions (``true`` when there are none)
+    exit: stl.Node | None  # when the until event fires (latched rules only)
+    active: stl.Node
+
+    def text(self) -> str:
+        return str(self.active)
+
+
+@dataclass(frozen=True)
+class CompiledProgram:
+    """Every rule's formula plus the one formula that joins them (``formula``)."""
+
+    rules: tuple[CompiledRule, ...]
+    formula: stl.Node
+    commands: tuple[str, ...]  # the command events the program reads (canonical names)
+    recheck_conditions_while_latched: bool = False
+
+    @property
+    def signals(self) -> tuple[str, ...]:
+        """Every signal the program reads: sensed variables and ``command.<event>``."""
+        from stlrobust.check import collect_signals
+
+        return tuple(sorted(collect_signals(self.formula)))
+
+    def text(self) -> str:
+        """The formulas as plain STL text, one rule per line (``# <index> <name>`` first)."""
+        return "\n".join(f"# rule {r.index + 1}: {r.name}\n{r.text()}" for r in self.rules)
+
+
+def compile_rule(
+    rule: ast.Rule, index: int, *, catalogue: Catalogue | None = None, recheck_conditions_while_latched: bool = False
+) -> CompiledRule:
+    cat = catalogue or default_catalogue()
+    conds = []
+    for c in rule.conditions:
+        spec = cat.condition(c.name)
+        if spec is None:  # pragma: no cover - checked before
+            raise MudriveError(f"unknown condition {c.name!r}")
+        atom = predicate_formula(spec.sensed, bind(spec, c), cat)
+        conds.append(_not(atom) if c.negated else atom)
+    condition = _and(conds)
+    if rule.until is None:
+        trigger = event_state(cat, rule.trigger)
+        return CompiledRule(index, rule.name, False, trigger, condition, None, _and([trigger, condition]))
+    trigger = event_fires(cat, rule.trigger)
+    exit_ = event_fires(cat, rule.until)
+    stay = _not(exit_)
+    start = _and([trigger, condition, stay])
+    hold = _and([stay, condition]) if recheck_conditions_while_latched else stay
+    return CompiledRule(index, rule.name, True, trigger, condition, exit_, stl.Since(hold, start))
+
+
+def compile_program(
+    program: ast.Program, *, catalogue: Catalogue | None = None, recheck_conditions_while_latched: bool = False
+) -> CompiledProgram:
+    """Compile a checked program (``mudrive.check`` first: names are assumed known)."""
+    cat = catalogue or default_catalogue()
+    rules = tuple(
+        compile_rule(r, i, catalogue=cat, recheck_conditions_while_latched=recheck_conditions_while_latched)
+        for i, r in enumerate(program.rules)
+    )
+    formula = rules[0].active
+    for r in rules[1:]:
+        formula = stl.And(formula, r.active)
+    commands = []
+    for r in program.rules:
+        for ev in (r.trigger, r.until):
+            if isinstance(ev, ast.Event | ast.Until):
+                spec = cat.event(ev.name)
+                if spec is not None and spec.cls == "command" and spec.name not in commands:
+                    commands.append(spec.name)
+    return CompiledProgram(rules, formula, tuple(commands), recheck_conditions_while_latched)
+
+
+# ----------------------------------------------------------------------------- the monitor
+
+
+def encoder_for(catalogue: Catalogue, signal: str) -> Callable[[Any], float]:
+    """How a sensed value becomes the float the monitor reads (bool 0/1, enum index)."""
+    spec = catalogue.sensed_variable(signal)
+    if spec is not None and spec.type == "enum":
+        index = {v: float(i) for i, v in enumerate(spec.enum or ())}
+        return index.__getitem__
+    return float
+
+
+class ProgramMonitor:
+    """One online monitor for a whole compiled program.
+
+    It runs stlrobust's incremental evaluator (``stlrobust.kernels.step``, the engine of
+    ``stlrobust.OnlineMonitor``) over the program formula, and reads the value of every
+    rule's formula at the current tick (``OnlineMonitor`` returns only the root's value at
+    the first sample, which is not what a rule needs). Past-time formulas only: a value at
+    tick k is final when k is seen, so ``update`` and ``evaluate`` agree sample by sample.
+
+    Memory grows with the run (8 bytes per formula node per tick), like ``OnlineMonitor``.
+    """
+
+    def __init__(self, compiled: CompiledProgram, *, capacity: int = 1024) -> None:
+        from stlrobust.program import compile_program as stl_program
+
+        self.compiled = compiled
+        self._prog = stl_program(compiled.formula)
+        rows = []
+        for r in compiled.rules:
+            rows.append(next(i for i, node in enumerate(self._prog.nodes) if node is r.active))
+        self._rows = np.array(rows, dtype=np.int64)
+        # the engine's signal order (first appearance in the formula)
+        self.signals: tuple[str, ...] = self._prog.signals
+        self._cap0 = max(int(capacity), 16)
+        self.reset()
+
+    def __len__(self) -> int:
+        return self._k
+
+    def reset(self) -> None:
+        from stlrobust.offline import EngineState
+        from stlrobust.program import NEED_ALL
+
+        cap = self._cap0
+        self._st = EngineState.allocate(self._prog, cap, root_need=NEED_ALL, mode=0)
+        self._args = self._st.args()
+        self._bufs = self._st.buffers()
+        self._t = np.empty(cap)
+        self._sig = np.zeros((max(len(self.signals), 1), cap))
+        self._k = 0
+
+    def _grow(self) -> None:
+        cap = 2 * self._t.shape[0]
+        self._st.grow(cap)
+        self._bufs = self._st.buffers()
+        t = np.empty(cap)
+        t[: self._k] = self._t[: self._k]
+        sig = np.zeros((self._sig.shape[0], cap))
+        sig[:, : self._k] = self._sig[:, : self._k]
+        self._t, self._sig = t, sig
+
+    def update(self, time_s: float, values: Sequence[float]) -> np.ndarray:
+        """Add one tick (``values`` in ``self.signals`` order); the robustness of every rule."""
+        from stlrobust.kernels import step
+
+        k = self._k
+        if k and not time_s > self._t[k - 1]:
+            raise MudriveRuntimeError(
+                f"tick {k}: time {time_s!r} s is not after the previous tick ({self._t[k - 1]!r} s)",
+                hint="call reset() to start a new run",
+            )
+        if k == self._t.shape[0]:
+            self._grow()
+        self._t[k] = time_s
+        if values:
+            self._sig[: len(values), k] = values
+        step(*self._args, self._sig, self._t, k, *self._bufs)
+        self._k = k + 1
+        return self._st.W[0, self._rows, k]
+
+    def evaluate(self, times: np.ndarray, columns: np.ndarray) -> np.ndarray:
+        """A whole run at once (``columns``: (len(signals), n)); an (n, n_rules) array.
+
+        Independent of the online state: the batch form of ``update`` for replays.
+        """
+        from stlrobust.kernels import step
+        from stlrobust.offline import EngineState
+        from stlrobust.program import NEED_ALL
+
+        n = times.shape[0]
+        st = EngineState.allocate(self._prog, n, root_need=NEED_ALL, mode=0)
+        sig = columns if len(self.signals) else np.zeros((1, n))
+        step(*st.args(), np.ascontiguousarray(sig, dtype=np.float64), np.ascontiguousarray(times, dtype=np.float64), n - 1, *st.buffers())
+        return st.W[0, self._rows, :n].T.copy()

@@ -1,0 +1,395 @@
+"""``SensedState``: what the interpreter sees at one planning tick.
+
+The μDrive sensed variables (notes/mudrive-language.md §2.1, the ``yueshu`` keys that
+PlanGuard's ``OnLanePlanning::envrionment_monitor`` fills on every cycle) under names that
+carry their unit. The names of the fields the catalogue's conditions read are the
+catalogue's ``sensed`` names (``ego_speed_kmh``, ``front_vehicle_distance_m``, ...; a test
+keeps the two in step); the other fields complete §2.1 for planners and for future catalogue
+entries.
+
+Conventions (the language's units, catalogue module docstring):
+
+* speeds in km/h (the backend reads m/s: ``mudrive.parameters.kmh_to_mps``), distances in
+  metres, accelerations in m/s²;
+* a distance is ``inf`` when there is nothing of that kind (the backend's ``DBL_MAX``), and
+  ``0`` for the junction distance while inside a junction; a speed is 0 when there is
+  nothing;
+* colours and turn types are words (``"red"``, ``"left"``); ``black`` means no light or no
+  active signal.
+
+A ``SensedState`` is a frozen, slotted dataclass: building one costs a constructor call and
+one validation loop (NaN and enum checks, no copies). ``replace(**changes)`` derives the
+next tick's state.
+
+Adapters: ``from_lawbreaker_trace`` turns a trace of LawBreaker signals (an
+``stlrobust.Trace`` such as ``fixdrive_core.records.to_trace`` produces) into one state per
+sample; ``fixdrive_core.sensing.sensed_state`` turns a scene of the shared scene model into
+one (it lives there because mudrive never imports fixdrive_core).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .errors import MudriveError
+from .parameters import KMH_PER_MPS
+
+__all__ = [
+    "SensedState",
+    "SensedStateError",
+    "TRAFFIC_LIGHT_COLORS",
+    "TURN_TYPES",
+    "SENSED_UNITS",
+    "from_lawbreaker_trace",
+    "lawbreaker_columns",
+    "states_from_columns",
+    "states_from_rows",
+    "FIELD_NAMES",
+    "LAWBREAKER_STOPPED_KMH",
+]
+
+INF = math.inf
+
+# Enum values, in the order of the backend codes (trafficlight_color 0..3, interaction_zwlx 0..2).
+TRAFFIC_LIGHT_COLORS: tuple[str, ...] = ("black", "green", "yellow", "red")
+TURN_TYPES: tuple[str, ...] = ("none", "left", "right")
+_ENUMS: dict[str, tuple[str, ...]] = {"traffic_light_color": TRAFFIC_LIGHT_COLORS, "turn_type": TURN_TYPES}
+
+
+class SensedStateError(MudriveError, ValueError):
+    """A sensed state with a NaN, a wrong type or an unknown enum value (names the field)."""
+
+    def __init__(self, message: str, *, field: str | None = None, index: int | None = None, hint: str | None = None) -> None:
+        super().__init__(message, hint=hint)
+        self.field = field
+        self.index = index
+
+    def to_dict(self) -> dict[str, Any]:
+        out = super().to_dict()
+        out.update(field=self.field, index=self.index)
+        return out
+
+
+@dataclass(frozen=True, slots=True)
+class SensedState:
+    """The sensed variables of one tick (notes §2.1), units in the names.
+
+    Every field has the value it takes when nothing of its kind is sensed, so
+    ``SensedState()`` is "an empty road": no obstacles, no light, not in a lane.
+    """
+
+    # ego (vehicle_state linear_velocity / linear_acceleration)
+    ego_speed_kmh: float = 0.0
+    ego_acceleration_mps2: float = 0.0
+    # map: lane (is_lane, is_fast_lane) and junction (is_intercation, intersection_dis)
+    in_lane: bool = False
+    in_fast_lane: bool = False
+    in_junction: bool = False
+    junction_distance_m: float = INF
+    # traffic light ahead (traffic_light_dis, trafficlight_color, whether_trafficlight)
+    traffic_light_distance_m: float = INF
+    traffic_light_color: str = "black"
+    junction_has_traffic_light: bool = False
+    # signs and zones ahead (stop_dis, yield_dis, cross_dis, keepclear_dis)
+    stop_sign_distance_m: float = INF
+    yield_sign_distance_m: float = INF
+    crosswalk_distance_m: float = INF
+    keep_clear_distance_m: float = INF
+    # the path's turn at the junction or light ahead (interaction_zwlx)
+    turn_type: str = "none"
+    # nearest vehicles (v_{f,b,l,r}_dis / _speed; the backend reads m/s)
+    front_vehicle_distance_m: float = INF
+    front_vehicle_speed_kmh: float = 0.0
+    back_vehicle_distance_m: float = INF
+    back_vehicle_speed_kmh: float = 0.0
+    left_vehicle_distance_m: float = INF
+    left_vehicle_speed_kmh: float = 0.0
+    right_vehicle_distance_m: float = INF
+    right_vehicle_speed_kmh: float = 0.0
+    # nearest pedestrians and cyclists (r_{f,b,l,r}_dis / _speed)
+    front_pedestrian_distance_m: float = INF
+    front_pedestrian_speed_kmh: float = 0.0
+    back_pedestrian_distance_m: float = INF
+    back_pedestrian_speed_kmh: float = 0.0
+    left_pedestrian_distance_m: float = INF
+    left_pedestrian_speed_kmh: float = 0.0
+    right_pedestrian_distance_m: float = INF
+    right_pedestrian_speed_kmh: float = 0.0
+    # nearest static obstacles of any type (o_{f,b,l,r}_dis)
+    front_static_obstacle_distance_m: float = INF
+    back_static_obstacle_distance_m: float = INF
+    left_static_obstacle_distance_m: float = INF
+    right_static_obstacle_distance_m: float = INF
+    # the junction is congested (is_jam)
+    junction_jammed: bool = False
+    # weather (rain, snow, fog, cloud; weather.txt)
+    raining: bool = False
+    snowing: bool = False
+    foggy: bool = False
+    cloudy: bool = False
+    # the planner's own state (FLAGS_is_e_stop, is_change_lane, is_borrow_lane, is_pull_over)
+    ego_stopped: bool = False
+    lane_following: bool = False
+    changing_lane: bool = False
+    borrowing_lane: bool = False
+    pulling_over: bool = False
+
+    def __post_init__(self) -> None:
+        # one cheap pass: NaN and enum checks (a NaN would make every comparison false)
+        for name in _NUMBER_FIELDS:
+            value = getattr(self, name)
+            if value != value:
+                raise SensedStateError(f"sensed state: {name} is NaN", field=name, hint="use inf for 'nothing sensed'")
+        if self.traffic_light_color not in TRAFFIC_LIGHT_COLORS:
+            raise _bad_enum("traffic_light_color", self.traffic_light_color)
+        if self.turn_type not in TURN_TYPES:
+            raise _bad_enum("turn_type", self.turn_type)
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def front_obstacle_distance_m(self) -> float:
+        """The nearest obstacle of any kind ahead: min(vehicle, pedestrian/cyclist, static)
+        (the catalogue's ``obstacle_distance_leq``; the backend has no single key, §2.3)."""
+        return min(self.front_vehicle_distance_m, self.front_pedestrian_distance_m, self.front_static_obstacle_distance_m)
+
+    @property
+    def ego_speed_mps(self) -> float:
+        return self.ego_speed_kmh / KMH_PER_MPS
+
+    def replace(self, **changes: Any) -> "SensedState":
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {name: getattr(self, name) for name in FIELD_NAMES}
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], *, index: int | None = None) -> "SensedState":
+        """A state from ``{field: value}`` (missing fields take their defaults).
+
+        Unknown names and values of the wrong type are errors that name the field and
+        suggest the closest name; ``"true"``/``"false"``, ``"inf"`` and numbers in text
+        (a CSV cell) are accepted.
+        """
+        kwargs: dict[str, Any] = {}
+        where = "" if index is None else f"state {index}: "
+        for name, raw in values.items():
+            kind = _KINDS.get(name)
+            if kind is None:
+                import difflib
+
+                close = difflib.get_close_matches(str(name), list(FIELD_NAMES), n=1)
+                raise SensedStateError(
+                    f"{where}unknown sensed variable {name!r}",
+                    field=str(name),
+                    index=index,
+                    hint=f"did you mean {close[0]!r}?" if close else "see mudrive.state.SensedState for the names",
+                )
+            kwargs[name] = _coerce(kind, name, raw, where, index)
+        try:
+            return cls(**kwargs)
+        except SensedStateError as exc:
+            exc.index = index
+            if where:
+                exc.message = where + exc.message
+                exc.args = (exc.message,)
+            raise
+
+
+def _bad_enum(name: str, value: Any) -> SensedStateError:
+    return SensedStateError(
+        f"sensed state: {name} is {value!r}",
+        field=name,
+        hint="expected one of " + ", ".join(_ENUMS[name]),
+    )
+
+
+FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(SensedState))
+_KINDS: dict[str, str] = {
+    f.name: ("enum" if f.name in _ENUMS else "bool" if isinstance(f.default, bool) else "number")
+    for f in dataclasses.fields(SensedState)
+}
+_NUMBER_FIELDS: tuple[str, ...] = tuple(n for n, k in _KINDS.items() if k == "number")
+
+SENSED_UNITS: dict[str, str] = {
+    name: (
+        "km/h" if name.endswith("_kmh") else
+        "m/s^2" if name.endswith("_mps2") else
+        "m" if name.endswith("_m") else
+        "enum" if kind == "enum" else
+        "bool"
+    )
+    for name, kind in _KINDS.items()
+}
+SENSED_UNITS["front_obstacle_distance_m"] = "m"
+
+
+def _coerce(kind: str, name: str, raw: Any, where: str, index: int | None) -> Any:
+    if kind == "enum":
+        if isinstance(raw, str):
+            return raw
+        raise SensedStateError(f"{where}{name} must be a word, got {raw!r}", field=name, index=index, hint="one of " + ", ".join(_ENUMS[name]))
+    if kind == "bool":
+        if isinstance(raw, bool):
+            return raw
+        if isinstance(raw, str) and raw.strip().lower() in ("true", "false", "1", "0"):
+            return raw.strip().lower() in ("true", "1")
+        if isinstance(raw, (int, float)) and raw in (0, 1):
+            return bool(raw)
+        raise SensedStateError(f"{where}{name} must be true or false, got {raw!r}", field=name, index=index)
+    if isinstance(raw, bool) or not isinstance(raw, (int, float, str)):
+        raise SensedStateError(f"{where}{name} must be a number, got {raw!r}", field=name, index=index)
+    try:
+        value = float(raw)
+    except ValueError:
+        raise SensedStateError(f"{where}{name} must be a number, got {raw!r}", field=name, index=index) from None
+    return value
+
+
+# ----------------------------------------------------------------------------- LawBreaker
+
+# LawBreaker's laws call the ego stopped below 0.5 km/h (law38 ``speed < 0.5``, law53).
+LAWBREAKER_STOPPED_KMH = 0.5
+# LawBreaker's light colour codes (Apollo TrafficLight.Color: UNKNOWN 0, RED 1, YELLOW 2,
+# GREEN 3, BLACK 4) -> the μDrive colour words.
+_LB_COLORS = {0: "black", 1: "red", 2: "yellow", 3: "green", 4: "black"}
+_LB_TURNS = {0: "none", 1: "left", 2: "right"}
+
+# The LawBreaker signals the adapter reads (stlrobust.signals.LAWBREAKER_SIGNALS names).
+LAWBREAKER_INPUTS: tuple[str, ...] = (
+    "speed",
+    "acc",
+    "currentLane.number",
+    "junctionAhead",
+    "stoplineAhead",
+    "signalAhead",
+    "trafficLightAhead.color",
+    "stopSignAhead",
+    "crosswalkAhead",
+    "direction",
+    "NPCAhead",
+    "NPCAhead.speed",
+    "isTrafficJam",
+    "isLaneChanging",
+    "rain",
+    "snow",
+    "fog",
+)
+
+
+def lawbreaker_columns(trace: Any, *, none_beyond_m: float | None = None) -> dict[str, np.ndarray]:
+    """The sensed variables of every sample of a trace of LawBreaker signals, as columns.
+
+    ``trace`` is an ``stlrobust.Trace`` holding at least ``LAWBREAKER_INPUTS`` (what
+    ``fixdrive_core.records.to_trace`` produces, either profile). Numbers are float arrays,
+    flags bool arrays, enums arrays of words. The mapping (LawBreaker names from
+    notes/lawbreaker-dialect.md §2):
+
+    * ``ego_speed_kmh`` = ``speed`` (km/h); ``ego_acceleration_mps2`` = ``acc``;
+      ``ego_stopped`` = ``speed < 0.5`` km/h (LawBreaker's own "stopped" threshold);
+    * ``in_junction`` = ``currentLane.number == 0`` (LawBreaker counts 0 lanes inside a
+      junction); ``in_lane`` = ``currentLane.number > 0``; ``junction_distance_m`` =
+      ``junctionAhead``, 0 inside a junction;
+    * ``traffic_light_distance_m`` = ``stoplineAhead`` while ``signalAhead`` holds (the
+      stop line of the light ahead), else inf; ``traffic_light_color`` from
+      ``trafficLightAhead.color`` (red 1, yellow 2, green 3; unknown, black or no signal
+      ahead give ``black``); ``junction_has_traffic_light`` = ``signalAhead``;
+    * ``stop_sign_distance_m`` = ``stopSignAhead``; ``crosswalk_distance_m`` =
+      ``crosswalkAhead``; ``turn_type`` from ``direction`` (0 none, 1 left, 2 right);
+    * ``front_vehicle_distance_m`` = ``NPCAhead``; ``front_vehicle_speed_kmh`` =
+      3.6 × ``NPCAhead.speed`` (m/s in LawBreaker);
+    * ``junction_jammed`` = ``isTrafficJam``; ``changing_lane`` = ``isLaneChanging``;
+      ``lane_following`` = in a lane and not changing lanes;
+    * ``raining``/``snowing``/``foggy`` = ``rain``/``snow``/``fog`` > 0.
+
+    LawBreaker has no signal for the vehicles beside or behind the ego, for static
+    obstacles or pedestrians by sector, or for the fast lane: those fields keep their
+    "nothing sensed" defaults. LawBreaker's own profile writes 200 m (map features) and
+    1000 m (agents) for "none"; pass ``none_beyond_m=200`` to read distances at or beyond
+    that as inf (the ``corrected`` profile already gives inf).
+    """
+    missing = [name for name in LAWBREAKER_INPUTS if name not in trace]
+    if missing:
+        raise SensedStateError(
+            "the trace lacks the LawBreaker signal(s) " + ", ".join(repr(m) for m in missing),
+            field=missing[0],
+            hint="build it with fixdrive_core.records.to_trace (or name the columns as stlrobust.LAWBREAKER_SIGNALS does)",
+        )
+    col = {name: np.asarray(trace[name], dtype=np.float64) for name in LAWBREAKER_INPUTS}
+
+    def dist(name: str) -> np.ndarray:
+        v = col[name].copy()
+        if none_beyond_m is not None:
+            v[v >= none_beyond_m] = INF
+        return v
+
+    lanes = col["currentLane.number"]
+    in_junction = lanes == 0.0
+    signal = col["signalAhead"] > 0.5
+    codes = np.rint(col["trafficLightAhead.color"]).astype(np.int64)
+    colors = np.array([_LB_COLORS.get(int(c), "black") for c in codes], dtype=object)
+    colors[~signal] = "black"
+    turns = np.array([_LB_TURNS.get(int(c), "none") for c in np.rint(col["direction"]).astype(np.int64)], dtype=object)
+    speed = col["speed"].copy()
+    changing = col["isLaneChanging"] > 0.5
+    return {
+        "ego_speed_kmh": speed,
+        "ego_acceleration_mps2": col["acc"].copy(),
+        "ego_stopped": speed < LAWBREAKER_STOPPED_KMH,
+        "in_junction": in_junction,
+        "in_lane": lanes > 0.0,
+        "junction_distance_m": np.where(in_junction, 0.0, dist("junctionAhead")),
+        "traffic_light_distance_m": np.where(signal, dist("stoplineAhead"), INF),
+        "traffic_light_color": colors,
+        "junction_has_traffic_light": signal,
+        "stop_sign_distance_m": dist("stopSignAhead"),
+        "crosswalk_distance_m": dist("crosswalkAhead"),
+        "turn_type": turns,
+        "front_vehicle_distance_m": dist("NPCAhead"),
+        "front_vehicle_speed_kmh": col["NPCAhead.speed"] * KMH_PER_MPS,
+        "junction_jammed": col["isTrafficJam"] > 0.5,
+        "changing_lane": changing,
+        "lane_following": (lanes > 0.0) & ~changing,
+        "raining": col["rain"] > 0.0,
+        "snowing": col["snow"] > 0.0,
+        "foggy": col["fog"] > 0.0,
+    }
+
+
+def states_from_columns(columns: Mapping[str, Any]) -> tuple[SensedState, ...]:
+    """One state per row of ``{field: column}`` (columns of one length; others default)."""
+    names = list(columns)
+    if not names:
+        return ()
+    n = len(columns[names[0]])
+    for name in names:
+        if _KINDS.get(name) is None:
+            raise SensedStateError(f"unknown sensed variable {name!r}", field=name)
+        if len(columns[name]) != n:
+            raise SensedStateError(f"column {name!r} has {len(columns[name])} values, expected {n}", field=name)
+    lists = {name: _python_values(name, columns[name]) for name in names}
+    return tuple(SensedState(**{name: lists[name][i] for name in names}) for i in range(n))
+
+
+def _python_values(name: str, column: Any) -> list[Any]:
+    kind = _KINDS[name]
+    if kind == "bool":
+        return [bool(v) for v in column]
+    if kind == "enum":
+        return [str(v) for v in column]
+    return [float(v) for v in column]
+
+
+def from_lawbreaker_trace(trace: Any, *, none_beyond_m: float | None = None) -> tuple[SensedState, ...]:
+    """One ``SensedState`` per sample of a trace of LawBreaker signals (see ``lawbreaker_columns``)."""
+    return states_from_columns(lawbreaker_columns(trace, none_beyond_m=none_beyond_m))
+
+
+def states_from_rows(rows: Iterable[Mapping[str, Any]]) -> tuple[SensedState, ...]:
+    """States from rows of ``{field: value}`` (a CSV or JSON-lines file); errors name the row."""
+    return tuple(SensedState.from_mapping(row, index=i) for i, row in enumerate(rows))
