@@ -326,6 +326,17 @@ class _RuleInfo:
     effects: list[Effect]
 
 
+def _lookup(cat: Catalogue, kind: Kind, call: ast.Call, out: list[Diagnostic]) -> tuple[Any, bool]:
+    """The record for ``call`` (or None) and whether its arguments check; appends the diagnostics."""
+    spec = cat.lookup(kind, call.name)
+    if spec is None:
+        out.append(_unknown(cat, kind, call))
+        return None, False
+    errs = _arg_diagnostics(spec, call, kind)
+    out.extend(errs)
+    return spec, not errs
+
+
 def diagnose(program: ast.Program, *, catalogue: Catalogue | None = None) -> tuple[Diagnostic, ...]:
     """Every diagnostic of ``program`` (errors and warnings), in source order per rule."""
     cat = catalogue or default_catalogue()
@@ -338,27 +349,19 @@ def diagnose(program: ast.Program, *, catalogue: Catalogue | None = None) -> tup
         rule_effects: list[Effect] = []
         # trigger
         if isinstance(rule.trigger, ast.Event):
-            espec = cat.event(rule.trigger.name)
-            if espec is None:
-                out.append(_unknown(cat, "event", rule.trigger))
-            else:
-                errs = _arg_diagnostics(espec, rule.trigger, "event")
-                out.extend(errs)
-                if not errs and espec.predicate is not None:
-                    lit = _literal(espec.predicate, bind(espec, rule.trigger), False)
-                    if lit is not None:
-                        literals.append(lit)
+            espec, args_ok = _lookup(cat, "event", rule.trigger, out)
+            if args_ok and espec.predicate is not None:
+                lit = _literal(espec.predicate, bind(espec, rule.trigger), False)
+                if lit is not None:
+                    literals.append(lit)
         # conditions
         for cond in rule.conditions:
-            cspec = cat.condition(cond.name)
+            cspec, args_ok = _lookup(cat, "condition", cond, out)
             if cspec is None:
-                out.append(_unknown(cat, "condition", cond))
                 continue
-            errs = _arg_diagnostics(cspec, cond, "condition")
-            out.extend(errs)
             if cond.negated and not cspec.negatable:
                 out.append(Diagnostic(f"condition {cond.name!r} cannot be negated", cond.span, "negation"))
-            elif cond.negated and len(cspec.params) == 1 and cspec.params[0].type == "bool" and not errs:
+            elif cond.negated and len(cspec.params) == 1 and cspec.params[0].type == "bool" and args_ok:
                 flipped = "false" if bind(cspec, cond)[cspec.params[0].name] else "true"
                 out.append(
                     Diagnostic(
@@ -369,27 +372,19 @@ def diagnose(program: ast.Program, *, catalogue: Catalogue | None = None) -> tup
                         hint=f"write {cond.name}({flipped})",
                     )
                 )
-            if not errs:
+            if args_ok:
                 lit = _literal(cspec.sensed, bind(cspec, cond), cond.negated)
                 if lit is not None:
                     literals.append(lit)
         # actions
         for action in rule.actions:
-            aspec = cat.action(action.name)
-            if aspec is None:
-                out.append(_unknown(cat, "action", action))
-                continue
-            errs = _arg_diagnostics(aspec, action, "action")
-            out.extend(errs)
-            if not errs:
+            aspec, args_ok = _lookup(cat, "action", action, out)
+            if args_ok:
                 rule_effects.extend(effects(aspec, action))
         # until
         if rule.until is not None:
-            uspec = cat.event(rule.until.name)
-            if uspec is None:
-                out.append(_unknown(cat, "event", rule.until))
-            else:
-                out.extend(_arg_diagnostics(uspec, rule.until, "event"))
+            uspec, _ = _lookup(cat, "event", rule.until, out)
+            if uspec is not None:
                 if rule.until.negated and not uspec.negatable:
                     why = "an edge event has no complement" if uspec.cls == "edge" else "a command event is a one-tick pulse"
                     if uspec.predicate is not None and uspec.predicate.comparison == "always":
