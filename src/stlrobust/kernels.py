@@ -88,9 +88,19 @@ def upper_bound(t, x, lo, hi):
 
 
 @_jit
+def atom_range(tcode, targ, ts, te, sig, lo_i, hi_i, stack, cmp, W, nd):
+    """W[:, nd, i] = robustness of the atom ``left cmp right`` at samples lo_i..hi_i."""
+    for i in range(lo_i, hi_i + 1):
+        v = atom_value(tcode, targ, ts, te, sig, i, stack, cmp)
+        for p in range(W.shape[0]):
+            W[p, nd, i] = v
+
+
+@njit(error_model="numpy", nogil=True, inline="always")
 def atom_value(tcode, targ, ts, te, sig, i, stack, cmp):
     """Robustness of the atom ``left cmp right`` at sample i (eqs. 2-4); the postfix code
-    computes d = left - right. A NaN difference (inf - inf, 0 * inf) scores 0 (eq. 4)."""
+    computes d = left - right. A NaN difference (inf - inf, 0 * inf) scores 0 (eq. 4).
+    Inlined into ``atom_range`` (no per-sample call)."""
     sp = 0
     for p in range(ts, te):
         c = tcode[p]
@@ -178,21 +188,29 @@ def _closed(op, c1, c2, blo, bhi, fin, t, nd, i, k):
         tb = t[i] + b
         if tb > t[k]:
             return False  # a later sample may still enter the window
-        en = upper_bound(t, tb, 0, k) - 1
-        if en >= fin[c1[nd]]:
+        # the last sample of the window, en <= k, must be final: no sample from fin on
+        # lies in the window (t is increasing)
+        f1 = fin[c1[nd]]
+        if f1 <= k and t[f1] <= tb:
             return False
-        if o == OP_U and en >= fin[c2[nd]]:
-            return False
+        if o == OP_U:
+            f2 = fin[c2[nd]]
+            if f2 <= k and t[f2] <= tb:
+                return False
         return True
     if o == OP_X:
         return i + 1 <= k and i + 1 < fin[c1[nd]]
     if o == OP_Y:
         return i - 1 < fin[c1[nd]]
-    # past windows lie inside 0..i
-    pe = upper_bound(t, t[i] - blo[nd], 0, k) - 1
+    # past windows lie inside 0..i: their last sample must be final
+    tb = t[i] - blo[nd]
+    f1 = fin[c1[nd]]
     if o == OP_S:
-        return i < fin[c1[nd]] and pe < fin[c2[nd]]
-    return pe < fin[c1[nd]]
+        if i >= f1:
+            return False
+        f2 = fin[c2[nd]]
+        return not (f2 <= k and t[f2] <= tb)
+    return not (f1 <= k and t[f1] <= tb)
 
 
 @_jit
@@ -220,10 +238,7 @@ def step(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow,
                     for i in range(lo_i, hi_i + 1):
                         W[p, nd, i] = a
             elif o == OP_CMP:
-                for i in range(lo_i, hi_i + 1):
-                    v = atom_value(tcode, targ, tstart[nd], tend[nd], sig, i, stack, flag[nd])
-                    for p in range(nplanes):
-                        W[p, nd, i] = v
+                atom_range(tcode, targ, tstart[nd], tend[nd], sig, lo_i, hi_i, stack, flag[nd], W, nd)
             elif o == OP_NOT:
                 for i in range(lo_i, hi_i + 1):
                     if nplanes == 1:
@@ -296,13 +311,41 @@ def step(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow,
                     for p in range(nplanes):
                         _since_bounded(W[p, ca], W[p, cb], t, k, lo_i, hi_i, a, b, W[p, nd])
         # advance the finality frontier
-        if first:
+        if o == OP_BOOL or o == OP_CMP:
+            fin[nd] = k + 1 if not first else 1
+        elif o == OP_NOT:
+            fin[nd] = fin[ca] if not first else min(fin[ca], 1)
+        elif o == OP_AND or o == OP_OR:
+            fin[nd] = min(fin[ca], fin[cb]) if not first else min(fin[ca], fin[cb], 1)
+        elif first:
             if f0 == 0 and _closed(op, c1, c2, blo, bhi, fin, t, nd, 0, k):
                 fin[nd] = 1
         else:
+            # the loops of _closed, specialised per operator (no call per sample)
             f = f0
-            while f <= k and _closed(op, c1, c2, blo, bhi, fin, t, nd, f, k):
-                f += 1
+            tk = t[k]
+            f1 = fin[ca]
+            if o == OP_X:
+                f = max(f0, min(k, f1 - 1))
+            elif o == OP_Y:
+                f = max(f0, min(k + 1, f1 + 1))
+            elif o == OP_F or o == OP_G or o == OP_U:
+                if b != INF:
+                    f2 = fin[cb] if o == OP_U else k + 1
+                    while f <= k:
+                        tb = t[f] + b
+                        if tb > tk or (f1 <= k and t[f1] <= tb) or (f2 <= k and t[f2] <= tb):
+                            break
+                        f += 1
+            else:  # past operators
+                f2 = fin[cb] if o == OP_S else k + 1
+                g1 = f2 if o == OP_S else f1  # the operand read over the window
+                while f <= k:
+                    if o == OP_S and f >= f1:
+                        break
+                    if g1 <= k and t[g1] <= t[f] - a:
+                        break
+                    f += 1
             fin[nd] = f
 
 
@@ -451,13 +494,14 @@ def run_prefix(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxr
 
 
 @_jit
-def _seg_set(tree, size, pos, v):
-    i = pos + size
-    tree[i] = v
-    i >>= 1
-    while i >= 1:
-        tree[i] = min(tree[2 * i], tree[2 * i + 1])
-        i >>= 1
+def _rebalance(V, cumF, cumB, g_first, g_last, split):
+    """Two-stack min-deque over block ids [g_first, g_last]: cumF[g] = min V[g..split-1],
+    cumB[g] = min V[split..g]. Rebuilding around a new split point costs O(blocks) and
+    happens O(1) times per block amortised (the classic two-stack deque)."""
+    for g in range(split - 1, g_first - 1, -1):
+        cumF[g] = V[g] if g == split - 1 else min(V[g], cumF[g + 1])
+    for g in range(split, g_last + 1):
+        cumB[g] = V[g] if g == split else min(V[g], cumB[g - 1])
 
 
 @_jit
@@ -469,28 +513,28 @@ def law_prefix(A, B, t, a, b, is_max, out):
     window of i cut at k. A sample i is *final* once a sample beyond t_i + b arrived; the
     minimum over final samples is a running minimum. The live samples are grouped into
     blocks of equal M_k (M_k is monotone in i, so blocks are contiguous); a new B_k
-    merges the right-most blocks whose value it dominates. A block's contribution is
-    max(min A over the block, its M); a segment tree over block ids keeps the minimum of
-    the contributions, monotone deques keep min A of the left-most block and of the samples
-    whose window has not started. Each sample enters and leaves every structure once:
-    O(n log n) in total, independent of the window length (docs/engine.md §3).
+    merges the right-most blocks whose value it dominates. A block contributes
+    V = max(min A over the block, its M); a two-stack min-deque over the blocks keeps
+    min V, monotone deques keep min A of the left-most block and of the samples whose
+    window has not started. Every sample and block enters and leaves each structure once:
+    O(n) amortised in total, independent of the window length (docs/engine.md §3).
     """
     n = A.shape[0]
-    size = 1
-    while size < n + 1:
-        size *= 2
-    tree = np.full(2 * size, INF)
     g_lo = np.empty(n + 1, dtype=np.int64)
     g_hi = np.empty(n + 1, dtype=np.int64)
     g_val = np.empty(n + 1)
     g_minA = np.empty(n + 1)
+    V = np.empty(n + 1)
+    cumF = np.empty(n + 1)
+    cumB = np.empty(n + 1)
     g_first = 0
     g_last = -1
+    split = 0  # ids < split are in the front stack, ids >= split in the back stack
     # monotone deque of A over the left-most block (indices, increasing A)
     dl = np.empty(n + 1, dtype=np.int64)
     dl_h = 0
     dl_t = 0
-    dl_upto = -1  # the left-most block's samples up to here are in dl
+    dl_upto = -1
     # monotone deque of A over the pending samples (window not started yet)
     dp = np.empty(n + 1, dtype=np.int64)
     dp_h = 0
@@ -508,13 +552,17 @@ def law_prefix(A, B, t, a, b, is_max, out):
                 e = max(A[c], g_val[g])
                 g_lo[g] += 1
                 if g_lo[g] > g_hi[g]:
-                    _seg_set(tree, size, g, INF)
                     g_first += 1
+                    if g >= split and g_first <= g_last:
+                        # it was the bottom of the back stack: rebuild around a new split
+                        split = max(g_first + 1, (g_first + g_last + 1) // 2)
+                        _rebalance(V, cumF, cumB, g_first, g_last, split)
+                    elif split < g_first:
+                        split = g_first
                     dl_h = 0
                     dl_t = 0
                     dl_upto = -1
                 else:
-                    # keep the deque of the left-most block in step
                     if dl_upto < g_lo[g] - 1:
                         dl_h = 0
                         dl_t = 0
@@ -529,7 +577,13 @@ def law_prefix(A, B, t, a, b, is_max, out):
                     while dl_h < dl_t and dl[dl_h] < g_lo[g]:
                         dl_h += 1
                     g_minA[g] = A[dl[dl_h]]
-                    _seg_set(tree, size, g, max(g_minA[g], g_val[g]))
+                    V[g] = max(g_minA[g], g_val[g])
+                    if split <= g:
+                        # the left-most block sits in the back stack: move the split
+                        split = max(g_first + 1, (g_first + g_last + 1) // 2)
+                        _rebalance(V, cumF, cumB, g_first, g_last, split)
+                    else:
+                        cumF[g] = V[g] if g == split - 1 else min(V[g], cumF[g + 1])
             else:
                 e = A[c] if is_max else INF
                 p_lo += 1
@@ -565,7 +619,10 @@ def law_prefix(A, B, t, a, b, is_max, out):
                 new_hi = g_hi[g_last]
             merged = True
             mina_new = min(mina_new, g_minA[g_last])
-            _seg_set(tree, size, g_last, INF)
+            if g_last < split:
+                # the back stack is empty: rebuild so that it holds the right half
+                split = (g_first + g_last + 1) // 2
+                _rebalance(V, cumF, cumB, g_first, g_last, split)
             g_last -= 1
         if merged:
             g_last += 1
@@ -573,17 +630,21 @@ def law_prefix(A, B, t, a, b, is_max, out):
             g_hi[g_last] = new_hi
             g_val[g_last] = bk
             g_minA[g_last] = mina_new
-            _seg_set(tree, size, g_last, max(mina_new, bk))
-            if g_last == g_first:
-                dl_h = 0
-                dl_t = 0
-                dl_upto = -1
+            V[g_last] = max(mina_new, bk)
+            if g_last == split:
+                cumB[g_last] = V[g_last]
+            else:
+                cumB[g_last] = min(V[g_last], cumB[g_last - 1])
         if q > p_lo:
             p_lo = q
             while dp_h < dp_t and dp[dp_h] < p_lo:
                 dp_h += 1
         # 5. the prefix value
-        r = min(finals, tree[1])
+        r = finals
+        if g_first < split:
+            r = min(r, cumF[g_first])
+        if g_last >= split:
+            r = min(r, cumB[g_last])
         if is_max and p_lo <= p_hi:
             r = min(r, A[dp[dp_h]])
         out[k] = r
