@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -246,6 +247,25 @@ def _law_specs(spec: "Spec", laws: Sequence[str] | None) -> list[tuple[str, "Spe
     return out
 
 
+@lru_cache(maxsize=512)
+def _compiled(node: Any) -> "Spec":
+    # AST nodes are frozen and hashable: a sub-rule is compiled once per process
+    import stlrobust
+
+    return stlrobust.compile(node)
+
+
+def _part_value(part: "Spec", trace: "Trace", k: int, mode: str) -> float:
+    """ρ of one sub-rule on the prefix ending at k (its upper bound in interval mode).
+
+    In truncated mode this is the offline robustness of the prefix itself (the definition
+    of the prefix value), which costs one linear pass instead of all n prefixes.
+    """
+    if mode == "truncated":
+        return float(part.robustness(trace.prefix(k + 1)))
+    return float(_upper(np.asarray(part.prefix_robustness(trace.prefix(k + 1), mode=mode)))[k])
+
+
 def localise(
     spec: "Spec",
     trace: "Trace",
@@ -262,8 +282,6 @@ def localise(
     the robustness unit of the law (LawBreaker's laws mix km/h, m and 0/1 flags). The
     results hold every prefix value, for plots and reports.
     """
-    import stlrobust
-
     _check_mode(mode)
     delta = float(delta)
     if not math.isfinite(delta) or delta < 0:
@@ -272,23 +290,21 @@ def localise(
     for name, law_spec in _law_specs(spec, laws):
         prefix = np.asarray(law_spec.prefix_robustness(trace, mode=mode), dtype=np.float64)
         upper = _upper(prefix)
-        parts: list[tuple[str, np.ndarray]] = []
         k_violation = _first_at_most(upper, 0.0)
         k_near = _first_at_most(upper, delta)
+        parts: list[tuple[str, Any]] = []
         if sub_rules and (k_violation is not None or k_near is not None):
             split = split_sub_rules(law_spec.formula, spec.definitions, name)
             if len(split) > 1:
-                for part_name, node in split:
-                    part = stlrobust.compile(node)
-                    parts.append((part_name, _upper(np.asarray(part.prefix_robustness(trace, mode=mode), dtype=np.float64))))
+                parts = [(part_name, _compiled(node)) for part_name, node in split]
 
         def moment(kind: str, k: int | None, threshold: float) -> Moment | None:
             if k is None:
                 return None
             sub, sub_rho = None, None
             if parts:
-                sub, values = min(parts, key=lambda p: p[1][k])
-                sub_rho = float(values[k])
+                values = [(part_name, _part_value(part, trace, k, mode)) for part_name, part in parts]
+                sub, sub_rho = min(values, key=lambda p: p[1])
             return Moment(
                 kind=kind,
                 law=name,

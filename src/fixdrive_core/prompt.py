@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -319,11 +320,11 @@ def _weather_text(scene: Scene) -> str:
         if value >= 0.05:
             strength = "heavy" if value >= 0.7 else "moderate" if value >= 0.3 else "light"
             issues.append(f"{strength} {name} ({value:.1f} on a 0-1 scale)")
-    when = "at night" if night else "in daylight"
+    when = "night" if night else "daytime"
     if not issues and w.visibility_m > 50:
-        return f"Weather: nothing noteworthy; it is {when} and visibility is {w.visibility_m:.0f} m."
+        return f"Weather: nothing noteworthy ({when}, no rain, fog or snow, visibility {w.visibility_m:.0f} m)."
     what = ", ".join(issues) if issues else "no precipitation"
-    return f"Weather: {what}; visibility {w.visibility_m:.0f} m; it is {when}."
+    return f"Weather: {what}; visibility {w.visibility_m:.0f} m; {when}."
 
 
 def _rule_text(law: str, sub_rule: str | None, formula: str | None) -> str:
@@ -378,7 +379,14 @@ _PARAMETER_PHRASES: dict[str, str] = {
     "allow_lane_change_left": "lane changes to the left allowed",
     "allow_lane_change_right": "lane changes to the right allowed",
     "allow_lane_borrow": "borrowing a neighbouring lane allowed",
+    "scenario_preparation_distance_m": "preparation distance before a stop sign or traffic-light scenario",
+    "speed_reduction_ratio": "speed reduction ratio (0 = none)",
+    "distance_expansion_ratio": "distance expansion ratio (0 = none)",
 }
+
+
+# what an unset (None) parameter means, where "off" would mislead
+_NONE_TEXT = {"scenario_preparation_distance_m": "each scenario's own default"}
 
 
 def _defaults_text(defaults: "PlannerParameters") -> str:
@@ -386,16 +394,17 @@ def _defaults_text(defaults: "PlannerParameters") -> str:
 
     lines = ["Default: the ADS's current planner settings are"]
     for name, value in defaults.to_dict().items():
-        phrase = _PARAMETER_PHRASES.get(name, name.replace("_", " "))
+        # a parameter added later without a phrase still reads well: its name without the unit
+        phrase = _PARAMETER_PHRASES.get(name) or re.sub(r"_(kmh|m|s)$", "", name).replace("_", " ")
         unit = PARAMETER_UNITS.get(name, "")
         if value is None:
-            shown = "off"
+            shown = _NONE_TEXT.get(name, "off")
         elif isinstance(value, bool):
             shown = "yes" if value else "no"
         elif unit in ("km/h", "m", "s"):
-            shown = f"{value:g} {unit}"
+            shown = f"{value:.4g} {unit}"
         else:
-            shown = f"{value:g}"
+            shown = f"{value:.4g}"
         lines.append(f"- {phrase}: {shown}")
     return "\n".join(lines)
 

@@ -351,3 +351,50 @@ def test_scripted_reply_objects_pass_through(request_):
     assert isinstance(reply, LlmReply)
     result = LlmProposer(ScriptedLlm([reply]), model="scripted").propose(request_, 1)
     assert result.calls[0].prompt_tokens == 1000  # the script's default usage
+
+
+# ------------------------------------------------------------------ the command
+
+
+def test_cli_propose_end_to_end_against_the_local_server(httpserver, tmp_path, monkeypatch, shared_reference):
+    from typer.testing import CliRunner
+
+    from fixdrive_core.cli import app
+    from front_helpers import LB_RECORD, LB_SPEC
+
+    server = Server(httpserver, [ok("not json"), ok(json.dumps(GOOD)), ok(json.dumps(GOOD))])
+    monkeypatch.setenv("MY_KEY", SECRET)
+    out = tmp_path / "repairs"
+    args = [
+        "propose", str(shared_reference / LB_RECORD), "--spec", str(shared_reference / LB_SPEC),
+        "--llm", "openai", "--model", "test-model", "--base-url", server.base_url, "--api-key-env", "MY_KEY",
+        "-n", "2", "-o", str(out), "--price-in", "10", "--price-out", "30",
+    ]  # fmt: skip
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "2 of 2 candidates accepted, 1 answers rejected" in result.stdout
+    assert server.headers[0]["Authorization"] == f"Bearer {SECRET}"
+    for i in range(2):
+        text = (out / f"candidate-{i:02d}.mud").read_text()
+        assert mudrive.to_json(mudrive.parse(text)) == GOOD  # the header lines are comments
+        data = json.loads((out / f"candidate-{i:02d}.json").read_text())
+        assert data["law"] == "law38" and data["provenance"]["model"] == "test-model"
+    summary = json.loads((out / "proposals.json").read_text())
+    assert summary["accepted"] == 2 and summary["rejected"][0]["stage"] == "json"
+    assert summary["prompt_tokens"] == 3 * 1500
+    assert all(SECRET not in f.read_text() for f in out.iterdir())
+
+
+def test_cli_propose_reports_a_dead_server_without_a_traceback(httpserver, tmp_path, shared_reference):
+    from typer.testing import CliRunner
+
+    from fixdrive_core.cli import app
+    from front_helpers import LB_RECORD, LB_SPEC
+
+    server = Server(httpserver, [(404, {"error": {"message": "no such model"}}, {})])
+    args = [
+        "propose", str(shared_reference / LB_RECORD), "--spec", str(shared_reference / LB_SPEC),
+        "--model", "nope", "--base-url", server.base_url, "-n", "1", "-o", str(tmp_path / "x"),
+    ]  # fmt: skip
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 1 and "HTTP 404" in result.output and "Traceback" not in result.output

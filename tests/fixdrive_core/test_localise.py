@@ -167,6 +167,10 @@ def test_lawbreaker_example_violation_is_the_first_yellow_sample_near_the_stop_l
     assert v.sub_rule == "law38_sub2_2"  # stop before the line on yellow
     assert v.robustness == 0.0  # LawBreaker's laws score exactly 0 when broken
     assert v.index == reference_moment(lawbreaker_spec.laws["law38"], trace, 0.0)
+    # the culprit is the part with the smallest prefix robustness at the moment (full prefix engine)
+    parts = split_sub_rules(lawbreaker_spec.laws["law38"].formula, lawbreaker_spec.definitions, "law38")
+    at_k = {name: float(stlrobust.compile(node).prefix_robustness(trace)[v.index]) for name, node in parts}
+    assert at_k[v.sub_rule] == pytest.approx(v.sub_rule_robustness) == min(at_k.values())
 
 
 def test_plot_writes_a_png_with_the_curve(tmp_path, lawbreaker_localised):
@@ -178,3 +182,38 @@ def test_plot_writes_a_png_with_the_curve(tmp_path, lawbreaker_localised):
     assert img.shape[0] > 200 and img.shape[1] > 400
     # the law's curve colour is present (the first palette colour)
     assert np.all(np.abs(img.astype(int) - (31, 119, 180)) <= 30, axis=-1).sum() > 100
+
+
+# ------------------------------------------------------------------ the command
+
+
+def test_cli_localise_json_and_plot(tmp_path, lawbreaker_record_path, lawbreaker_spec_path, lawbreaker_localised):
+    from typer.testing import CliRunner
+
+    from fixdrive_core.cli import app
+
+    plot = tmp_path / "rho.png"
+    args = ["localise", str(lawbreaker_record_path), "--spec", str(lawbreaker_spec_path), "--json", "--plot", str(plot)]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    expected = lawbreaker_localised[0]
+    assert data["broken"] == [lm.law for lm in expected.broken]
+    law38 = next(entry for entry in data["laws"] if entry["law"] == "law38")
+    assert law38["violation"]["index"] == expected.law("law38").violation.index
+    assert law38["violation"]["sub_rule"] == "law38_sub2_2"
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_cli_localise_table_and_errors(lawbreaker_record_path, lawbreaker_spec_path, tmp_path):
+    from typer.testing import CliRunner
+
+    from fixdrive_core.cli import app
+
+    runner = CliRunner()
+    table = runner.invoke(app, ["localise", str(lawbreaker_record_path), "--spec", str(lawbreaker_spec_path), "--law", "law38"])
+    assert table.exit_code == 0 and "broken: law38" in table.stdout and "law38_sub2_2" in table.stdout
+    bad = runner.invoke(app, ["localise", str(lawbreaker_record_path), "--spec", str(lawbreaker_spec_path), "--law", "law83"])
+    assert bad.exit_code == 1 and "no law named 'law83'" in bad.output
+    missing = runner.invoke(app, ["localise", str(tmp_path / "none.json"), "--spec", str(lawbreaker_spec_path)])
+    assert missing.exit_code == 1 and "error:" in missing.output and "Traceback" not in missing.output

@@ -191,3 +191,22 @@ def test_prompt_json_round_trips_with_tools(tmp_path, prompt):
 def test_a_law_that_holds_cannot_be_prompted(lawbreaker_record, lawbreaker_localised):
     with pytest.raises(FixdriveInputError, match="not violated"):
         build_prompt(lawbreaker_record, lawbreaker_localised[0].law("law44"))
+
+
+def test_cli_prompt_writes_messages_tools_and_pictures(tmp_path, lawbreaker_record_path, lawbreaker_spec_path):
+    import mudrive
+    from typer.testing import CliRunner
+
+    from fixdrive_core.cli import app
+
+    out, pics = tmp_path / "prompt.json", tmp_path / "pics"
+    args = ["prompt", str(lawbreaker_record_path), "--spec", str(lawbreaker_spec_path), "-o", str(out), "--images", str(pics)]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    data = json.loads(out.read_text())
+    assert data["law"] == "law38" and data["tools"] == [mudrive.tool_definition()]
+    assert sum(p["type"] == "image_url" for p in data["messages"][1]["content"]) == 2
+    assert sorted(p.name for p in pics.iterdir()) == ["near-miss-moment.png", "violation-moment.png"]
+    text = CliRunner().invoke(app, [*args[:4], "-o", str(tmp_path / "t.json"), "--text-only"])
+    assert text.exit_code == 0
+    assert json.loads((tmp_path / "t.json").read_text())["text_only"] is True

@@ -206,3 +206,27 @@ def test_lawbreaker_violation_picture_shows_ego_yellow_light_and_stop_line(lawbr
     assert near(panel, COLOURS["green"], tol=10).sum() < 40
     x, y = to_px(scene.ego.box.length_m / 2 + scene.road.stop_line_ahead_m, 0)
     assert near(img[y - 4 : y + 5, x - 60 : x + 60], COLOURS["stop_line"], tol=12).any(axis=0).sum() > 100
+
+
+def test_cli_render_by_index_time_and_moment(tmp_path, lawbreaker_record_path, lawbreaker_record, shared_reference):
+    from PIL import Image
+    from typer.testing import CliRunner
+
+    from fixdrive_core.cli import app
+    from front_helpers import LB_SPEC
+
+    runner = CliRunner()
+    rec = str(lawbreaker_record_path)
+    k = next(i for i, s in enumerate(lawbreaker_record.scenes) if s.traffic_lights and s.traffic_lights[0].color == LightColor.YELLOW)
+    by_index = runner.invoke(app, ["render", rec, "--at", str(k), "-o", str(tmp_path / "a.png")])
+    assert by_index.exit_code == 0, by_index.output
+    t = lawbreaker_record.scenes[k].time_s
+    by_time = runner.invoke(app, ["render", rec, "--at", f"{t + 0.0005:.3f}s", "-o", str(tmp_path / "b.png")])
+    assert by_time.exit_code == 0 and f"scene {k} " in by_time.stdout
+    moment = runner.invoke(app, ["render", rec, "--at", "violation", "--spec", str(shared_reference / LB_SPEC), "-o", str(tmp_path / "c.png")])
+    assert moment.exit_code == 0 and f"scene {k} " in moment.stdout
+    img = np.asarray(Image.open(tmp_path / "c.png").convert("RGB"))
+    assert near(_panel_top(img), COLOURS["violation"], tol=10).sum() > 200  # captioned as the violation
+    assert np.array_equal(np.asarray(Image.open(tmp_path / "a.png")), np.asarray(Image.open(tmp_path / "b.png")))
+    bad = runner.invoke(app, ["render", rec, "--at", "violation", "-o", str(tmp_path / "d.png")])
+    assert bad.exit_code == 1 and "needs --spec" in bad.output
