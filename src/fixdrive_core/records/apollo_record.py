@@ -157,7 +157,8 @@ def read_apollo_record(
         prepared = _Prepared(road_map)
     destination: tuple[float, float] | None = None
 
-    scenes: list[Scene] = []
+    # pass 1: the ego on the localisation clock, and which message of each topic it sees
+    rows: list[tuple[int, float, Any, Box, Ego, int]] = []
     last_time = -math.inf
     dropped = 0
     for k, (t_ns, loc) in enumerate(poses):
@@ -173,29 +174,75 @@ def read_apollo_record(
         heading = _need(pose, "heading", where, source)
         box = Box(x + gps_offset_m * math.cos(heading), y + gps_offset_m * math.sin(heading), heading, ego_length_m, ego_width_m)
         ax, ay, az = (_f(pose.linear_acceleration, c) for c in "xyz")
-        chassis = held[CHASSIS].at(t_ns)
         plan = held[PLANNING].at(t_ns)
+        ego = _ego(box, held[CHASSIS].at(t_ns), plan, pose, math.sqrt(ax * ax + ay * ay + az * az))
+        rows.append((t_ns, time_s, loc, box, ego, held[OBSTACLES].index_at(t_ns)))
+
+    # pass 2: every obstacle message parsed once; all (scene, obstacle) distances at once
+    parsed = [_parse_obstacles(msg) for msg in held[OBSTACLES].msgs]
+    pair_scene, pair_poly = [], []
+    for i, row in enumerate(rows):
+        if row[5] >= 0:
+            for poly in parsed[row[5]][1]:
+                pair_scene.append(i)
+                pair_poly.append(poly)
+    from .geometry import boxes_corners
+
+    ego_boxes = np.array([[b.x_m, b.y_m, b.heading_rad, b.length_m, b.width_m] for b in (row[3] for row in rows)])
+    ego_polys = boxes_corners(*ego_boxes.T)
+    distances = np.zeros(0)
+    if pair_poly:
+        from .geometry import convex_distance_pairs, pad_polygons
+
+        distances = convex_distance_pairs(np.stack([ego_polys[i] for i in pair_scene]), pad_polygons(pair_poly))
+
+    # the routing end point each scene sees, and the distance from the ego's box to it
+    dest_points = []
+    for t_ns, *_ in rows:
         routing = held[ROUTING].at(t_ns)
-        ego = _ego(box, chassis, plan, pose, math.sqrt(ax * ax + ay * ay + az * az))
-        ego_poly = _corners(box)
-        agents = _agents(held[OBSTACLES].at(t_ns), ego_poly)
-        lights = _lights(held[TRAFFIC_LIGHT].at(t_ns), site_lines, ego_poly)
         if routing is not None and len(routing.routing_request.waypoint):
             end = routing.routing_request.waypoint[-1].pose
             if end.HasField("x") and end.HasField("y"):
                 destination = (_f(end, "x"), _f(end, "y"))
-        dest_m = None if destination is None else _point_distance(ego_poly, destination)
+        dest_points.append(destination)
+    dest_m = _destination_distances(dest_points, [row[3] for row in rows])
+
+    # pass 3: the scenes
+    scenes: list[Scene] = []
+    cursor = 0
+    light_cache: dict[int, tuple[TrafficLightState, ...]] = {}
+    overtaking_cache: dict[int, float] = {}
+    for i, (t_ns, time_s, loc, box, ego, obstacles_at) in enumerate(rows):
+        ego_poly = ego_polys[i]
+        agents: tuple[Agent, ...] = ()
+        if obstacles_at >= 0:
+            specs = parsed[obstacles_at][0]
+            agents = tuple(
+                Agent(id=a, type=b, box=c, speed_mps=d, is_static=e, distance_to_ego_m=float(distances[cursor + j]))
+                for j, (a, b, c, d, e) in enumerate(specs)
+            )
+            cursor += len(specs)
+        light_at = held[TRAFFIC_LIGHT].index_at(t_ns)
+        if light_at < 0:
+            lights: tuple[TrafficLightState, ...] = ()
+        elif site_lines:  # the stop line distances depend on the ego
+            lights = _lights(held[TRAFFIC_LIGHT].msgs[light_at], site_lines, ego_poly)
+        else:
+            if light_at not in light_cache:
+                light_cache[light_at] = _lights(held[TRAFFIC_LIGHT].msgs[light_at], site_lines, ego_poly)
+            lights = light_cache[light_at]
+        plan_at = held[PLANNING].index_at(t_ns)
         extras: tuple[tuple[str, float], ...] = ()
-        if plan is not None:
-            extras = (("isOverTaking", 1.0 if _overtaking(plan) else 0.0),)
+        if plan_at >= 0:
+            if plan_at not in overtaking_cache:
+                overtaking_cache[plan_at] = 1.0 if _overtaking(held[PLANNING].msgs[plan_at]) else 0.0
+            extras = (("isOverTaking", overtaking_cache[plan_at]),)
         road = RoadContext()
         if prepared is not None:
-            from .roadmap import road_context
+            from .roadmap import _lane_of, road_context
 
             road = road_context(box, prepared)
             if ego.lane_id is None:
-                from .roadmap import _lane_of
-
                 lane = _lane_of(prepared, box)
                 if lane is not None:
                     ego = dataclasses.replace(ego, lane_id=lane.id)
@@ -207,7 +254,7 @@ def read_apollo_record(
                 traffic_lights=lights,
                 road=road,
                 time_of_day_h=time_of_day_h,
-                destination_distance_m=dest_m,
+                destination_distance_m=dest_m[i],
                 extras=extras,
                 sequence_num=int(loc.header.sequence_num) if loc.header.HasField("sequence_num") else None,
             )
@@ -245,8 +292,11 @@ class _Held:
         self.times = [t for t, _ in items]
         self.msgs = [m for _, m in items]
 
+    def index_at(self, t_ns: int) -> int:
+        return bisect.bisect_right(self.times, t_ns) - 1
+
     def at(self, t_ns: int) -> Any:
-        i = bisect.bisect_right(self.times, t_ns) - 1
+        i = self.index_at(t_ns)
         return self.msgs[i] if i >= 0 else None
 
 
@@ -275,18 +325,11 @@ def _ego(box: Box, chassis: Any, plan: Any, pose: Any, accel: float) -> Ego:
     )
 
 
-def _corners(box: Box) -> np.ndarray:
+def _parse_obstacles(msg: Any) -> tuple[list[tuple[str, AgentType, Box, float, bool]], list[np.ndarray]]:
+    """The agents of one perception message (without distances) and their polygons."""
     from .geometry import box_corners
 
-    return box_corners(box)
-
-
-def _agents(msg: Any, ego_poly: np.ndarray) -> tuple[Agent, ...]:
-    if msg is None or not len(msg.perception_obstacle):
-        return ()
-    from .geometry import box_corners, polygon_distances
-
-    polys, agents = [], []
+    specs, polys = [], []
     for o in msg.perception_obstacle:
         box = Box(_f(o.position, "x"), _f(o.position, "y"), _f(o, "theta"), _f(o, "length"), _f(o, "width"))
         if len(o.polygon_point) >= 3:
@@ -294,7 +337,7 @@ def _agents(msg: Any, ego_poly: np.ndarray) -> tuple[Agent, ...]:
         else:
             polys.append(box_corners(box))
         v = o.velocity
-        agents.append(
+        specs.append(
             (
                 str(o.id),
                 _AGENT_TYPES.get(int(o.type), AgentType.UNKNOWN),
@@ -303,11 +346,7 @@ def _agents(msg: Any, ego_poly: np.ndarray) -> tuple[Agent, ...]:
                 int(o.type) == _UNMOVABLE,
             )
         )
-    dists = polygon_distances(ego_poly, polys)
-    return tuple(
-        Agent(id=i, type=t, box=b, speed_mps=s, is_static=st, distance_to_ego_m=float(d))
-        for (i, t, b, s, st), d in zip(agents, dists)
-    )
+    return specs, polys
 
 
 def _light_stop_lines(road_map: RoadMap | None) -> dict[str, np.ndarray]:
@@ -349,10 +388,17 @@ def _overtaking(plan: Any) -> bool:
     return False
 
 
-def _point_distance(poly: np.ndarray, point: tuple[float, float]) -> float:
-    from .geometry import _inside, point_segment_distance
+def _destination_distances(points: list[tuple[float, float] | None], boxes: list[Box]) -> list[float | None]:
+    """Distance from each ego box to its scene's destination point (0 when inside)."""
+    from .geometry import point_box_distances
 
-    p = np.asarray([point], dtype=np.float64)
-    if _inside(p, poly)[0]:
-        return 0.0
-    return float(point_segment_distance(p, poly, np.roll(poly, -1, axis=0)).min())
+    known = [k for k, p in enumerate(points) if p is not None]
+    out: list[float | None] = [None] * len(points)
+    if not known:
+        return out
+    pts = np.array([points[k] for k in known])
+    b = np.array([[boxes[k].x_m, boxes[k].y_m, boxes[k].heading_rad, boxes[k].length_m, boxes[k].width_m] for k in known])
+    d = point_box_distances(pts[:, 0], pts[:, 1], *b.T)
+    for k, value in zip(known, d.tolist()):
+        out[k] = value
+    return out

@@ -18,6 +18,11 @@ __all__ = [
     "box_corners",
     "polygon_distance",
     "polygon_distances",
+    "convex_distance_pairs",
+    "convex_overlap_pairs",
+    "boxes_corners",
+    "pad_polygons",
+    "point_box_distances",
     "polygons_overlap",
     "polyline_distance",
     "polyline_touches",
@@ -141,40 +146,73 @@ def point_polyline_distance(point: tuple[float, float], line: np.ndarray) -> tup
     return float(d[j]), j
 
 
+def pad_polygons(polys: list[np.ndarray], k: int | None = None) -> np.ndarray:
+    """Stack polygons of different vertex counts into (n, k, 2), repeating each last
+    vertex: a zero-length edge changes neither distances nor the separating-axis test."""
+    k = max(len(q) for q in polys) if k is None else k
+    return np.stack([np.concatenate([q, np.repeat(q[-1:], k - len(q), axis=0)]) for q in polys])
+
+
+def boxes_corners(x: np.ndarray, y: np.ndarray, heading: np.ndarray, length: np.ndarray, width: np.ndarray,
+                  start: np.ndarray | None = None) -> np.ndarray:
+    """Corners (n, 4, 2) of n boxes given by arrays (counter-clockwise). With ``start``,
+    the boxes reach from ``start`` to ``start + length`` along the heading instead of
+    being centred (the look-ahead rectangles)."""
+    c, s = np.cos(heading), np.sin(heading)
+    lo = -length / 2 if start is None else start
+    hi = length / 2 if start is None else start + length
+    hw = width / 2
+    u = np.stack([hi, lo, lo, hi], axis=1)
+    v = np.stack([hw, hw, -hw, -hw], axis=1)
+    return np.stack([x[:, None] + u * c[:, None] - v * s[:, None], y[:, None] + u * s[:, None] + v * c[:, None]], axis=-1)
+
+
+def _seg_dist(pts: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    # pts (n, m, 2) against segments a -> b (n, s, 2): distances (n, m, s)
+    ab = (b - a)[:, None, :, :]
+    ap = pts[:, :, None, :] - a[:, None, :, :]
+    den = np.sum(ab * ab, axis=-1)
+    t = np.clip(np.sum(ap * ab, axis=-1) / np.where(den > 0, den, 1.0), 0.0, 1.0)
+    diff = ap - t[..., None] * ab
+    return np.sqrt(np.sum(diff * diff, axis=-1))
+
+
+def convex_overlap_pairs(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """For convex polygons P[i], Q[i] ((n, k, 2) and (n, m, 2)): do they share a point?
+    (the separating-axis test; touching counts as overlap, as shapely's distance 0)."""
+    edges = np.concatenate([np.roll(P, -1, axis=1) - P, np.roll(Q, -1, axis=1) - Q], axis=1)
+    axes = np.stack([-edges[..., 1], edges[..., 0]], axis=-1)
+    proj_p = np.einsum("nai,nvi->nav", axes, P)
+    proj_q = np.einsum("nai,nvi->nav", axes, Q)
+    separated = (proj_p.max(axis=2) < proj_q.min(axis=2)) | (proj_q.max(axis=2) < proj_p.min(axis=2))
+    return ~np.any(separated, axis=1)
+
+
+def convex_distance_pairs(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """Distances between convex polygons P[i] and Q[i] (0 on overlap), for n pairs at once."""
+    if len(P) == 0:
+        return np.zeros(0)
+    d1 = _seg_dist(P, Q, np.roll(Q, -1, axis=1)).reshape(len(P), -1).min(axis=1)
+    d2 = _seg_dist(Q, P, np.roll(P, -1, axis=1)).reshape(len(P), -1).min(axis=1)
+    dist = np.minimum(d1, d2)
+    dist[convex_overlap_pairs(P, Q)] = 0.0
+    return dist
+
+
+def point_box_distances(px: np.ndarray, py: np.ndarray, x: np.ndarray, y: np.ndarray, heading: np.ndarray,
+                        length: np.ndarray, width: np.ndarray) -> np.ndarray:
+    """Distances from points (px, py) to boxes (0 inside), elementwise, in closed form."""
+    dx, dy = px - x, py - y
+    c, s = np.cos(heading), np.sin(heading)
+    u = np.abs(dx * c + dy * s) - length / 2
+    v = np.abs(-dx * s + dy * c) - width / 2
+    return np.hypot(np.maximum(u, 0.0), np.maximum(v, 0.0))
+
+
 def polygon_distances(p: np.ndarray, polys: list[np.ndarray]) -> np.ndarray:
-    """Distances from the convex polygon ``p`` to each convex polygon of ``polys`` at once
-    (0 on overlap, by the separating-axis test), for many agents per scene."""
+    """Distances from the convex polygon ``p`` to each convex polygon of ``polys``."""
     if not polys:
         return np.zeros(0)
-    p = np.asarray(p, dtype=np.float64)
-    k = max(len(q) for q in polys)
-    # pad with the last vertex: a zero-length edge changes neither distances nor SAT
-    Q = np.stack([np.concatenate([q, np.repeat(q[-1:], k - len(q), axis=0)]) for q in polys])
-    Qb = np.roll(Q, -1, axis=1)
-    Pb = np.roll(p, -1, axis=0)
-
-    def seg_dist(pts: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        # pts (..., m, 2) against segments a, b (..., s, 2) -> (..., m, s)
-        ab = b[..., None, :, :] - a[..., None, :, :]
-        ap = pts[..., :, None, :] - a[..., None, :, :]
-        den = np.sum(ab * ab, axis=-1)
-        t = np.clip(np.sum(ap * ab, axis=-1) / np.where(den > 0, den, 1.0), 0.0, 1.0)
-        t = np.where(den > 0, t, 0.0)
-        diff = ap - t[..., None] * ab
-        return np.sqrt(np.sum(diff * diff, axis=-1))
-
-    n = len(polys)
-    d1 = seg_dist(np.broadcast_to(p, (n, *p.shape)), Q, Qb).reshape(n, -1).min(axis=1)
-    d2 = seg_dist(Q, np.broadcast_to(p, (n, *p.shape)), np.broadcast_to(Pb, (n, *p.shape))).reshape(n, -1).min(axis=1)
-    dist = np.minimum(d1, d2)
-
-    edges_p = Pb - p  # (m, 2)
-    edges_q = Qb - Q  # (n, k, 2)
-    axes = np.concatenate([np.broadcast_to(edges_p, (n, *edges_p.shape)), edges_q], axis=1)
-    axes = np.stack([-axes[..., 1], axes[..., 0]], axis=-1)  # normals (n, m + k, 2)
-    proj_p = np.einsum("nai,vi->nav", axes, p)  # (n, axes, m)
-    proj_q = np.einsum("nai,nvi->nav", axes, Q)  # (n, axes, k)
-    separated = (proj_p.max(axis=2) < proj_q.min(axis=2)) | (proj_q.max(axis=2) < proj_p.min(axis=2))
-    overlap = ~np.any(separated, axis=1)
-    dist[overlap] = 0.0
-    return dist
+    Q = pad_polygons(polys)
+    P = np.broadcast_to(np.asarray(p, dtype=np.float64), (len(Q), *np.shape(p)))
+    return convex_distance_pairs(np.ascontiguousarray(P), Q)

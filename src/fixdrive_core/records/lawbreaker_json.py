@@ -20,6 +20,8 @@ unless ``reorder=True`` (then the states are sorted and a warning is recorded in
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import json
 import math
 from pathlib import Path
@@ -135,7 +137,8 @@ def read_lawbreaker_json(path: str | Path, *, reorder: bool = False) -> Record:
 def parse_lawbreaker_json(text: str, *, source: str = "<string>", reorder: bool = False) -> Record:
     """Parse the text of a LawBreaker JSON record."""
     try:
-        data = json.loads(text)
+        with _gc_paused():
+            data = json.loads(text)
     except json.JSONDecodeError as exc:
         truncated = exc.pos >= len(text.rstrip())
         raise RecordError(
@@ -193,10 +196,16 @@ def from_lawbreaker_dict(data: Any, *, source: str = "<string>", reorder: bool =
 
     seconds = _seconds_per_step(ctx, states, stamps, order, warnings)
     seq0 = stamps[order[0]]
-    scenes = tuple(
-        _scene(ctx, states[k], f"trace[{k}]", (stamps[k] - seq0) * seconds, stamps[k], weather, time_of_day_h)
-        for k in order
-    )
+    scenes = []
+    with _gc_paused():
+        for k in order:
+            args = (stamps[k] - seq0) * seconds, stamps[k], weather, time_of_day_h
+            try:
+                scene = _scene_fast(states[k], *args)
+            except Exception:  # noqa: BLE001 - the careful path below names the problem
+                scene = _scene(ctx, states[k], f"trace[{k}]", *args)
+            scenes.append(scene)
+    scenes = tuple(scenes)
 
     attributes = []
     for key in ("minEgoObsDist", "destinationReached", "completed", "testResult", "groundTruthPerception"):
@@ -216,6 +225,166 @@ def from_lawbreaker_dict(data: Any, *, source: str = "<string>", reorder: bool =
 
 
 # ------------------------------------------------------------------------------ parts
+@contextlib.contextmanager
+def _gc_paused():
+    """Pause the cyclic garbage collector while millions of acyclic JSON objects are made.
+
+    Each generation-0 collection would rescan them all; a 30,000-state record parses about
+    twice as fast without. The previous state is restored on exit.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
+class _Slow(Exception):
+    """The fast path met something it does not vouch for: take the careful path."""
+
+
+_NUMBER = (int, float)
+
+
+def _n(value: Any) -> float:
+    if type(value) not in _NUMBER or value != value:  # bool is not a number here; NaN fails
+        raise _Slow
+    return float(value)
+
+
+def _flag(value: Any) -> bool:
+    if value is None or type(value) in (bool, int, float):
+        return bool(value)
+    raise _Slow
+
+
+def _code(value: Any, stop: int) -> int:
+    if type(value) not in _NUMBER or value != int(value) or not 0 <= value < stop:
+        raise _Slow
+    return int(value)
+
+
+def _d(value: Any) -> dict:
+    if type(value) is not dict:
+        raise _Slow
+    return value
+
+
+def _scene_fast(state: dict, time_s: float, seq: int, weather: Weather, time_of_day_h: float) -> Scene:
+    """``_scene`` without per-field bookkeeping, for well-formed states (the common case).
+
+    It accepts exactly what ``_scene`` accepts or raises, in which case the caller runs
+    ``_scene`` for the error message.
+    """
+    ego = _d(state["ego"])
+    pose = _d(ego["pose"])
+    position = _d(pose["position"])
+    x, y, heading = _n(position["x"]), _n(position["y"]), _n(pose["heading"])
+    acc = _d(pose["linearAcceleration"])
+    ax, ay, az = _n(acc["x"]), _n(acc["y"]), _n(acc["z"])
+    size = _d(ego["size"])
+    length, width = _n(size["length"]), _n(size["width"])
+    ch = _d(ego["Chasis"])
+    lane = _d(ego["currentLane"])
+    lane_id = lane.get("currentLaneId")
+    error_code = ch["error_code"]
+    ego_state = Ego(
+        box=Box(x + EGO_GPS_OFFSET_M * math.cos(heading), y + EGO_GPS_OFFSET_M * math.sin(heading), heading, length, width),
+        speed_mps=_n(ch["speed"]),
+        accel_mps2=math.sqrt(ax * ax + ay * ay + az * az),
+        gear=_code(ch["gear"], 7),
+        brake_pct=_n(ch["brake"]),
+        low_beam=_flag(ch["lowBeamOn"]),
+        high_beam=_flag(ch["highBeamOn"]),
+        horn=_flag(ch["hornOn"]),
+        engine_on=_flag(ch["engineOn"]),
+        turn_signal=TurnSignal(_code(ch["turnSignal"], 4)),
+        planned_turn=PlannedTurn(_code(ego["planning_of_turn"], 4)),
+        lane_id=lane_id if isinstance(lane_id, str) else None,
+        manual_intervention=error_code == 3 or error_code == "3",
+    )
+    number = _n(lane["number"])
+    if number != int(number):
+        raise _Slow
+    lane_turn = lane.get("turn")
+
+    def dist(key: str) -> float:
+        d = _n(ego[key])
+        return math.inf if d == NO_FEATURE_M else d
+
+    road = RoadContext(
+        junction_ahead_m=dist("junctionAhead"),
+        stop_line_ahead_m=dist("stoplineAhead"),
+        crosswalk_ahead_m=dist("crosswalkAhead"),
+        stop_sign_ahead_m=dist("stopSignAhead"),
+        lane_number=int(number),
+        is_traffic_jam=_flag(ego["isTrafficJam"]),
+        lane_turn=int(lane_turn) if isinstance(lane_turn, int) and not isinstance(lane_turn, bool) else None,
+    )
+    extras = [(name, 1.0 if _flag(ego[name]) else 0.0) for name in _FLAG_EXTRAS]
+    truth = _d(state["truth"])
+    obs_list = truth["obsList"]
+    if type(obs_list) is not list:
+        raise _Slow
+    agents = []
+    by_name: dict[str, tuple[float, float]] = {}
+    for obs in obs_list:
+        name = _d(obs).get("name")
+        if type(name) is not str:
+            raise _Slow
+        pos = _d(obs["position"])
+        type_code = _code(obs["type"], 6)
+        agent = Agent(
+            id=name,
+            type=_OBSTACLE_TYPES[type_code],
+            box=Box(_n(pos["x"]), _n(pos["y"]), _n(obs["theta"]), _n(obs["length"]), _n(obs["width"])),
+            speed_mps=_n(obs["speed"]),
+            is_static=type_code == _UNMOVABLE,
+            distance_to_ego_m=_n(obs["distToEgo"]),
+        )
+        agents.append(agent)
+        by_name[name] = (agent.distance_to_ego_m, agent.speed_mps)  # type: ignore[assignment]
+    for role in _ROLES:
+        name = truth[role]
+        if name is None:
+            extras.append((role, math.inf))
+            extras.append((f"{role}.speed", 0.0))
+        else:
+            dist_m, speed = by_name[name]
+            extras.append((role, dist_m))
+            extras.append((f"{role}.speed", speed))
+    tl = _d(state["traffic_lights"])
+    lights: tuple[TrafficLightState, ...] = ()
+    if tl and _flag(tl["containLights"]):
+        items = tl["trafficLightList"]
+        if type(items) is not list or not items:
+            raise _Slow
+        stop = tl.get("trafficLightStopLine")
+        stop_m = float(stop) if isinstance(stop, (int, float)) and not isinstance(stop, bool) else None
+        lights = tuple(
+            TrafficLightState(
+                id=str(_d(light)["id"]),
+                color=LightColor(_code(light["color"], 5)),
+                blink=_flag(light["blink"]),
+                stop_line_distance_m=stop_m if j == 0 else None,
+            )
+            for j, light in enumerate(items)
+        )
+    return Scene(
+        time_s=time_s,
+        ego=ego_state,
+        agents=tuple(agents),
+        traffic_lights=lights,
+        road=road,
+        weather=weather,
+        time_of_day_h=time_of_day_h,
+        extras=tuple(extras),
+        sequence_num=seq,
+    )
+
+
 def _weather(ctx: _Ctx, w: dict) -> Weather:
     def opt(key: str) -> float:
         return ctx.num(w, key, "weather") if key in w else 0.0

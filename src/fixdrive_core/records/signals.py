@@ -54,7 +54,7 @@ import numpy as np
 
 from ..scene import AgentType, LightColor, Record, Scene, TurnSignal
 from .errors import RecordError
-from .geometry import ahead_rectangle, box_corners, polygon_distance, polygons_overlap
+from .geometry import boxes_corners, convex_distance_pairs, convex_overlap_pairs
 
 __all__ = [
     "PROFILES",
@@ -130,6 +130,7 @@ _LB_NO_FEATURE_M = 200.0
 _LB_NO_AGENT_M = 1000.0
 _AHEAD_M = 200.0  # bridge: look-ahead rectangle for NPCAhead and the map distances
 _OPPOSITE_M = 30.0  # bridge: look-ahead rectangle for NPCOpposite
+_ROLES = ("NPCAhead", "NearestNPC", "NPCOpposite")
 
 
 def _check_profile(profile: str) -> None:
@@ -262,16 +263,15 @@ def _columns(scenes: Sequence[Scene], profile: str) -> dict[str, np.ndarray]:
         cols[name] = [x.get(name, 0.0) for x in extras]
     cols["isTrafficJam"] = [x.get("isTrafficJam", _b(r.is_traffic_jam)) for x, r in zip(extras, roads)]
 
-    roles = {role: ([], []) for role in ("NPCAhead", "NearestNPC", "NPCOpposite")}
-    for s, x in zip(scenes, extras):
-        derived: dict[str, tuple[float, float]] | None = None
+    roles = {role: ([], []) for role in _ROLES}
+    needing = [i for i, x in enumerate(extras) if any(role not in x for role in _ROLES)]
+    derived = _agent_roles(scenes, needing, lb)
+    for i, x in enumerate(extras):
         for role, (dists, speeds) in roles.items():
             if role in x:
                 dist, speed = x[role], x.get(f"{role}.speed", 0.0)
             else:
-                if derived is None:
-                    derived = _agent_roles(s, lb)
-                dist, speed = derived[role]
+                dist, speed = derived.get((i, role), (math.inf, 0.0))
             dists.append(no_agent if math.isinf(dist) else dist)
             speeds.append(speed)
     for role, (dists, speeds) in roles.items():
@@ -320,33 +320,39 @@ def _light_ahead(scene: Scene, lb: bool):
     return lights[0]
 
 
-def _agent_roles(scene: Scene, lb: bool) -> dict[str, tuple[float, float]]:
-    """NPCAhead / NearestNPC / NPCOpposite (distance m, speed m/s) from agent geometry."""
-    none = (math.inf, 0.0)
-    out = {"NPCAhead": none, "NearestNPC": none, "NPCOpposite": none}
-    if not scene.agents:
+def _agent_roles(scenes: Sequence[Scene], which: list[int], lb: bool) -> dict[tuple[int, str], tuple[float, float]]:
+    """NPCAhead / NearestNPC / NPCOpposite (distance m, speed m/s) of the scenes ``which``,
+    from agent geometry, all (scene, agent) pairs at once: {(scene index, role): value}."""
+    rows = [(i, a) for i in which for a in scenes[i].agents]
+    out: dict[tuple[int, str], tuple[float, float]] = {}
+    if not rows:
         return out
-    ego_box = scene.ego.box
-    ego_poly = None
-    ahead = ahead_rectangle(ego_box, _AHEAD_M)
-    opposite = ahead_rectangle(ego_box, _OPPOSITE_M)
-    for agent in scene.agents:
-        poly = box_corners(agent.box)
-        dist = agent.distance_to_ego_m
-        if dist is None:
-            if ego_poly is None:
-                ego_poly = box_corners(ego_box)
-            dist = polygon_distance(ego_poly, poly)
-        is_vehicle = agent.type == AgentType.VEHICLE
-        if (is_vehicle or not lb) and dist < out["NearestNPC"][0]:
-            out["NearestNPC"] = (dist, agent.speed_mps)
-        if not is_vehicle:
-            continue
-        if dist < out["NPCAhead"][0] and polygons_overlap(ahead, poly):
-            out["NPCAhead"] = (dist, agent.speed_mps)
-        diff = abs(math.remainder(agent.box.heading_rad - ego_box.heading_rad, 2 * math.pi))
-        if diff > 3 * math.pi / 4 and dist < out["NPCOpposite"][0] and polygons_overlap(opposite, poly):
-            out["NPCOpposite"] = (dist, agent.speed_mps)
+    eb = np.array([[b.x_m, b.y_m, b.heading_rad, b.length_m, b.width_m] for b in (scenes[i].ego.box for i, _ in rows)])
+    ab = np.array([[a.box.x_m, a.box.y_m, a.box.heading_rad, a.box.length_m, a.box.width_m] for _, a in rows])
+    given = np.array([np.nan if a.distance_to_ego_m is None else a.distance_to_ego_m for _, a in rows])
+    agent_poly = boxes_corners(*ab.T)
+    dist = given.copy()
+    missing = np.isnan(given)
+    if missing.any():
+        ego_poly = boxes_corners(*eb[missing].T)
+        dist[missing] = convex_distance_pairs(ego_poly, agent_poly[missing])
+    ex, ey, eh, el, ew = eb.T
+    ahead = convex_overlap_pairs(boxes_corners(ex, ey, eh, np.full_like(ex, _AHEAD_M), ew, start=el / 2), agent_poly)
+    near = convex_overlap_pairs(boxes_corners(ex, ey, eh, np.full_like(ex, _OPPOSITE_M), ew, start=el / 2), agent_poly)
+    turned = np.abs(np.remainder(ab[:, 2] - eh + np.pi, 2 * np.pi) - np.pi) > 3 * np.pi / 4
+    for k, (i, agent) in enumerate(rows):
+        d = float(dist[k])
+        vehicle = agent.type == AgentType.VEHICLE
+        candidates = []
+        if vehicle or not lb:
+            candidates.append("NearestNPC")
+        if vehicle and ahead[k]:
+            candidates.append("NPCAhead")
+        if vehicle and near[k] and turned[k]:
+            candidates.append("NPCOpposite")
+        for role in candidates:
+            if d < out.get((i, role), (math.inf, 0.0))[0]:
+                out[(i, role)] = (d, agent.speed_mps)
     return out
 
 

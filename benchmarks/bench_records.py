@@ -1,0 +1,102 @@
+"""Records to traces: how long the first step of FixDrive takes.
+
+    python benchmarks/bench_records.py [--states 30000] [--minutes 5] [--no-write]
+
+* a synthetic 30,000-state LawBreaker JSON record (``make_lawbreaker_record.py``; about
+  140 MB, the per-state payload of LawBreaker's example record) -> scenes -> the 50
+  signals, under both profiles (target: <= 3 s);
+* a 5-minute Apollo cyber record (localisation and chassis at 100 Hz, perception, traffic
+  light and planning at 10 Hz; ``tests/fixdrive_core/fixtures/make_apollo_records.py``)
+  -> scenes -> signals (target: <= 10 s; needs the ``apollo`` extra).
+
+The FixDrive paper reports 61-529 s per record for this step. The times are medians of
+3 runs, wall clock, on a machine shared with other jobs; the section of
+docs/benchmarks.md between the ``records`` markers is rewritten unless ``--no-write``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from common import ROOT, fmt, machine, timed, write_section  # noqa: E402
+
+from fixdrive_core.records.lawbreaker_json import read_lawbreaker_json  # noqa: E402
+from fixdrive_core.records.signals import to_trace  # noqa: E402
+from make_lawbreaker_record import write_record as write_lawbreaker_record  # noqa: E402
+
+
+def _apollo_generator():
+    path = ROOT / "tests" / "fixdrive_core" / "fixtures" / "make_apollo_records.py"
+    spec = importlib.util.spec_from_file_location("make_apollo_records", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def bench_lawbreaker(folder: Path, states: int) -> list[str]:
+    path = folder / "synthetic.json"
+    write_lawbreaker_record(path, states)
+    size_mb = path.stat().st_size / 1e6
+    rows = []
+    for profile in ("lawbreaker", "corrected"):
+        seconds, trace = timed(lambda: to_trace(read_lawbreaker_json(path), profile=profile), repeat=3)
+        rows.append(f"| LawBreaker JSON, {states:,} states ({size_mb:.0f} MB) | {profile} | {fmt(seconds)} | {len(trace):,} x {len(trace.names)} |")
+    record = read_lawbreaker_json(path)
+    seconds, _ = timed(lambda: read_lawbreaker_json(path), repeat=3)
+    rows.append(f"| ... of which reading the JSON into scenes | | {fmt(seconds)} | {len(record):,} scenes |")
+    return rows
+
+
+def bench_apollo(folder: Path, minutes: float) -> list[str]:
+    try:
+        import cyber_record  # noqa: F401
+        import wheelos_msgs  # noqa: F401
+    except ImportError as exc:
+        return [f"| Apollo record, {minutes:g} min | | not run: {exc} | |"]
+    from fixdrive_core.records.apollo_record import read_apollo_record
+
+    gen = _apollo_generator()
+    path = folder / "long.record"
+    messages = gen.write_long_record(path, minutes)
+    size_mb = path.stat().st_size / 1e6
+    seconds, trace = timed(lambda: to_trace(read_apollo_record(path), profile="corrected"), repeat=3)
+    return [
+        f"| Apollo record, {minutes:g} min ({messages:,} messages, {size_mb:.0f} MB) | corrected | {fmt(seconds)} | {len(trace):,} x {len(trace.names)} |"
+    ]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--states", type=int, default=30_000)
+    parser.add_argument("--minutes", type=float, default=5.0)
+    parser.add_argument("--no-write", action="store_true")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        rows = bench_lawbreaker(folder, args.states) + bench_apollo(folder, args.minutes)
+    body = "\n".join(
+        [
+            "## Records to traces (`benchmarks/bench_records.py`)",
+            "",
+            f"Machine: {machine()}; median of 3 runs, wall clock. The FixDrive paper reports 61-529 s",
+            "per record for this step; targets here: <= 3 s for 30,000 LawBreaker states, <= 10 s",
+            "for a 5-minute Apollo record.",
+            "",
+            "| input | profile | time | trace |",
+            "|---|---|---|---|",
+            *rows,
+        ]
+    )
+    print(body)
+    if not args.no_write:
+        write_section("records", body)
+
+
+if __name__ == "__main__":
+    main()
