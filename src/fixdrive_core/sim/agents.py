@@ -1,0 +1,253 @@
+"""The other road users: IDM car following with MOBIL lane changes, scripted speeds, static obstacles.
+
+* **IDM** (Treiber, Hennecke & Helbing 2000): ``a = a_max [1 − (v/v0)^4 − (s*/gap)^2]`` with
+  ``s* = s0 + v T + v Δv / (2 √(a_max b))``. The leader is the nearest agent ahead on the
+  same lane, the ego when it drives in that lane ahead, or a virtual stopped vehicle at the
+  agent's stop line when its light is red or yellow (and stopping needs at most 3 m/s²) or
+  its stop sign has not been served yet. The desired speed is capped by a precomputed
+  curve-speed envelope of the agent's path (2 m/s² centripetal).
+* **MOBIL** (Kesting, Treiber & Helbing 2007) on multi-lane straight roads, every 0.5 s:
+  change when ``ã_c − a_c + p (ã_n − a_n) > Δa_th`` and the new follower brakes less than
+  ``b_safe``.
+* **Scripted** agents are Dreamland's TRACKED agents: they follow their path and their
+  speed script and react to nothing (the benchmark situations rely on this).
+* **Static** agents never move.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .world import BEHAVIOUR_IDM, BEHAVIOUR_SCRIPTED, BEHAVIOUR_STATIC, World
+
+__all__ = ["AgentState", "IDM_T_S", "IDM_S0_M", "IDM_A_MPS2", "IDM_B_MPS2"]
+
+IDM_T_S = 1.5
+IDM_S0_M = 2.0
+IDM_A_MPS2 = 1.5
+IDM_B_MPS2 = 2.0
+AGENT_CENTRIPETAL_MPS2 = 2.0
+MOBIL_POLITENESS = 0.3
+MOBIL_THRESHOLD_MPS2 = 0.2
+MOBIL_B_SAFE_MPS2 = 4.0
+MOBIL_PERIOD_STEPS = 5
+LATERAL_SPEED_MPS = 1.0
+STOP_SIGN_WAIT_S = 1.5
+_FAR = 1e9
+
+
+def _envelope(s: np.ndarray, v_cap: np.ndarray, decel: float) -> np.ndarray:
+    """min over s' ≥ s of sqrt(v_cap(s')² + 2·decel·(s' − s)): the highest speed that can still brake for every later cap."""
+    out = np.empty_like(v_cap)
+    best = math.inf
+    for k in range(len(s) - 1, -1, -1):
+        if k < len(s) - 1:
+            best = math.sqrt(best * best + 2 * decel * (s[k + 1] - s[k])) if math.isfinite(best) else best
+        best = min(best, v_cap[k])
+        out[k] = best
+    return out
+
+
+class AgentState:
+    """Mutable per-run state of all agents as arrays (one entry per agent)."""
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        n = world.n_agents
+        self.n = n
+        self.s = world.start_s_m.copy()
+        self.v = world.start_speed_mps.copy()
+        self.a = np.zeros(n)
+        self.lat = world.start_lat_m.copy()
+        self.lat_target = self.lat.copy()
+        self.target_v = world.start_speed_mps.copy()
+        self.accel_rate = np.full(n, 2.0)
+        self.script_pos = [0] * n
+        self.sign_served = np.zeros(n, dtype=bool)
+        self.stopped_s = np.zeros(n)
+        self.behaviour = world.behaviours
+        self.idm = self.behaviour == BEHAVIOUR_IDM
+        self.scripted = np.flatnonzero(self.behaviour == BEHAVIOUR_SCRIPTED)
+        self.idm_idx = np.flatnonzero(self.idm)
+        self.v0 = np.array([a.desired_speed_mps for a in world.agents]).reshape(n)
+        self.length = world.lengths_m
+        self.path_len = world.path_length_m
+        self.lane_width = np.array([a.route.lane_width_m for a in world.agents]).reshape(n)
+        # lane groups: agents that share the longitudinal coordinate of one road direction
+        keys = []
+        for a in world.agents:
+            sc = world.scenario.agents[[x.id for x in world.scenario.agents].index(a.id)].route
+            keys.append((sc.arm, sc.opposite, sc.crossing, sc.crossing_m, sc.lane if sc.arm is not None else -1, sc.movement if sc.arm is not None else ""))
+        self._group = np.array([hash(k[:4]) for k in keys]).reshape(n)
+        self._lane = np.array([k[4] if k[4] >= 0 else world.scenario.agents[i].route.lane for i, k in enumerate(keys)], dtype=float).reshape(n)
+        self._movement = [k[5] for k in keys]
+        self._approach_end = np.array(
+            [(a.stop_line_s_m if a.stop_line_s_m is not None else (a.route.path.length_m if a.arm is None else _approach_end(a))) for a in world.agents]
+        ).reshape(n)
+        self._same_movement = np.array([[m1 == m2 for m2 in self._movement] for m1 in self._movement], dtype=bool).reshape(n, n)
+        self._same_group = self._group[:, None] == self._group[None, :]
+        self._mobil = np.array([a.mobil for a in world.agents], dtype=bool).reshape(n)
+        self._lane_count = np.array([int(a.route.lane_count.max()) if len(a.route.lane_count) else 1 for a in world.agents]).reshape(n)
+        self._route_lane = np.array([int(a.route.lane_index[0]) for a in world.agents]).reshape(n)
+        # curve-speed envelopes along each agent's path (for IDM agents)
+        self._env = []
+        for a in world.agents:
+            p = a.route.path
+            v_curve = np.sqrt(AGENT_CENTRIPETAL_MPS2 / np.maximum(np.abs(p.kappa_per_m), 1e-4))
+            self._env.append((p.s_m, _envelope(p.s_m, np.minimum(v_curve, a.route.speed_limit_mps), IDM_B_MPS2)))
+        self._step = 0
+
+    # ------------------------------------------------------------------ helpers
+    def effective_lane(self) -> np.ndarray:
+        return self._route_lane + np.round(self.lat / np.maximum(self.lane_width, 1e-6))
+
+    def _leaders(self, lane: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Gap (m) and speed of the nearest agent ahead in the same lane, for every agent."""
+        n = self.n
+        if n < 2:
+            return np.full(n, _FAR), np.zeros(n)
+        ds = self.s[None, :] - self.s[:, None]
+        same = self._same_group & (lane[:, None] == lane[None, :])
+        # different movements share only the approach
+        shared = self._same_movement | ((self.s[:, None] < self._approach_end[:, None]) & (self.s[None, :] < self._approach_end[None, :] + 5.0))
+        gap = ds - 0.5 * (self.length[:, None] + self.length[None, :])
+        valid = same & shared & (ds > 0)
+        np.fill_diagonal(valid, False)
+        gap = np.where(valid, gap, _FAR)
+        j = np.argmin(gap, axis=1)
+        g = gap[np.arange(n), j]
+        return g, np.where(g < _FAR, self.v[j], 0.0)
+
+    # ------------------------------------------------------------------ step
+    def accelerations(self, time_s: float, ego_s: float, ego_gap: np.ndarray, ego_speed: float, colors: dict[str, int], dt_s: float) -> None:
+        """Set ``self.a`` (and lateral targets) for this tick. ``ego_gap``: gap to the ego per agent, or ``inf``."""
+        w = self.world
+        n = self.n
+        if n == 0:
+            return
+        a = np.zeros(n)
+        # scripted: move towards the script's current target speed
+        for i in self.scripted:
+            steps = w.agents[i].script
+            pos = self.script_pos[i]
+            while pos < len(steps):
+                t_trig, s_trig, v_t, acc = steps[pos]
+                if (t_trig is not None and time_s >= t_trig) or (s_trig is not None and ego_s >= s_trig):
+                    self.target_v[i] = v_t
+                    self.accel_rate[i] = acc
+                    pos += 1
+                else:
+                    break
+            self.script_pos[i] = pos
+        if len(self.scripted):
+            idx = self.scripted
+            dv = self.target_v[idx] - self.v[idx]
+            rate = self.accel_rate[idx]
+            a[idx] = np.clip(dv / dt_s, -rate, rate)
+            # stop at the end of the path
+            rem = self.path_len[idx] - self.s[idx]
+            need = self.v[idx] ** 2 / (2 * np.maximum(rem, 0.05))
+            a[idx] = np.where(rem < self.v[idx] ** 2 / (2 * 3.0) + 1.0, np.minimum(a[idx], -need), a[idx])
+        if len(self.idm_idx):
+            lane = self.effective_lane()
+            gap, v_lead = self._leaders(lane)
+            use_ego = ego_gap < gap
+            gap = np.where(use_ego, ego_gap, gap)
+            v_lead = np.where(use_ego, ego_speed, v_lead)
+            idx = self.idm_idx
+            g, vl = gap[idx], v_lead[idx]
+            # stop lines: red/yellow lights and unserved stop signs are virtual stopped leaders
+            for k, i in enumerate(idx):
+                ag = w.agents[i]
+                if ag.stop_line_s_m is None:
+                    continue
+                front = self.s[i] + 0.5 * self.length[i]
+                d = ag.stop_line_s_m - front
+                if d < -0.5:
+                    continue
+                stop = False
+                if ag.light_id is not None and colors.get(ag.light_id, 3) in (1, 2, 0):
+                    stop = self.v[i] ** 2 / (2 * max(d, 0.05)) <= 3.0 or self.v[i] < 0.1
+                elif ag.stop_sign and not self.sign_served[i]:
+                    stop = True
+                    if d < 2.0 and self.v[i] < 0.1:
+                        self.stopped_s[i] += dt_s
+                        if self.stopped_s[i] >= STOP_SIGN_WAIT_S:
+                            self.sign_served[i] = True
+                            stop = False
+                if stop and d + 0.5 < g[k]:
+                    g[k] = max(d + 0.5, 0.01)
+                    vl[k] = 0.0
+            a[idx] = self._idm(self.v[idx], g, vl, self._v0_eff(idx))
+            self._step += 1
+            if self._step % MOBIL_PERIOD_STEPS == 0 and self._mobil.any():
+                self._mobil_step(lane, gap, v_lead, ego_gap)
+        a[self.behaviour == BEHAVIOUR_STATIC] = 0.0
+        self.a = a
+
+    def _v0_eff(self, idx: np.ndarray) -> np.ndarray:
+        out = np.empty(len(idx))
+        for k, i in enumerate(idx):
+            s_tab, env = self._env[i]
+            out[k] = min(self.v0[i], float(np.interp(self.s[i], s_tab, env)))
+        return out
+
+    @staticmethod
+    def _idm(v: np.ndarray, gap: np.ndarray, v_lead: np.ndarray, v0: np.ndarray) -> np.ndarray:
+        s_star = IDM_S0_M + np.maximum(0.0, v * IDM_T_S + v * (v - v_lead) / (2 * math.sqrt(IDM_A_MPS2 * IDM_B_MPS2)))
+        free = 1.0 - (v / np.maximum(v0, 0.1)) ** 4
+        inter = (s_star / np.maximum(gap, 0.1)) ** 2
+        acc = IDM_A_MPS2 * (free - inter)
+        return np.clip(acc, -6.0, IDM_A_MPS2)
+
+    def _mobil_step(self, lane: np.ndarray, gap: np.ndarray, v_lead: np.ndarray, ego_gap: np.ndarray) -> None:
+        w = self.world
+        for i in np.flatnonzero(self._mobil & self.idm):
+            if abs(self.lat[i] - self.lat_target[i]) > 0.05:
+                continue  # already changing
+            a_cur = self._idm(self.v[i : i + 1], gap[i : i + 1], v_lead[i : i + 1], self._v0_eff(np.array([i])))[0]
+            best, best_gain = None, MOBIL_THRESHOLD_MPS2
+            for step in (-1, 1):
+                new_lane = lane[i] + step
+                if not 0 <= new_lane < self._lane_count[i]:
+                    continue
+                same = self._same_group[i] & (lane == new_lane)
+                same[i] = False
+                ds = self.s - self.s[i]
+                half = 0.5 * (self.length + self.length[i])
+                ahead = same & (ds > 0)
+                behind = same & (ds <= 0)
+                if (same & (np.abs(ds) < half + 1.0)).any():
+                    continue
+                g_new = (ds - half)[ahead].min() if ahead.any() else _FAR
+                vl_new = self.v[ahead][np.argmin((ds - half)[ahead])] if ahead.any() else 0.0
+                a_new = self._idm(self.v[i : i + 1], np.array([g_new]), np.array([vl_new]), self._v0_eff(np.array([i])))[0]
+                gain = a_new - a_cur
+                if behind.any():
+                    f = np.flatnonzero(behind)[np.argmax(ds[behind])]
+                    g_f = -ds[f] - half[f]
+                    a_f_new = self._idm(self.v[f : f + 1], np.array([g_f]), self.v[i : i + 1], self._v0_eff(np.array([f])))[0]
+                    if a_f_new < -MOBIL_B_SAFE_MPS2:
+                        continue
+                    gain += MOBIL_POLITENESS * (a_f_new - self.a[f])
+                if gain > best_gain:
+                    best, best_gain = step, gain
+            if best is not None:
+                self.lat_target[i] = self.lat[i] + best * self.lane_width[i]
+        del w
+
+    def integrate(self, dt_s: float) -> None:
+        v_new = np.maximum(self.v + self.a * dt_s, 0.0)
+        self.s = np.minimum(self.s + 0.5 * (self.v + v_new) * dt_s, self.path_len)
+        self.v = np.where(self.s >= self.path_len, 0.0, v_new)
+        dlat = np.clip(self.lat_target - self.lat, -LATERAL_SPEED_MPS * dt_s, LATERAL_SPEED_MPS * dt_s)
+        self.lat = self.lat + dlat
+
+
+def _approach_end(a) -> float:
+    inside = a.route.in_junction
+    if inside.any():
+        return float(a.route.path.s_m[int(np.argmax(inside))])
+    return a.route.path.length_m

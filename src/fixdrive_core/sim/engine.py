@@ -1,0 +1,322 @@
+"""The world step and the run loop of the built-in simulator (0.1 s ticks, Apollo's 10 Hz).
+
+Each tick: observe (agent and ego poses, polygon distances, light colours, map context),
+write the scene, check the outcome, ask the controller for parameters and manoeuvres,
+plan, move the agents (IDM / MOBIL / scripts), integrate everything.
+
+Outcomes (in ``RecordMeta.outcome``): ``collision`` (the ego's box meets another box),
+``arrived`` (centre within 4 m of the destination at < 1 m/s, Apollo's
+``destination_check_distance``, or past it), ``stuck`` (standing still for
+``Scenario.stuck_after_s`` away from the destination), ``timeout`` (``duration_s`` reached).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import scene as sc
+from ..scenarios import schema as S
+from .agents import AgentState
+from .controller import Controller, DefaultController
+from .geometry import box_corners, box_distances
+from .metrics import Metrics, compute_metrics
+from .planner import STOPPED_MPS, AgentView, PlanOutput, Planner
+from .world import World, build_world
+
+__all__ = ["DT_S", "RunOutput", "run_world", "simulate"]
+
+DT_S = 0.1
+ARRIVAL_DISTANCE_M = 4.0
+ARRIVAL_SPEED_MPS = 1.0
+PREDICTION_S = 5.0
+WHEELBASE_M = 2.8
+_AGENT_TYPES = {0: sc.AgentType.VEHICLE, 1: sc.AgentType.PEDESTRIAN, 2: sc.AgentType.CYCLIST, 3: sc.AgentType.UNKNOWN}
+_NO = math.inf
+
+
+@dataclass(frozen=True)
+class RunOutput:
+    """One finished run: its record (scenes + meta with the outcome) and the paper's metrics."""
+
+    record: sc.Record
+    outcome: str
+    metrics: Metrics
+    ticks: int
+    # the planner's governing decision per planned tick ("cruise", "follow", "yield-vehicle", "stop-light", ...)
+    decisions: tuple[str, ...] = ()
+
+
+def simulate(
+    scenario: S.Scenario,
+    seed: int = 0,
+    controller: Controller | None = None,
+    *,
+    dt_s: float = DT_S,
+) -> RunOutput:
+    """Build the world of ``scenario`` for ``seed`` and run it to its outcome."""
+    return run_world(build_world(scenario, seed), controller, dt_s=dt_s)
+
+
+def run_world(world: World, controller: Controller | None = None, *, dt_s: float = DT_S) -> RunOutput:
+    ctrl = controller or DefaultController()
+    ctrl.reset()
+    scen = world.scenario
+    ego = scen.ego
+    L, W = ego.length_m, ego.width_m
+    route = world.ego_route
+    path = route.path
+    planner = Planner(world, L, W)
+    agents = AgentState(world)
+    view = AgentView(world)
+    n = world.n_agents
+    conf_agent = world.conf_agent
+    s, v, d = world.ego_start_s_m, world.ego_start_speed_mps, 0.0
+    acc = 0.0
+    d_dot = 0.0
+    steps = int(round(scen.duration_s / dt_s))
+    weather = sc.Weather(
+        rain=scen.weather.rain, fog=scen.weather.fog, snow=scen.weather.snow, wetness=scen.weather.wetness,
+        visibility_m=scen.weather.visibility_m, sunny=0.0 if (scen.weather.rain or scen.weather.fog or scen.weather.snow) else 1.0,
+    )
+    night = scen.time_of_day_h >= 20.0 or scen.time_of_day_h < 7.0
+    low_beam = night or scen.weather.fog >= 0.5 or scen.weather.visibility_m <= 50.0
+    light_ids = list(world.lights)
+    ego_light = world.features.stop_lines[0] if world.features.stop_lines and world.features.stop_lines[0].light_id else None
+    junction_poly = world.road.junction_polygon
+    jh = world.road.junction_half_m
+    agent_types = [_AGENT_TYPES[int(c)] for c in world.type_codes]
+    agent_ids = [a.id for a in world.agents]
+    static_beh = world.behaviours == 2
+    lengths, widths = world.lengths_m, world.widths_m
+    vehicle = world.type_codes == 0
+    lane_ids = route.lane_ids
+    scenes: list[sc.Scene] = []
+    speeds, accels, dists = [], [], []
+    stopped_for = 0.0
+    outcome = "timeout"
+    ego_s_log = []
+    last_plan: PlanOutput | None = None
+    decisions: list[str] = []
+    g_tab, x_tab, y_tab, h_tab = world.table_g_m, world.table_x_m, world.table_y_m, world.table_h_rad
+    es_tab, el_tab, al_tab = world.table_es_m, world.table_el_m, world.table_align
+    for k in range(steps + 1):
+        t = k * dt_s
+        # ---------------------------------------------------------------- observe
+        ex = float(np.interp(s, path.s_m, path.x_m))
+        ey = float(np.interp(s, path.s_m, path.y_m))
+        eh = float(np.interp(s, path.s_m, path.heading_rad))
+        kappa = float(np.interp(s, path.s_m, path.kappa_per_m))
+        ex -= d * math.sin(eh)
+        ey += d * math.cos(eh)
+        heading = eh + math.atan2(d_dot, max(v, 0.5))
+        colors = {lid: world.lights[lid].color(t) for lid in light_ids}
+        if n:
+            g = world.path_offset_m + np.minimum(agents.s, world.path_length_m)
+            ax = np.interp(g, g_tab, x_tab)
+            ay = np.interp(g, g_tab, y_tab)
+            ah = np.interp(g, g_tab, h_tab)
+            al = np.interp(g, g_tab, al_tab)
+            aes = np.interp(g, g_tab, es_tab)
+            ael = np.interp(g, g_tab, el_tab) + al * agents.lat
+            lat = agents.lat
+            ax = ax - lat * np.sin(ah)
+            ay = ay + lat * np.cos(ah)
+            corners = box_corners(ax, ay, ah, lengths, widths)
+            ego_c = box_corners(np.array([ex]), np.array([ey]), np.array([heading]), np.array([L]), np.array([W]))[0]
+            dist = box_distances(ego_c, corners)
+            min_dist = float(dist.min())
+            view.s, view.v, view.es, view.el, view.align = agents.s, agents.v, aes, ael, al
+            view.align_conf = al[conf_agent] if len(conf_agent) else view.align_conf
+        else:
+            dist = np.empty(0)
+            min_dist = _NO
+        # ---------------------------------------------------------------- map context
+        front, rear = s + 0.5 * L, s - 0.5 * L
+        junction_ahead = _NO
+        in_junction = False
+        j_exit = -_NO
+        for j0, j1, _ in world.features.junctions:
+            if rear > j1:
+                continue
+            if front >= j0:
+                junction_ahead, in_junction = 0.0, True
+            else:
+                junction_ahead = j0 - front
+            j_exit = j1
+            break
+        stop_line_ahead = stop_sign_ahead = _NO
+        for line in world.features.stop_lines:
+            if line.s_m < rear:
+                continue
+            dl = max(0.0, line.s_m - front)
+            stop_line_ahead = min(stop_line_ahead, dl)
+            if line.stop_sign_id is not None:
+                stop_sign_ahead = min(stop_sign_ahead, dl)
+        crosswalk_ahead = _NO
+        for c0, c1, _ in world.features.crosswalks:
+            if rear > c1:
+                continue
+            crosswalk_ahead = 0.0 if front >= c0 else c0 - front
+            break
+        n_lanes, lane_idx, _left, _right = planner.lane_facts(s, d)
+        jam = False
+        if n and junction_poly is not None and rear <= j_exit:
+            inside = (np.abs(ax) <= jh) & (np.abs(ay) <= jh) & vehicle & (agents.v < 1.0)
+            jam = int(inside.sum()) >= 3
+        ridx = min(int(s / (path.s_m[1] - path.s_m[0]) + 0.5), len(path.s_m) - 1)
+        turn = int(route.turn[ridx])
+        lights_state: tuple[sc.TrafficLightState, ...] = ()
+        if ego_light is not None and rear <= max(j_exit, ego_light.s_m):
+            lights_state = (sc.TrafficLightState(ego_light.light_id, sc.LightColor(colors[ego_light.light_id]), False, max(0.0, ego_light.s_m - front)),)
+        dest_dist = max(0.0, abs(world.destination_s_m - s) - 0.5 * L)
+        # ---------------------------------------------------------------- the scene (before the controller runs,
+        # so a program sees this tick's world; planner flags are those of the last plan)
+        ego_box = sc.Box(ex, ey, heading, L, W)
+        agent_objs = ()
+        if n:
+            vx = agents.v * np.cos(ah)
+            vy = agents.v * np.sin(ah)
+            axl, ayl, ahl, avl = ax.tolist(), ay.tolist(), ah.tolist(), agents.v.tolist()
+            px, py = (ax + vx * PREDICTION_S).tolist(), (ay + vy * PREDICTION_S).tolist()
+            dl = dist.tolist()
+            agent_objs = tuple(
+                sc.Agent(
+                    agent_ids[i], agent_types[i], sc.Box(axl[i], ayl[i], ahl[i], float(lengths[i]), float(widths[i])), avl[i],
+                    ((axl[i], ayl[i]), (px[i], py[i])), bool(static_beh[i] or avl[i] == 0.0), dl[i],
+                )
+                for i in range(n)
+            )
+        road = sc.RoadContext(
+            junction_ahead_m=junction_ahead,
+            stop_line_ahead_m=stop_line_ahead,
+            crosswalk_ahead_m=crosswalk_ahead,
+            stop_sign_ahead_m=stop_sign_ahead,
+            in_junction=in_junction,
+            lane_number=n_lanes,
+            is_fast_lane=n_lanes >= 2 and lane_idx == n_lanes - 1,
+            speed_limit_kmh=float(route.speed_limit_mps[ridx]) * 3.6,
+            is_traffic_jam=jam,
+            lane_turn=0,
+            min_speed_limit_kmh=route.min_speed_mps * 3.6,
+            honking_allowed=True,
+            street_lights_on=night,
+        )
+        prio_npc, prio_ped = _priority(last_plan, turn, ex, ey, heading, agents, ax if n else None, ay if n else None, ah if n else None, world)
+        signal = sc.TurnSignal.NONE
+        if turn == int(sc.PlannedTurn.LEFT) or planner.lane_change_dir > 0 or (planner.borrow_active and planner.d_target > d + 0.3):
+            signal = sc.TurnSignal.LEFT
+        elif turn == int(sc.PlannedTurn.RIGHT) or planner.lane_change_dir < 0 or (planner.borrow_active and planner.d_target < d - 0.3):
+            signal = sc.TurnSignal.RIGHT
+        steer = math.degrees(math.atan(kappa * WHEELBASE_M)) * 16.0  # steering-wheel angle, ratio 16
+        ego_obj = sc.Ego(
+            ego_box, v, abs(acc), steer, 1, min(100.0, max(0.0, -acc) / 6.0 * 100.0), min(100.0, max(0.0, acc) / 2.0 * 100.0),
+            low_beam, False, False, False, False, True, signal, sc.PlannedTurn(turn), lane_ids[int(route.lane_ref[ridx])] if n_lanes == 0 else _lane_name(lane_ids, route, ridx, lane_idx),
+            False,
+        )
+        lane_changing = abs(planner.d_target - d) > 0.05 and not planner.borrow_active
+        scene = sc.Scene(
+            t, ego_obj, agent_objs, lights_state, road, weather, scen.time_of_day_h, dest_dist,
+            (("isLaneChanging", 1.0 if lane_changing else 0.0), ("isOverTaking", 1.0 if (last_plan is not None and last_plan.overtaking) else 0.0),
+             ("PriorityNPCAhead", 1.0 if prio_npc else 0.0), ("PriorityPedsAhead", 1.0 if prio_ped else 0.0)),
+        )
+        scenes.append(scene)
+        speeds.append(v)
+        accels.append(acc)
+        dists.append(min_dist)
+        ego_s_log.append(s)
+        # ---------------------------------------------------------------- outcome
+        if n and min_dist <= 0.0:
+            outcome = "collision"
+            break
+        if (abs(world.destination_s_m - s) <= ARRIVAL_DISTANCE_M and v < ARRIVAL_SPEED_MPS) or s >= world.destination_s_m:
+            outcome = "arrived"
+            break
+        stopped_for = stopped_for + dt_s if v < STOPPED_MPS else 0.0
+        if stopped_for >= scen.stuck_after_s:
+            outcome = "stuck"
+            break
+        if k == steps:
+            break
+        # ---------------------------------------------------------------- control and plan
+        params, requests = ctrl.step(scene, t)
+        plan = planner.step(t, s, v, d, params, tuple(requests), view, colors, dt_s)
+        last_plan = plan
+        decisions.append(plan.reason)
+        # ---------------------------------------------------------------- agents
+        if n:
+            ego_gap = _ego_gaps(s, d, L, aes, ael, al, lengths, route.lane_width_m, agents)
+            agents.accelerations(t, s, ego_gap, v, colors, dt_s)
+            agents.integrate(dt_s)
+        # ---------------------------------------------------------------- ego integration
+        acc = plan.accel_mps2
+        v_new = max(0.0, v + acc * dt_s)
+        ds = 0.5 * (v + v_new) * dt_s
+        if v_new == 0.0 and v > 0.0:
+            acc = -v / dt_s
+        s = min(s + ds, path.length_m)
+        v = v_new
+        lat_step = min(abs(plan.lateral_target_m - d), plan.lateral_rate_limit * ds)
+        d_new = d + math.copysign(lat_step, plan.lateral_target_m - d)
+        d_dot = (d_new - d) / dt_s
+        d = d_new
+    record = sc.Record(
+        tuple(scenes),
+        sc.RecordMeta(
+            source="fixdrive-sim",
+            scenario=scen.name,
+            map_name=scen.layout.kind,
+            road_map=world.road.road_map,
+            destination=world.ego_route.path.pose(world.destination_s_m)[:2],
+            outcome=outcome,
+            attributes=(("seed", world.seed), ("dt_s", dt_s)),
+        ),
+    )
+    metrics = compute_metrics(np.array(speeds), np.array(accels), np.array(dists), dt_s, outcome)
+    return RunOutput(record, outcome, metrics, len(scenes), tuple(decisions))
+
+
+def _lane_name(lane_ids, route, ridx: int, lane_idx: int) -> str:
+    base = lane_ids[int(route.lane_ref[ridx])]
+    own = int(route.lane_index[ridx])
+    if lane_idx == own:
+        return base
+    head, _, _ = base.rpartition("_")
+    return f"{head}_{lane_idx}"
+
+
+def _ego_gaps(s, d, L, aes, ael, al, lengths, lane_w, agents) -> np.ndarray:
+    """Gap from each agent to the ego when the ego drives ahead of it in its lane (IDM leader), else inf."""
+    same = (al > 0.7) & (np.abs(ael - d) < 0.5 * lane_w + 0.5) & (aes < s)
+    gap = s - aes - 0.5 * (L + lengths)
+    return np.where(same, np.maximum(gap, 0.01), math.inf)
+
+
+def _priority(plan, turn, ex, ey, heading, agents, ax, ay, ah, world) -> tuple[bool, bool]:
+    """LawBreaker's PriorityNPCAhead / PriorityPedsAhead (bridge ``_sub_Find_Priority_NPCs_and_Peds``), approximately.
+
+    A vehicle the planner yields to or follows within 3 m, or, while turning, a vehicle
+    crossing (heading difference in (π/4, 3π/4)) within 30 m ahead; pedestrians likewise
+    within 3 m ahead, or within 10 m while turning, or waited for at a crosswalk.
+    """
+    npc = plan is not None and plan.priority_npc
+    ped = plan is not None and plan.priority_ped
+    if ax is None:
+        return npc, ped
+    dx, dy = ax - ex, ay - ey
+    c, s_ = math.cos(heading), math.sin(heading)
+    lon = dx * c + dy * s_
+    latd = -dx * s_ + dy * c
+    rng = np.hypot(dx, dy)
+    types = world.type_codes
+    if turn:
+        diff = np.abs(np.remainder(ah - heading + math.pi, 2 * math.pi) - math.pi)
+        crossing = (diff > math.pi / 4) & (diff < 3 * math.pi / 4) & (lon > 0) & (rng < 30.0) & (types == 0) & (agents.v > 0.5)
+        npc = npc or bool(crossing.any())
+        ped = ped or bool(((types == 1) & (rng < 10.0) & (lon > -2.0)).any())
+    ahead = (lon > 0) & (np.abs(latd) < 2.0)
+    npc = npc or bool((ahead & (types == 0) & (rng < 3.0 + 2.5)).any())
+    ped = ped or bool((ahead & (types == 1) & (rng < 3.0 + 2.5)).any())
+    return npc, ped

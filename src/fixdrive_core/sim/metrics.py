@@ -1,0 +1,102 @@
+"""The FixDrive paper's trajectory metrics, per run and per suite (notes/fixdrive-method.md, RQ2).
+
+Per run: finished (arrived), accident (collision), average and max speed, average and max
+acceleration (magnitudes), average and min obstacle distance (polygon distance to the
+nearest other agent, over the ticks with any agent), stop time (ticks below 0.1 m/s, in
+seconds), and the energy estimate Σ ½·m·(v²ₜ₊₁ − v²ₜ) with m = 1500 kg exactly as the paper
+writes it. That sum telescopes to ½·m·(v²_end − v²_0), so ``traction_energy_j`` also
+reports the sum of the positive terms only (the kinetic energy the drive train supplied).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+__all__ = ["Metrics", "SuiteMetrics", "compute_metrics", "suite_metrics", "VEHICLE_MASS_KG"]
+
+VEHICLE_MASS_KG = 1500.0
+STOPPED_MPS = 0.1
+
+
+@dataclass(frozen=True, slots=True)
+class Metrics:
+    finished: bool
+    accident: bool
+    avg_speed_mps: float
+    max_speed_mps: float
+    avg_accel_mps2: float
+    max_accel_mps2: float
+    avg_obstacle_distance_m: float
+    min_obstacle_distance_m: float
+    stop_time_s: float
+    energy_j: float
+    traction_energy_j: float
+    duration_s: float
+
+    def to_dict(self) -> dict[str, float | bool]:
+        return asdict(self)
+
+
+def compute_metrics(speed_mps: np.ndarray, accel_mps2: np.ndarray, obstacle_m: np.ndarray, dt_s: float, outcome: str) -> Metrics:
+    speed = np.asarray(speed_mps, dtype=float)
+    acc = np.abs(np.asarray(accel_mps2, dtype=float))
+    obs = np.asarray(obstacle_m, dtype=float)
+    finite = obs[np.isfinite(obs)]
+    dv2 = np.diff(speed**2)
+    return Metrics(
+        finished=outcome == "arrived",
+        accident=outcome == "collision",
+        avg_speed_mps=float(speed.mean()) if len(speed) else 0.0,
+        max_speed_mps=float(speed.max()) if len(speed) else 0.0,
+        avg_accel_mps2=float(acc.mean()) if len(acc) else 0.0,
+        max_accel_mps2=float(acc.max()) if len(acc) else 0.0,
+        avg_obstacle_distance_m=float(finite.mean()) if len(finite) else math.inf,
+        min_obstacle_distance_m=float(finite.min()) if len(finite) else math.inf,
+        stop_time_s=float((speed < STOPPED_MPS).sum() * dt_s),
+        energy_j=float(0.5 * VEHICLE_MASS_KG * dv2.sum()),
+        traction_energy_j=float(0.5 * VEHICLE_MASS_KG * dv2[dv2 > 0].sum()),
+        duration_s=float(max(len(speed) - 1, 0) * dt_s),
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class SuiteMetrics:
+    runs: int
+    finish_rate: float
+    accidents: int
+    avg_speed_mps: float
+    max_speed_mps: float
+    avg_accel_mps2: float
+    max_accel_mps2: float
+    avg_obstacle_distance_m: float
+    min_obstacle_distance_m: float
+    stop_time_s: float
+    energy_j: float
+
+    def to_dict(self) -> dict[str, float | int]:
+        return asdict(self)
+
+
+def suite_metrics(runs: Iterable[Metrics]) -> SuiteMetrics:
+    """Aggregate: rates and counts over runs, means of per-run averages, extremes of extremes, totals of stop time and energy."""
+    items = list(runs)
+    if not items:
+        return SuiteMetrics(0, 0.0, 0, 0.0, 0.0, 0.0, 0.0, math.inf, math.inf, 0.0, 0.0)
+    finite_avg = [m.avg_obstacle_distance_m for m in items if math.isfinite(m.avg_obstacle_distance_m)]
+    return SuiteMetrics(
+        runs=len(items),
+        finish_rate=sum(m.finished for m in items) / len(items),
+        accidents=sum(m.accident for m in items),
+        avg_speed_mps=float(np.mean([m.avg_speed_mps for m in items])),
+        max_speed_mps=max(m.max_speed_mps for m in items),
+        avg_accel_mps2=float(np.mean([m.avg_accel_mps2 for m in items])),
+        max_accel_mps2=max(m.max_accel_mps2 for m in items),
+        avg_obstacle_distance_m=float(np.mean(finite_avg)) if finite_avg else math.inf,
+        min_obstacle_distance_m=min(m.min_obstacle_distance_m for m in items),
+        stop_time_s=float(sum(m.stop_time_s for m in items)),
+        energy_j=float(sum(m.energy_j for m in items)),
+    )
