@@ -98,7 +98,12 @@ def polygons_overlap(p: np.ndarray, q: np.ndarray) -> bool:
     boundaries cross."""
     if np.any(_inside(p, q)) or np.any(_inside(q, p)):
         return True
-    return _segments_cross(*_edges(p), *_edges(q))
+    if _segments_cross(*_edges(p), *_edges(q)):
+        return True
+    # boundaries that only touch (shared edges, a vertex on an edge): distance 0, as shapely
+    pa, pb = _edges(p)
+    qa, qb = _edges(q)
+    return bool(point_segment_distance(p, qa, qb).min() <= 1e-12 or point_segment_distance(q, pa, pb).min() <= 1e-12)
 
 
 def polygon_distance(p: np.ndarray, q: np.ndarray) -> float:
