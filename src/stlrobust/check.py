@@ -20,7 +20,6 @@ resolved; everything else is still checked.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
 
 from . import ast
 from .errors import Diagnostic, StlCheckError
@@ -70,16 +69,17 @@ class _Collector:
         )
 
 
-def _walk(node: ast.Node) -> Iterable[ast.Node]:
+def _check_tree(node: ast.Node, signals: SignalTable | None, out: _Collector, seen: set[int] | None = None) -> None:
+    """Check every node under ``node``; ``seen`` holds the ids of sub-trees already checked
+    (an inlined macro is one shared object wherever it is used)."""
+    seen = set() if seen is None else seen
     stack = [node]
     while stack:
         current = stack.pop()
-        yield current
+        if id(current) in seen:
+            continue
+        seen.add(id(current))
         stack.extend(reversed(ast.children(current)))
-
-
-def _check_tree(node: ast.Node, signals: SignalTable | None, out: _Collector) -> None:
-    for current in _walk(node):
         if isinstance(current, ast.Const) and math.isnan(current.value):
             out.add("a constant is NaN", current.span, code="nan-constant")
         elif isinstance(current, ast.Signal) and signals is not None and current.name not in signals:
@@ -165,10 +165,11 @@ def check_document(doc: Document, signals: SignalTable | None) -> tuple[Diagnost
     """Check a parsed document; raise ``StlCheckError`` listing every error, else return the
     warnings."""
     out = _Collector(doc.source_name, doc.text)
+    seen: set[int] = set()
     for definition in doc.definitions:
         if definition.node is not None:
-            _check_tree(definition.node, signals, out)
-    _check_tree(doc.formula, signals, out)
+            _check_tree(definition.node, signals, out, seen)
+    _check_tree(doc.formula, signals, out, seen)
     if signals is not None:
         _check_document_uses(doc, signals, out)
     for name, span, radius in doc.distance_uses:

@@ -767,11 +767,8 @@ def _lawbreaker_document(tree: Tree, text: str, source_name: str) -> Document:
                     name_span,
                     f"the file binds {known} with `Trace {known} = EXE(...)`; assert on that name",
                 )
-            formula = builder.as_formula(builder.transform(expr), "the assertion")
-            conjuncts = [
-                (_conjunct_name(leaf, builder.env), builder.as_formula(builder.transform(leaf), "the assertion"))
-                for leaf in _top_conjuncts(expr)
-            ]
+            conjuncts: list[tuple[str | None, ast.Node]] = []
+            formula = _assertion(builder, expr, conjuncts)
             assertions.append((name, name_span, formula, conjuncts))
         else:
             if name in traces:
@@ -840,13 +837,19 @@ def _definition(builder: _LawBreakerBuilder, name: str, span: SourceSpan, value:
     return Definition(name, "formula", value, span)
 
 
-def _top_conjuncts(expr: Tree) -> list[Any]:
-    """The operands of the top-level chain of ``&`` (through parentheses), left to right."""
-    while isinstance(expr, Tree) and expr.data == "paren":
-        expr = expr.children[0]
-    if isinstance(expr, Tree) and expr.data == "and_op":
-        return [*_top_conjuncts(expr.children[0]), *_top_conjuncts(expr.children[-1])]
-    return [expr]
+def _assertion(builder: _LawBreakerBuilder, expr: Any, conjuncts: list[tuple[str | None, ast.Node]]) -> ast.Node:
+    """Transform an asserted formula, collecting the operands of its top-level chain of ``&``
+    (through parentheses) with their macro names, left to right."""
+    inner = expr
+    while isinstance(inner, Tree) and inner.data == "paren":
+        inner = inner.children[0]
+    if isinstance(inner, Tree) and inner.data == "and_op":
+        left = _assertion(builder, inner.children[0], conjuncts)
+        right = _assertion(builder, inner.children[-1], conjuncts)
+        return ast.And(left, right, span=_meta_span(inner.meta))
+    formula = builder.as_formula(builder.transform(expr), "the assertion")
+    conjuncts.append((_conjunct_name(inner, builder.env), formula))
+    return formula
 
 
 def _conjunct_name(leaf: Any, env: dict[str, Definition]) -> str | None:
