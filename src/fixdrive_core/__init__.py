@@ -21,6 +21,7 @@ _EXPORTS: dict[str, str] = {
     "Record": "fixdrive_core.scene",
     "RecordMeta": "fixdrive_core.scene",
     "RoadMap": "fixdrive_core.scene",
+    "read_record": "fixdrive_core.records.io",
     # the front half of the method: localise, draw, prompt, propose
     "FixdriveError": "fixdrive_core.errors",
     "FixdriveInputError": "fixdrive_core.errors",
@@ -48,7 +49,7 @@ _EXPORTS: dict[str, str] = {
     "RepairCandidate": "fixdrive_core.protocols",
     "Proposals": "fixdrive_core.protocols",
 }
-_SUBMODULES: set[str] = {"scene", "errors", "localise", "render", "prompt", "llm", "protocols", "testing"}
+_SUBMODULES: set[str] = {"scene", "records", "errors", "localise", "render", "prompt", "llm", "protocols", "testing"}
 
 
 

@@ -39,7 +39,7 @@ _EXPORTS = {
     "SignalTable": "stlrobust.signals",
     "LAWBREAKER_SIGNALS": "stlrobust.signals",
 }
-_SUBMODULES = {"ast", "strategies", "signals", "normalize", "errors", "printer"}
+_SUBMODULES = {"ast", "strategies", "signals", "normalize", "errors", "printer", "lawbreaker"}
 
 
 if TYPE_CHECKING:  # pragma: no cover
