@@ -197,3 +197,9 @@ def test_cli_check_plain_formula_file_and_missing_file(tmp_path: Path) -> None:
     assert result.exit_code == 0 and "formula: always (gap > 2 implies eventually[0, 5] (speed < 1))" in result.stdout
     result = _cli(str(tmp_path / "missing.txt"))
     assert result.exit_code == 1 and "cannot read the spec" in result.output
+
+
+def test_docs_list_every_signal_of_the_table(repo_root: Path) -> None:
+    doc = (repo_root / "docs" / "stlrobust.md").read_text(encoding="utf-8")
+    for name, info in LAWBREAKER_SIGNALS.items():
+        assert f"| `{name}`" in doc and f"`{info.monitor_name}`" in doc, name
