@@ -38,6 +38,7 @@ import uuid
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from datetime import datetime, timezone
+from functools import lru_cache
 from typing import Any
 from urllib.parse import urlsplit
 
@@ -296,11 +297,24 @@ def _parse_json(text: str) -> Any:
         raise AnswerRejected("json", [_diag(f"not valid JSON: {exc}", code="json")]) from None
 
 
-def _schema_errors(obj: Any, schema: Mapping[str, Any]) -> list[dict[str, Any]]:
+def _validator(schema: Mapping[str, Any]) -> Any:
     import jsonschema
 
     validator_cls = jsonschema.validators.validator_for(schema, default=jsonschema.Draft202012Validator)
-    validator = validator_cls(schema)
+    return validator_cls(schema)
+
+
+@lru_cache(maxsize=1)
+def _default_validator() -> Any:
+    # the μDrive schema is generated once per process; building its validator is the slow part
+    import mudrive
+
+    return _validator(mudrive.json_schema())
+
+
+def _schema_errors(obj: Any, validator: Any) -> list[dict[str, Any]]:
+    import jsonschema
+
     errors = sorted(validator.iter_errors(obj), key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))))
     out = []
     for err in errors[:_MAX_DIAGNOSTICS]:
@@ -396,7 +410,7 @@ def validate_answer(
             "size", [_diag(f"the answer is {len(raw)} characters long", code="size", expected=f"at most {max_answer_chars}")]
         )
     obj = _parse_json(raw)
-    problems = _schema_errors(obj, schema if schema is not None else mudrive.json_schema())
+    problems = _schema_errors(obj, _default_validator() if schema is None else _validator(schema))
     if problems:
         raise AnswerRejected("schema", problems)
     problems = _string_policy(obj)

@@ -355,23 +355,36 @@ def localise_record(
 # ------------------------------------------------------------------ plot
 
 
-def plot_robustness(localisation: Localisation, path: str | Path, *, laws: Iterable[str] | None = None) -> Path:
+def plot_robustness(
+    localisation: Localisation, path: str | Path, *, laws: Iterable[str] | None = None, backend: str = "auto"
+) -> Path:
     """Plot ρ of every prefix over time for the chosen laws (default: the broken ones, or all).
 
-    Uses matplotlib when it is installed (the ``plot`` extra) and Pillow otherwise; marks
-    ρ = 0, ρ = δ and each law's moments. Returns the path written (PNG).
+    ``backend="auto"`` uses matplotlib when it is installed (the ``plot`` extra) and Pillow
+    otherwise; ``"matplotlib"`` or ``"pillow"`` force one. Marks ρ = 0, ρ = δ and each
+    law's moments. Returns the path written (PNG).
     """
     path = Path(path)
+    if backend not in ("auto", "matplotlib", "pillow"):
+        raise FixdriveInputError(f"unknown plot backend {backend!r}", hint="use auto, matplotlib or pillow")
     if laws is None:
         chosen = list(localisation.broken) or list(localisation.laws)
     else:
         chosen = [localisation.law(n) for n in laws]
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        _plot_pillow(localisation, chosen, path)
+    if backend == "auto":
+        try:
+            import matplotlib  # noqa: F401
+        except ImportError:
+            backend = "pillow"
+        else:
+            backend = "matplotlib"
+    if backend == "matplotlib":
+        try:
+            _plot_matplotlib(localisation, chosen, path)
+        except ImportError:
+            raise FixdriveInputError("the matplotlib plot needs matplotlib", hint="pip install 'fixdrive[plot]'") from None
     else:
-        _plot_matplotlib(localisation, chosen, path)
+        _plot_pillow(localisation, chosen, path)
     return path
 
 

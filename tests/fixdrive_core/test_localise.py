@@ -173,11 +173,14 @@ def test_lawbreaker_example_violation_is_the_first_yellow_sample_near_the_stop_l
     assert at_k[v.sub_rule] == pytest.approx(v.sub_rule_robustness) == min(at_k.values())
 
 
-def test_plot_writes_a_png_with_the_curve(tmp_path, lawbreaker_localised):
+@pytest.mark.parametrize("backend", ["pillow", "matplotlib"])
+def test_plot_writes_a_png_with_the_curve(tmp_path, lawbreaker_localised, backend):
     from PIL import Image
 
+    if backend == "matplotlib":
+        pytest.importorskip("matplotlib", reason="the plot extra is not installed")
     loc, _ = lawbreaker_localised
-    out = plot_robustness(loc, tmp_path / "rho.png")
+    out = plot_robustness(loc, tmp_path / "rho.png", backend=backend)
     img = np.asarray(Image.open(out).convert("RGB"))
     assert img.shape[0] > 200 and img.shape[1] > 400
     # the law's curve colour is present (the first palette colour)
