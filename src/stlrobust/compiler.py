@@ -59,6 +59,22 @@ def compile(  # noqa: A001 - shadows the builtin inside this module only, as re.
     Interval bounds are in the trace's time unit (the unit of ``Trace.time``).
     Raises ``StlSyntaxError`` / ``StlCheckError`` (every diagnostic at once).
     """
+    try:
+        return _compile(source, dialect, signals, source_name, name, options)
+    except RecursionError:
+        raise StlError(
+            "the formula is nested too deeply to compile", hint="split it into named sub-formulas"
+        ) from None
+
+
+def _compile(
+    source: str | Path | ast.Node,
+    dialect: Dialect,
+    signals: SignalsArg,
+    source_name: str | None,
+    name: str | None,
+    options: Mapping[str, Any],
+) -> Spec:
     table = None if signals is None else SignalTable.coerce(signals)
     if isinstance(source, ast.Node):
         warnings = check(source, table, source_name=source_name or "<ast>")

@@ -230,8 +230,26 @@ def _convert_lark_error(exc: UnexpectedInput, dialect: str, text: str, source_na
         else:
             expected_names = set(getattr(exc, "expected", ()) or ())
         hint = _token_hint(dialect, token, expected_names, text)
+    if dialect == "lawbreaker" and _in_formula(exc, parser):
+        # inside a formula, LawBreaker's scenario-only tokens are noise in "expected one of"
+        scenario_only = _terminal_names(parser, ("{", "CreateScenario", "deg", "rad", "related")) | {"STRING"}
+        expected_names -= scenario_only
     expected = sorted({_describe_terminal(parser, n) for n in expected_names if not n.startswith("__")})
     return _syntax_error(text, source_name, message, span, expected=expected, hint=hint)
+
+
+def _terminal_names(parser: Lark, literals: Iterable[str]) -> set[str]:
+    wanted = set(literals)
+    return {t.name for t in parser.terminals if t.pattern.type == "str" and t.pattern.value in wanted}
+
+
+def _in_formula(exc: UnexpectedInput, parser: Lark) -> bool:
+    """Whether the parser stood inside a formula (an assertion, or after a temporal or
+    logical operator or a comparison) when it failed."""
+    interactive = getattr(exc, "interactive_parser", None)
+    stack = getattr(getattr(interactive, "parser_state", None), "value_stack", None) or ()
+    markers = _terminal_names(parser, ("|=", "G", "F", "X", "U", "~", "&", "|")) | {"COMPARE_OP", "DOT_OP"}
+    return any(isinstance(v, Token) and v.type in markers for v in stack)
 
 
 def _token_hint(dialect: str, token: Token | None, expected: set[str], text: str) -> str | None:
@@ -798,6 +816,13 @@ def _lawbreaker_document(tree: Tree, text: str, source_name: str) -> Document:
                 "LawBreaker definitions are macros: define a sub-formula before the statements that use it",
             )
     if not assertions:
+        named_trace = next((d for d in definitions if d.name == "trace" and d.kind == "formula"), None)
+        if named_trace is not None:
+            raise builder.fail(
+                "no assertion in the file: 'trace' is defined, not asserted",
+                named_trace.span,
+                "to state what the trace must satisfy, write `trace |= ...;`",
+            )
         raise _syntax_error(
             text, source_name, "no assertion in the file", _span_at(text, max(len(text.rstrip()) - 1, 0)) if text.strip() else None,
             hint="a LawBreaker file states what the trace must satisfy with `trace |= formula;`",

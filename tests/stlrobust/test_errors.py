@@ -104,3 +104,11 @@ def test_deep_nesting_is_an_error_not_a_crash() -> None:
 def test_non_string_input_is_a_type_error() -> None:
     with pytest.raises(TypeError):
         stl.compile(42)  # type: ignore[arg-type]
+
+
+def test_deep_ast_built_in_code_is_an_error_not_a_crash() -> None:
+    node = stl.ast.Compare(">", stl.ast.Signal("x"), stl.ast.Const(1.0))
+    for _ in range(5000):
+        node = stl.ast.Not(node)
+    with pytest.raises(stl.StlError, match="nested too deeply"):
+        stl.compile(node)
