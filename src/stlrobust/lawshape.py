@@ -45,6 +45,8 @@ def _pointwise(node: ast.Node) -> bool:
 
 
 def _flatten(node: ast.Node, cls: type) -> list[ast.Node]:
+    if cls is ast.Or and isinstance(node, ast.Implies):  # eq. 7
+        return [ast.Not(node.left)] + _flatten(node.right, cls)
     if isinstance(node, cls):
         return _flatten(node.left, cls) + _flatten(node.right, cls)  # type: ignore[attr-defined]
     return [node]

@@ -1,0 +1,94 @@
+"""The online monitor: equal to the prefix robustness, chunked or not, across buffer
+growth and reset; an unbounded top-level always; clear errors for bad samples."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import stlrobust as stl
+
+PHI1 = "always ((dist > 5) or eventually[0, 20] (speed > 0.5))"
+
+
+@pytest.fixture(scope="module")
+def drive():
+    rng = np.random.default_rng(7)
+    n = 300
+    time = np.cumsum(rng.choice([0.5, 1.0, 1.5], n))
+    speed = np.clip(np.cumsum(rng.normal(0, 1.0, n)), 0.0, None)
+    dist = 5.0 + np.cumsum(rng.normal(0, 0.5, n))
+    return stl.Trace(time, {"speed": speed, "dist": dist})
+
+
+def test_update_returns_the_prefix_robustness(drive):
+    spec = stl.compile(PHI1)
+    mon = spec.monitor(capacity=16)  # forces the buffers to grow several times
+    got = [mon.update(t, {"speed": s, "dist": d}) for t, s, d in zip(drive.time, drive["speed"], drive["dist"])]
+    np.testing.assert_array_equal(got, spec.prefix_robustness(drive))
+    assert len(mon) == len(drive)
+
+
+def test_update_many_in_chunks_and_reset(drive):
+    spec = stl.compile(PHI1)
+    expected = spec.prefix_robustness(drive)
+    mon = spec.monitor()
+    parts = [mon.update_many(drive.time[a:b], {"speed": drive["speed"][a:b], "dist": drive["dist"][a:b]})
+             for a, b in ((0, 1), (1, 100), (100, 100), (100, 300))]
+    np.testing.assert_array_equal(np.concatenate(parts), expected)
+    mon.reset()
+    assert len(mon) == 0
+    np.testing.assert_array_equal(mon.update_many(drive.time, drive.signals), expected)
+
+
+def test_interval_mode_returns_pairs(drive):
+    spec = stl.compile(PHI1)
+    mon = spec.monitor(mode="interval")
+    lo, hi = mon.update(0.0, {"speed": 0.0, "dist": 9.0})
+    assert lo == -math.inf and hi == math.inf
+    box = spec.monitor(mode="interval").update_many(drive.time, drive.signals)
+    np.testing.assert_array_equal(box, spec.prefix_robustness(drive, mode="interval"))
+
+
+def test_an_unbounded_top_level_always_is_accepted():
+    # rtamt's online monitor refuses this formula ("Cannot pastify")
+    mon = stl.compile("always (speed < 60)").monitor()
+    assert [mon.update(float(k), {"speed": float(k)}) for k in (0, 30, 70)] == [60.0, 30.0, -10.0]
+
+
+def test_the_papers_example_online():
+    mon = stl.compile("always (speed < 60)").monitor()
+    values = [mon.update(float(k), {"speed": float(k)}) for k in range(91)]
+    assert next(k for k, v in enumerate(values) if v <= 5) == 55
+    assert next(k for k, v in enumerate(values) if v <= 0) == 60
+    assert values[-1] == -30.0
+
+
+def test_bad_samples_are_trace_errors():
+    mon = stl.compile(PHI1).monitor()
+    with pytest.raises(stl.TraceError) as info:
+        mon.update(0.0, {"speed": 1.0})
+    assert info.value.signal == "dist"
+    with pytest.raises(stl.TraceError, match="NaN"):
+        mon.update(0.0, {"speed": math.nan, "dist": 1.0})
+    with pytest.raises(stl.TraceError, match="not a number"):
+        mon.update(0.0, {"speed": "fast", "dist": 1.0})
+    mon.update(1.0, {"speed": 1.0, "dist": 9.0})
+    with pytest.raises(stl.TraceError, match="not after"):
+        mon.update(1.0, {"speed": 1.0, "dist": 9.0})
+    with pytest.raises(stl.TraceError, match="not after"):
+        mon.update_many([2.0, 2.0], {"speed": [1.0, 1.0], "dist": [9.0, 9.0]})
+    with pytest.raises(stl.TraceError, match="no column"):
+        mon.update_many([3.0], {"speed": [1.0]})
+    # a rejected sample leaves the monitor as it was
+    assert len(mon) == 1
+    assert mon.update(2.0, {"speed": 1.0, "dist": 9.0}) == stl.compile(PHI1).prefix_robustness(
+        stl.Trace([1.0, 2.0], {"speed": [1.0, 1.0], "dist": [9.0, 9.0]})
+    )[-1]
+
+
+def test_unknown_mode_is_an_evaluation_error():
+    with pytest.raises(stl.StlEvaluationError):
+        stl.compile(PHI1).monitor(mode="dense")

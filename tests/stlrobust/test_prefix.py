@@ -1,0 +1,110 @@
+"""Every-prefix robustness: the paper's example, several thresholds, both modes, the
+law-shape kernel against the reference, bad input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import reference
+import stlrobust as stl
+from stlrobust import ast
+from stlrobust import strategies as sts
+from stlrobust.lawshape import decompose
+from stlrobust.prefix import prefix_robustness
+
+
+@pytest.fixture(scope="module")
+def paper():
+    # FixDrive's worked example: always (speed < 60) on speed 0, 1, ..., 90 km/h
+    speed = np.arange(91.0)
+    return stl.compile("always (speed < 60)"), stl.Trace(np.arange(91.0), {"speed": speed})
+
+
+def test_the_papers_near_miss_and_violation_moments(paper):
+    spec, trace = paper
+    assert spec.first_below(trace, 5.0) == 55
+    assert spec.first_below(trace, 0.0) == 60
+    assert spec.first_below(trace, [5, 0]) == {5.0: 55, 0.0: 60}
+    assert spec.first_below(trace, (15.0,)) == {15.0: 45}
+    assert spec.first_below(trace, -31.0) is None
+    values = spec.prefix_robustness(trace)
+    # the prefix ending at k is as robust as its fastest sample allows: 60 - k
+    np.testing.assert_array_equal(values, 60.0 - np.arange(91.0))
+
+
+def test_truncated_prefix_is_not_monotone_so_no_binary_search():
+    # phi1's situation in small: a prefix ending while the car stands close is "violated",
+    # the whole trace is not (the car moves on within the window)
+    spec = stl.compile("always ((dist > 5) or eventually[0, 2] (speed > 0.5))")
+    trace = stl.Trace([0, 1, 2, 3], {"dist": [9.0, 4.0, 4.0, 9.0], "speed": [10.0, 0.0, 3.0, 5.0]})
+    values = spec.prefix_robustness(trace)
+    np.testing.assert_array_equal(values, [9.5, -0.5, 2.5, 4.5])
+    assert spec.first_below(trace, 0.0) == 1
+    assert spec.robustness(trace) > 0
+    box = spec.prefix_robustness(trace, mode="interval")
+    # the interval mode never calls the violation inevitable here
+    assert np.all(box[:, 1] > 0) and np.all(box[:, 0] == -math.inf)
+    assert spec.first_below(trace, 0.0, mode="interval") is None
+
+
+def test_interval_mode_shape_and_inevitable_violation():
+    spec = stl.compile("always (x > 0)")
+    trace = stl.Trace([0.0, 1.0, 2.0], {"x": [2.0, -1.0, 3.0]})
+    box = spec.prefix_robustness(trace, mode="interval")
+    assert box.shape == (3, 2)
+    np.testing.assert_array_equal(box[:, 1], [2.0, -1.0, -1.0])
+    assert spec.first_below(trace, 0.0, mode="interval") == 1
+    bounded = stl.compile("eventually[0, 1] (x > 0)")
+    box = bounded.prefix_robustness(trace, mode="interval")
+    # after sample 1 the window [0, 1] is closed: the interval collapses to the value
+    np.testing.assert_array_equal(box, [[2.0, math.inf], [2.0, 2.0], [2.0, 2.0]])
+
+
+def test_bad_mode_and_delta_are_evaluation_errors(paper):
+    spec, trace = paper
+    with pytest.raises(stl.StlEvaluationError, match="unknown mode"):
+        spec.prefix_robustness(trace, mode="dense")
+    with pytest.raises(stl.StlEvaluationError, match="threshold"):
+        spec.first_below(trace, "zero")
+    with pytest.raises(stl.StlEvaluationError, match="NaN"):
+        spec.first_below(trace, math.nan)
+
+
+def test_thirteen_law_file_decomposes_into_law_shapes(shared_reference):
+    path = shared_reference / "lawbreaker" / "test_cases" / "traffic_rule_tests" / "Double-Direction-1.txt"
+    spec = stl.compile(path)
+    parts = decompose(spec.kernel)
+    assert parts is not None
+    fast = [shape for shape, _ in parts if shape is not None]
+    assert len(fast) >= 20 and len(parts) - len(fast) <= 6
+
+
+# --- the law-shape kernel against the literal reference, on longer random traces -----
+_pw = st.recursive(
+    sts.atoms(("x", "y")),
+    lambda sub: st.one_of(st.builds(ast.Not, sub), st.builds(ast.And, sub, sub), st.builds(ast.Or, sub, sub)),
+    max_leaves=4,
+)
+_inner = st.sampled_from([ast.Eventually, ast.Always])
+_shape_iv = st.builds(
+    lambda lo, w: ast.Interval(lo, lo + w), st.sampled_from([0.0, 0.5, 1.0, 2.0]), st.sampled_from([0.0, 1.0, 3.0, 6.0, math.inf])
+)
+_law = st.builds(
+    lambda a, op, b, iv: ast.Always(ast.Implies(a, op(b, iv))), _pw, _inner, _pw, _shape_iv
+)
+_laws = st.one_of(_law, st.builds(ast.And, _law, _law))
+
+
+@settings(max_examples=120)
+@given(_laws, sts.traces(("x", "y"), max_size=30, values=st.sampled_from([-2.0, -1.0, 0.0, 0.5, 1.0, 2.0, math.inf])),
+       st.sampled_from(["truncated", "interval"]))
+def test_law_shape_kernel_equals_reference_on_every_prefix(phi, trace, mode):
+    assert all(shape is not None for shape, _ in decompose(phi))
+    signals = {n: trace[n] for n in trace.names}
+    expected = reference.prefix_values(phi, trace.time, signals, mode)
+    np.testing.assert_array_equal(prefix_robustness(phi, trace, mode=mode), expected)

@@ -1,0 +1,130 @@
+"""Differential tests against rtamt 0.4.10's discrete-time offline monitor (a peer).
+
+rtamt's fragment here: atoms over signals, not / and / or / ->, bounded and unbounded
+always / eventually, once / historically, next, on uniformly sampled traces (rtamt's
+discrete bounds count samples; our stamps are the sample indices, so the units agree,
+notes/anchors.md trap 6), with at least two samples (rtamt crashes on one, trap 7).
+Until is left out on purpose: rtamt's until excludes t1 from the left operand's window,
+the FixDrive paper's includes it (trap 5; see test_until_differs_from_rtamt_as_documented).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from stlrobust import ast, offline
+from stlrobust.trace import Trace
+
+rtamt = pytest.importorskip("rtamt")
+
+SIGNALS = ("x", "y")
+
+
+def _num(v: float) -> str:
+    return repr(float(v))
+
+
+def to_rtamt(node: ast.Node) -> str:
+    """Our AST in rtamt's surface syntax (bounds in samples)."""
+    if isinstance(node, ast.Compare):
+        assert isinstance(node.left, ast.Signal) and isinstance(node.right, ast.Const)
+        op = {"==": "==", "!=": "!=="}.get(node.op, node.op)
+        return f"({node.left.name} {op} {_num(node.right.value)})"
+    if isinstance(node, ast.Not):
+        return f"(not {to_rtamt(node.arg)})"
+    if isinstance(node, (ast.And, ast.Or, ast.Implies)):
+        op = {ast.And: "and", ast.Or: "or", ast.Implies: "->"}[type(node)]
+        return f"({to_rtamt(node.left)} {op} {to_rtamt(node.right)})"
+    name = {ast.Always: "always", ast.Eventually: "eventually", ast.Once: "once", ast.Historically: "historically"}
+    if type(node) in name:
+        iv = node.interval
+        bound = "" if iv is None else f"[{int(iv.lo)},{int(iv.hi)}]"
+        return f"({name[type(node)]}{bound} {to_rtamt(node.arg)})"
+    if isinstance(node, ast.Next):
+        return f"(next {to_rtamt(node.arg)})"
+    raise TypeError(type(node).__name__)
+
+
+def rtamt_signal(formula: ast.Node, values: dict[str, list[float]]) -> np.ndarray:
+    spec = rtamt.StlDiscreteTimeSpecification()
+    for s in SIGNALS:
+        spec.declare_var(s, "float")
+    spec.spec = to_rtamt(formula)
+    spec.parse()
+    n = len(values["x"])
+    out = spec.evaluate({"time": list(range(n)), **values})
+    return np.array([v for _, v in out], dtype=float)
+
+
+_atom = st.builds(
+    ast.Compare,
+    st.sampled_from(["<", "<=", ">", ">=", "==", "!="]),
+    st.sampled_from([ast.Signal(s) for s in SIGNALS]),
+    st.sampled_from([ast.Const(c) for c in (-1.0, 0.0, 0.5, 1.0, 2.0)]),
+)
+_iv = st.one_of(
+    st.none(),
+    st.builds(lambda a, w: ast.Interval(float(a), float(a + w)), st.integers(0, 3), st.integers(0, 4)),
+)
+
+
+def _formula(depth: int) -> st.SearchStrategy:
+    if depth <= 1:
+        return _atom
+    sub = _formula(depth - 1)
+    return st.one_of(
+        _atom,
+        st.builds(ast.Not, sub),
+        st.builds(ast.And, sub, sub),
+        st.builds(ast.Or, sub, sub),
+        st.builds(ast.Implies, sub, sub),
+        st.builds(ast.Always, sub, _iv),
+        st.builds(ast.Eventually, sub, _iv),
+        st.builds(ast.Once, sub, _iv),
+        st.builds(ast.Historically, sub, _iv),
+        st.builds(ast.Next, sub),
+    )
+
+
+_values = st.lists(st.sampled_from([-2.0, -1.0, 0.0, 0.5, 1.0, 2.0, 3.5]), min_size=2, max_size=10)
+
+
+@settings(max_examples=80)
+@given(_formula(4), st.data())
+def test_offline_signal_equals_rtamt_discrete(formula, data):
+    xs = data.draw(_values)
+    ys = data.draw(st.lists(st.sampled_from([-2.0, -1.0, 0.0, 0.5, 1.0, 2.0]), min_size=len(xs), max_size=len(xs)))
+    trace = Trace(np.arange(len(xs), dtype=float), {"x": xs, "y": ys})
+    ours = offline.robustness_signal(formula, trace)
+    theirs = rtamt_signal(formula, {"x": xs, "y": ys})
+    assert theirs.shape == ours.shape
+    both_inf = np.isinf(ours) & (ours == theirs)
+    with np.errstate(invalid="ignore"):
+        close = np.abs(ours - theirs) <= 1e-9
+    assert np.all(both_inf | close), f"{to_rtamt(formula)}\nours   {ours}\nrtamt  {theirs}"
+
+
+def test_until_differs_from_rtamt_as_documented():
+    # x U[0,1] y at t = 0: y holds only at t1 = 1, where x is false. The FixDrive paper
+    # takes the inf of x over [t, t1] = {0, 1} (includes x at t1 = -1); rtamt 0.4.10 over
+    # [t, t1) = {0}.
+    xs, ys = [1.0, -1.0, -1.0], [-1.0, 1.0, -1.0]
+    formula = ast.Until(
+        ast.Compare(">", ast.Signal("x"), ast.Const(0.0)),
+        ast.Compare(">", ast.Signal("y"), ast.Const(0.0)),
+        ast.Interval(0.0, 1.0),
+    )
+    trace = Trace([0.0, 1.0, 2.0], {"x": xs, "y": ys})
+    assert offline.robustness(formula, trace) == -1.0  # min(y@1 = 1, min(x@0, x@1) = -1)
+    spec = rtamt.StlDiscreteTimeSpecification()
+    spec.declare_var("x", "float")
+    spec.declare_var("y", "float")
+    spec.spec = "(x > 0.0) until[0,1] (y > 0.0)"
+    spec.parse()
+    theirs = spec.evaluate({"time": [0, 1, 2], "x": xs, "y": ys})[0][1]
+    assert theirs == 1.0 and not math.isclose(theirs, -1.0)
