@@ -398,3 +398,72 @@ def test_cli_propose_reports_a_dead_server_without_a_traceback(httpserver, tmp_p
     ]  # fmt: skip
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 1 and "HTTP 404" in result.output and "Traceback" not in result.output
+
+
+# ------------------------------------------------------------------ fuzzing the gate
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from fixdrive_core.llm import AnswerRejected, validate_answer  # noqa: E402
+
+_json = st.recursive(
+    st.none() | st.booleans() | st.integers(-10**12, 10**12) | st.floats(allow_nan=False, allow_infinity=False) | st.text(max_size=30),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=12), inner, max_size=4),
+    max_leaves=25,
+)
+
+
+def _paths(obj, prefix=()):
+    yield prefix
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            yield from _paths(v, (*prefix, k))
+    elif isinstance(obj, list):
+        for i, v in enumerate(obj):
+            yield from _paths(v, (*prefix, i))
+
+
+def _replace(obj, path, value):
+    if not path:
+        return value
+    head, rest = path[0], path[1:]
+    if isinstance(obj, dict):
+        return {k: (_replace(v, rest, value) if k == head else v) for k, v in obj.items()}
+    return [(_replace(v, rest, value) if i == head else v) for i, v in enumerate(obj)]
+
+
+_MUTABLE_PATHS = list(_paths(GOOD))
+
+
+def _gate(arguments: str):
+    reply = LlmReply(tool_calls=(ScriptedLlm.tool_call(TOOL, arguments).tool_calls[0],))
+    try:
+        return validate_answer(reply, tool_name=TOOL)
+    except AnswerRejected as rej:
+        assert rej.diagnostics and all(isinstance(d["message"], str) and d["message"] for d in rej.diagnostics)
+        return None
+
+
+@settings(max_examples=60)
+@given(value=_json)
+def test_the_gate_only_raises_rejections_on_arbitrary_json(value):
+    accepted = _gate(json.dumps(value))
+    if accepted is not None:  # whatever passes is a checked program that formats and parses back
+        mudrive.check(accepted.program)
+        assert mudrive.to_json(mudrive.parse(accepted.text)) == mudrive.to_json(accepted.program)
+
+
+@settings(max_examples=60)
+@given(path=st.sampled_from(_MUTABLE_PATHS), value=_json)
+def test_the_gate_on_mutated_good_answers(path, value):
+    accepted = _gate(json.dumps(_replace(GOOD, path, value)))
+    if accepted is not None:
+        mudrive.check(accepted.program)
+        assert mudrive.to_json(mudrive.parse(accepted.text)) == mudrive.to_json(accepted.program)
+
+
+@settings(max_examples=60)
+@given(text=st.text(max_size=200))
+def test_the_gate_on_arbitrary_text(text):
+    assert _gate(text) is None or text.strip().startswith("{")
