@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from lark import Lark, Token, Transformer, Tree, v_args
-from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
+from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
 
 from . import ast
 from .errors import Diagnostic, StlError, StlSyntaxError
@@ -200,7 +200,7 @@ def _convert_lark_error(exc: UnexpectedInput, dialect: str, text: str, source_na
         char = text[offset] if offset < len(text) else ""
         span = _span_at(text, offset)
         message = f"unexpected character {char!r}"
-        expected_names = set(exc.allowed or ())
+        expected_names = _accepts_at(parser, text, offset) or set(exc.allowed or ())
         rest = text[offset:]
         if char == '"':
             message = "unterminated string"
@@ -211,6 +211,8 @@ def _convert_lark_error(exc: UnexpectedInput, dialect: str, text: str, source_na
             hint = "LawBreaker writes negation as ~ and inequality as !="
         elif char == "|" and dialect == "plain":
             hint = "the plain surface has no |= assertions; write LawBreaker statements (name = ...; trace |= ...;)"
+        elif char in ";=" and dialect == "plain":
+            hint = "LawBreaker statements (name = ...; trace |= ...;) need dialect='lawbreaker' or 'auto'"
         elif char == "." and dialect == "plain":
             hint = "the plain surface writes arithmetic as + - * / (LawBreaker's dotted .+ is not plain STL)"
     else:
@@ -250,6 +252,17 @@ def _in_formula(exc: UnexpectedInput, parser: Lark) -> bool:
     stack = getattr(getattr(interactive, "parser_state", None), "value_stack", None) or ()
     markers = _terminal_names(parser, ("|=", "G", "F", "X", "U", "~", "&", "|")) | {"COMPARE_OP", "DOT_OP"}
     return any(isinstance(v, Token) and v.type in markers for v in stack)
+
+
+def _accepts_at(parser: Lark, text: str, offset: int) -> set[str] | None:
+    """The terminals the parser accepts after ``text[:offset]`` (exact, unlike the contextual
+    lexer's set, which LALR state merging widens), or ``None`` if that cannot be computed."""
+    try:
+        interactive = parser.parse_interactive(text[:offset])
+        interactive.exhaust_lexer()
+        return set(interactive.accepts())
+    except LarkError:
+        return None
 
 
 def _token_hint(dialect: str, token: Token | None, expected: set[str], text: str) -> str | None:

@@ -305,3 +305,23 @@ def test_auto_dialect() -> None:
 def test_unknown_dialect_is_an_stl_error() -> None:
     with pytest.raises(stl.StlError):
         stl.parse("x > 1", dialect="rtamt")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("dialect", ["lawbreaker", "plain"])
+def test_grammars_have_no_conflicts(dialect: str) -> None:
+    from lark import Lark
+
+    from stlrobust.parser import _lark, grammar_text
+
+    # strict=True turns every LALR conflict and terminal collision into an error
+    Lark(grammar_text(dialect), parser="lalr", propagate_positions=True, maybe_placeholders=True, strict=True)
+    assert _lark(dialect) is _lark(dialect)  # built once
+
+
+def test_importing_the_package_builds_no_grammar() -> None:
+    import subprocess
+    import sys
+
+    code = "import stlrobust, sys; stlrobust.Spec; print('lark' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"

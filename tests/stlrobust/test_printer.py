@@ -112,3 +112,15 @@ def test_constant_folding_is_exact_only() -> None:
     # temporal operators over constants stay: an empty window decides on a finite trace
     assert normalize(stl.parse("always true", dialect="plain")) == ast.Always(ast.BoolConst(True))
     assert normalize(stl.parse("F[0, inf) (x > 0)", dialect="plain")).interval is None
+
+
+@given(formulas())
+def test_parsed_nodes_all_carry_spans_into_the_text(formula: ast.Node) -> None:
+    text = str(formula)
+    tree = stl.parse(text, dialect="plain")
+    assert (tree.span.start, tree.span.end) == (0, len(text))
+    for node in _nodes(tree):
+        assert node.span is not None and 0 <= node.span.start < node.span.end <= len(text)
+        interval = getattr(node, "interval", None)
+        if interval is not None:
+            assert text[interval.span.start] == "["
