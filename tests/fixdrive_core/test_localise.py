@@ -220,3 +220,17 @@ def test_cli_localise_table_and_errors(lawbreaker_record_path, lawbreaker_spec_p
     assert bad.exit_code == 1 and "no law named 'law83'" in bad.output
     missing = runner.invoke(app, ["localise", str(tmp_path / "none.json"), "--spec", str(lawbreaker_spec_path)])
     assert missing.exit_code == 1 and "error:" in missing.output and "Traceback" not in missing.output
+
+
+def test_cli_reads_project_format_records_too(tmp_path, lawbreaker_record, lawbreaker_spec_path, lawbreaker_localised):
+    from typer.testing import CliRunner
+
+    from fixdrive_core.cli import app
+    from fixdrive_core.records.format import save_record
+
+    path = tmp_path / "record.jsonl.gz"
+    save_record(lawbreaker_record, path)
+    result = CliRunner().invoke(app, ["localise", str(path), "--spec", str(lawbreaker_spec_path), "--law", "law38", "--json"])
+    assert result.exit_code == 0, result.output
+    (law38,) = json.loads(result.stdout)["laws"]
+    assert law38["violation"]["index"] == lawbreaker_localised[0].law("law38").violation.index
