@@ -12,9 +12,10 @@ Which surface a text is (``dialect``):
 * ``"lawbreaker"``: a LawBreaker file of ``;``-statements, or one bare LawBreaker formula;
 * ``"plain"``: one plain STL formula;
 * ``"auto"`` (default): LawBreaker when the text (outside comments and strings) contains
-  ``;`` or ``|=``; otherwise plain, falling back to LawBreaker when the plain parse fails
-  (a text both surfaces accept means the same in both). When both fail, the error of the
-  surface that read further is reported.
+  ``;`` or ``|=``; otherwise plain. When the plain parse fails and the text uses something
+  only LawBreaker has (a dotted operator, an API call ``name(...)``, a clock time ``HH:MM``),
+  it is read as one LawBreaker formula; when that fails too, the error of the surface that
+  read further is reported. A text both surfaces accept means the same in both.
 """
 
 from __future__ import annotations
@@ -908,6 +909,21 @@ def _looks_like_lawbreaker_file(text: str) -> bool:
     return ";" in stripped or "|=" in stripped
 
 
+_PLAIN_CALLABLE = frozenset({"abs", *"G F X U H O S Y".split(), "always", "eventually", "next", "previous", "historically",
+                             "once", "until", "since", "not", "and", "or", "implies", "iff", "strong"})
+_CALL = re.compile(r"([A-Za-z_][A-Za-z0-9_.]*)\s*\(")
+_LAWBREAKER_ONLY = re.compile(r"\.[-+*/]|\b\d{1,2}:\d{2}\b")
+
+
+def _uses_lawbreaker_constructs(text: str) -> bool:
+    """Whether ``text`` uses something only LawBreaker has: a dotted operator, an API call
+    ``name(...)`` or a clock time ``HH:MM``."""
+    stripped = _STRIP.sub(" ", text)
+    if _LAWBREAKER_ONLY.search(stripped):
+        return True
+    return any(m.group(1) not in _PLAIN_CALLABLE for m in _CALL.finditer(stripped))
+
+
 _COMMENTS = re.compile(r'//[^\n]*|/\*.*?\*/|"[^"\n]*"|(/\*)', re.S)
 
 
@@ -967,6 +983,9 @@ def parse_document(text: str, *, dialect: Dialect = "auto", source_name: str = "
         try:
             return _parse_with("plain", text, source_name)
         except StlSyntaxError as plain_error:
+            if not _uses_lawbreaker_constructs(text):
+                # e.g. `a -> b -> c`: LawBreaker would read it left-associatively; no guess
+                raise
             try:
                 return _parse_with("lawbreaker", text, source_name)
             except StlSyntaxError as lawbreaker_error:

@@ -325,3 +325,16 @@ def test_importing_the_package_builds_no_grammar() -> None:
     code = "import stlrobust, sys; stlrobust.Spec; print('lark' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
+
+
+def test_auto_never_reads_a_plain_chain_the_lawbreaker_way() -> None:
+    # plain rejects `a -> b -> c`; LawBreaker would read (a -> b) -> c: auto must not guess
+    with pytest.raises(stl.StlSyntaxError, match="unexpected '->'"):
+        stl.parse("G(a) -> b -> c")
+    assert stl.parse("G(a) -> b -> c", dialect="lawbreaker") == ast.Implies(
+        ast.Implies(ast.Always(b("a")), b("b")), b("c")
+    )
+    # with a LawBreaker-only construct the text is LawBreaker's
+    assert stl.parse("G(~NPCAhead(2)) -> b -> c") == LB("G(~NPCAhead(2)) -> b -> c")
+    assert stl.parse("x .+ 1 > 0") == LB("x .+ 1 > 0")
+    assert stl.parse("Time <= 20:00") == LB("Time <= 20:00")
