@@ -61,6 +61,7 @@ class StraightLayout(_Model):
     center_line: Literal["dashed_yellow", "solid_yellow", "double_yellow"] = "dashed_yellow"
     speed_limit_kmh: float = Field(60.0, gt=0)
     min_speed_kmh: float = Field(0.0, ge=0, description="LawBreaker speedLimit.lowerLimit on this road")
+    min_speed_zone_m: tuple[float, float] | None = Field(None, description="where the minimum speed applies (default: the whole road)")
     crosswalks_m: tuple[float, ...] = Field((), description="crosswalk centres along the road")
     crosswalk_width_m: float = 4.0
 

@@ -200,7 +200,7 @@ def run_world(world: World, controller: Controller | None = None, *, dt_s: float
             speed_limit_kmh=float(route.speed_limit_mps[ridx]) * 3.6,
             is_traffic_jam=jam,
             lane_turn=0,
-            min_speed_limit_kmh=route.min_speed_mps * 3.6,
+            min_speed_limit_kmh=route.min_speed_mps * 3.6 if route.min_speed_zone_m is None or route.min_speed_zone_m[0] <= s <= route.min_speed_zone_m[1] else 0.0,
             honking_allowed=True,
             street_lights_on=night,
         )

@@ -610,15 +610,32 @@ class Planner:
                 other[blocker] = False
                 if other.any():
                     return False  # "blocked by another obstacle": it will move later
-        side = self._borrow_side(s, d, forced)
+        reach = agents.es[blocker] + 0.5 * agents.length[blocker] + 10.0 if forced else s + BORROW_LOOKAHEAD_M
+        side = self._borrow_side(s, reach, forced)
         if side == 0:
             return False
+        if forced and agents.es[blocker] - 0.5 * agents.length[blocker] - front > BORROW_RANGE_M:
+            return False  # start passing only near the obstacle
+        if side > 0 and self._left_is_reverse(s) and self._oncoming_near(s, v, reach, agents):
+            return False  # the borrowed lane carries oncoming traffic: the speed decider would stop in it
         offset = agents.el[blocker] + side * (0.5 * (agents.width[blocker] + self.width_m) + max(params.lat_buffer_m, STATIC_NUDGE_L_BUFFER_M) + 0.1)
         self.d_target = float(offset)
         self.borrow_active = True
         self.borrow_clear_cycles = 0
         fences[:] = [f for f in fences if f[1] != "stop-obstacle" or not self._passing(f, agents, s)]
         return True
+
+    def _left_is_reverse(self, s: float) -> bool:
+        return int(self._left[self._idx(s)]) in (NEIGHBOUR_REVERSE, NEIGHBOUR_REVERSE + 1)
+
+    def _oncoming_near(self, s: float, v: float, until_s: float, agents) -> bool:
+        """An oncoming agent in the left neighbour lane that reaches the passing stretch before the ego has passed."""
+        if not agents.n:
+            return False
+        lane = (np.abs(agents.el - self._lane_w) < 0.5 * self._lane_w) & (agents.align < -0.7)
+        pass_s = (until_s - s) / max(v, 3.0) + 3.0
+        later = agents.es - agents.v * pass_s
+        return bool((lane & (agents.es > s - 0.5 * (self.length_m + agents.length)) & (later < until_s + 10.0)).any())
 
     def _passing(self, fence, agents, s) -> bool:
         """A stop fence from a static obstacle the borrow path goes around (it lies beside the target offset)."""
@@ -633,10 +650,11 @@ class Planner:
         block = (agents.v < STATIC_SPEED_MPS) & (np.abs(agents.el) - 0.5 * (self.width_m + agents.width) < 0.4) & (ds > -0.5 * (self.length_m + agents.length)) & (ds < 30.0)
         return not bool(block.any())
 
-    def _borrow_side(self, s: float, d: float, forced: bool) -> int:
-        """Left (+1) or right (−1) if that neighbour is borrowable over the look-ahead (§7.2 condition 7)."""
+    def _borrow_side(self, s: float, until_s: float, forced: bool) -> int:
+        """Left (+1) or right (−1) if that neighbour is borrowable up to ``until_s`` (§7.2 condition 7: 100 m;
+        a requested borrow checks only the stretch beside the obstacle)."""
         k0 = self._idx(s)
-        k1 = self._idx(s + BORROW_LOOKAHEAD_M)
+        k1 = self._idx(until_s)
         lefts = self._left[k0 : k1 + 1]
         rights = self._right[k0 : k1 + 1]
         if not len(lefts):

@@ -18,6 +18,7 @@ left turn from lane k has radius ``h + x_k`` and a right turn ``h − x_k``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -80,6 +81,7 @@ class RouteTable:
     lane_ids: tuple[str, ...]  # per sample index into this tuple: lane_ref
     lane_ref: np.ndarray
     min_speed_mps: float = 0.0
+    min_speed_zone_m: tuple[float, float] | None = None  # route arc-length interval; None = everywhere
     boundary_code: int = NEIGHBOUR_FORWARD  # between same-direction lanes
     center_code: int = NEIGHBOUR_NONE  # beyond the innermost lane (the centre line)
 
@@ -322,10 +324,15 @@ def _straight_route(lay: S.StraightLayout, route: S.Route) -> RouteTable:
     left, right = _neighbours(count, k, lay.lane_boundary == "solid_white", center)
     z = np.zeros(ns)
     boundary = NEIGHBOUR_FORWARD_SOLID if lay.lane_boundary == "solid_white" else NEIGHBOUR_FORWARD
-    return _pack(
+    table = _pack(
         path, np.full(ns, count), np.full(ns, k), np.full(ns, left), np.full(ns, right), limit, z, z, w, (lane_id,), z,
         lay.min_speed_kmh / 3.6, boundary, center,
     )
+    if lay.min_speed_zone_m is not None:
+        a, b = lay.min_speed_zone_m
+        zone = (a, b) if not route.opposite else (lay.length_m - b, lay.length_m - a)
+        table = dataclasses.replace(table, min_speed_zone_m=zone)
+    return table
 
 
 def _junction_route(world: RoadWorld, lay: S.JunctionLayout, route: S.Route) -> RouteTable:
