@@ -7,16 +7,16 @@ evaluated by one incremental monitor (``ProgramMonitor``), which reads every rul
 at the current tick.
 
 Truth values. A formula holds at tick k when its robustness there is > 0. To make that
-reading exact at the thresholds, every atom is written so its robustness is never 0 on the
-values it must decide (docs/interpreter.md §2.1):
+reading exact, every atom is written so that its robustness is never 0, whatever the
+sensed value (then ``not`` and every temporal operator keep the reading exact too;
+docs/interpreter.md §2.1):
 
-* ``x <= d`` becomes ``x < nextafter(d, +inf)`` (robustness ``d⁺ - x``, > 0 exactly when
-  ``x <= d``: in IEEE arithmetic ``a - b`` is 0 only when ``a == b``); ``x >= d`` becomes
-  ``x > nextafter(d, -inf)``. The backend's ``v_f_disL(10)`` passes at exactly 10 m
-  (notes §3.3), and so does ``front_vehicle_closer_than(10)`` here;
+* ``x <= d`` becomes ``(d - x) + (d⁺ - x) > 0`` with d⁺ = nextafter(d, +inf): > 0 exactly
+  when ``x <= d``, < 0 otherwise (``x >= d`` mirrors it). The backend's ``v_f_disL(10)``
+  passes at exactly 10 m (notes §3.3), and so does ``front_vehicle_closer_than(10)`` here;
 * a boolean (stored 0/1) becomes ``b > 0.5`` or ``b < 0.5`` (robustness ±0.5);
 * an enum (stored as its index in the catalogue's value list) equal to value c becomes
-  ``abs(x - c) < 0.5``.
+  ``abs(x - c) < 0.5`` (robustness 0.5 - |x - c|, never 0 on integer codes).
 
 Events (notes §7.3.1, the catalogue's event classes):
 
@@ -115,11 +115,32 @@ def predicate_formula(pred: Predicate, values: dict[str, Any], catalogue: Catalo
         return _enum_is(pred.sensed, sensed.enum.index(operand))
     d = float(operand)
     if pred.comparison == "<=":
-        return stl.Compare("<", _sig(pred.sensed), _const(math.nextafter(d, math.inf)))
+        return _at_most(pred.sensed, d)
     if pred.comparison == ">=":
-        return stl.Compare(">", _sig(pred.sensed), _const(math.nextafter(d, -math.inf)))
-    # numeric equality: |x - d| < the smallest positive float, i.e. x == d exactly
-    return stl.Compare("<", stl.Abs(stl.Arith("-", _sig(pred.sensed), _const(d))), _const(5e-324))
+        return _at_least(pred.sensed, d)
+    # numeric equality (no catalogue entry uses it on a number): both inclusive bounds
+    return stl.And(_at_most(pred.sensed, d), _at_least(pred.sensed, d))
+
+
+def _at_most(name: str, d: float) -> stl.Node:
+    """``x <= d`` as ``(d - x) + (d⁺ - x) > 0`` with d⁺ = nextafter(d, +inf).
+
+    Its robustness is never 0 for any float x (±inf included): both differences are >= 0
+    with the second > 0 when x <= d, and both <= 0 with the first < 0 when x >= d⁺ (IEEE
+    subtraction keeps the sign and is 0 only for equal operands). So the atom and its
+    negation can never both read "false" (docs/interpreter.md §2.1); plain ``x < d⁺`` would
+    score 0 at x = d⁺.
+    """
+    up = math.nextafter(d, math.inf)
+    x = _sig(name)
+    return stl.Compare(">", stl.Arith("+", stl.Arith("-", _const(d), x), stl.Arith("-", _const(up), x)), _const(0.0))
+
+
+def _at_least(name: str, d: float) -> stl.Node:
+    """``x >= d`` as ``(x - d) + (x - d⁻) > 0`` (the mirror of ``_at_most``)."""
+    down = math.nextafter(d, -math.inf)
+    x = _sig(name)
+    return stl.Compare(">", stl.Arith("+", stl.Arith("-", x, _const(d)), stl.Arith("-", x, _const(down))), _const(0.0))
 
 
 def _and(parts: Sequence[stl.Node]) -> stl.Node:

@@ -329,3 +329,20 @@ def test_front_obstacle_distance_is_the_nearest_of_any_kind():
     assert s.front_obstacle_distance_m == 12.0
     (d,) = run('rule "o" trigger always condition obstacle_distance_leq(15) then stop end', [s])
     assert d.active == (0,)
+
+
+def test_negated_threshold_just_above_the_bound_holds():
+    # found by the differential test: with the atom written `x < nextafter(d)` its
+    # robustness is 0 at x = nextafter(d), so neither it nor its negation held there
+    d = 201.0
+    gaps = [d, math.nextafter(d, math.inf), math.nextafter(d, -math.inf), math.inf]
+    ds = run(
+        'rule "far" trigger always condition !front_vehicle_closer_than(201) then cruise_speed(0) end',
+        [EMPTY.replace(front_vehicle_distance_m=g) for g in gaps],
+    )
+    assert [bool(d.active) for d in ds] == [g > 201.0 for g in gaps]
+    ds = run(
+        'rule "slow" trigger always condition !ego_speed_geq(30) then cruise_speed(0) end',
+        [EMPTY.replace(ego_speed_kmh=v) for v in (30.0, math.nextafter(30.0, -math.inf), 29.0)],
+    )
+    assert [bool(d.active) for d in ds] == [False, True, True]
