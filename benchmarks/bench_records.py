@@ -10,25 +10,42 @@
   -> scenes -> signals (target: <= 10 s; needs the ``apollo`` extra).
 
 The FixDrive paper reports 61-529 s per record for this step. The times are medians of
-3 runs, wall clock, on a machine shared with other jobs; the section of
-docs/benchmarks.md between the ``records`` markers is rewritten unless ``--no-write``.
+3 runs, CPU time of this process and wall clock (the machine may be shared); the section
+of docs/benchmarks.md between the ``records`` markers is rewritten unless ``--no-write``.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
+import json
 import sys
 import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import ROOT, fmt, machine, timed, write_section  # noqa: E402
+from common import ROOT, fmt, machine, write_section  # noqa: E402
 
 from fixdrive_core.records.lawbreaker_json import read_lawbreaker_json  # noqa: E402
 from fixdrive_core.records.signals import to_trace  # noqa: E402
 from make_lawbreaker_record import write_record as write_lawbreaker_record  # noqa: E402
+
+
+def timed(fn, repeat: int = 3):
+    """(median wall seconds, median CPU seconds of this process, last result).
+
+    The machine is shared: CPU time is what the conversion costs, wall time what it took."""
+    import statistics
+    import time
+
+    walls, cpus, out = [], [], None
+    for _ in range(repeat):
+        w, c = time.perf_counter(), time.process_time()
+        out = fn()
+        walls.append(time.perf_counter() - w)
+        cpus.append(time.process_time() - c)
+    return statistics.median(walls), statistics.median(cpus), out
 
 
 def _apollo_generator():
@@ -45,11 +62,16 @@ def bench_lawbreaker(folder: Path, states: int) -> list[str]:
     size_mb = path.stat().st_size / 1e6
     rows = []
     for profile in ("lawbreaker", "corrected"):
-        seconds, trace = timed(lambda: to_trace(read_lawbreaker_json(path), profile=profile), repeat=3)
-        rows.append(f"| LawBreaker JSON, {states:,} states ({size_mb:.0f} MB) | {profile} | {fmt(seconds)} | {len(trace):,} x {len(trace.names)} |")
-    record = read_lawbreaker_json(path)
-    seconds, _ = timed(lambda: read_lawbreaker_json(path), repeat=3)
-    rows.append(f"| ... of which reading the JSON into scenes | | {fmt(seconds)} | {len(record):,} scenes |")
+        wall, cpu, trace = timed(lambda: to_trace(read_lawbreaker_json(path), profile=profile))
+        rows.append(
+            f"| LawBreaker JSON, {states:,} states ({size_mb:.0f} MB) | {profile} | {fmt(cpu)} | {fmt(wall)} "
+            f"| {len(trace):,} x {len(trace.names)} |"
+        )
+    wall, cpu, record = timed(lambda: read_lawbreaker_json(path))
+    rows.append(f"| ... of which reading the JSON into scenes | | {fmt(cpu)} | {fmt(wall)} | {len(record):,} scenes |")
+    text = path.read_text()
+    wall, cpu, _ = timed(lambda: json.loads(text))
+    rows.append(f"| ... of which the standard library's `json.loads` alone | | {fmt(cpu)} | {fmt(wall)} | |")
     return rows
 
 
@@ -58,17 +80,27 @@ def bench_apollo(folder: Path, minutes: float) -> list[str]:
         import cyber_record  # noqa: F401
         import wheelos_msgs  # noqa: F401
     except ImportError as exc:
-        return [f"| Apollo record, {minutes:g} min | | not run: {exc} | |"]
+        return [f"| Apollo record, {minutes:g} min | | not run: {exc} | | |"]
     from fixdrive_core.records.apollo_record import read_apollo_record
 
     gen = _apollo_generator()
     path = folder / "long.record"
     messages = gen.write_long_record(path, minutes)
     size_mb = path.stat().st_size / 1e6
-    seconds, trace = timed(lambda: to_trace(read_apollo_record(path), profile="corrected"), repeat=3)
+    wall, cpu, trace = timed(lambda: to_trace(read_apollo_record(path), profile="corrected"))
     return [
-        f"| Apollo record, {minutes:g} min ({messages:,} messages, {size_mb:.0f} MB) | corrected | {fmt(seconds)} | {len(trace):,} x {len(trace.names)} |"
+        f"| Apollo record, {minutes:g} min ({messages:,} messages, {size_mb:.0f} MB) | corrected | {fmt(cpu)} "
+        f"| {fmt(wall)} | {len(trace):,} x {len(trace.names)} |"
     ]
+
+
+def _load() -> str:
+    import os
+
+    try:
+        return " / ".join(f"{x:.1f}" for x in os.getloadavg())
+    except OSError:  # pragma: no cover - not on every platform
+        return "unknown"
 
 
 def main() -> None:
@@ -84,12 +116,13 @@ def main() -> None:
         [
             "## Records to traces (`benchmarks/bench_records.py`)",
             "",
-            f"Machine: {machine()}; median of 3 runs, wall clock. The FixDrive paper reports 61-529 s",
-            "per record for this step; targets here: <= 3 s for 30,000 LawBreaker states, <= 10 s",
-            "for a 5-minute Apollo record.",
+            f"Machine: {machine()}, shared with other jobs (load average {_load()}); medians of 3",
+            "runs. CPU is this process's CPU time (what the conversion costs), wall the elapsed time.",
+            "The FixDrive paper reports 61-529 s per record for this step; targets here: <= 3 s for",
+            "30,000 LawBreaker states, <= 10 s for a 5-minute Apollo record.",
             "",
-            "| input | profile | time | trace |",
-            "|---|---|---|---|",
+            "| input | profile | CPU | wall | trace |",
+            "|---|---|---|---|---|",
             *rows,
         ]
     )

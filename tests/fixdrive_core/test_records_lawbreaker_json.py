@@ -225,3 +225,23 @@ def test_not_an_object():
         parse_lawbreaker_json("[1, 2]")
     with pytest.raises(RecordError, match="cannot read"):
         read_lawbreaker_json("/nonexistent/record.json")
+
+
+@pytest.mark.parametrize(
+    ("edit", "path", "message"),
+    [
+        (lambda s: s["truth"]["obsList"][0].update(speed="fast"), "trace[42].truth.obsList[0].speed", "number"),
+        (lambda s: s["truth"]["obsList"][1].pop("name"), "trace[42].truth.obsList[1].name", "name"),
+        (lambda s: s["traffic_lights"].update(trafficLightList=[]), "trace[42].traffic_lights.trafficLightList", "empty"),
+        (lambda s: s["traffic_lights"]["trafficLightList"][0].update(color=9), "trace[42].traffic_lights.trafficLightList[0].color", "0..4"),
+        (lambda s: s["ego"]["Chasis"].update(speed=float("nan")), "trace[42].ego.Chasis.speed", "number"),
+        (lambda s: s["ego"]["currentLane"].update(number=2.5), "trace[42].ego.currentLane.number", "whole"),
+        (lambda s: s["ego"].update(isLaneChanging="yes"), "trace[42].ego.isLaneChanging", "true/false"),
+    ],
+)
+def test_bad_values_inside_a_state_are_named(example, edit, path, message):
+    data = copy.deepcopy(example)
+    edit(data["trace"][42])
+    with pytest.raises(RecordError, match=message) as err:
+        from_lawbreaker_dict(data)
+    assert err.value.path == path

@@ -102,13 +102,6 @@ class _Ctx:
             raise self.fail(f"{path}.{key}", "the value is NaN")
         return x
 
-    def flag(self, obj: Any, key: str, path: str) -> bool:
-        # TracePreprocess.append_boolean_value: any truthy value is 1, anything else 0
-        value = self.get(obj, key, path)
-        if value is None or isinstance(value, (bool, int, float)):
-            return bool(value)
-        raise self.fail(f"{path}.{key}", f"expected true/false, got {_show(value)}")
-
     def code(self, obj: Any, key: str, path: str, allowed: range) -> int:
         value = self.get(obj, key, path)
         if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value) or int(value) not in allowed:
@@ -201,10 +194,9 @@ def from_lawbreaker_dict(data: Any, *, source: str = "<string>", reorder: bool =
         for k in order:
             args = (stamps[k] - seq0) * seconds, stamps[k], weather, time_of_day_h
             try:
-                scene = _scene_fast(states[k], *args)
-            except Exception:  # noqa: BLE001 - the careful path below names the problem
-                scene = _scene(ctx, states[k], f"trace[{k}]", *args)
-            scenes.append(scene)
+                scenes.append(_scene_fast(states[k], *args))
+            except Exception as exc:  # noqa: BLE001 - _diagnose names the problem
+                raise _diagnose(ctx, states[k], f"trace[{k}]", exc) from None
     scenes = tuple(scenes)
 
     attributes = []
@@ -273,11 +265,9 @@ def _d(value: Any) -> dict:
 
 
 def _scene_fast(state: dict, time_s: float, seq: int, weather: Weather, time_of_day_h: float) -> Scene:
-    """``_scene`` without per-field bookkeeping, for well-formed states (the common case).
-
-    It accepts exactly what ``_scene`` accepts or raises, in which case the caller runs
-    ``_scene`` for the error message.
-    """
+    """One state as a ``Scene``, or an exception: the fields are checked as they are read
+    (what each must be is ``_STATE``); on any exception the caller runs ``_diagnose``,
+    which walks ``_STATE`` to name the offending JSON path."""
     ego = _d(state["ego"])
     pose = _d(ego["pose"])
     position = _d(pose["position"])
@@ -332,7 +322,7 @@ def _scene_fast(state: dict, time_s: float, seq: int, weather: Weather, time_of_
     by_name: dict[str, tuple[float, float]] = {}
     for obs in obs_list:
         name = _d(obs).get("name")
-        if type(name) is not str:
+        if type(name) is not str:  # TracePreprocess matches roles by name
             raise _Slow
         pos = _d(obs["position"])
         type_code = _code(obs["type"], 6)
@@ -421,164 +411,112 @@ def _clock_s(ctx: _Ctx, state: dict, k: int) -> float:
     return ctx.num(ch, "day", p) * 86400 + ctx.num(ch, "hours", p) * 3600 + ctx.num(ch, "minutes", p) * 60 + ctx.num(ch, "seconds", p)
 
 
-def _distance(ctx: _Ctx, ego: dict, key: str, path: str) -> float:
-    d = ctx.num(ego, key, path)
-    return math.inf if d == NO_FEATURE_M else d
+# The fields of a state that LawBreaker reads, and what each must be: the reference for
+# ``_diagnose``, which names the first problem of a state the fast path refused.
+_NUM, _FLAG, _WHOLE, _ANY = "a number", "true/false", "a whole number", "any value"
 
 
-def _scene(
-    ctx: _Ctx, state: dict, path: str, time_s: float, seq: int, weather: Weather, time_of_day_h: float
-) -> Scene:
-    ego = ctx.obj(state, "ego", path)
-    ep = f"{path}.ego"
-    pose = ctx.obj(ego, "pose", ep)
-    pp = f"{ep}.pose"
-    position = ctx.obj(pose, "position", pp)
-    x = ctx.num(position, "x", f"{pp}.position")
-    y = ctx.num(position, "y", f"{pp}.position")
-    heading = ctx.num(pose, "heading", pp)
-    acc = ctx.obj(pose, "linearAcceleration", pp)
-    ap = f"{pp}.linearAcceleration"
-    ax, ay, az = ctx.num(acc, "x", ap), ctx.num(acc, "y", ap), ctx.num(acc, "z", ap)
-    size = ctx.obj(ego, "size", ep)
-    length = ctx.num(size, "length", f"{ep}.size")
-    width = ctx.num(size, "width", f"{ep}.size")
-    ch = ctx.obj(ego, "Chasis", ep)
-    cp = f"{ep}.Chasis"
-    lane = ctx.obj(ego, "currentLane", ep)
-    lp = f"{ep}.currentLane"
-    lane_id = lane.get("currentLaneId")
-    error_code = ctx.get(ch, "error_code", cp)
+def _code_of(stop: int) -> str:
+    return f"an integer code in 0..{stop - 1}"
 
-    box = Box(
-        x + EGO_GPS_OFFSET_M * math.cos(heading),
-        y + EGO_GPS_OFFSET_M * math.sin(heading),
-        heading,
-        length,
-        width,
-    )
-    ego_state = Ego(
-        box=box,
-        speed_mps=ctx.num(ch, "speed", cp),
-        # TracePreprocess.convert_velocity_to_speed: the 3-D norm, computed the same way
-        accel_mps2=math.sqrt(ax * ax + ay * ay + az * az),
-        gear=ctx.code(ch, "gear", cp, range(0, 7)),
-        brake_pct=ctx.num(ch, "brake", cp),
-        low_beam=ctx.flag(ch, "lowBeamOn", cp),
-        high_beam=ctx.flag(ch, "highBeamOn", cp),
-        horn=ctx.flag(ch, "hornOn", cp),
-        engine_on=ctx.flag(ch, "engineOn", cp),
-        turn_signal=TurnSignal(ctx.code(ch, "turnSignal", cp, range(0, 4))),
-        planned_turn=PlannedTurn(ctx.code(ego, "planning_of_turn", ep, range(0, 4))),
-        lane_id=lane_id if isinstance(lane_id, str) else None,
-        # TracePreprocess: manualIntervention is error_code == 3 (or "3")
-        manual_intervention=error_code == 3 or error_code == "3",
-    )
-    lane_number = ctx.num(lane, "number", lp)
-    lane_turn = lane.get("turn")
-    road = RoadContext(
-        junction_ahead_m=_distance(ctx, ego, "junctionAhead", ep),
-        stop_line_ahead_m=_distance(ctx, ego, "stoplineAhead", ep),
-        crosswalk_ahead_m=_distance(ctx, ego, "crosswalkAhead", ep),
-        stop_sign_ahead_m=_distance(ctx, ego, "stopSignAhead", ep),
-        lane_number=int(lane_number) if lane_number == int(lane_number) else None,
-        is_traffic_jam=ctx.flag(ego, "isTrafficJam", ep),
-        lane_turn=int(lane_turn) if isinstance(lane_turn, int) and not isinstance(lane_turn, bool) else None,
-    )
-    if road.lane_number is None:
-        raise ctx.fail(f"{lp}.number", f"expected a whole number of lanes, got {lane_number!r}")
 
-    extras: list[tuple[str, float]] = [(name, 1.0 if ctx.flag(ego, name, ep) else 0.0) for name in _FLAG_EXTRAS]
-    truth = ctx.obj(state, "truth", path)
-    tp = f"{path}.truth"
-    obs_list = ctx.get(truth, "obsList", tp)
-    if not isinstance(obs_list, list):
-        raise ctx.fail(f"{tp}.obsList", f"expected an array of obstacles, got {_show(obs_list)}")
-    agents = []
-    by_name: dict[str, tuple[float, float]] = {}
-    for j, obs in enumerate(obs_list):
-        agent = _agent(ctx, obs, f"{tp}.obsList[{j}]")
-        agents.append(agent)
-        # TracePreprocess matches by name; a later duplicate wins, as in its loop
-        by_name[agent.id] = (agent.distance_to_ego_m, agent.speed_mps)  # type: ignore[assignment]
-    for role in _ROLES:
-        name = ctx.get(truth, role, tp)
-        if name is None:
-            extras.append((role, math.inf))
-            extras.append((f"{role}.speed", 0.0))
-            continue
+_XY = {"x": _NUM, "y": _NUM}
+_OBSTACLE = {
+    "position": _XY,
+    "type": _code_of(6),
+    "theta": _NUM,
+    "length": _NUM,
+    "width": _NUM,
+    "speed": _NUM,
+    "distToEgo": _NUM,
+}
+_LIGHT = {"id": _ANY, "color": _code_of(5), "blink": _FLAG}
+_STATE = {
+    "ego": {
+        "pose": {"position": _XY, "heading": _NUM, "linearAcceleration": {**_XY, "z": _NUM}},
+        "size": {"length": _NUM, "width": _NUM},
+        "Chasis": {
+            "speed": _NUM,
+            "gear": _code_of(7),
+            "brake": _NUM,
+            "lowBeamOn": _FLAG,
+            "highBeamOn": _FLAG,
+            "hornOn": _FLAG,
+            "engineOn": _FLAG,
+            "turnSignal": _code_of(4),
+            "error_code": _ANY,
+        },
+        "currentLane": {"number": _WHOLE},
+        "planning_of_turn": _code_of(4),
+        "junctionAhead": _NUM,
+        "stoplineAhead": _NUM,
+        "crosswalkAhead": _NUM,
+        "stopSignAhead": _NUM,
+        "isTrafficJam": _FLAG,
+        **{name: _FLAG for name in _FLAG_EXTRAS},
+    },
+    "truth": {"obsList": [_OBSTACLE], **{role: _ANY for role in _ROLES}},
+    "traffic_lights": {},
+}
+
+
+def _conforms(value: Any, kind: str) -> bool:
+    try:
+        if kind == _NUM:
+            _n(value)
+        elif kind == _FLAG:
+            _flag(value)
+        elif kind == _WHOLE:
+            if _n(value) != int(value):
+                return False
+        elif kind.startswith("an integer code"):
+            _code(value, int(kind.rsplit(".", 1)[1]) + 1)
+        return True
+    except _Slow:
+        return False
+
+
+def _check(ctx: _Ctx, value: Any, schema: Any, path: str) -> None:
+    if isinstance(schema, dict):
+        if not isinstance(value, dict):
+            raise ctx.fail(path, f"expected an object, got {_show(value)}")
+        for key, sub in schema.items():
+            if key not in value:
+                raise ctx.fail(f"{path}.{key}", "missing field")
+            _check(ctx, value[key], sub, f"{path}.{key}")
+    elif isinstance(schema, list):
+        if not isinstance(value, list):
+            raise ctx.fail(path, f"expected an array, got {_show(value)}")
+        for j, item in enumerate(value):
+            _check(ctx, item, schema[0], f"{path}[{j}]")
+    elif not _conforms(value, schema):
+        raise ctx.fail(path, f"expected {schema}, got {_show(value)}")
+
+
+def _diagnose(ctx: _Ctx, state: Any, path: str, exc: Exception) -> RecordError:
+    """The ``RecordError`` for a state ``_scene_fast`` refused: the first field that is
+    missing or of the wrong kind, or the cross-field rule it breaks."""
+    _check(ctx, state, _STATE, path)
+    truth, tp = state["truth"], f"{path}.truth"
+    names = set()
+    for j, obs in enumerate(truth["obsList"]):
+        name = obs.get("name")
         if not isinstance(name, str):
+            raise ctx.fail(f"{tp}.obsList[{j}].name", f"expected the agent's name, got {_show(name)}")
+        names.add(name)
+    for role in _ROLES:
+        name = truth[role]
+        if name is not None and not isinstance(name, str):
             raise ctx.fail(f"{tp}.{role}", f"expected an agent name or null, got {_show(name)}")
-        if name not in by_name:
+        if name is not None and name not in names:
             raise ctx.fail(f"{tp}.{role}", f"names the agent {name!r}, which is not in obsList")
-        dist, speed = by_name[name]
-        extras.append((role, dist))
-        extras.append((f"{role}.speed", speed))
-
-    return Scene(
-        time_s=time_s,
-        ego=ego_state,
-        agents=tuple(agents),
-        traffic_lights=_lights(ctx, ctx.get(state, "traffic_lights", path), f"{path}.traffic_lights"),
-        road=road,
-        weather=weather,
-        time_of_day_h=time_of_day_h,
-        extras=tuple(extras),
-        sequence_num=seq,
-    )
-
-
-def _agent(ctx: _Ctx, obs: Any, path: str) -> Agent:
-    if not isinstance(obs, dict):
-        raise ctx.fail(path, f"expected an obstacle object, got {_show(obs)}")
-    name = obs.get("name")
-    if not isinstance(name, str):
-        raw_id = obs.get("id")
-        if raw_id is None:
-            raise ctx.fail(f"{path}.name", "missing field (the obstacle has neither a name nor an id)")
-        name = str(raw_id)
-    position = ctx.obj(obs, "position", path)
-    type_code = ctx.code(obs, "type", path, range(0, 6))
-    return Agent(
-        id=name,
-        type=_OBSTACLE_TYPES[type_code],
-        box=Box(
-            ctx.num(position, "x", f"{path}.position"),
-            ctx.num(position, "y", f"{path}.position"),
-            ctx.num(obs, "theta", path),
-            ctx.num(obs, "length", path),
-            ctx.num(obs, "width", path),
-        ),
-        speed_mps=ctx.num(obs, "speed", path),
-        is_static=type_code == _UNMOVABLE,
-        distance_to_ego_m=ctx.num(obs, "distToEgo", path),
-    )
-
-
-def _lights(ctx: _Ctx, tl: Any, path: str) -> tuple[TrafficLightState, ...]:
-    if not isinstance(tl, dict):
-        raise ctx.fail(path, f"expected an object, got {_show(tl)}")
-    if not tl or not ctx.flag(tl, "containLights", path):
-        return ()
-    lights = ctx.get(tl, "trafficLightList", path)
-    if not isinstance(lights, list):
-        raise ctx.fail(f"{path}.trafficLightList", f"expected an array, got {_show(lights)}")
-    if not lights:
-        # LawBreaker's TracePreprocess fails on this (it indexes trafficLightList[0])
-        raise ctx.fail(f"{path}.trafficLightList", "containLights is true but the list is empty")
-    stop = tl.get("trafficLightStopLine")
-    stop_m = float(stop) if isinstance(stop, (int, float)) and not isinstance(stop, bool) else None
-    out = []
-    for j, light in enumerate(lights):
-        lp = f"{path}.trafficLightList[{j}]"
-        lid = ctx.get(light, "id", lp)
-        out.append(
-            TrafficLightState(
-                id=str(lid),
-                color=LightColor(ctx.code(light, "color", lp, range(0, 5))),
-                blink=ctx.flag(light, "blink", lp),
-                # the bridge measures one stop line for the whole list (the first light's)
-                stop_line_distance_m=stop_m if j == 0 else None,
-            )
-        )
-    return tuple(out)
+    tl, lp = state["traffic_lights"], f"{path}.traffic_lights"
+    if tl:
+        _check(ctx, tl, {"containLights": _FLAG}, lp)
+        if _flag(tl["containLights"]):
+            lights = ctx.get(tl, "trafficLightList", lp)
+            _check(ctx, lights, [_LIGHT], f"{lp}.trafficLightList")
+            if not lights:
+                # LawBreaker's TracePreprocess fails on this (it indexes trafficLightList[0])
+                raise ctx.fail(f"{lp}.trafficLightList", "containLights is true but the list is empty")
+    return ctx.fail(path, f"the state cannot be read ({type(exc).__name__}: {exc})")

@@ -47,7 +47,7 @@ the producer gave one, else box to box.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -354,9 +354,3 @@ def _agent_roles(scenes: Sequence[Scene], which: list[int], lb: bool) -> dict[tu
             if d < out.get((i, role), (math.inf, 0.0))[0]:
                 out[(i, role)] = (d, agent.speed_mps)
     return out
-
-
-def signal_names(profile: str = DEFAULT_PROFILE) -> Iterable[str]:
-    """The names ``to_trace`` produces (the same for both profiles)."""
-    _check_profile(profile)
-    return SIGNAL_NAMES
