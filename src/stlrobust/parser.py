@@ -237,8 +237,29 @@ def _convert_lark_error(exc: UnexpectedInput, dialect: str, text: str, source_na
         # inside a formula, LawBreaker's scenario-only tokens are noise in "expected one of"
         scenario_only = _terminal_names(parser, ("{", "CreateScenario", "deg", "rad", "related")) | {"STRING"}
         expected_names -= scenario_only
-    expected = sorted({_describe_terminal(parser, n) for n in expected_names if not n.startswith("__")})
+    described = {_describe_terminal(parser, n) for n in expected_names if _is_user_terminal(parser, n)}
+    if dialect == "plain":  # one name per operator: the word, not its symbol synonyms
+        described = {_PLAIN_SYNONYMS.get(d, d) for d in described}
+    expected = sorted(described)
     return _syntax_error(text, source_name, message, span, expected=expected, hint=hint)
+
+
+_PLAIN_SYNONYMS = {
+    f"'{symbol}'": f"'{word}'"
+    for word, symbols in {
+        "and": ("&&", "&"), "or": ("||", "|"), "implies": ("->",), "iff": ("<->",), "not": ("!", "~"),
+        "always": ("G",), "eventually": ("F",), "next": ("X",), "until": ("U",), "historically": ("H",),
+        "once": ("O",), "since": ("S",), "previous": ("Y",),
+    }.items()
+    for symbol in symbols
+}
+
+
+def _is_user_terminal(parser: Lark, name: str) -> bool:
+    """Named terminals and literal strings (`'->'`, `'|='`); not Lark's internal patterns."""
+    if not name.startswith("__"):
+        return True
+    return any(t.name == name and t.pattern.type == "str" for t in parser.terminals)
 
 
 def _terminal_names(parser: Lark, literals: Iterable[str]) -> set[str]:
