@@ -1,0 +1,116 @@
+"""Scene -> ``mudrive.SensedState``: what the μDrive interpreter senses in a scene.
+
+The dependency runs this way (fixdrive_core builds on mudrive; mudrive never imports
+fixdrive_core). The derivation follows PlanGuard's ``OnLanePlanning::envrionment_monitor``
+(notes/mudrive-language.md §2.1) as far as a scene without a map allows:
+
+* ego: speed (m/s -> km/h), acceleration; ``ego_stopped`` below 0.5 km/h (the threshold
+  LawBreaker's laws use for "stopped");
+* road: lane, fast lane, junction distance (0 inside), stop sign, crosswalk, jam and the
+  turn from ``Scene.road`` (``RoadContext``) and ``Ego.planned_turn``; a scene with no
+  road context reads "not in a lane, nothing ahead";
+* the traffic light ahead: the light whose stop line is nearest (its distance and colour);
+  Apollo's UNKNOWN and BLACK read ``black``;
+* agents, sorted into sectors by the bearing of their centre in the ego frame: front within
+  15° of the heading (within 90° while the ego is inside a junction: the backend takes "any
+  obstacle while in a junction"), back beyond 135°, otherwise left or right by the sign of
+  the cross product. Vehicles, pedestrians / cyclists and static obstacles (``is_static``
+  or speed 0, any type; a stopped vehicle is both) each get the nearest per sector; the distance is polygon to polygon (or the producer's
+  ``distance_to_ego_m``).
+* weather: ``raining`` / ``snowing`` / ``foggy`` when the intensity is > 0.
+"""
+
+from __future__ import annotations
+
+import math
+
+from mudrive.parameters import KMH_PER_MPS
+from mudrive.state import SensedState
+
+from .records.geometry import box_corners, polygon_distance
+from .scene import AgentType, LightColor, PlannedTurn, Scene
+
+__all__ = ["sensed_state", "sensed_states", "STOPPED_KMH", "FRONT_HALF_ANGLE_DEG", "BACK_HALF_ANGLE_DEG"]
+
+STOPPED_KMH = 0.5
+FRONT_HALF_ANGLE_DEG = 15.0  # OLP: front = within 15° of the heading
+BACK_HALF_ANGLE_DEG = 45.0  # OLP: back = within 45° behind
+JUNCTION_FRONT_HALF_ANGLE_DEG = 90.0
+
+_COLORS = {LightColor.RED: "red", LightColor.YELLOW: "yellow", LightColor.GREEN: "green"}
+_TURNS = {PlannedTurn.LEFT: "left", PlannedTurn.RIGHT: "right"}
+
+
+def _or_inf(value: float | None) -> float:
+    return math.inf if value is None else float(value)
+
+
+def _sector(scene: Scene, x: float, y: float, in_junction: bool) -> str:
+    ego = scene.ego.box
+    dx, dy = x - ego.x_m, y - ego.y_m
+    bearing = math.degrees(math.atan2(dy, dx) - ego.heading_rad)
+    bearing = (bearing + 180.0) % 360.0 - 180.0
+    front = JUNCTION_FRONT_HALF_ANGLE_DEG if in_junction else FRONT_HALF_ANGLE_DEG
+    if abs(bearing) <= front:
+        return "front"
+    if abs(bearing) >= 180.0 - BACK_HALF_ANGLE_DEG:
+        return "back"
+    return "left" if bearing > 0 else "right"
+
+
+def sensed_state(scene: Scene) -> SensedState:
+    """The μDrive sensed state of one scene (see the module docstring)."""
+    road = scene.road
+    ego = scene.ego
+    in_junction = bool(road.in_junction)
+    values: dict[str, object] = {
+        "ego_speed_kmh": ego.speed_mps * KMH_PER_MPS,
+        "ego_acceleration_mps2": ego.accel_mps2,
+        "ego_stopped": ego.speed_mps * KMH_PER_MPS < STOPPED_KMH,
+        "in_junction": in_junction,
+        "in_lane": bool(road.lane_number) or ego.lane_id is not None,
+        "in_fast_lane": bool(road.is_fast_lane),
+        "junction_distance_m": 0.0 if in_junction else _or_inf(road.junction_ahead_m),
+        "stop_sign_distance_m": _or_inf(road.stop_sign_ahead_m),
+        "crosswalk_distance_m": _or_inf(road.crosswalk_ahead_m),
+        "junction_jammed": bool(road.is_traffic_jam),
+        "turn_type": _TURNS.get(ego.planned_turn, "none"),
+        "raining": scene.weather.rain > 0.0,
+        "snowing": scene.weather.snow > 0.0,
+        "foggy": scene.weather.fog > 0.0,
+    }
+    known = [tl for tl in scene.traffic_lights if tl.stop_line_distance_m is not None]
+    if known:
+        light = min(known, key=lambda tl: tl.stop_line_distance_m)  # type: ignore[arg-type, return-value]
+        values["traffic_light_distance_m"] = float(light.stop_line_distance_m)  # type: ignore[arg-type]
+        values["traffic_light_color"] = _COLORS.get(light.color, "black")
+        values["junction_has_traffic_light"] = True
+    if scene.agents:
+        ego_poly = box_corners(ego.box)
+        for agent in scene.agents:
+            side = _sector(scene, agent.box.x_m, agent.box.y_m, in_junction)
+            if agent.distance_to_ego_m is not None:
+                gap = float(agent.distance_to_ego_m)
+            else:
+                gap = float(polygon_distance(ego_poly, box_corners(agent.box)))
+            # OLP: v_* are vehicles (moving or not), r_* pedestrians and bicycles, o_* every
+            # obstacle whose speed is 0, of any type
+            kinds = []
+            if agent.type is AgentType.VEHICLE:
+                kinds.append("vehicle")
+            elif agent.type in (AgentType.PEDESTRIAN, AgentType.CYCLIST):
+                kinds.append("pedestrian")
+            if agent.is_static or agent.speed_mps == 0.0:
+                kinds.append("static_obstacle")
+            for kind in kinds:
+                key = f"{side}_{kind}_distance_m"
+                if gap < values.get(key, math.inf):  # type: ignore[operator]
+                    values[key] = gap
+                    if kind != "static_obstacle":
+                        values[f"{side}_{kind}_speed_kmh"] = agent.speed_mps * KMH_PER_MPS
+    return SensedState(**values)  # type: ignore[arg-type]
+
+
+def sensed_states(scenes) -> tuple[SensedState, ...]:  # type: ignore[no-untyped-def]
+    """``sensed_state`` of every scene (a ``Record`` or a sequence of scenes)."""
+    return tuple(sensed_state(s) for s in getattr(scenes, "scenes", scenes))
