@@ -370,34 +370,37 @@ def robustness_signal(spec: "Spec | ast.Node", trace: "Trace", **kwargs: Any) ->
     return out
 
 
-def prefix_robustness(spec: "Spec | ast.Node", trace: "Trace", **kwargs: Any) -> np.ndarray:
-    """ρ of every prefix ``trace[:k+1]`` under this profile, k = 0 .. n-1."""
+def _prefixes(spec: "Spec | ast.Node", trace: "Trace", kwargs: dict[str, Any]):
+    """Yield ρ(trace[:k]) for k = 1 .. n, one prefix at a time."""
     mode = kwargs.pop("mode", "truncated")
     if mode != "truncated":
         raise StlEvaluationError(f"the lawbreaker profile has no {mode!r} prefix mode", hint="use mode='truncated'")
     _no_options(kwargs)
     node = _formula_of(spec)
-    names = _signal_names(node)
-    full = _points(trace, names)
-    out = np.empty(len(trace))
+    full = _points(trace, _signal_names(node))
     for k in range(1, len(trace) + 1):
-        ev = _Evaluator({n: p[:k] for n, p in full.items()})
-        out[k - 1] = _first(ev.formula(node))
-    return out
+        yield _first(_Evaluator({n: p[:k] for n, p in full.items()}).formula(node))
+
+
+def prefix_robustness(spec: "Spec | ast.Node", trace: "Trace", **kwargs: Any) -> np.ndarray:
+    """ρ of every prefix ``trace[:k+1]`` under this profile, k = 0 .. n-1 (each prefix is
+    evaluated afresh, as LawBreaker would evaluate a record cut there: O(n²) overall)."""
+    return np.fromiter(_prefixes(spec, trace, kwargs), dtype=np.float64, count=len(trace))
 
 
 def first_below(spec: "Spec | ast.Node", trace: "Trace", delta: Any = 0.0, **kwargs: Any) -> Any:
     """The smallest prefix index k with ρ(trace[:k+1]) <= δ, or ``None``; a sequence of
-    deltas gives a list of answers."""
-    rho = prefix_robustness(spec, trace, **kwargs)
-
-    def one(d: float) -> int | None:
-        hit = np.flatnonzero(rho <= d)
-        return int(hit[0]) if hit.size else None
-
-    if isinstance(delta, Sequence) or isinstance(delta, np.ndarray):
-        return [one(float(d)) for d in delta]
-    return one(float(delta))
+    deltas gives a list of answers. The scan stops once every δ is answered."""
+    many = isinstance(delta, (Sequence, np.ndarray))
+    deltas = [float(d) for d in delta] if many else [float(delta)]
+    found: list[int | None] = [None] * len(deltas)
+    for k, rho in enumerate(_prefixes(spec, trace, kwargs)):
+        for j, d in enumerate(deltas):
+            if found[j] is None and rho <= d:
+                found[j] = k
+        if all(f is not None for f in found):
+            break
+    return found if many else found[0]
 
 
 def _no_options(kwargs: dict[str, Any]) -> None:
