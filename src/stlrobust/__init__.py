@@ -28,6 +28,8 @@ _EXPORTS = {
     "Spec": "stlrobust.spec",
     "Trace": "stlrobust.trace",
     "OnlineMonitor": "stlrobust.online",
+    "LawReport": "stlrobust.results",
+    "evaluate_laws": "stlrobust.results",
     "SourceSpan": "stlrobust.span",
     "Diagnostic": "stlrobust.errors",
     "StlError": "stlrobust.errors",
@@ -47,6 +49,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .compiler import compile
     from .errors import Diagnostic, StlCheckError, StlError, StlEvaluationError, StlSyntaxError, TraceError
     from .online import OnlineMonitor
+    from .results import LawReport, evaluate_laws
     from .parser import parse
     from .signals import LAWBREAKER_SIGNALS, SignalInfo, SignalTable
     from .span import SourceSpan

@@ -95,6 +95,12 @@ class Spec:
 
         return first_below(self, trace, delta, mode=mode, **kwargs)
 
+    def law_results(self, trace: "Trace", deltas: Any = (0.0,), **kwargs: Any) -> Any:
+        """Per-law (and per sub-rule) robustness and moments: a ``results.LawReport``."""
+        from .results import evaluate_laws
+
+        return evaluate_laws(self, trace, deltas, **kwargs)
+
     def monitor(self, **kwargs: Any) -> "OnlineMonitor":
         """A fresh online monitor: ``update(time, sample)`` returns the current prefix robustness."""
         from .online import OnlineMonitor

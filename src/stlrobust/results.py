@@ -1,0 +1,194 @@
+"""Per-law results for a multi-law spec: which law, which sub-rule, which time.
+
+``evaluate_laws(spec, trace, deltas)`` evaluates the whole spec and every law of
+``spec.laws`` (one law: the spec itself), and inside each law its *sub-rules*: the
+top-level conjuncts of the law, named after the LawBreaker definition they are
+(``law38_sub2``), or ``law44#2`` for an unnamed second conjunct. For each threshold δ it
+reports the first prefix k with ρ(π^k) <= δ (eq. 18, truncated mode by default), its time
+stamp, and the sub-rule that reaches δ first (the one to blame for the moment).
+All results are immutable; ``to_dict()`` gives JSON-ready data.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from . import ast
+from .prefix import first_below_array, prefix_robustness
+from .trace import Trace
+
+__all__ = ["Moment", "RuleResult", "LawResult", "LawReport", "evaluate_laws", "subrules"]
+
+
+def _num(x: float) -> float | str:
+    # JSON has no infinities: print them as strings
+    return x if math.isfinite(x) else ("inf" if x > 0 else "-inf")
+
+
+@dataclass(frozen=True)
+class Moment:
+    """The first prefix index ``k`` (and its time stamp) with ρ_k <= ``delta``, or None."""
+
+    delta: float
+    k: int | None
+    time: float | None
+    rule: str | None = None  # the sub-rule reaching δ first (laws and the whole spec)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"delta": self.delta, "k": self.k, "time": self.time, "rule": self.rule}
+
+
+@dataclass(frozen=True)
+class RuleResult:
+    """One formula's offline robustness and its moments."""
+
+    name: str
+    robustness: float
+    moments: tuple[Moment, ...]
+
+    @property
+    def violated(self) -> bool:
+        return self.robustness <= 0.0
+
+    def moment(self, delta: float) -> Moment:
+        for m in self.moments:
+            if m.delta == float(delta):
+                return m
+        raise KeyError(delta)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "robustness": _num(self.robustness),
+            "violated": self.violated,
+            "moments": [m.to_dict() for m in self.moments],
+        }
+
+
+@dataclass(frozen=True)
+class LawResult(RuleResult):
+    """A law: its own result plus one ``RuleResult`` per sub-rule."""
+
+    subrules: tuple[RuleResult, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        data = super().to_dict()
+        data["subrules"] = [r.to_dict() for r in self.subrules]
+        return data
+
+
+@dataclass(frozen=True)
+class LawReport:
+    """The whole spec (``overall``) and each of its laws."""
+
+    overall: LawResult
+    laws: tuple[LawResult, ...]
+    mode: str
+    prefix: bool
+
+    def law(self, name: str) -> LawResult:
+        for law in self.laws:
+            if law.name == name:
+                return law
+        raise KeyError(name)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "mode": self.mode,
+            "overall": self.overall.to_dict(),
+            "laws": [law.to_dict() for law in self.laws],
+        }
+
+
+def _conjuncts(node: ast.Node) -> list[ast.Node]:
+    if isinstance(node, ast.And):
+        return _conjuncts(node.left) + _conjuncts(node.right)
+    return [node]
+
+
+def subrules(law: Any, definitions: Mapping[str, ast.Node], name: str) -> list[tuple[str, ast.Node]]:
+    """The named top-level conjuncts of ``law`` (a Spec): (definition name or
+    ``name#i``, kernel formula)."""
+    from .normalize import normalize
+
+    parts = _conjuncts(law.formula)
+    if len(parts) < 2:
+        return []
+    by_node: dict[ast.Node, str] = {}
+    for def_name, node in definitions.items():
+        if isinstance(node, ast.Node) and def_name != name:
+            by_node.setdefault(node, def_name)
+    out = []
+    for i, part in enumerate(parts, start=1):
+        out.append((by_node.get(part, f"{name}#{i}"), normalize(part)))
+    return out
+
+
+def _rule(name: str, formula: Any, trace: Trace, deltas: tuple[float, ...], mode: str, prefix: bool):
+    from .offline import robustness
+
+    rho = robustness(formula, trace)
+    values = prefix_robustness(formula, trace, mode=mode) if prefix else None
+    moments = []
+    for d in deltas:
+        k = first_below_array(values, d) if values is not None else None
+        moments.append(Moment(d, k, None if k is None else float(trace.time[k])))
+    return rho, tuple(moments), values
+
+
+def _blame(moments: tuple[Moment, ...], parts: list[tuple[str, tuple[Moment, ...]]]) -> tuple[Moment, ...]:
+    out = []
+    for j, m in enumerate(moments):
+        best = None
+        for name, sub in parts:
+            k = sub[j].k
+            if k is not None and (best is None or k < best[0]):
+                best = (k, name)
+        out.append(Moment(m.delta, m.k, m.time, None if best is None else best[1]))
+    return tuple(out)
+
+
+def evaluate_laws(
+    spec: Any,
+    trace: Trace,
+    deltas: Iterable[float] = (0.0,),
+    *,
+    mode: str = "truncated",
+    prefix: bool = True,
+) -> LawReport:
+    """Evaluate ``spec`` and each of its laws and sub-rules on ``trace``.
+
+    ``deltas``: the thresholds of the moments (0 = violation, FixDrive's near miss is 15).
+    ``prefix=False`` skips the every-prefix pass (robustness only, no moments).
+    """
+    ds = tuple(float(d) for d in deltas)
+    laws = dict(spec.laws) or {spec.name or "formula": spec}
+    results = []
+    for name, law in laws.items():
+        rho, moments, _ = _rule(name, law, trace, ds, mode, prefix)
+        subs = []
+        for sub_name, node in subrules(law, spec.definitions, name):
+            s_rho, s_moments, _ = _rule(sub_name, node, trace, ds, mode, prefix)
+            subs.append(RuleResult(sub_name, s_rho, s_moments))
+        if subs:
+            moments = _blame(moments, [(r.name, r.moments) for r in subs])
+        results.append(LawResult(name, rho, moments, tuple(subs)))
+    if len(laws) == 1 and next(iter(laws.values())) is spec:
+        overall = results[0]
+    else:
+        rho, moments, _ = _rule("overall", spec, trace, ds, mode, prefix)
+        moments = _blame(moments, [(r.name, r.moments) for r in results])
+        # name the sub-rule too: law / sub-rule
+        named = []
+        for m in moments:
+            rule = m.rule
+            if rule is not None:
+                law = next(r for r in results if r.name == rule)
+                sub = law.moment(m.delta).rule
+                rule = f"{rule} / {sub}" if sub else rule
+            named.append(Moment(m.delta, m.k, m.time, rule))
+        overall = LawResult("overall", rho, tuple(named), ())
+    return LawReport(overall, tuple(results), mode, prefix)
