@@ -6,6 +6,10 @@ for readability. ``stlrobust.parse(to_text(f), dialect="plain") == f`` for every
 whose constants are not NaN and whose signal names are identifiers (the round-trip property
 of tests/stlrobust/test_printer.py).
 
+``to_lawbreaker(node)`` writes a formula in the LawBreaker dialect (``G``, ``~``, ``&``,
+dotted arithmetic), for the formulas that dialect can express; it parses back to an equal
+tree with ``dialect="lawbreaker"``.
+
 ``to_lawbreaker_rtamt(node, signals)`` writes the formula the way LawBreaker's own
 translation does (``AssertionExtraction.SingleAssertion.translate``): fully parenthesised,
 ``always``/``eventually``/``and``/``or``/``not``, ``->`` kept, and LawBreaker's rtamt
@@ -20,7 +24,7 @@ from collections.abc import Mapping
 
 from . import ast
 
-__all__ = ["to_text", "format_number", "to_lawbreaker_rtamt"]
+__all__ = ["to_text", "format_number", "to_lawbreaker", "to_lawbreaker_rtamt"]
 
 
 def format_number(x: float) -> str:
@@ -212,3 +216,84 @@ def to_lawbreaker_rtamt(node: ast.Node, monitor_names: Mapping[str, str] | None 
         raise TypeError(f"not a formula node: {n!r}")
 
     return formula(node)
+
+
+# ------------------------------------------------------------------------- LawBreaker form
+
+# Binding strength, loosest first; mirrors grammars/lawbreaker_stl.lark (all binary
+# operators left-associative).
+_LB_IMPLIES, _LB_OR, _LB_AND, _LB_UNTIL, _LB_PREFIX, _LB_ATOM = range(6)
+_LB_BINARY = {ast.Implies: ("->", _LB_IMPLIES), ast.Or: ("|", _LB_OR), ast.And: ("&", _LB_AND), ast.Until: ("U", _LB_UNTIL)}
+_LB_PREFIX_OP = {ast.Not: "~", ast.Always: "G", ast.Eventually: "F", ast.Next: "X"}
+_LB_RESERVED = frozenset(
+    "G F X U Trace EXE CreateScenario related to deg rad green red yellow off forward left right".split()
+)
+
+
+def _lb_number(x: float) -> str:
+    """A LawBreaker number literal (digits, optional fraction; no exponent, no inf)."""
+    if not math.isfinite(x):
+        raise ValueError(f"{x!r} cannot be written in the LawBreaker dialect")
+    text = repr(abs(float(x)))
+    if "e" in text or "E" in text:
+        from decimal import Decimal
+
+        text = format(Decimal(text), "f")
+    if text.endswith(".0"):
+        text = text[:-2]
+    return ("-" if math.copysign(1.0, x) < 0 else "") + text
+
+
+def to_lawbreaker(node: ast.Node) -> str:
+    """``node`` in the LawBreaker dialect; ``ValueError`` for what that dialect cannot say
+    (past-time operators, ``iff``, ``true``/``false``, ``abs``, strong next, infinite bounds)."""
+
+    def term(n: ast.Node, need_atom: bool) -> str:
+        if isinstance(n, ast.Const):
+            text = _lb_number(n.value)
+            return f"({text})" if need_atom and text.startswith("-") else text
+        if isinstance(n, ast.Signal):
+            if n.name in _LB_RESERVED:
+                raise ValueError(f"the signal name {n.name!r} is reserved in the LawBreaker dialect")
+            return n.name
+        if isinstance(n, ast.Neg):
+            inner = term(n.arg, True)
+            text = f"-{inner}" if isinstance(n.arg, ast.Signal) else f"-({term(n.arg, False)})"
+            return f"({text})" if need_atom else text
+        if isinstance(n, ast.Arith):
+            # the dotted operators share one left-associative level
+            text = f"{term(n.left, False)} .{n.op} {term(n.right, True)}"
+            return f"({text})" if need_atom else text
+        raise ValueError(f"{type(n).__name__} cannot be written in the LawBreaker dialect")
+
+    def interval(iv: ast.Interval | None) -> str:
+        if iv is None:
+            return ""
+        if not math.isfinite(iv.hi):
+            raise ValueError("LawBreaker intervals are bounded; leave the interval out for [0, inf)")
+        return f"[{_lb_number(iv.lo)},{_lb_number(iv.hi)}]"
+
+    def level(n: ast.Node) -> int:
+        if type(n) in _LB_BINARY:
+            return _LB_BINARY[type(n)][1]
+        if type(n) in _LB_PREFIX_OP:
+            return _LB_PREFIX
+        return _LB_ATOM
+
+    def formula(n: ast.Node, min_level: int) -> str:
+        kind = type(n)
+        if kind in _LB_BINARY:
+            op, lvl = _LB_BINARY[kind]
+            op += interval(getattr(n, "interval", None))
+            text = f"{formula(n.left, lvl)} {op} {formula(n.right, lvl + 1)}"  # type: ignore[attr-defined]
+        elif kind in _LB_PREFIX_OP:
+            if kind is ast.Next and n.strong:  # type: ignore[attr-defined]
+                raise ValueError("strong next cannot be written in the LawBreaker dialect")
+            text = f"{_LB_PREFIX_OP[kind]}{interval(getattr(n, 'interval', None))}({formula(n.arg, 0)})"  # type: ignore[attr-defined]
+        elif kind is ast.Compare:
+            text = f"{term(n.left, False)} {n.op} {term(n.right, False)}"  # type: ignore[attr-defined]
+        else:
+            raise ValueError(f"{kind.__name__} cannot be written in the LawBreaker dialect")
+        return f"({text})" if level(n) < min_level else text
+
+    return formula(node, 0)

@@ -85,3 +85,48 @@ def formulas(max_leaves: int = 10, kernel_only: bool = False) -> st.SearchStrate
 
 def kernel_formulas(max_leaves: int = 10) -> st.SearchStrategy[ast.Node]:
     return formulas(max_leaves, kernel_only=True)
+
+
+# ------------------------------------------------------------- LawBreaker-expressible trees
+
+LAWBREAKER_RESERVED = KEYWORDS | {"green", "red", "yellow", "off", "forward", "left", "right"}
+LAWBREAKER_NAMES = SIGNAL_NAMES.filter(lambda n: n not in LAWBREAKER_RESERVED and n.split(".")[0] not in LAWBREAKER_RESERVED)
+
+
+def lawbreaker_terms(max_leaves: int = 6) -> st.SearchStrategy[ast.Node]:
+    finite = st.floats(allow_nan=False, allow_infinity=False) | st.integers(-500, 500).map(float)
+    leaves = st.one_of(finite.map(ast.Const), LAWBREAKER_NAMES.map(ast.Signal))
+
+    def extend(children: st.SearchStrategy[ast.Node]) -> st.SearchStrategy[ast.Node]:
+        return st.one_of(
+            st.builds(ast.Arith, st.sampled_from(["+", "-", "*", "/"]), children, children),
+            st.builds(ast.Neg, children),
+        )
+
+    return st.recursive(leaves, extend, max_leaves=max_leaves)
+
+
+@st.composite
+def bounded_intervals(draw: st.DrawFn) -> ast.Interval:
+    lo = draw(st.floats(-10, 1e3, allow_nan=False))
+    return ast.Interval(lo, draw(st.floats(lo, lo + 1e3, allow_nan=False)))
+
+
+def lawbreaker_formulas(max_leaves: int = 10) -> st.SearchStrategy[ast.Node]:
+    """Formulas the LawBreaker dialect can express (no past, iff, true/false, abs, strong next)."""
+    atom = st.builds(ast.Compare, st.sampled_from(["<", "<=", ">", ">=", "==", "!="]), lawbreaker_terms(), lawbreaker_terms())
+    interval = st.one_of(st.none(), bounded_intervals())
+
+    def extend(children: st.SearchStrategy[ast.Node]) -> st.SearchStrategy[ast.Node]:
+        return st.one_of(
+            st.builds(ast.Not, children),
+            st.builds(ast.And, children, children),
+            st.builds(ast.Or, children, children),
+            st.builds(ast.Implies, children, children),
+            st.builds(ast.Always, children, interval),
+            st.builds(ast.Eventually, children, interval),
+            st.builds(ast.Next, children),
+            st.builds(ast.Until, children, children, interval),
+        )
+
+    return st.recursive(atom, extend, max_leaves=max_leaves)

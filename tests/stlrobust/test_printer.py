@@ -5,13 +5,13 @@ from __future__ import annotations
 import math
 
 import pytest
-from formula_gen import formulas, terms
+from formula_gen import formulas, lawbreaker_formulas, terms
 from hypothesis import given
 
 import stlrobust as stl
 from stlrobust import ast
 from stlrobust.normalize import normalize
-from stlrobust.printer import format_number, to_lawbreaker_rtamt, to_text
+from stlrobust.printer import format_number, to_lawbreaker, to_lawbreaker_rtamt, to_text
 
 
 @given(formulas())
@@ -124,3 +124,40 @@ def test_parsed_nodes_all_carry_spans_into_the_text(formula: ast.Node) -> None:
         interval = getattr(node, "interval", None)
         if interval is not None:
             assert text[interval.span.start] == "["
+
+
+# ------------------------------------------------------------------------ LawBreaker form
+
+
+@given(lawbreaker_formulas())
+def test_lawbreaker_form_parses_back_to_an_equal_tree(formula: ast.Node) -> None:
+    # exercises the LawBreaker grammar's precedence tower and left associativity
+    text = to_lawbreaker(formula)
+    assert stl.parse(text, dialect="lawbreaker") == formula, text
+
+
+def test_lawbreaker_form_of_the_shipped_laws_round_trips() -> None:
+    from pathlib import Path
+
+    spec = stl.compile(Path(stl.__file__).parent / "examples" / "traffic_laws.txt")
+    for law in spec.laws.values():
+        assert stl.parse(to_lawbreaker(law.formula), dialect="lawbreaker") == law.formula
+    assert to_lawbreaker(spec.laws["no_collision"].formula) == "G(~(NearestNPC <= 0.1))"
+
+
+def test_lawbreaker_form_writes_numbers_without_exponents_and_rejects_the_rest() -> None:
+    small = ast.Compare(">", ast.Signal("x"), ast.Const(1e-7))
+    assert to_lawbreaker(small) == "x > 0.0000001"
+    left_deep = ast.Implies(ast.Implies(small, small), small)
+    assert to_lawbreaker(left_deep) == "x > 0.0000001 -> x > 0.0000001 -> x > 0.0000001"
+    for bad in (
+        ast.Historically(small),
+        ast.Iff(small, small),
+        ast.BoolConst(True),
+        ast.Always(small, ast.Interval(0, math.inf)),
+        ast.Compare("<", ast.Abs(ast.Signal("x")), ast.Const(1.0)),
+        ast.Compare("<", ast.Signal("x"), ast.Const(math.inf)),
+        ast.Next(small, strong=True),
+    ):
+        with pytest.raises(ValueError):
+            to_lawbreaker(bad)
