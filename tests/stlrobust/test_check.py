@@ -203,3 +203,11 @@ def test_docs_list_every_signal_of_the_table(repo_root: Path) -> None:
     doc = (repo_root / "docs" / "stlrobust.md").read_text(encoding="utf-8")
     for name, info in LAWBREAKER_SIGNALS.items():
         assert f"| `{name}`" in doc and f"`{info.monitor_name}`" in doc, name
+
+
+def test_cli_check_prints_other_forms() -> None:
+    result = _cli("--form", "rtamt", str(EXAMPLE))
+    assert result.exit_code == 0 and "  no_collision: (always (not (NearestNPCAhead<=0.1)))" in result.stdout
+    result = _cli("--form", "lawbreaker", str(EXAMPLE))
+    assert result.exit_code == 0 and "  no_collision: G(~(NearestNPC <= 0.1))" in result.stdout
+    assert _cli("--form", "latex", str(EXAMPLE)).exit_code == 2
