@@ -31,6 +31,10 @@ __all__ = [
     "LlmCallRecord",
     "Proposals",
     "RepairProposer",
+    "SimulationRequest",
+    "SimulationResult",
+    "Simulator",
+    "Executor",
 ]
 
 
@@ -158,6 +162,7 @@ class RepairCandidate:
     program_json: Mapping[str, Any]  # the JSON the proposer produced, as validated
     provenance: Provenance
     warnings: tuple[str, ...] = ()
+    rationale: str | None = None  # why the proposer thinks it works (the model's words, the search's evidence)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -165,6 +170,7 @@ class RepairCandidate:
             "program": dict(self.program_json),
             "warnings": list(self.warnings),
             "provenance": self.provenance.to_dict(),
+            "rationale": self.rationale,
         }
 
 
@@ -226,6 +232,10 @@ class Proposals:
     rejected: tuple[RejectedAnswer, ...] = ()
     calls: tuple[LlmCallRecord, ...] = ()
     requested: int = 0
+    # a proposer that evaluates candidates itself (the search) lists them here, JSON-ready,
+    # with the simulator runs it spent
+    tried: tuple[Mapping[str, Any], ...] = ()
+    runs: int = 0
 
     @property
     def prompt_tokens(self) -> int:
@@ -252,6 +262,8 @@ class Proposals:
             "prompt_tokens": self.prompt_tokens,
             "completion_tokens": self.completion_tokens,
             "cost_usd": self.cost_usd,
+            "tried": len(self.tried),
+            "runs": self.runs,
         }
 
 
@@ -267,3 +279,60 @@ class RepairProposer(Protocol):
 
     def propose(self, request: RepairRequest, n: int) -> Proposals: ...
 
+
+# ------------------------------------------------------------------ simulation
+
+
+@dataclass(frozen=True)
+class SimulationRequest:
+    """One run to make: a scenario (shipped name or ``Scenario``), a seed, and the ego's control input.
+
+    ``program`` is μDrive source text run by the interpreter every tick; ``parameters``
+    fixes the planner parameters instead (neither: Apollo 9.0's defaults). ``keep_record``
+    asks for the scenes back (the outcome and metrics always come back).
+    ``time_budget_s`` bounds the run's wall-clock time (``None``: unbounded).
+    """
+
+    scenario: Any
+    seed: int = 0
+    program: str | None = None
+    parameters: "PlannerParameters | None" = None
+    keep_record: bool = True
+    time_budget_s: float | None = 60.0
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """What one run produced. ``error`` is set (and ``outcome`` is ``"error"``) when the run failed."""
+
+    scenario: str
+    seed: int
+    outcome: str  # "collision" | "arrived" | "stuck" | "timeout" | "error"
+    metrics: Mapping[str, Any] = field(default_factory=dict)
+    record: "Record | None" = None
+    error: str | None = None
+    wall_time_s: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+
+@runtime_checkable
+class Simulator(Protocol):
+    """Runs one scenario to its outcome. Must never raise for a failing run: report it in the result."""
+
+    name: str
+
+    def run(self, request: SimulationRequest) -> SimulationResult: ...
+
+
+@runtime_checkable
+class Executor(Protocol):
+    """Applies a picklable top-level function to many items (simulation runs) and returns the
+    results in item order, whatever the executor and however many workers. A call that raises
+    or a worker that dies is reported for that item (``on_error(item, exc)``, default: the
+    exception object) and never takes the batch down. ``progress(done, total)`` is called as
+    results arrive."""
+
+    def map(self, fn: Any, items: Any, *, on_error: Any = None, progress: Any = None) -> list[Any]: ...

@@ -13,6 +13,7 @@ Outcomes (in ``RecordMeta.outcome``): ``collision`` (the ego's box meets another
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,7 +61,9 @@ def simulate(
     return run_world(build_world(scenario, seed), controller, dt_s=dt_s)
 
 
-def run_world(world: World, controller: Controller | None = None, *, dt_s: float = DT_S) -> RunOutput:
+def run_world(world: World, controller: Controller | None = None, *, dt_s: float = DT_S, deadline_s: float | None = None) -> RunOutput:
+    """Run ``world`` to its outcome. ``deadline_s`` (a ``time.perf_counter()`` value) raises
+    ``SimulationTimeout`` when the run is still going then."""
     ctrl = controller or DefaultController()
     ctrl.reset()
     scen = world.scenario
@@ -104,6 +107,10 @@ def run_world(world: World, controller: Controller | None = None, *, dt_s: float
     es_tab, el_tab, al_tab = world.table_es_m, world.table_el_m, world.table_align
     for k in range(steps + 1):
         t = k * dt_s
+        if deadline_s is not None and k % 50 == 0 and time.perf_counter() > deadline_s:
+            from .simulator import SimulationTimeout
+
+            raise SimulationTimeout(f"the run went over its time budget at t = {t:.1f} s of {scen.duration_s:.0f} s")
         # ---------------------------------------------------------------- observe
         ex = float(np.interp(s, path.s_m, path.x_m))
         ey = float(np.interp(s, path.s_m, path.y_m))
