@@ -195,3 +195,12 @@ def test_rtamt_parses_every_translated_law(shared_reference: Path) -> None:
             spec.spec = form
             spec.parse()
     assert len(seen) >= 13  # at least one form per law name; variants across files add more
+
+
+def test_every_reference_law_round_trips_through_both_printers(shared_reference: Path) -> None:
+    from stlrobust.printer import to_lawbreaker
+
+    for path in _spec_files(shared_reference):
+        for law in stl.compile(path).laws.values():
+            assert stl.parse(to_lawbreaker(law.formula), dialect="lawbreaker") == law.formula
+            assert stl.parse(str(law.formula), dialect="plain") == law.formula
