@@ -7,7 +7,9 @@
   signals, under both profiles (target: <= 3 s);
 * a 5-minute Apollo cyber record (localisation and chassis at 100 Hz, perception, traffic
   light and planning at 10 Hz; ``tests/fixdrive_core/fixtures/make_apollo_records.py``)
-  -> scenes -> signals (target: <= 10 s; needs the ``apollo`` extra).
+  -> scenes -> signals (target: <= 10 s; needs the ``apollo`` extra);
+* LawBreaker's 13-law spec under the ``lawbreaker`` robustness profile on a synthetic
+  record's signals, side by side with rtamt 0.4.10's dense-time monitor on the same data.
 
 The FixDrive paper reports 61-529 s per record for this step. The times are medians of
 3 runs, CPU time of this process and wall clock (the machine may be shared); the section
@@ -103,15 +105,61 @@ def _load() -> str:
         return "unknown"
 
 
+def bench_lawbreaker_profile(states: int) -> list[str]:
+    """LawBreaker's 13-law spec on a synthetic record's signals: the ``lawbreaker`` profile
+    against rtamt 0.4.10's dense-time monitor (the installed peer; LawBreaker's 0.2.8
+    cannot share the environment), on the same data in this process."""
+    import stlrobust
+    from stlrobust.printer import to_lawbreaker_rtamt
+
+    from fixdrive_core.records.lawbreaker_json import from_lawbreaker_dict
+    from fixdrive_core.records.signals import RTAMT_NAMES
+    from make_lawbreaker_record import make_record
+
+    spec_path = ROOT.parent / "shared" / "reference" / "lawbreaker" / "test_cases" / "traffic_rule_tests" / "intersection_go_straight.txt"
+    if not spec_path.exists():
+        spec_path = ROOT / "src" / "stlrobust" / "examples" / "traffic_laws.txt"
+    spec = stlrobust.compile(spec_path.read_text(), dialect="lawbreaker")
+    trace = to_trace(from_lawbreaker_dict(make_record(states)), profile="lawbreaker")
+    wall, cpu, ours = timed(lambda: spec.robustness(trace, profile="lawbreaker"))
+    rows = [f"| lawbreaker profile, 13 laws, {states:,} states | | {fmt(cpu)} | {fmt(wall)} | rho = {ours:g} |"]
+    try:
+        import rtamt
+    except ImportError:
+        return rows
+    if not hasattr(rtamt, "StlDenseTimeSpecification"):
+        return rows
+    text = to_lawbreaker_rtamt(spec.formula, dict(RTAMT_NAMES))
+    t = trace.time.tolist()
+    data = [[rt, [[a, b] for a, b in zip(t, trace[name].tolist())]] for name, rt in RTAMT_NAMES.items()]
+
+    def peer():
+        monitor = rtamt.StlDenseTimeSpecification()
+        for rt in RTAMT_NAMES.values():
+            monitor.declare_var(rt, "float")
+        monitor.spec = text
+        monitor.parse()
+        return monitor.evaluate(*data)[0][1]
+
+    wall_p, cpu_p, theirs = timed(peer, repeat=1)
+    rows.append(
+        f"| rtamt {rtamt.__version__ if hasattr(rtamt, '__version__') else '0.4.10'} dense time, same spec and data | "
+        f"| {fmt(cpu_p)} | {fmt(wall_p)} | rho = {theirs:g}; ours {cpu_p / cpu:.1f}x faster |"
+    )
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--states", type=int, default=30_000)
     parser.add_argument("--minutes", type=float, default=5.0)
+    parser.add_argument("--profile-states", type=int, default=3_000, help="states for the robustness comparison")
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         rows = bench_lawbreaker(folder, args.states) + bench_apollo(folder, args.minutes)
+    rows += bench_lawbreaker_profile(args.profile_states)
     body = "\n".join(
         [
             "## Records to traces (`benchmarks/bench_records.py`)",
