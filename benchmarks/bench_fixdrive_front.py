@@ -6,8 +6,9 @@ building 61–529 s included). The target here: localise + render both moments +
 ≤ 1 s after warm-up (numba compiles on first use; that time is reported on its own line).
 
 The record is synthetic and deterministic: the ego drives 30,000 scenes (0.1 s apart, 50
-minutes) along a road with a signalised junction every ~150 m and six other road users
-around it; at one junction it keeps going on yellow a few metres before the stop line.
+minutes) along a two-lane road with a signalised junction every ~150 m (the record carries
+the map: lanes, junctions, crosswalks, stop lines) and six other road users around it; at
+one junction it keeps going on yellow a few metres before the stop line.
 It is checked against LawBreaker's 13-law file (or the shipped copy of the law block).
 
 Run: ``python benchmarks/bench_fixdrive_front.py`` (writes its section of docs/benchmarks.md).
@@ -31,12 +32,17 @@ from fixdrive_core.scene import (
     Agent,
     AgentType,
     Box,
+    Crosswalk,
     Ego,
+    Junction,
+    Lane,
     LightColor,
     Record,
     RecordMeta,
     RoadContext,
+    RoadMap,
     Scene,
+    StopLine,
     TrafficLightState,
 )
 
@@ -51,6 +57,7 @@ def synthetic_record(n: int = N, seed: int = SEED) -> Record:
     scenes = []
     pos, v = 0.0, 0.0  # m, m/s along the road (heading north)
     line, junction = 150.0, 0
+    lines = [line]
     cycle_s = 60.0
     for k in range(n):
         t = k * DT_S
@@ -69,6 +76,7 @@ def synthetic_record(n: int = N, seed: int = SEED) -> Record:
         if pos >= line + 20.0:  # through the junction: the next one
             line += float(rng.uniform(120.0, 220.0))
             junction += 1
+            lines.append(line)
         to_line = line - pos
         ego = Ego(box=Box(0.0, pos, math.pi / 2, 4.7, 2.06), speed_mps=v, accel_mps2=target - v)
         agents = tuple(
@@ -96,7 +104,21 @@ def synthetic_record(n: int = N, seed: int = SEED) -> Record:
                 ),
             )
         )
-    return Record(tuple(scenes), RecordMeta(source="benchmark", scenario="synthetic yellow-light run"))
+    return Record(tuple(scenes), RecordMeta(source="benchmark", scenario="synthetic yellow-light run", road_map=road_map(lines, pos)))
+
+
+def road_map(stop_lines_m: list[float], length_m: float) -> RoadMap:
+    """Two northbound lanes along the whole drive and, at every stop line, a junction with
+    two crossing lanes, a crosswalk before it and the stop line itself."""
+    ys = np.arange(-50.0, length_m + 250.0, 10.0)
+    lanes = [Lane(f"main{i}", tuple((x, float(y)) for y in ys), 3.5) for i, x in enumerate((0.0, 3.5))]
+    junctions, crosswalks, stops = [], [], []
+    for j, y0 in enumerate(stop_lines_m):
+        lanes += [Lane(f"cross{j}_{i}", ((-60.0, y0 + 6.0 + 3.5 * i), (60.0, y0 + 6.0 + 3.5 * i)), 3.5) for i in range(2)]
+        junctions.append(Junction(f"j{j}", ((-2.0, y0 + 4.0), (5.5, y0 + 4.0), (5.5, y0 + 13.0), (-2.0, y0 + 13.0))))
+        crosswalks.append(Crosswalk(f"c{j}", ((-2.0, y0 + 0.5), (5.5, y0 + 0.5), (5.5, y0 + 3.5), (-2.0, y0 + 3.5))))
+        stops.append(StopLine(f"s{j}", ((-1.75, y0), (5.25, y0))))
+    return RoadMap(lanes=tuple(lanes), junctions=tuple(junctions), crosswalks=tuple(crosswalks), stop_lines=tuple(stops))
 
 
 def main() -> None:
@@ -130,7 +152,7 @@ def main() -> None:
         ("scenes -> LawBreaker signal trace (records.signals.to_trace)", t_trace),
         ("first front call (includes numba compilation)", t_first),
         ("localise: 13 laws, every prefix, sub-rules of broken laws", t_loc),
-        ("render one moment (bird's-eye view + dashboard)", t_render),
+        ("render one moment (bird's-eye view with the map + dashboard)", t_render),
         ("PNG encoding of one picture", t_png),
         ("build_prompt: both pictures + six parts", t_prompt),
         ("front total: localise + render both moments + prompt", t_front),

@@ -132,11 +132,16 @@ def _box_corners(box: Box) -> np.ndarray:
     return local @ rot.T + np.array([box.x_m, box.y_m])
 
 
-def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    ab = b - a
-    denom = float(ab @ ab)
-    t = 0.0 if denom == 0.0 else min(1.0, max(0.0, float((p - a) @ ab) / denom))
-    return float(np.hypot(*(p - (a + t * ab))))
+def _points_to_segments_m(points: np.ndarray, poly: np.ndarray) -> float:
+    """The smallest distance from any of ``points`` to any edge of the closed ``poly``."""
+    a = poly
+    ab = np.roll(poly, -1, axis=0) - a  # (edges, 2)
+    ap = points[:, None, :] - a[None, :, :]  # (points, edges, 2)
+    denom = np.einsum("ij,ij->i", ab, ab)
+    denom[denom == 0.0] = 1.0
+    t = np.clip(np.einsum("pej,ej->pe", ap, ab) / denom, 0.0, 1.0)
+    closest = a[None, :, :] + t[..., None] * ab[None, :, :]
+    return float(np.sqrt(((points[:, None, :] - closest) ** 2).sum(axis=-1)).min())
 
 
 def _separated(pa: np.ndarray, pb: np.ndarray) -> bool:
@@ -160,12 +165,8 @@ def box_distance_m(a: Box, b: Box) -> float:
     pa, pb = _box_corners(a), _box_corners(b)
     if not _separated(pa, pb):
         return 0.0
-    best = math.inf
-    for p, q in ((pa, pb), (pb, pa)):
-        for i in range(4):
-            for j in range(4):
-                best = min(best, _segment_distance(p[i], q[j], q[(j + 1) % 4]))
-    return best
+    # for two disjoint convex polygons the closest pair involves a vertex of one of them
+    return min(_points_to_segments_m(pa, pb), _points_to_segments_m(pb, pa))
 
 
 class _View:
@@ -216,13 +217,37 @@ def _offset_polyline(line: np.ndarray, offset_m: float) -> np.ndarray:
     return line + normal * offset_m
 
 
-def _dashed(draw: ImageDraw.ImageDraw, pts: np.ndarray, fill: Rgb, width: int, dash_px: float = 14.0) -> None:
-    for (x0, y0), (x1, y1) in zip(pts[:-1], pts[1:]):
+def _clip_segment(x0: float, y0: float, x1: float, y1: float, lo: float, hi: float) -> tuple[float, float] | None:
+    """The parameter range [t0, t1] of the segment inside the square [lo, hi]² (Liang–Barsky)."""
+    t0, t1 = 0.0, 1.0
+    dx, dy = x1 - x0, y1 - y0
+    for p, q in ((-dx, x0 - lo), (dx, hi - x0), (-dy, y0 - lo), (dy, hi - y0)):
+        if p == 0.0:
+            if q < 0.0:
+                return None
+            continue
+        r = q / p
+        if p < 0.0:
+            t0 = max(t0, r)
+        else:
+            t1 = min(t1, r)
+        if t0 > t1:
+            return None
+    return t0, t1
+
+
+def _dashed(draw: ImageDraw.ImageDraw, pts: np.ndarray, fill: Rgb, width: int, limit: float, dash_px: float = 14.0) -> None:
+    for (x0, y0), (x1, y1) in zip(pts[:-1].tolist(), pts[1:].tolist()):
         seg = math.hypot(x1 - x0, y1 - y0)
         if seg == 0:
             continue
-        n = int(seg // dash_px)
-        for i in range(0, n + 1, 2):
+        # only the part inside the picture is dashed; dashes keep their phase along the segment
+        inside = _clip_segment(x0, y0, x1, y1, -dash_px, limit + dash_px)
+        if inside is None:
+            continue
+        first = int(inside[0] * seg // dash_px)
+        last = int(inside[1] * seg // dash_px)
+        for i in range(first - first % 2, last + 1, 2):
             t0, t1 = i * dash_px / seg, min(1.0, (i + 1) * dash_px / seg)
             draw.line(
                 [(x0 + (x1 - x0) * t0, y0 + (y1 - y0) * t0), (x0 + (x1 - x0) * t1, y0 + (y1 - y0) * t1)],
@@ -231,15 +256,33 @@ def _dashed(draw: ImageDraw.ImageDraw, pts: np.ndarray, fill: Rgb, width: int, d
             )
 
 
+@lru_cache(maxsize=2048)
+def _text_mask(text: str, size_px: int) -> tuple[Image.Image, int, int]:
+    """The text rasterised once as an antialiased mask (FreeType rendering is the slowest
+    part of drawing text, and captions, legend names and labels repeat across frames)."""
+    font = _font(size_px)
+    l, t, r, b = font.getbbox(text)
+    mask = Image.new("L", (max(1, r - l), max(1, b - t)), 0)
+    ImageDraw.Draw(mask).text((-l, -t), text, fill=255, font=font)
+    return mask, l, t
+
+
+def _text(draw: ImageDraw.ImageDraw, xy: tuple[float, float], text: str, fill: Rgb, size_px: int) -> None:
+    """``draw.text`` through the mask cache (same placement: ``xy`` is the text origin)."""
+    if not text:
+        return
+    mask, l, t = _text_mask(text, size_px)
+    draw.bitmap((int(round(xy[0] + l)), int(round(xy[1] + t))), mask, fill=fill)
+
+
 def _label(draw: ImageDraw.ImageDraw, xy: tuple[float, float], text: str, fill: Rgb, size_px: int, limit: int) -> None:
     """Text on a dark rounded plate, kept inside the view."""
-    font = _font(size_px)
-    l, t, r, b = draw.textbbox((0, 0), text, font=font)
-    w, h = r - l + 8, b - t + 6
+    mask, _, _ = _text_mask(text, size_px)
+    w, h = mask.width + 8, mask.height + 6
     x = min(max(2.0, xy[0]), limit - w - 2.0)
     y = min(max(2.0, xy[1]), limit - h - 2.0)
     draw.rounded_rectangle([x, y, x + w, y + h], radius=4, fill=(0, 0, 0, 185))
-    draw.text((x + 4 - l, y + 3 - t), text, fill=fill, font=font)
+    draw.bitmap((int(round(x + 4)), int(round(y + 3))), mask, fill=fill)
 
 
 # ------------------------------------------------------------------- the scene
@@ -264,29 +307,39 @@ def describe_weather(scene: Scene) -> str:
     return f"{head}, visibility {w.visibility_m:.0f} m"
 
 
+def _visible_part(view: _View, line: np.ndarray, margin_px: float) -> np.ndarray | None:
+    """The stretch of a polyline near the picture (one point of slack at each end), or None."""
+    pts = view.px(line)
+    if not view.visible(pts, margin_px):
+        return None
+    lo, hi = -margin_px, view.size + margin_px
+    inside = np.flatnonzero((pts[:, 0] >= lo) & (pts[:, 0] <= hi) & (pts[:, 1] >= lo) & (pts[:, 1] <= hi))
+    if inside.size == 0:  # long segments crossing the view with no vertex in it
+        return line
+    return line[max(0, inside[0] - 1) : inside[-1] + 2]
+
+
 def _draw_map(draw: ImageDraw.ImageDraw, view: _View, road_map: RoadMap) -> None:
     margin = 200.0
+    lanes: list[tuple[np.ndarray, float]] = []
     for lane in road_map.lanes:
         line = np.asarray(lane.centerline, dtype=np.float64)
         if len(line) < 2:
             continue
-        left, right = _offset_polyline(line, lane.width_m / 2), _offset_polyline(line, -lane.width_m / 2)
-        poly = view.px(np.vstack((left, right[::-1])))
-        if not view.visible(poly, margin):
+        part = _visible_part(view, line, margin)
+        if part is None or len(part) < 2:
             continue
-        draw.polygon(_poly(poly), fill=COLOURS["road"])
+        lanes.append((part, lane.width_m))
+    for line, width in lanes:
+        left, right = _offset_polyline(line, width / 2), _offset_polyline(line, -width / 2)
+        draw.polygon(_poly(view.px(np.vstack((left, right[::-1])))), fill=COLOURS["road"])
     for junction in road_map.junctions:
         poly = view.px(junction.polygon)
         if len(poly) >= 3 and view.visible(poly, margin):
             draw.polygon(_poly(poly), fill=COLOURS["junction"], outline=(110, 116, 124))
-    for lane in road_map.lanes:
-        line = np.asarray(lane.centerline, dtype=np.float64)
-        if len(line) < 2:
-            continue
-        for side in (lane.width_m / 2, -lane.width_m / 2):
-            edge = view.px(_offset_polyline(line, side))
-            if view.visible(edge, margin):
-                _dashed(draw, edge, COLOURS["lane_mark"], 1)
+    for line, width in lanes:
+        for side in (width / 2, -width / 2):
+            _dashed(draw, view.px(_offset_polyline(line, side)), COLOURS["lane_mark"], 1, view.size)
     for cw in road_map.crosswalks:
         poly = view.px(cw.polygon)
         if len(poly) >= 3 and view.visible(poly, margin):
@@ -382,10 +435,10 @@ def _draw_agents(draw: ImageDraw.ImageDraw, view: _View, scene: Scene, opts: Ren
             # the front edge, brighter, shows the heading
             draw.line(_poly(corners[:2]), fill=(255, 255, 255), width=2)
         text = _agent_label(agent, scene.ego.box)
-        l, _, r, _ = draw.textbbox((0, 0), text, font=_font(opts.font_px - 1))
+        text_w = _text_mask(text, opts.font_px - 1)[0].width
         x = float(corners[:, 0].max()) + 6
-        if x + (r - l) + 10 > view.size:  # no room on the right: put the label on the left
-            x = float(corners[:, 0].min()) - (r - l) - 14
+        if x + text_w + 10 > view.size:  # no room on the right: put the label on the left
+            x = float(corners[:, 0].min()) - text_w - 14
         y = float(corners[:, 1].mean()) - 10
         for px, py in placed:  # keep labels from sitting on each other
             if abs(px - x) < 150 and abs(py - y) < 22:
@@ -415,7 +468,7 @@ def _draw_scale(draw: ImageDraw.ImageDraw, view: _View, opts: RenderOptions) -> 
     draw.line([(x0, y), (x0 + 10 * k, y)], fill=COLOURS["text"], width=3)
     for x in (x0, x0 + 10 * k):
         draw.line([(x, y - 5), (x, y + 5)], fill=COLOURS["text"], width=2)
-    draw.text((x0, y - 24), "10 m", fill=COLOURS["text"], font=_font(opts.font_px - 2))
+    _text(draw, (x0, y - 24), "10 m", COLOURS["text"], opts.font_px - 2)
 
 
 def _draw_grid(draw: ImageDraw.ImageDraw, view: _View, opts: RenderOptions) -> None:
@@ -485,43 +538,43 @@ def _draw_panel(
     W = opts.panel_px
     draw.rectangle([x0, 0, x0 + W, opts.view_px], fill=COLOURS["panel"])
     draw.line([(x0, 0), (x0, opts.view_px)], fill=(70, 74, 80), width=2)
-    f, fs, fb, fh = _font(opts.font_px), _font(opts.font_px - 2), _font(opts.font_px + 6), _font(opts.font_px + 18)
+    f, fs = _font(opts.font_px), _font(opts.font_px - 2)
     pad = x0 + 16
     y = 12
     if moment:
         key = "violation" if "violation" in moment.lower() else "near_miss" if "near" in moment.lower() else None
         colour = COLOURS[key] if key else COLOURS["text"]
         draw.rounded_rectangle([pad - 6, y - 4, x0 + W - 10, y + 30], radius=5, fill=(*colour, 60), outline=colour, width=2)
-        draw.text((pad, y), moment.upper(), fill=colour, font=fb)
+        _text(draw, (pad, y), moment.upper(), colour, opts.font_px + 6)
         y += 42
-    draw.text((pad, y), f"t = {scene.time_s:.2f} s   time of day {_time_of_day(scene.time_of_day_h)}", fill=COLOURS["text"], font=f)
+    _text(draw, (pad, y), f"t = {scene.time_s:.2f} s   time of day {_time_of_day(scene.time_of_day_h)}", COLOURS["text"], opts.font_px)
     y += 30
 
     # traffic light
     tl = light_ahead(scene)
     _draw_light_icon(draw, pad, y, tl.color if tl else None, bool(tl.blink) if tl else False)
     tx = pad + 62
-    draw.text((tx, y), "traffic light", fill=COLOURS["muted"], font=fs)
+    _text(draw, (tx, y), "traffic light", COLOURS["muted"], opts.font_px - 2)
     if tl is None:
-        draw.text((tx, y + 22), "none", fill=COLOURS["text"], font=fb)
+        _text(draw, (tx, y + 22), "none", COLOURS["text"], opts.font_px + 6)
     else:
         name = tl.color.name
-        draw.text((tx, y + 22), name + (" (blinking)" if tl.blink else ""), fill=_LIGHT_RGB.get(tl.color, COLOURS["text"]), font=fb)
+        _text(draw, (tx, y + 22), name + (" (blinking)" if tl.blink else ""), _LIGHT_RGB.get(tl.color, COLOURS["text"]), opts.font_px + 6)
     # the record's own stop-line distance is what the laws read; the light's is a fallback
     stop = scene.road.stop_line_ahead_m
     if (stop is None or not math.isfinite(stop)) and tl is not None and tl.stop_line_distance_m is not None:
         stop = tl.stop_line_distance_m
     if stop is not None and math.isfinite(stop):
-        draw.text((tx, y + 58), f"stop line {stop:.1f} m ahead", fill=COLOURS["text"], font=f)
+        _text(draw, (tx, y + 58), f"stop line {stop:.1f} m ahead", COLOURS["text"], opts.font_px)
     jd = scene.road.junction_ahead_m
     if jd is not None and math.isfinite(jd):
-        draw.text((tx, y + 84), f"junction {jd:.1f} m ahead", fill=COLOURS["text"], font=f)
+        _text(draw, (tx, y + 84), f"junction {jd:.1f} m ahead", COLOURS["text"], opts.font_px)
     y += 136
 
     # speed and controls
     ego = scene.ego
-    draw.text((pad, y), "ego speed", fill=COLOURS["muted"], font=fs)
-    draw.text((pad, y + 18), f"{ego.speed_mps * 3.6:.1f} km/h", fill=COLOURS["text"], font=fh)
+    _text(draw, (pad, y), "ego speed", COLOURS["muted"], opts.font_px - 2)
+    _text(draw, (pad, y + 18), f"{ego.speed_mps * 3.6:.1f} km/h", COLOURS["text"], opts.font_px + 18)
     y += 66
     steer = ego.steering_deg
     side = "left" if steer > 0.5 else "right" if steer < -0.5 else "straight"
@@ -534,8 +587,8 @@ def _draw_panel(
         ("weather", describe_weather(scene)),
     ]
     for key, value in rows:
-        draw.text((pad, y), key, fill=COLOURS["muted"], font=fs)
-        draw.text((pad + 122, y - 1), value, fill=COLOURS["text"], font=f)
+        _text(draw, (pad, y), key, COLOURS["muted"], opts.font_px - 2)
+        _text(draw, (pad + 122, y - 1), value, COLOURS["text"], opts.font_px)
         y += 25
     y += 6
 
@@ -543,19 +596,19 @@ def _draw_panel(
     draw.line([(pad, y), (x0 + W - 16, y)], fill=(60, 64, 70), width=1)
     y += 8
     if law:
-        draw.text((pad, y), "law checked", fill=COLOURS["muted"], font=fs)
-        draw.text((pad + 122, y - 1), law, fill=COLOURS["text"], font=f)
+        _text(draw, (pad, y), "law checked", COLOURS["muted"], opts.font_px - 2)
+        _text(draw, (pad + 122, y - 1), law, COLOURS["text"], opts.font_px)
         y += 24
         if law_title:
-            draw.text((pad, y), _clip(draw, law_title, f, W - 32), fill=COLOURS["text"], font=f)
+            _text(draw, (pad, y), _clip(draw, law_title, f, W - 32), COLOURS["text"], opts.font_px)
             y += 24
         if robustness is not None:
             verdict = "violated" if robustness <= 0 else "satisfied so far"
             colour = COLOURS["violation"] if robustness <= 0 else COLOURS["text"]
-            draw.text((pad, y), f"robustness rho = {robustness:.2f} ({verdict})", fill=colour, font=f)
+            _text(draw, (pad, y), f"robustness rho = {robustness:.2f} ({verdict})", colour, opts.font_px)
             y += 24
     if hidden:
-        draw.text((pad, y), f"{hidden} road user(s) outside the view", fill=COLOURS["muted"], font=fs)
+        _text(draw, (pad, y), f"{hidden} road user(s) outside the view", COLOURS["muted"], opts.font_px - 2)
 
     # legend, at the bottom
     ly = opts.view_px - 30
@@ -566,7 +619,7 @@ def _draw_panel(
             draw.rectangle([lx, ly + 3, lx + 12, ly + 15], fill=colour, outline=(255, 255, 255))
         else:
             draw.rectangle([lx, ly + 3, lx + 12, ly + 15], fill=(*colour, 90), outline=colour, width=2)
-        draw.text((lx + 16, ly), name, fill=COLOURS["text"], font=fs)
+        _text(draw, (lx + 16, ly), name, COLOURS["text"], opts.font_px - 2)
         lx += 16 + int(draw.textlength(name, font=fs)) + 7
 
 
@@ -600,10 +653,12 @@ def render_scene(
     img = Image.new("RGB", opts.size, COLOURS["background"])
     # an "RGBA" draw on an RGB image blends translucent fills
     draw = ImageDraw.Draw(img, "RGBA")
+    # opaque surfaces go through a plain draw: blending costs time in proportion to the area
+    opaque = ImageDraw.Draw(img)
     view = _View(scene.ego.box, opts)
-    _draw_grid(draw, view, opts)
+    _draw_grid(opaque, view, opts)
     if road_map is not None:
-        _draw_map(draw, view, road_map)
+        _draw_map(opaque, view, road_map)
     else:
         _draw_recorded_features(draw, view, scene, opts)
     hidden = _draw_agents(draw, view, scene, opts)
