@@ -45,8 +45,10 @@ def test_stlrobust_eval_accepts_the_trace(example, tmp_path, shared_reference):
     out = tmp_path / "trace.csv"
     assert runner.invoke(app, ["trace", str(example), "--profile", "lawbreaker", "-o", str(out)]).exit_code == 0
     spec = shared_reference / "lawbreaker" / "test_cases" / "traffic_rule_tests" / "intersection_go_straight.txt"
-    result = runner.invoke(stl_app, ["eval", str(spec), str(out)])
-    assert result.exit_code in (0, 3), result.output  # 3: "violated", if eval reports it so
+    result = runner.invoke(stl_app, ["eval", str(spec), str(out), "--prefix"])
+    assert result.exit_code == 0, result.output
+    assert "68 samples" in result.output and "13 laws" in result.output
+    assert "k = 44" in result.output  # law38's violation moment, the first yellow sample
 
 
 def test_bad_input_gives_a_message_not_a_traceback(example, tmp_path):
