@@ -210,3 +210,23 @@ def test_cli_prompt_writes_messages_tools_and_pictures(tmp_path, lawbreaker_reco
     text = CliRunner().invoke(app, [*args[:4], "-o", str(tmp_path / "t.json"), "--text-only"])
     assert text.exit_code == 0
     assert json.loads((tmp_path / "t.json").read_text())["text_only"] is True
+
+
+def test_both_pictures_show_the_yellow_light_at_the_stop_line_when_the_moments_coincide(
+    lawbreaker_record, lawbreaker_localised, lawbreaker_spec
+):
+    import numpy as np
+
+    from fixdrive_core.render import COLOURS, RenderOptions
+
+    _, trace = lawbreaker_localised
+    law = localise(lawbreaker_spec, trace, delta=1.0, laws=["law38"]).laws[0]
+    p = build_prompt(lawbreaker_record, law)
+    opts = RenderOptions()
+    for image in p.images:
+        img = np.asarray(Image.open(io.BytesIO(image.png)).convert("RGB")).astype(int)
+        ego = img[int(opts.metres_ahead * opts.px_per_m) - 12 :][:24, opts.view_px // 2 - 12 : opts.view_px // 2 + 12]
+        assert (np.abs(ego - COLOURS["ego"]) <= 24).all(axis=-1).sum() > 50
+        panel = img[: opts.view_px // 2, opts.view_px :]
+        assert (np.abs(panel - COLOURS["yellow"]) <= 10).all(axis=-1).sum() > 400
+        assert image.scene_index == law.violation.index
