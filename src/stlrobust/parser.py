@@ -3,9 +3,9 @@
 The only module that imports Lark. The grammars are the files ``grammars/lawbreaker_stl.lark``
 and ``grammars/plain_stl.lark`` (shipped in the wheel as ``stlrobust/_grammars``); each parser
 is built once, lazily, on first use. Every Lark error becomes an ``StlSyntaxError`` carrying
-the source name, line, column, an excerpt with a caret, the expected tokens and a hint; the
-transformer callbacks raise ``StlSyntaxError`` themselves (unwrapped from Lark's
-``VisitError``).
+the source name, line, column, an excerpt with a caret, the expected tokens and a hint. The
+tree builders' callbacks raise ``StlSyntaxError`` themselves; they run outside Lark (see
+``_Builder.transform``), so no Lark ``VisitError`` wraps them.
 
 Which surface a text is (``dialect``):
 
@@ -29,11 +29,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from lark import Lark, Token, Transformer, Tree, v_args
-from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
+from lark import Lark, Token, Tree
+from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from . import ast
-from .errors import Diagnostic, StlError, StlSyntaxError
+from .errors import Diagnostic, StlSyntaxError
 from .signals import LAWBREAKER_CONSTANTS
 from .span import SourceSpan
 
@@ -405,12 +405,15 @@ def _describe(value: Any) -> str:
     return "a formula"
 
 
-@v_args(meta=True)
-class _Builder(Transformer):
-    """Shared parts of the two surfaces' transformers: coercions and spans."""
+class _Builder:
+    """Shared parts of the two surfaces' tree builders: coercions and spans.
+
+    ``transform`` calls the method named after each rule with ``(meta, children)``,
+    bottom-up. (Lark's ``Transformer`` with ``v_args(meta=True)`` does the same but builds a
+    new method wrapper for every node, which tripled the cost of this pass.)
+    """
 
     def __init__(self, text: str, source_name: str, dialect: str) -> None:
-        super().__init__(visit_tokens=False)
         self.text = text
         self.source_name = source_name
         self.dialect = dialect
@@ -418,6 +421,12 @@ class _Builder(Transformer):
         self.distance_uses: list[tuple[str, SourceSpan, float]] = []
         self.clock_uses: list[SourceSpan] = []
         self.signal_uses: list[tuple[str, SourceSpan]] = []
+
+    def transform(self, tree: Any) -> Any:
+        if not isinstance(tree, Tree):
+            return tree
+        children = [self.transform(c) if isinstance(c, Tree) else c for c in tree.children]
+        return getattr(self, str(tree.data))(tree.meta, children)
 
     # -- errors
     def fail(self, message: str, span: SourceSpan | None, hint: str | None = None) -> StlSyntaxError:
@@ -533,7 +542,6 @@ class _Builder(Transformer):
 # ---------------------------------------------------------------------------- plain surface
 
 
-@v_args(meta=True)
 class _PlainBuilder(_Builder):
     def start(self, meta: Any, children: list[Any]) -> ast.Node:
         return self.as_formula(children[0], "the formula")
@@ -626,7 +634,6 @@ class _PlainBuilder(_Builder):
 # --------------------------------------------------------------------- LawBreaker dialect
 
 
-@v_args(meta=True)
 class _LawBreakerBuilder(_Builder):
     """Transforms one LawBreaker expression, given the definitions made before it."""
 
@@ -977,10 +984,6 @@ def _parse_with(dialect: Literal["lawbreaker", "plain"], text: str, source_name:
                 boolean_uses=tuple(builder.boolean_uses), distance_uses=(), clock_uses=(),
             )
         return _lawbreaker_document(tree, text, source_name)
-    except VisitError as exc:
-        if isinstance(exc.orig_exc, StlError):
-            raise exc.orig_exc from None
-        raise
     except RecursionError:
         raise _syntax_error(
             text, source_name, "the formula is nested too deeply", SourceSpan.from_offsets(text, 0, min(len(text), 1)),
