@@ -25,6 +25,7 @@ so diagnostics can show the offending line.
 from __future__ import annotations
 
 import math
+import re
 from typing import Annotated, Any, ClassVar, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictFloat, StrictInt, StrictStr, field_validator
@@ -122,10 +123,11 @@ class String(Node):
 Arg = Annotated[Union[Number, Bool, Word, String], Field(discriminator="kind")]
 
 
-def _check_identifier(value: str, what: str) -> None:
-    import re
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*")  # the grammar's NAME terminal
 
-    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_\-]*", value):
+
+def _check_identifier(value: str, what: str) -> None:
+    if not _IDENTIFIER.fullmatch(value):
         raise ValueError(f"{what} must match [A-Za-z_][A-Za-z0-9_-]*, got {value!r}")
     if value in KEYWORDS:
         raise ValueError(f"{what} cannot be the keyword {value!r}")

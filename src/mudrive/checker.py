@@ -54,7 +54,7 @@ from .catalogue import (
 from .errors import Diagnostic, MudriveCheckError
 from .parameters import Manoeuvre
 
-__all__ = ["check", "diagnose", "bind", "normalize", "signature", "param_expectation", "effects"]
+__all__ = ["check", "diagnose", "bind", "operand_value", "normalize", "signature", "param_expectation", "effects", "Effect"]
 
 _KIND_OF_NODE: dict[type, Kind] = {ast.Event: "event", ast.Until: "event", ast.Condition: "condition", ast.Action: "action"}
 

@@ -245,14 +245,10 @@ def _hint_for(token: Token | None, text: str, expected: tuple[str, ...], prev: s
         return 'a program needs at least one rule: rule "<name>" trigger ... then ... end'
     if token.type == "$END" and '"end"' in expected:
         return 'every rule is closed by "end"'
-    if token.type == "NAME" and '"end"' in expected and value in ("and", "or", "&&", "||"):
-        return "conditions are ANDed by listing them one after another; there is no 'or'"
     if value in ("&", "|", "&&", "||", "and", "or"):
         return "conditions are ANDed by listing them one after another; there is no 'or'"
     if value == ";":
         return "μDrive has no separators: list the calls one after another"
-    if token.type == "NAME" and expected == ('"then"',):
-        return None
     return None
 
 

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import copy
 import functools
-from typing import Any
+from typing import Any, Literal
 
 from .catalogue import ActionSpec, Catalogue, ConditionSpec, ParamSpec, default_catalogue
 
@@ -191,17 +191,23 @@ def json_schema(*, ranges: bool = False, catalogue: Catalogue | None = None) -> 
     return _build(catalogue, ranges)
 
 
-def tool_definition(*, ranges: bool = False, catalogue: Catalogue | None = None) -> dict[str, Any]:
-    """The schema as one OpenAI ``tools`` entry (function calling, ``"strict": true``)."""
-    return {
-        "type": "function",
-        "function": {
-            "name": TOOL_NAME,
-            "description": "Propose a μDrive program (repair rules for the planner). " + PROGRAM_DESCRIPTION,
-            "parameters": json_schema(ranges=ranges, catalogue=catalogue),
-            "strict": True,
-        },
+def tool_definition(
+    *, ranges: bool = False, catalogue: Catalogue | None = None, api: Literal["chat", "responses"] = "chat"
+) -> dict[str, Any]:
+    """The schema as one OpenAI ``tools`` entry (function calling, ``"strict": true``).
+
+    ``api="chat"`` gives the Chat Completions shape ``{"type": "function", "function": {...}}``;
+    ``api="responses"`` the flat shape of the Responses API ``{"type": "function", "name": ...}``.
+    """
+    function = {
+        "name": TOOL_NAME,
+        "description": "Propose a μDrive program (repair rules for the planner). " + PROGRAM_DESCRIPTION,
+        "parameters": json_schema(ranges=ranges, catalogue=catalogue),
+        "strict": True,
     }
+    if api == "responses":
+        return {"type": "function", **function}
+    return {"type": "function", "function": function}
 
 
 def response_format(*, ranges: bool = False, catalogue: Catalogue | None = None) -> dict[str, Any]:

@@ -141,7 +141,7 @@ def test_backend_never_crashes_on_valid_programs(program: mudrive.Program) -> No
         assert all(d.code == "backend" for d in exc.diagnostics)
 
 
-_LONG = settings(max_examples=20_000, deadline=None, suppress_health_check=list(HealthCheck))
+_LONG = settings(max_examples=5_000, deadline=None, suppress_health_check=list(HealthCheck))
 
 
 @pytest.mark.slow

@@ -50,6 +50,7 @@ def test_every_public_program_parses_formats_and_round_trips(reference_programs:
     text = mudrive.format(program)
     assert mudrive.parse(text) == program
     assert mudrive.format(mudrive.parse(text)) == text  # the canonical form is a fixed point
+    assert mudrive.from_json(mudrive.to_json(program)) == mudrive.normalize(program)
 
 
 def test_rule_md_counts(reference_programs: dict[str, str]) -> None:

@@ -70,6 +70,8 @@ def test_tool_definition_and_response_format_wrap_the_same_schema() -> None:
     assert fmt["type"] == "json_schema" and fmt["json_schema"]["strict"] is True
     assert fmt["json_schema"]["schema"] == mudrive.json_schema()
     assert fmt["json_schema"]["name"] == tool["function"]["name"]
+    flat = mudrive.tool_definition(api="responses")
+    assert flat["strict"] is True and flat["parameters"] == mudrive.json_schema() and "function" not in flat
 
 
 def test_planguard_schema_is_the_peer_we_beat(shared_reference: Path) -> None:
