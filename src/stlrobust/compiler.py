@@ -29,7 +29,7 @@ SignalsArg = SignalTable | Iterable[SignalInfo | str] | Mapping[str, str] | None
 
 def _read(path: Path) -> str:
     try:
-        return path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8-sig")  # a leading BOM (Windows editors) is not text
     except (OSError, UnicodeDecodeError) as exc:
         raise StlError(f"{path}: cannot read the spec ({exc})") from None
 

@@ -112,3 +112,14 @@ def test_deep_ast_built_in_code_is_an_error_not_a_crash() -> None:
         node = stl.ast.Not(node)
     with pytest.raises(stl.StlError, match="nested too deeply"):
         stl.compile(node)
+
+
+def test_files_with_a_bom_and_crlf_line_ends_read_fine(tmp_path: Path) -> None:
+    path = tmp_path / "laws.txt"
+    path.write_bytes("\ufefflaw1 = G(speed < 60);\r\ntrace |= law1;\r\n".encode("utf-8"))
+    assert list(stl.compile(path).laws) == ["law1"]
+    path.write_bytes("\ufefflaw1 = G(sped < 60);\r\ntrace |= law1;\r\n".encode("utf-8"))
+    with pytest.raises(stl.StlCheckError) as info:
+        stl.compile(path)
+    assert (info.value.line, info.value.column) == (1, 10)
+    assert "   1 | law1 = G(sped < 60);\n                ^^^^" in str(info.value)
