@@ -17,11 +17,12 @@ Run: ``python benchmarks/bench_fixdrive_front.py`` (writes its section of docs/b
 from __future__ import annotations
 
 import math
+import os
 import time
 
 import numpy as np
 
-from common import fmt, lawbreaker_spec_path, machine, timed, write_section
+from common import fmt, lawbreaker_spec_path, machine, write_section
 
 import stlrobust
 from fixdrive_core.localise import localise
@@ -121,6 +122,17 @@ def road_map(stop_lines_m: list[float], length_m: float) -> RoadMap:
     return RoadMap(lanes=tuple(lanes), junctions=tuple(junctions), crosswalks=tuple(crosswalks), stop_lines=tuple(stops))
 
 
+def best_of(fn, repeat: int):
+    """(fastest seconds, last result): on a shared machine the minimum is the closest
+    estimate of the uncontended cost (the load average is printed with the figures)."""
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
 def main() -> None:
     t0 = time.perf_counter()
     record = synthetic_record()
@@ -139,12 +151,13 @@ def main() -> None:
     t0 = time.perf_counter()
     loc, lm, prompt = front()  # first call: numba compiles the kernels
     t_first = time.perf_counter() - t0
-    t_front, (loc, lm, prompt) = timed(front, repeat=5)
-    t_loc, _ = timed(lambda: localise(spec, trace), repeat=5)
+    t_front, (loc, lm, prompt) = best_of(front, 7)
+    t_loc, _ = best_of(lambda: localise(spec, trace), 7)
+    t_engine, _ = best_of(lambda: [law.prefix_robustness(trace) for law in spec.laws.values()], 7)
     v, nm = lm.violation, lm.near_miss
-    t_render, img = timed(lambda: render_moment(record, v.index, moment="violation moment", law="law38", robustness=0.0), repeat=20)
-    t_png, _ = timed(lambda: png_bytes(img), repeat=20)
-    t_prompt, _ = timed(lambda: build_prompt(record, lm), repeat=5)
+    t_render, img = best_of(lambda: render_moment(record, v.index, moment="violation moment", law="law38", robustness=0.0), 20)
+    t_png, _ = best_of(lambda: png_bytes(img), 20)
+    t_prompt, _ = best_of(lambda: build_prompt(record, lm), 7)
 
     broken = ", ".join(f"{b.law}@{b.violation.index}" for b in loc.broken)
     rows = [
@@ -152,6 +165,7 @@ def main() -> None:
         ("scenes -> LawBreaker signal trace (records.signals.to_trace)", t_trace),
         ("first front call (includes numba compilation)", t_first),
         ("localise: 13 laws, every prefix, sub-rules of broken laws", t_loc),
+        ("  of which stlrobust prefix robustness of the 13 laws", t_engine),
         ("render one moment (bird's-eye view with the map + dashboard)", t_render),
         ("PNG encoding of one picture", t_png),
         ("build_prompt: both pictures + six parts", t_prompt),
@@ -172,7 +186,7 @@ def main() -> None:
         [
             "## FixDrive front half (`benchmarks/bench_fixdrive_front.py`)",
             "",
-            f"Machine: {machine()}. Median of repeated runs after warm-up.",
+            f"Machine: {machine()}; load average {os.getloadavg()[0]:.1f} during the run. Fastest of repeated runs after warm-up.",
             "",
             "| step | time |",
             "|---|---|",
