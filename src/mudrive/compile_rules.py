@@ -297,11 +297,12 @@ def encoder_for(catalogue: Catalogue, signal: str) -> Callable[[Any], float]:
 class ProgramMonitor:
     """One online monitor for a whole compiled program.
 
-    It runs stlrobust's incremental evaluator (``stlrobust.kernels.step``, the engine of
-    ``stlrobust.OnlineMonitor``) over the program formula, and reads the value of every
-    rule's formula at the current tick (``OnlineMonitor`` returns only the root's value at
-    the first sample, which is not what a rule needs). Past-time formulas only: a value at
-    tick k is final when k is seen, so ``update`` and ``evaluate`` agree sample by sample.
+    It runs stlrobust's incremental evaluator (``stlrobust.offline.EngineState.run``, the
+    engine of ``stlrobust.OnlineMonitor``) over the program formula with every node needed
+    at every sample, and reads the value of every rule's formula at the current tick
+    (``OnlineMonitor`` returns only the root's value at the first sample, which is not what
+    a rule needs). Past-time formulas only: a value at tick k is final when k is seen, so
+    ``update`` and ``evaluate`` agree tick by tick.
 
     Memory grows with the run (8 bytes per formula node per tick), like ``OnlineMonitor``.
     """
@@ -323,22 +324,25 @@ class ProgramMonitor:
     def __len__(self) -> int:
         return self._k
 
+    @property
+    def nodes(self) -> int:
+        """Formula nodes the monitor evaluates per tick."""
+        return len(self._prog)
+
     def reset(self) -> None:
         from stlrobust.offline import EngineState
         from stlrobust.program import NEED_ALL
 
         cap = self._cap0
         self._st = EngineState.allocate(self._prog, cap, root_need=NEED_ALL, mode=0)
-        self._args = self._st.args()
-        self._bufs = self._st.buffers()
         self._t = np.empty(cap)
         self._sig = np.zeros((max(len(self.signals), 1), cap))
+        self._out = np.empty((1, self._st.nplanes))
         self._k = 0
 
     def _grow(self) -> None:
         cap = 2 * self._t.shape[0]
         self._st.grow(cap)
-        self._bufs = self._st.buffers()
         t = np.empty(cap)
         t[: self._k] = self._t[: self._k]
         sig = np.zeros((self._sig.shape[0], cap))
@@ -347,8 +351,6 @@ class ProgramMonitor:
 
     def update(self, time_s: float, values: Sequence[float]) -> np.ndarray:
         """Add one tick (``values`` in ``self.signals`` order); the robustness of every rule."""
-        from stlrobust.kernels import step
-
         k = self._k
         if k and not time_s > self._t[k - 1]:
             raise MudriveRuntimeError(
@@ -360,21 +362,44 @@ class ProgramMonitor:
         self._t[k] = time_s
         if values:
             self._sig[: len(values), k] = values
-        step(*self._args, self._sig, self._t, k, *self._bufs)
+        _advance(self._st, self._sig, self._t, k, k + 1, self._out)
         self._k = k + 1
         return self._st.W[0, self._rows, k]
 
     def evaluate(self, times: np.ndarray, columns: np.ndarray) -> np.ndarray:
         """A whole run at once (``columns``: (len(signals), n)); an (n, n_rules) array.
 
-        Independent of the online state: the batch form of ``update`` for replays.
+        Independent of the online state: the batch form of ``update`` for replays (one
+        engine step over all ticks, as stlrobust's offline evaluation).
         """
-        from stlrobust.kernels import step
         from stlrobust.offline import EngineState
         from stlrobust.program import NEED_ALL
 
         n = times.shape[0]
         st = EngineState.allocate(self._prog, n, root_need=NEED_ALL, mode=0)
         sig = columns if len(self.signals) else np.zeros((1, n))
-        step(*st.args(), np.ascontiguousarray(sig, dtype=np.float64), np.ascontiguousarray(times, dtype=np.float64), n - 1, *st.buffers())
+        _advance(
+            st,
+            np.ascontiguousarray(sig, dtype=np.float64),
+            np.ascontiguousarray(times, dtype=np.float64),
+            n - 1,
+            n,
+            np.empty((1, st.nplanes)),
+        )
         return st.W[0, self._rows, :n].T.copy()
+
+
+def _advance(st: Any, sig: np.ndarray, t: np.ndarray, k0: int, k1: int, out: np.ndarray) -> None:
+    """Bring every node up to date for ticks k0 .. k1 - 1 (stlrobust's incremental step).
+
+    ``EngineState.run`` is the engine's entry point; engines without it expose the
+    single-step kernel ``kernels.step`` instead.
+    """
+    run = getattr(st, "run", None)
+    if run is not None:
+        run(sig, t, k0, k1, out)
+        return
+    from stlrobust.kernels import step  # type: ignore[attr-defined]
+
+    for k in range(k0, k1):
+        step(*st.args(), sig, t, k, *st.buffers())

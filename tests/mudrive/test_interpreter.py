@@ -279,22 +279,39 @@ def test_rules_compile_to_past_time_stlrobust_formulas():
         assert stlrobust.parse(rule.text()) == rule.active
 
 
-def test_the_program_monitor_agrees_with_stlrobust_offline_rule_by_rule():
-    program = mudrive.parse(LATCH + "\n" + TWO)
+def _stlrobust_reference():
+    """stlrobust's plain-Python evaluator of docs/semantics.md (its test oracle)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "stlrobust" / "reference.py"
+    spec = importlib.util.spec_from_file_location("stlrobust_reference", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_program_monitor_agrees_with_stlrobusts_reference_rule_by_rule():
+    program = mudrive.parse(LATCH + "\n" + TWO + "\n" + STOP)
     interp = Interpreter(program)
     rng = np.random.default_rng(7)
     n = 60
     cols = {
         "in_junction": rng.random(n) < 0.4,
-        "ego_speed_kmh": rng.choice([10.0, 30.0, 31.0, 60.0], n),
-        "front_vehicle_distance_m": rng.choice([5.0, 10.0, 20.0, 25.0, math.inf], n),
+        "ego_speed_kmh": rng.choice([10.0, 30.0, math.nextafter(30.0, math.inf), 60.0], n),
+        "front_vehicle_distance_m": rng.choice([5.0, 10.0, 20.0, math.nextafter(20.0, math.inf), math.inf], n),
     }
-    t = np.arange(n) * 0.1
-    active = interp.activity(t, cols)
-    trace = stlrobust.Trace(t, {k: np.asarray(v, dtype=float) for k, v in cols.items()})
+    commands = {"stopping": rng.random(n) < 0.1, "launching_vehicle": rng.random(n) < 0.1}
+    t = np.cumsum(rng.uniform(0.05, 0.2, n))
+    active = interp.activity(t, cols, commands)
+    signals = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
+    signals.update({f"command.{k}": np.asarray(v, dtype=float) for k, v in commands.items()})
+    reference = _stlrobust_reference()
     for j, rule in enumerate(interp.compiled.rules):
-        rho = stlrobust.compile(rule.active).robustness_signal(trace)
+        rho = reference.signal_at(rule.active, t, signals)
         assert np.array_equal(rho > 0, active[:, j]), rule.name
+        assert not np.any(rho == 0), "an atom scored 0: the Boolean reading would be ambiguous"
+    assert active.any(axis=0).all()  # every rule switches on somewhere: not vacuous
 
 
 def test_replay_equals_step_by_step():
