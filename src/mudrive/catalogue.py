@@ -335,6 +335,9 @@ def _build(data: Any, origin: str) -> Catalogue:
             _validate_params(spec, origin)
             if isinstance(spec, ConditionSpec):
                 _validate_predicate(spec.sensed, spec, sensed_index, origin)
+            if isinstance(spec, EventSpec) and spec.params:
+                # the JSON form carries a trigger or exit event as a bare name
+                raise MudriveCatalogueError(f"{origin}: event {spec.name!r} has parameters; events take none")
             if isinstance(spec, EventSpec) and spec.cls != "command":
                 if spec.predicate is None:
                     raise MudriveCatalogueError(f"{origin}: {kind} {spec.name!r} is a {spec.cls} event without a predicate")

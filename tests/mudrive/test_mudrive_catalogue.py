@@ -103,6 +103,8 @@ def _mutated(tmp_path, mutate):
         (lambda d: d["actions"][0]["params"][0].pop("max"), "needs a min and a max"),
         (lambda d: d["actions"][0]["params"][0].update(unit="furlong"), "unit"),
         (lambda d: d["actions"][0]["params"][0].update(name="negated"), "reserved"),
+        (lambda d: d["events"][2]["params"].append(d["actions"][0]["params"][0]), "events take none"),
+        (lambda d: d["actions"][0].update(sets=[], requests=None), "neither a PlannerParameters field nor a Manoeuvre"),
     ],
 )
 def test_a_broken_catalogue_is_rejected_with_the_reason(tmp_path, mutate, message) -> None:

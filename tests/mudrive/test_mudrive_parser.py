@@ -149,3 +149,15 @@ def test_public_verbs_survive_importing_every_submodule() -> None:
         importlib.import_module(f"mudrive.{info.name}")
     for verb in ("parse", "format", "check", "diagnose", "normalize"):
         assert callable(getattr(mudrive, verb)), verb
+
+
+def test_import_is_silent_and_builds_nothing() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, mudrive; "
+        "print(','.join(m for m in ('lark', 'pydantic', 'hypothesis', 'jsonschema') if m in sys.modules))"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert proc.returncode == 0 and proc.stdout.strip() == "" and proc.stderr == ""

@@ -19,7 +19,7 @@ def read_text(path: Path) -> str:
     if str(path) == "-":
         return sys.stdin.read()
     try:
-        return path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8-sig")  # tolerate a byte-order mark
     except (OSError, UnicodeDecodeError) as exc:
         typer.echo(f"mudrive: cannot read {path}: {exc}", err=True)
         raise typer.Exit(2) from None
