@@ -45,10 +45,12 @@ def test_stlrobust_eval_accepts_the_trace(example, tmp_path, shared_reference):
     out = tmp_path / "trace.csv"
     assert runner.invoke(app, ["trace", str(example), "--profile", "lawbreaker", "-o", str(out)]).exit_code == 0
     spec = shared_reference / "lawbreaker" / "test_cases" / "traffic_rule_tests" / "intersection_go_straight.txt"
-    result = runner.invoke(stl_app, ["eval", str(spec), str(out), "--prefix"])
+    # (the engine compiles its kernels on the first evaluation in a process: a slow call alone)
+    result = runner.invoke(stl_app, ["eval", str(spec), str(out), "--json"])
     assert result.exit_code == 0, result.output
-    assert "68 samples" in result.output and "13 laws" in result.output
-    assert "k = 44" in result.output  # law38's violation moment, the first yellow sample
+    report = json.loads(result.output)
+    assert report["overall"]["robustness"] == 0.0  # the yellow-light violation
+    assert [law["name"] for law in report["laws"]][:2] == ["law38", "law44"] and len(report["laws"]) == 13
 
 
 def test_bad_input_gives_a_message_not_a_traceback(example, tmp_path):
