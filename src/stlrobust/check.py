@@ -19,6 +19,7 @@ resolved; everything else is still checked.
 
 from __future__ import annotations
 
+import difflib
 import math
 
 from . import ast
@@ -69,7 +70,25 @@ class _Collector:
         )
 
 
-def _check_tree(node: ast.Node, signals: SignalTable | None, out: _Collector, seen: set[int] | None = None) -> None:
+def _unknown_hint(name: str, signals: SignalTable, definitions: tuple[str, ...]) -> str:
+    """Did-you-mean over the signal table and the file's own definitions (a misspelt law
+    name in `trace |= law38 & law4;` reads as an unknown boolean signal)."""
+    close = difflib.get_close_matches(name, definitions, n=1, cutoff=0.75)
+    if close:
+        return f"did you mean the definition {close[0]!r}?"
+    suggestion = signals.suggest(name)
+    if suggestion:
+        return f"did you mean {suggestion!r}?"
+    return "add it to the signal table: compile(..., signals=...)"
+
+
+def _check_tree(
+    node: ast.Node,
+    signals: SignalTable | None,
+    out: _Collector,
+    seen: set[int] | None = None,
+    definitions: tuple[str, ...] = (),
+) -> None:
     """Check every node under ``node``; ``seen`` holds the ids of sub-trees already checked
     (an inlined macro is one shared object wherever it is used)."""
     seen = set() if seen is None else seen
@@ -83,11 +102,10 @@ def _check_tree(node: ast.Node, signals: SignalTable | None, out: _Collector, se
         if isinstance(current, ast.Const) and math.isnan(current.value):
             out.add("a constant is NaN", current.span, code="nan-constant")
         elif isinstance(current, ast.Signal) and signals is not None and current.name not in signals:
-            suggestion = signals.suggest(current.name)
             out.add(
                 f"unknown signal {current.name!r}",
                 current.span,
-                hint=f"did you mean {suggestion!r}?" if suggestion else "add it to the signal table: compile(..., signals=...)",
+                hint=_unknown_hint(current.name, signals, definitions),
                 code="unknown-signal",
             )
         interval = getattr(current, "interval", None)
@@ -166,10 +184,11 @@ def check_document(doc: Document, signals: SignalTable | None) -> tuple[Diagnost
     warnings."""
     out = _Collector(doc.source_name, doc.text)
     seen: set[int] = set()
+    names = tuple(d.name for d in doc.definitions if d.kind == "formula")
     for definition in doc.definitions:
         if definition.node is not None:
-            _check_tree(definition.node, signals, out, seen)
-    _check_tree(doc.formula, signals, out, seen)
+            _check_tree(definition.node, signals, out, seen, names)
+    _check_tree(doc.formula, signals, out, seen, names)
     if signals is not None:
         _check_document_uses(doc, signals, out)
     for name, span, radius in doc.distance_uses:

@@ -211,3 +211,10 @@ def test_cli_check_prints_other_forms() -> None:
     result = _cli("--form", "lawbreaker", str(EXAMPLE))
     assert result.exit_code == 0 and "  no_collision: G(~(NearestNPC <= 0.1))" in result.stdout
     assert _cli("--form", "latex", str(EXAMPLE)).exit_code == 2
+
+
+def test_misspelt_law_name_suggests_the_definition() -> None:
+    with pytest.raises(stl.StlCheckError) as info:
+        stl.compile("law44 = G(speed < 60);\nlaw45 = G(speed > 0);\ntrace |= law44 & law4S;")
+    (d,) = info.value.diagnostics
+    assert d.message == "unknown signal 'law4S'" and d.hint == "did you mean the definition 'law45'?"
