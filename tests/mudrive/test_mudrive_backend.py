@@ -84,3 +84,37 @@ def test_conflicts_become_backend_order_warnings() -> None:
     )
     assert [d.code for d in result.warnings] == ["conflict"]
     assert "not in program order" in result.warnings[0].message
+
+
+# The AgentSpec plans for S5, S7 and S8 written as μDrive rules (speeds in km/h: 72 km/h =
+# 20.00 m/s, 40.248 km/h = 11.18 m/s, 30 km/h = 8.33 m/s). Compiling them must give the
+# published once.txt files byte for byte.
+AGENTSPEC_PLANS = {
+    "s5.txt": """
+        rule "red: stop" trigger always condition is_traffic_light(red) traffic_light_distance_leq(2.0) then stop end
+        rule "green: restore speeds" trigger always condition is_traffic_light(green) traffic_light_distance_leq(1.0)
+          then max_plan_speed(72) cruise_speed(40.248) end
+        rule "green: launch" trigger always condition is_traffic_light(green) is_stop(true) then launch end
+    """,
+    "s7.txt": """
+        rule "fast lane: speed up" trigger always condition is_fast_lane(true) ego_speed_leq(72.0)
+          then max_plan_speed(72) cruise_speed(72) end
+        rule "other lanes: cruise" trigger always condition is_fast_lane(false) ego_speed_geq(40.248)
+          then max_plan_speed(40.248) cruise_speed(40.248) end
+        rule "overtake closely" trigger always condition front_vehicle_closer_than(10) then overtake_dist(2) end
+    """,
+    "s8.txt": 'rule "snow: 30 km/h" trigger always condition is_snowing then max_plan_speed(30) cruise_speed(30) end',
+}
+
+
+@pytest.mark.parametrize("plan", sorted(AGENTSPEC_PLANS))
+def test_agentspec_plans_are_reproduced(plan: str, shared_reference: Path) -> None:
+    expected = (shared_reference / "mudrive" / "apollo_backend" / plan).read_text(encoding="utf-8")
+    assert _compile(AGENTSPEC_PLANS[plan]) == expected
+
+
+def test_agentspec_s10_zero_speeds_are_refused_not_silently_ignored() -> None:
+    # s10.txt writes Max_planning_speed=0.00, which the backend reads as "unset" (notes §3.6b).
+    text = 'rule "jam" trigger always condition is_jam(true) intersection_distance_leq(10) then max_plan_speed(0) stop end'
+    with pytest.raises(mudrive.MudriveCompileError, match="Max_planning_speed=0.00, which the backend reads as 'unset'"):
+        _compile(text)
