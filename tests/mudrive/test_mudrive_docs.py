@@ -50,6 +50,12 @@ def test_documented_peer_violation_count(shared_reference: Path) -> None:
     assert f"PlanGuard's ({count} violations)" in DOC.read_text(encoding="utf-8")
 
 
+def test_documented_corpus_size() -> None:
+    corpus = (DOC.parents[1] / "tests" / "mudrive" / "fixtures" / "malformed.txt").read_text(encoding="utf-8")
+    count = len(re.findall(r"^#### case:", corpus, re.M))
+    assert f"exact message of {count} malformed" in DOC.read_text(encoding="utf-8")
+
+
 def _update() -> None:
     doc = DOC.read_text(encoding="utf-8")
     for name, text in generated_sections().items():
