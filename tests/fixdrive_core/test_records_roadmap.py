@@ -85,3 +85,73 @@ def test_bad_maps_name_the_json_path(edit, path):
     with pytest.raises(RecordError) as err:
         parse_road_map(data)
     assert err.value.path == path
+
+
+def _apollo_map():
+    map_pb2 = pytest.importorskip("wheelos_msgs.map_msgs.map_pb2", reason="the apollo extra is not installed")
+    m = map_pb2.Map()
+
+    def curve(target, points):
+        seg = target.segment.add()
+        for x, y in points:
+            p = seg.line_segment.point.add()
+            p.x, p.y = x, y
+
+    for lane_id, pts, turn in (("l1", [(0, 0), (50, 0), (100, 0)], 1), ("l2", [(0, 3.5), (100, 3.5)], 2)):
+        lane = m.lane.add()
+        lane.id.id = lane_id
+        curve(lane.central_curve, pts)
+        lane.speed_limit = 12.5
+        lane.turn = turn
+        for _ in range(3):
+            lane.left_sample.add(s=0.0, width=1.75)
+            lane.right_sample.add(s=0.0, width=1.75)
+    m.lane[0].left_neighbor_forward_lane_id.add(id="l2")
+    road = m.road.add()
+    road.id.id = "r1"
+    section = road.section.add()
+    section.lane_id.add(id="l1")
+    section.lane_id.add(id="l2")
+    for kind, ident, poly in (("junction", "j1", MAP["junctions"][0]["polygon"]), ("crosswalk", "c1", MAP["crosswalks"][0]["polygon"])):
+        item = getattr(m, kind).add()
+        item.id.id = ident
+        for x, y in poly:
+            item.polygon.point.add(x=x, y=y)
+    signal = m.signal.add()
+    signal.id.id = "tl1"
+    curve(signal.stop_line.add(), [(98, -2), (98, 6)])
+    for x, y in ((99, 7), (99.5, 7), (99.5, 8), (99, 8)):
+        signal.boundary.point.add(x=x, y=y)
+    return m
+
+
+def test_apollo_hd_map_conversion(tmp_path):
+    from fixdrive_core.records.roadmap import read_apollo_map
+
+    m = _apollo_map()
+    (tmp_path / "base_map.bin").write_bytes(m.SerializeToString())
+    from google.protobuf import text_format
+
+    (tmp_path / "base_map.txt").write_text(text_format.MessageToString(m))
+    converted = read_apollo_map(tmp_path / "base_map.bin")
+    assert load_road_map(tmp_path / "base_map.txt") == converted
+    l1, l2 = converted.lanes
+    assert l1.centerline == ((0, 0), (50, 0), (100, 0)) and l1.width_m == 3.5
+    assert (l1.road_id, l1.speed_limit_kmh, l1.turn, l1.left_neighbour) == ("r1", 45.0, 0, "l2")
+    assert l2.turn == 1
+    assert converted.traffic_lights[0].stop_line == "tl1/stop_line0"
+    assert converted.traffic_lights[0].position == pytest.approx((99.25, 7.5))
+    # the converted map measures the distances the hand-written one (same geometry) does
+    for x in (50.0, 98.5, 115.0):
+        a, b = road_context(ego_at(x), converted), road_context(ego_at(x), parse_road_map(MAP))
+        for field in ("junction_ahead_m", "stop_line_ahead_m", "crosswalk_ahead_m", "in_junction", "lane_number"):
+            assert getattr(a, field) == getattr(b, field), (x, field)
+
+
+def test_apollo_map_that_is_not_one(tmp_path):
+    pytest.importorskip("wheelos_msgs.map_msgs.map_pb2", reason="the apollo extra is not installed")
+    from fixdrive_core.records.roadmap import read_apollo_map
+
+    (tmp_path / "junk.bin").write_bytes(b"\xff\xfe not a protobuf")
+    with pytest.raises(RecordError, match="not an Apollo HD map"):
+        read_apollo_map(tmp_path / "junk.bin")

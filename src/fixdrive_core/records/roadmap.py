@@ -23,6 +23,8 @@ the line); whether the ego is in a junction; the lane it drives in (the nearest 
 within half a lane width whose direction is within 90° of the ego's heading), the number
 of lanes of that lane's road (0 inside a junction, as LawBreaker), its speed limit and turn
 code. +inf means "none ahead".
+
+``read_apollo_map`` converts an Apollo HD map (``base_map.bin`` / ``.txt``) to this format.
 """
 
 from __future__ import annotations
@@ -47,7 +49,17 @@ from .geometry import (
     polyline_touches,
 )
 
-__all__ = ["MAP_FORMAT", "load_road_map", "save_road_map", "parse_road_map", "road_context", "with_road_context", "LOOK_AHEAD_M"]
+__all__ = [
+    "MAP_FORMAT",
+    "LOOK_AHEAD_M",
+    "load_road_map",
+    "save_road_map",
+    "parse_road_map",
+    "read_apollo_map",
+    "apollo_map_to_road_map",
+    "road_context",
+    "with_road_context",
+]
 
 MAP_FORMAT = "fixdrive-map"
 LOOK_AHEAD_M = 200.0  # LawBreaker's look-ahead rectangle (bridge, notes §2)
@@ -98,8 +110,11 @@ def _check_map(m: RoadMap, source: str) -> None:
 
 
 def load_road_map(path: str | Path) -> RoadMap:
-    """Read a map file in the small map format."""
+    """Read a map file: the small map format (JSON), or an Apollo HD map (``.bin``,
+    ``.txt``; see ``read_apollo_map``)."""
     path = Path(path)
+    if path.suffix.lower() in (".bin", ".txt"):
+        return read_apollo_map(path)
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
@@ -216,3 +231,109 @@ def _merge(scene: Scene, measured: RoadContext, p: _Prepared, overwrite: bool) -
         if lane is not None:
             ego = dataclasses.replace(ego, lane_id=lane.id)
     return dataclasses.replace(scene, road=road, ego=ego)
+
+
+# ------------------------------------------------------------------ Apollo HD maps
+def read_apollo_map(path: str | Path) -> RoadMap:
+    """Convert an Apollo HD map (``base_map.bin`` or the text form ``base_map.txt``) to the
+    small map format (needs the ``apollo`` extra for the ``apollo.hdmap.Map`` message).
+
+    Lanes: the central curve's points, width from the left + right width samples (median;
+    3.5 m without samples), the road that lists the lane, the speed limit (m/s -> km/h),
+    the turn (Apollo NO_TURN / LEFT / RIGHT / U_TURN -> 0 / 1 / 2 / 3) and the forward
+    neighbours. Junctions and crosswalks: their polygons. Every stop line curve of a signal
+    or a stop sign becomes a ``StopLine`` (``<id>/stop_line<i>``); signals become
+    traffic-light sites at the centre of their boundary.
+    """
+    path = Path(path)
+    try:
+        from wheelos_msgs.map_msgs import map_pb2
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise RecordError(f"reading Apollo maps needs wheelos-msgs ({exc})", hint="pip install 'fixdrive[apollo]'") from None
+    from google.protobuf import text_format
+
+    hdmap = map_pb2.Map()
+    try:
+        data = path.read_bytes()
+        if path.suffix.lower() == ".txt":
+            text_format.Parse(data.decode("utf-8"), hdmap)
+        else:
+            hdmap.ParseFromString(data)
+    except OSError as exc:
+        raise RecordError(f"cannot read the map: {exc.strerror or exc}", source=str(path)) from None
+    except Exception as exc:  # noqa: BLE001 - protobuf's DecodeError / ParseError and friends
+        raise RecordError(f"not an Apollo HD map: {type(exc).__name__}: {exc}", source=str(path)) from None
+    return apollo_map_to_road_map(hdmap)
+
+
+def _curve_points(curve: Any) -> tuple[tuple[float, float], ...]:
+    points: list[tuple[float, float]] = []
+    for segment in curve.segment:
+        for p in segment.line_segment.point:
+            xy = (float(p.x), float(p.y))
+            if not points or points[-1] != xy:
+                points.append(xy)
+    return tuple(points)
+
+
+def apollo_map_to_road_map(hdmap: Any) -> RoadMap:
+    """An ``apollo.hdmap.Map`` message as a ``RoadMap`` (see ``read_apollo_map``)."""
+    from ..scene import Crosswalk, Junction, Lane, StopLine, StopSign, TrafficLightSite
+
+    road_of = {lane_id.id: road.id.id for road in hdmap.road for section in road.section for lane_id in section.lane_id}
+    lanes = []
+    for lane in hdmap.lane:
+        centre = _curve_points(lane.central_curve)
+        if len(centre) < 2:
+            continue
+        widths = [a.width + b.width for a, b in zip(lane.left_sample, lane.right_sample)]
+        turn = int(lane.turn)
+        lanes.append(
+            Lane(
+                id=lane.id.id,
+                centerline=centre,
+                width_m=float(np.median(widths)) if widths else 3.5,
+                left_neighbour=lane.left_neighbor_forward_lane_id[0].id if len(lane.left_neighbor_forward_lane_id) else None,
+                right_neighbour=lane.right_neighbor_forward_lane_id[0].id if len(lane.right_neighbor_forward_lane_id) else None,
+                road_id=road_of.get(lane.id.id),
+                speed_limit_kmh=3.6 * lane.speed_limit if lane.HasField("speed_limit") else None,
+                turn=turn - 1 if 1 <= turn <= 4 else 0,
+            )
+        )
+    stop_lines, lights, signs = [], [], []
+    for signal in hdmap.signal:
+        ids = []
+        for i, curve in enumerate(signal.stop_line):
+            pts = _curve_points(curve)
+            if len(pts) >= 2:
+                ids.append(f"{signal.id.id}/stop_line{i}")
+                stop_lines.append(StopLine(id=ids[-1], line=pts))
+        boundary = [(p.x, p.y) for p in signal.boundary.point]
+        if boundary:
+            position = (float(np.mean([b[0] for b in boundary])), float(np.mean([b[1] for b in boundary])))
+        elif ids:
+            position = stop_lines[-1].line[0]
+        else:
+            continue
+        lights.append(TrafficLightSite(id=signal.id.id, position=position, stop_line=ids[0] if ids else None))
+    for sign in hdmap.stop_sign:
+        ids = []
+        for i, curve in enumerate(sign.stop_line):
+            pts = _curve_points(curve)
+            if len(pts) >= 2:
+                ids.append(f"{sign.id.id}/stop_line{i}")
+                stop_lines.append(StopLine(id=ids[-1], line=pts))
+        if ids:
+            signs.append(StopSign(id=sign.id.id, position=stop_lines[-1].line[0], stop_line=ids[0]))
+
+    def polygon(msg: Any) -> tuple[tuple[float, float], ...]:
+        return tuple((float(p.x), float(p.y)) for p in msg.polygon.point)
+
+    return RoadMap(
+        lanes=tuple(lanes),
+        junctions=tuple(Junction(id=j.id.id, polygon=polygon(j)) for j in hdmap.junction if len(j.polygon.point) >= 3),
+        crosswalks=tuple(Crosswalk(id=c.id.id, polygon=polygon(c)) for c in hdmap.crosswalk if len(c.polygon.point) >= 3),
+        stop_lines=tuple(stop_lines),
+        stop_signs=tuple(signs),
+        traffic_lights=tuple(lights),
+    )
