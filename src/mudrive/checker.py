@@ -411,6 +411,19 @@ def diagnose(program: ast.Program, *, catalogue: Catalogue | None = None) -> tup
                         severity="warning",
                     )
                 )
+            if eff.target.startswith("manoeuvre:"):
+                name = eff.target.split(":", 1)[1]
+                for clash in _CLASHING_MANOEUVRES:
+                    others = [m for m in clash - {name} if f"manoeuvre:{m}" in seen]
+                    if name in clash and others:
+                        out.append(
+                            Diagnostic(
+                                f"rule {rule.name!r} requests both {others[0]} and {name}",
+                                eff.action.span,
+                                "conflict",
+                                severity="warning",
+                            )
+                        )
             seen[eff.target] = eff
         # literals come only from calls that checked, so a contradiction among them is real
         # even when another part of the rule has an error

@@ -106,6 +106,8 @@ def test_templated_parameters_fight_per_side() -> None:
 def test_clashing_manoeuvres() -> None:
     text = 'rule "s" trigger always then stop end rule "g" trigger always then launch end'
     assert _codes(text) == [("warning", "conflict")]
+    assert _codes('rule "both" trigger always then lane_follow change_lane(left, 1) end') == [("warning", "conflict")]
+    assert _codes('rule "fine" trigger always then stop wait end') == []
 
 
 def test_negation_rules() -> None:
