@@ -25,7 +25,7 @@ import importlib.resources
 import math
 import re
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
@@ -122,7 +122,6 @@ class Document:
     # read as the distance test `name <= r`: the checker verifies the signal's kind there
     boolean_uses: tuple[tuple[str, SourceSpan], ...] = ()
     distance_uses: tuple[tuple[str, SourceSpan, float], ...] = ()
-    clock_uses: tuple[SourceSpan, ...] = field(default=())
 
 
 # -------------------------------------------------------------------------- error helpers
@@ -419,7 +418,6 @@ class _Builder:
         self.dialect = dialect
         self.boolean_uses: list[tuple[str, SourceSpan]] = []
         self.distance_uses: list[tuple[str, SourceSpan, float]] = []
-        self.clock_uses: list[SourceSpan] = []
         self.signal_uses: list[tuple[str, SourceSpan]] = []
 
     def transform(self, tree: Any) -> Any:
@@ -502,7 +500,6 @@ class _Builder:
         left, op, right = children
         span = _meta_span(meta)
         if isinstance(right, _Clock) and isinstance(left, _Ident) and left.name == "Time":
-            self.clock_uses.append(right.span)
             right = ast.Const(right.hours, span=right.span)
         where = f"the comparison {op}"
         return ast.Compare(str(op), self.as_term(left, where), self.as_term(right, where), span=span)  # type: ignore[arg-type]
@@ -804,7 +801,6 @@ def _lawbreaker_document(tree: Tree, text: str, source_name: str) -> Document:
         return Document(
             "lawbreaker", source_name, text, formula,
             boolean_uses=tuple(builder.boolean_uses), distance_uses=tuple(builder.distance_uses),
-            clock_uses=tuple(builder.clock_uses),
         )
     definitions: list[Definition] = []
     traces: dict[str, SourceSpan] = {}
@@ -888,7 +884,6 @@ def _lawbreaker_document(tree: Tree, text: str, source_name: str) -> Document:
         traces=tuple(traces),
         boolean_uses=tuple(builder.boolean_uses),
         distance_uses=tuple(builder.distance_uses),
-        clock_uses=tuple(builder.clock_uses),
     )
 
 
@@ -981,7 +976,7 @@ def _parse_with(dialect: Literal["lawbreaker", "plain"], text: str, source_name:
             formula = builder.transform(tree)
             return Document(
                 "plain", source_name, text, formula,
-                boolean_uses=tuple(builder.boolean_uses), distance_uses=(), clock_uses=(),
+                boolean_uses=tuple(builder.boolean_uses), distance_uses=(),
             )
         return _lawbreaker_document(tree, text, source_name)
     except RecursionError:
