@@ -24,8 +24,8 @@ class ScenarioError(FixdriveInputError):
         self.path = path
 
     def __str__(self) -> str:
-        where = self.source + (f": {self.path}" if self.path else "")
-        text = f"{where}: {self.message}"
+        where = (self.source if self.source != "<string>" else "") + (f": {self.path}" if self.path else "")
+        text = f"{where.lstrip(': ')}: {self.message}" if where else self.message
         return text if not self.hint else f"{text}\nhint: {self.hint}"
 
     def to_dict(self) -> dict:

@@ -207,7 +207,12 @@ class Planner:
         cap = min(params.cruise_speed_mps, params.max_planning_speed_mps)
         if params.expected_speed_kmh is not None:
             cap = min(cap, params.expected_speed_kmh / 3.6)
-        v_target = min(cap, self.speed_envelope(s))
+        v_env = self.speed_envelope(s)
+        v_target = min(cap, v_env)
+        # feed-forward of the envelope's slope, so braking for a curve starts on time instead of lagging
+        feed = 0.0
+        if v_env < cap:
+            feed = min(0.0, (self.speed_envelope(s + 1.0) - v_env)) * v
         fences: list[tuple[float, str]] = []  # ego-centre arc length not to pass, reason
         follow: tuple[float, float] | None = None  # (gap m, lead speed)
         overtaking = priority_npc = priority_ped = False
@@ -333,7 +338,7 @@ class Planner:
             hold_decel, reason = COMFORT_DECEL_MPS2, "manoeuvre-wait"
 
         # longitudinal control
-        acc = SPEED_GAIN_PER_S * (v_target - v)
+        acc = SPEED_GAIN_PER_S * (v_target - v) + (feed if v_target >= v_env - 1e-9 else 0.0)
         if follow is not None:
             g, vl = follow
             desired = max(params.follow_time_buffer_s * v, params.follow_min_distance_m)

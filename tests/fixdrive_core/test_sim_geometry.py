@@ -1,0 +1,44 @@
+"""The vectorised box distances against the records package's polygon distance (a separate implementation)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+
+from fixdrive_core.records.geometry import box_corners as ref_corners
+from fixdrive_core.records.geometry import polygon_distance
+from fixdrive_core.scene import Box
+from fixdrive_core.sim.geometry import box_corners, box_distances, polyline_path, project_points
+
+coord = st.floats(-30, 30)
+size = st.floats(0.3, 8)
+angle = st.floats(-math.pi, math.pi)
+boxes = st.tuples(coord, coord, angle, size, size)
+
+
+@given(boxes, st.lists(boxes, min_size=1, max_size=6))
+def test_box_distances_match_the_reference_polygon_distance(ego, others):
+    e = box_corners(*(np.array([v]) for v in ego))[0]
+    arr = [np.array(col) for col in zip(*others)]
+    got = box_distances(e, box_corners(*arr))
+    ref_e = ref_corners(Box(*ego))
+    want = [polygon_distance(ref_e, ref_corners(Box(*o))) for o in others]
+    np.testing.assert_allclose(got, want, atol=1e-7)
+
+
+def test_overlapping_boxes_are_at_distance_zero():
+    e = box_corners(np.array([0.0]), np.array([0.0]), np.array([0.0]), np.array([4.7]), np.array([2.06]))[0]
+    o = box_corners(np.array([1.0, 10.0]), np.array([0.5, 0.0]), np.array([0.3, 0.0]), np.array([5.0, 5.0]), np.array([2.0, 2.0]))
+    d = box_distances(e, o)
+    assert d[0] == 0.0 and d[1] == 10.0 - 2.35 - 2.5
+
+
+def test_paths_have_arc_length_and_projection_is_consistent():
+    p = polyline_path([[0, 0], [10, 0], [10, 10]])
+    assert p.length_m == 20.0
+    s, l, _h, dist = project_points(p, np.array([5.0, 12.0]), np.array([1.0, 5.0]))
+    assert abs(s[0] - 5.0) < 0.3 and abs(l[0] - 1.0) < 1e-9 and abs(dist[0] - 1.0) < 1e-9
+    assert abs(s[1] - 15.0) < 0.3 and l[1] < 0
