@@ -196,6 +196,10 @@ class OpenAiClient:
             try:
                 response = self._client.chat.completions.create(**kwargs)
                 break
+            except ValueError as exc:  # a 200 answer whose body is not JSON (json.JSONDecodeError)
+                raise PluginError(
+                    self.name, f"the LLM server at {self.server} answered with a body that is not JSON: {exc}"
+                ) from None
             except o.OpenAIError as exc:
                 if self._retryable(exc) and attempt < self.max_retries:
                     delay = self._delay(attempt, exc)
@@ -216,9 +220,18 @@ class OpenAiClient:
 
 
 def _reply_from_response(response: Any, latency_s: float, http_attempts: int) -> LlmReply:
-    if not getattr(response, "choices", None):
+    # the SDK builds its objects without validating them: a server can send any shape
+    try:
+        return _read_response(response, latency_s, http_attempts)
+    except (AttributeError, TypeError, IndexError, KeyError, ValueError) as exc:
+        raise PluginError("openai", f"the server's answer is not a chat completion ({type(exc).__name__}: {exc})") from None
+
+
+def _read_response(response: Any, latency_s: float, http_attempts: int) -> LlmReply:
+    choices = getattr(response, "choices", None)
+    if not choices or not isinstance(choices, list):
         raise PluginError("openai", "the server's answer has no choices")
-    choice = response.choices[0]
+    choice = choices[0]
     message = choice.message
     calls = []
     for call in getattr(message, "tool_calls", None) or ():

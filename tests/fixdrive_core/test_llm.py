@@ -467,3 +467,20 @@ def test_the_gate_on_mutated_good_answers(path, value):
 @given(text=st.text(max_size=200))
 def test_the_gate_on_arbitrary_text(text):
     assert _gate(text) is None or text.strip().startswith("{")
+
+
+@pytest.mark.parametrize(
+    "body",
+    ["this is not json", {}, {"choices": []}, {"choices": [{"index": 0}]}, {"choices": "many"}, [1, 2, 3]],
+    ids=["text body", "empty object", "no choices", "choice without message", "choices not a list", "array"],
+)
+def test_malformed_server_responses_are_plugin_errors(httpserver, request_, body):
+    def handler(request):
+        data = body if isinstance(body, str) else json.dumps(body)
+        return Response(data, status=200, content_type="application/json")
+
+    httpserver.expect_request("/v1/chat/completions", method="POST").respond_with_handler(handler)
+    client = OpenAiClient(base_url=httpserver.url_for("/v1"), api_key=SECRET, max_retries=0, backoff_s=0.0)
+    with pytest.raises(ProposalError) as err:
+        LlmProposer(client, model="m").propose(request_, 1)
+    assert err.value.__cause__.plugin == "openai"
