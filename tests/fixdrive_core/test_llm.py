@@ -484,3 +484,13 @@ def test_malformed_server_responses_are_plugin_errors(httpserver, request_, body
     with pytest.raises(ProposalError) as err:
         LlmProposer(client, model="m").propose(request_, 1)
     assert err.value.__cause__.plugin == "openai"
+
+
+def test_a_server_failing_mid_batch_keeps_what_was_accepted(httpserver, request_):
+    down = (500, {"error": {"message": "boom"}}, {})
+    server = Server(httpserver, [ok(json.dumps(GOOD)), down, down, down])
+    result = proposer(server, max_retries=2).propose(request_, 3)
+    assert len(result.candidates) == 1
+    assert [r.stage for r in result.rejected] == ["server"]
+    assert "HTTP 500" in result.rejected[0].diagnostics[0]["message"]
+    assert len(server.requests) == 4  # the third candidate was not attempted

@@ -230,3 +230,51 @@ def test_cli_render_by_index_time_and_moment(tmp_path, lawbreaker_record_path, l
     assert np.array_equal(np.asarray(Image.open(tmp_path / "a.png")), np.asarray(Image.open(tmp_path / "b.png")))
     bad = runner.invoke(app, ["render", rec, "--at", "violation", "-o", str(tmp_path / "d.png")])
     assert bad.exit_code == 1 and "needs --spec" in bad.output
+
+
+# ------------------------------------------------------------------ any scene draws
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from fixdrive_core.prompt import describe_scene  # noqa: E402
+
+_coord = st.floats(-1e4, 1e4, allow_nan=False)
+_size = st.floats(0.0, 30.0, allow_nan=False)
+_dist = st.none() | st.floats(-5.0, 1e4, allow_nan=False) | st.just(math.inf)
+_box = st.builds(Box, _coord, _coord, st.floats(-10.0, 10.0, allow_nan=False), _size, _size)
+_agent = st.builds(
+    Agent,
+    st.text(min_size=1, max_size=12),
+    st.sampled_from(list(AgentType)),
+    _box,
+    st.floats(0.0, 100.0, allow_nan=False),
+    predicted_path=st.lists(st.tuples(_coord, _coord), max_size=10).map(tuple),
+    distance_to_ego_m=st.none() | st.floats(0.0, 1e4, allow_nan=False),
+)
+
+
+@settings(max_examples=40)
+@given(
+    ego_box=_box,
+    agents=st.lists(_agent, max_size=8),
+    colour=st.none() | st.sampled_from(list(LightColor)),
+    road=st.builds(RoadContext, junction_ahead_m=_dist, stop_line_ahead_m=_dist, crosswalk_ahead_m=_dist),
+    steering=st.floats(-720.0, 720.0, allow_nan=False),
+    hour=st.floats(0.0, 23.99, allow_nan=False),
+)
+def test_any_scene_draws_and_describes(ego_box, agents, colour, road, steering, hour):
+    from dataclasses import replace
+
+    scene = Scene(
+        time_s=1.0,
+        ego=Ego(box=ego_box, speed_mps=5.0, steering_deg=steering),
+        agents=tuple(agents),
+        traffic_lights=() if colour is None else (TrafficLightState("tl", colour),),
+        road=road,
+        time_of_day_h=hour,
+    )
+    img = render_scene(scene, moment="violation moment", law="law38", robustness=-1.0)
+    assert img.size == OPTS.size
+    assert describe_scene(scene, label="violation moment").startswith("The violation moment")
+    assert render_scene(replace(scene, agents=()), road_map=RoadMap()).size == OPTS.size
