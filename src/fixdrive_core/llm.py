@@ -97,6 +97,18 @@ def server_label(base_url: str | None) -> str | None:
 # ------------------------------------------------------------------ client
 
 
+def _is_local(host: str | None) -> bool:
+    import ipaddress
+
+    if not host or host == "localhost":
+        return True
+    try:
+        ip = ipaddress.ip_address(host)
+    except ValueError:
+        return False
+    return ip.is_loopback or ip.is_private
+
+
 class OpenAiClient:
     """``LlmClient`` over the openai SDK, for any OpenAI-compatible server.
 
@@ -138,6 +150,9 @@ class OpenAiClient:
             key = "not-needed"
         if timeout_s <= 0 or max_retries < 0 or backoff_s < 0:
             raise FixdriveInputError("timeout_s must be > 0, max_retries and backoff_s >= 0")
+        parts = urlsplit(self.base_url)
+        if parts.scheme == "http" and key != "not-needed" and not _is_local(parts.hostname):
+            _log.warning("the API key will travel unencrypted over plain HTTP to %s", server_label(self.base_url))
         self._key = key
         self.timeout_s = float(timeout_s)
         self.max_retries = int(max_retries)

@@ -494,3 +494,12 @@ def test_a_server_failing_mid_batch_keeps_what_was_accepted(httpserver, request_
     assert [r.stage for r in result.rejected] == ["server"]
     assert "HTTP 500" in result.rejected[0].diagnostics[0]["message"]
     assert len(server.requests) == 4  # the third candidate was not attempted
+
+
+def test_a_key_sent_over_plain_http_to_a_remote_host_is_warned_about(caplog):
+    with caplog.at_level(logging.WARNING, logger="fixdrive_core.llm"):
+        OpenAiClient(base_url="http://llm.example.org/v1", api_key=SECRET)
+        OpenAiClient(base_url="http://127.0.0.1:8000/v1", api_key=SECRET)
+        OpenAiClient(base_url="https://llm.example.org/v1", api_key=SECRET)
+    warnings = [r.getMessage() for r in caplog.records]
+    assert len(warnings) == 1 and "http://llm.example.org" in warnings[0] and SECRET not in warnings[0]
