@@ -17,7 +17,9 @@ from . import app
 def trace_command(
     record: Path = typer.Argument(..., help="a LawBreaker JSON record, an Apollo .record or a fixdrive record"),
     output: Path = typer.Option(..., "-o", "--output", help="the trace to write: .csv or .parquet"),
-    road_map: Optional[Path] = typer.Option(None, "--map", help="a map in the small map format (docs/records.md)"),
+    road_map: Optional[Path] = typer.Option(
+        None, "--map", help="a map: the small map format (docs/records.md) or an Apollo HD map (.bin/.txt)"
+    ),
     profile: str = typer.Option(
         "corrected", "--profile", help="signal profile: corrected (default) or lawbreaker (LawBreaker's numbers)"
     ),
