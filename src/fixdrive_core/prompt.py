@@ -510,7 +510,7 @@ def build_prompt(
     a missing near-miss moment, or one equal to the violation, is said in the sequence part).
     ``tools`` (the function definitions the request will carry) only feeds the token
     estimate and the tool name; ``formula`` (the law's STL text) is added to the rule part
-    when ``include_formula`` is true.
+    when ``include_formula`` is true, and always for a property ``laws_en.json`` does not state.
     """
     from .render import png_bytes, render_moment
 
@@ -540,7 +540,10 @@ def build_prompt(
         identity=_IDENTITY,
         weather=_weather_text(vscene),
         background=_BACKGROUND if not text_only else _BACKGROUND_TEXT,
-        rule=_rule_text(moments.law, violation.sub_rule, formula if include_formula else None),
+        # a property without an English statement is shown by its formula
+        rule=_rule_text(
+            moments.law, violation.sub_rule, formula if include_formula or law_statement(moments.law) is None else None
+        ),
         sequence=_sequence_text(moments.near_miss, violation, record, text_only),
         defaults=_defaults_text(defaults),
         task=_task_text(tool_name),

@@ -230,3 +230,12 @@ def test_both_pictures_show_the_yellow_light_at_the_stop_line_when_the_moments_c
         panel = img[: opts.view_px // 2, opts.view_px :]
         assert (np.abs(panel - COLOURS["yellow"]) <= 10).all(axis=-1).sum() > 400
         assert image.scene_index == law.violation.index
+
+
+def test_a_property_without_a_statement_is_shown_by_its_formula(lawbreaker_record, law38):
+    from dataclasses import replace
+
+    own = replace(law38, law="my_rule", violation=replace(law38.violation, law="my_rule"))
+    p = build_prompt(lawbreaker_record, own, formula="G(speed < 50)", text_only=True)
+    assert "'my_rule'" in p.parts.rule and "G(speed < 50)" in p.parts.rule
+    assert "G(speed < 50)" not in build_prompt(lawbreaker_record, law38, formula="G(speed < 50)", text_only=True).parts.rule
