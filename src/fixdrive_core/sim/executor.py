@@ -29,6 +29,27 @@ def _call(fn: Callable[[Any], Any], item: Any, on_error: Callable[[Any, BaseExce
         return on_error(item, exc) if on_error is not None else exc
 
 
+def _call_raw(fn: Callable[[Any], Any], item: Any) -> tuple[bool, Any]:
+    """In a worker: (True, result) or (False, exception); ``on_error`` runs in the parent."""
+    try:
+        return True, fn(item)
+    except Exception as exc:  # noqa: BLE001
+        import pickle
+
+        try:
+            pickle.dumps(exc)
+        except Exception:  # noqa: BLE001 - an exception that cannot travel back is sent as text
+            exc = RuntimeError(f"{type(exc).__name__}: {exc}")
+        return False, exc
+
+
+def _settle(ok_value: tuple[bool, Any], item: Any, on_error) -> Any:
+    ok, value = ok_value
+    if ok:
+        return value
+    return on_error(item, value) if on_error is not None else value
+
+
 class SerialExecutor:
     """Everything in this process, one item after the other."""
 
@@ -64,11 +85,11 @@ class LocalExecutor:
         count = 0
         try:
             with ProcessPoolExecutor(max_workers=min(self.workers, len(items))) as pool:
-                futures = {pool.submit(_call, fn, item, on_error): k for k, item in enumerate(items)}
+                futures = {pool.submit(_call_raw, fn, item): k for k, item in enumerate(items)}
                 for fut in as_completed(futures):
                     k = futures[fut]
                     try:
-                        results[k] = fut.result()
+                        results[k] = _settle(fut.result(), items[k], on_error)
                         done[k] = True
                     except BrokenProcessPool:
                         continue
@@ -105,12 +126,12 @@ class RayExecutor:
     def map(self, fn: Callable[[Any], Any], items: Iterable[Any], *, on_error=None, progress=None) -> list[Any]:
         ray = self._ray
         items = list(items)
-        remote = ray.remote(_call)
-        refs = [remote.remote(fn, item, on_error) for item in items]
+        remote = ray.remote(_call_raw)
+        refs = [remote.remote(fn, item) for item in items]
         out: list[Any] = []
         for k, ref in enumerate(refs):
             try:
-                out.append(ray.get(ref))
+                out.append(_settle(ray.get(ref), items[k], on_error))
             except Exception as exc:  # noqa: BLE001 - a lost worker
                 out.append(on_error(items[k], exc) if on_error is not None else exc)
             if progress is not None:

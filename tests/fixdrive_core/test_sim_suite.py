@@ -1,0 +1,177 @@
+"""The normal regression suite, scenario files, metrics, executors and the command line."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import stlrobust as stl
+from fixdrive_core.protocols import Executor, SimulationRequest, Simulator
+from fixdrive_core.records.signals import to_trace
+from fixdrive_core.scenarios import ScenarioError, benchmark_names, load, load_file, names, normal_names
+from fixdrive_core.scenarios.schema import Scenario
+from fixdrive_core.sim import BuiltinSimulator, LocalExecutor, SerialExecutor, compute_metrics, simulate, suite_metrics
+from fixdrive_core.sim.metrics import VEHICLE_MASS_KG
+
+NORMAL = normal_names()
+
+
+def test_the_normal_suite_has_at_least_40_scenarios_covering_every_template():
+    assert len(NORMAL) >= 40 and len(set(names())) == len(names())
+    for prefix in ("straight_", "through_", "left_", "right_", "t_junction_", "following_", "pass_", "pedestrian_", "fog_", "lane_change_"):
+        assert any(n.startswith(prefix) for n in NORMAL), prefix
+    assert all(load(n).kind == "normal" for n in NORMAL)
+
+
+@pytest.mark.parametrize("name", NORMAL)
+def test_normal_scenario_finishes_without_a_violation_at_the_defaults(name):
+    scen = load(name)
+    out = simulate(scen, 0)
+    assert out.outcome == "arrived"
+    spec = stl.compile(scen.spec)
+    trace = to_trace(out.record)
+    worst = {law: s.robustness(trace) for law, s in spec.laws.items()}
+    assert min(worst.values()) > 0, worst
+
+
+# ------------------------------------------------------------------ scenario files
+
+
+def test_a_bad_scenario_file_names_the_json_path(tmp_path):
+    data = load("S6").model_dump(mode="json")
+    data["ego"]["start_speed_kmh"] = -3
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    with pytest.raises(ScenarioError) as err:
+        load_file(bad)
+    assert err.value.path == "ego.start_speed_kmh" and "bad.json" in str(err.value)
+    (tmp_path / "typo.json").write_text(json.dumps({**load("S6").model_dump(mode="json"), "duraton_s": 3}))
+    with pytest.raises(ScenarioError, match="duraton_s"):
+        load_file(tmp_path / "typo.json")
+    (tmp_path / "broken.json").write_text("{")
+    with pytest.raises(ScenarioError, match="not JSON"):
+        load_file(tmp_path / "broken.json")
+
+
+def test_scenarios_round_trip_through_json_and_load_by_paper_id(tmp_path):
+    for name in benchmark_names():
+        scen = load(name)
+        path = tmp_path / f"{name}.json"
+        path.write_text(scen.model_dump_json())
+        assert load_file(path) == scen
+    assert load("s6").name == load("S6").name
+    with pytest.raises(ScenarioError, match="unknown scenario"):
+        load("no_such_scenario")
+    assert "properties" in Scenario.model_json_schema()
+
+
+# ------------------------------------------------------------------ metrics
+
+
+def test_metrics_follow_their_definitions():
+    v = np.array([0.0, 1.0, 3.0, 3.0, 0.05])
+    a = np.array([10.0, 20.0, 0.0, -29.5, 0.0]) / 10
+    obs = np.array([np.inf, 9.0, 5.0, 7.0, np.inf])
+    m = compute_metrics(v, a, obs, 0.1, "arrived")
+    assert m.finished and not m.accident
+    assert m.avg_speed_mps == pytest.approx(v.mean()) and m.max_speed_mps == 3.0
+    assert m.max_accel_mps2 == pytest.approx(2.95) and m.avg_accel_mps2 == pytest.approx(np.abs(a).mean())
+    assert m.min_obstacle_distance_m == 5.0 and m.avg_obstacle_distance_m == pytest.approx(7.0)
+    assert m.stop_time_s == pytest.approx(0.2)
+    assert m.energy_j == pytest.approx(0.5 * VEHICLE_MASS_KG * (0.05**2 - 0.0))  # the paper's sum telescopes
+    assert m.traction_energy_j == pytest.approx(0.5 * VEHICLE_MASS_KG * 9.0)
+    s = suite_metrics([m, compute_metrics(v, a, obs, 0.1, "collision")])
+    assert s.runs == 2 and s.finish_rate == 0.5 and s.accidents == 1 and s.min_obstacle_distance_m == 5.0
+    assert math.isinf(compute_metrics(v, a, np.full(5, np.inf), 0.1, "timeout").min_obstacle_distance_m)
+
+
+# ------------------------------------------------------------------ executors
+
+
+def _requests():
+    return [SimulationRequest(scenario=n, seed=s) for n, s in (("S6", 0), ("S8", 1), ("following_20kmh_gap40", 2))]
+
+
+def test_the_builtin_simulator_and_executors_satisfy_their_protocols():
+    assert isinstance(BuiltinSimulator(), Simulator)
+    assert isinstance(SerialExecutor(), Executor) and isinstance(LocalExecutor(2), Executor)
+
+
+def test_results_are_identical_whatever_the_executor():
+    sim = BuiltinSimulator()
+    serial = sim.run_many(_requests(), SerialExecutor())
+    pooled = sim.run_many(_requests(), LocalExecutor(2))
+    for a, b in zip(serial, pooled):
+        assert (a.scenario, a.seed, a.outcome, dict(a.metrics)) == (b.scenario, b.seed, b.outcome, dict(b.metrics))
+        assert a.record.scenes == b.record.scenes
+
+
+def test_a_failing_run_is_reported_and_the_batch_goes_on():
+    reqs = [SimulationRequest(scenario="no_such_scenario"), SimulationRequest(scenario="S6", time_budget_s=1e-9), *_requests()[:1]]
+    results = BuiltinSimulator().run_many(reqs, LocalExecutor(2))
+    assert results[0].outcome == "error" and "unknown scenario" in results[0].error
+    assert results[1].outcome == "error" and "time budget" in results[1].error
+    assert results[2].ok and results[2].outcome == "arrived"
+
+
+def _explode(x: int) -> int:
+    if x == 2:
+        raise RuntimeError("boom")
+    return x * 10
+
+
+def test_executors_report_a_raising_call_for_its_item_only():
+    for ex in (SerialExecutor(), LocalExecutor(2)):
+        out = ex.map(_explode, [1, 2, 3], on_error=lambda item, exc: f"failed {item}: {exc}")
+        assert out == [10, "failed 2: boom", 30]
+
+
+def test_ray_local_mode_gives_the_same_results():
+    pytest.importorskip("ray")
+    from fixdrive_core.sim import RayExecutor
+
+    ray_results = BuiltinSimulator().run_many(_requests()[:2], RayExecutor(local_mode=True))
+    serial = BuiltinSimulator().run_many(_requests()[:2], SerialExecutor())
+    assert [r.outcome for r in ray_results] == [r.outcome for r in serial]
+    assert [dict(r.metrics) for r in ray_results] == [dict(r.metrics) for r in serial]
+
+
+# ------------------------------------------------------------------ command line
+
+
+def test_cli_lists_and_simulates(tmp_path):
+    from fixdrive_core.cli import app
+    from fixdrive_core.scene import Record
+
+    runner = CliRunner()
+    listed = runner.invoke(app, ["scenarios", "--kind", "benchmark"])
+    assert listed.exit_code == 0 and "S8" in listed.output
+    res = runner.invoke(app, ["simulate", "S6", "--seeds", "2", "-o", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert "passed 0/2" in res.output and "finish rate 100%" in res.output
+    files = sorted(tmp_path.glob("*.jsonl"))
+    assert len(files) == 2
+    rec = Record.load(files[0])
+    assert rec.meta.outcome == "arrived" and rec.meta.source == "fixdrive-sim" and len(rec) > 100
+
+
+def test_cli_runs_a_program_and_rejects_a_broken_one(tmp_path):
+    pytest.importorskip("mudrive.interpreter")
+    from fixdrive_core.cli import app
+
+    runner = CliRunner()
+    good = tmp_path / "fog.mud"
+    good.write_text('rule "fog" trigger always then max_plan_speed(29.988) end\n')
+    res = runner.invoke(app, ["simulate", "S6", "--seeds", "1", "--program", str(good)])
+    assert res.exit_code == 0, res.output
+    assert "passed 1/1" in res.output
+    bad = tmp_path / "bad.mud"
+    bad.write_text('rule "x" trigger always then fly(3) end\n')
+    res = runner.invoke(app, ["simulate", "S6", "--program", str(bad)])
+    assert res.exit_code == 1 and "bad.mud" in res.output
+    res = runner.invoke(app, ["simulate", "nope"])
+    assert res.exit_code == 1 and "unknown scenario" in res.output
