@@ -20,8 +20,6 @@ unless ``reorder=True`` (then the states are sorted and a warning is recorded in
 
 from __future__ import annotations
 
-import contextlib
-import gc
 import json
 import math
 from pathlib import Path
@@ -42,6 +40,7 @@ from ..scene import (
     TurnSignal,
     Weather,
 )
+from ._gc import gc_paused
 from .errors import RecordError
 
 __all__ = ["read_lawbreaker_json", "parse_lawbreaker_json", "from_lawbreaker_dict", "EGO_GPS_OFFSET_M", "NO_FEATURE_M"]
@@ -130,7 +129,7 @@ def read_lawbreaker_json(path: str | Path, *, reorder: bool = False) -> Record:
 def parse_lawbreaker_json(text: str, *, source: str = "<string>", reorder: bool = False) -> Record:
     """Parse the text of a LawBreaker JSON record."""
     try:
-        with _gc_paused():
+        with gc_paused():
             data = json.loads(text)
     except json.JSONDecodeError as exc:
         truncated = exc.pos >= len(text.rstrip())
@@ -190,7 +189,7 @@ def from_lawbreaker_dict(data: Any, *, source: str = "<string>", reorder: bool =
     seconds = _seconds_per_step(ctx, states, stamps, order, warnings)
     seq0 = stamps[order[0]]
     scenes = []
-    with _gc_paused():
+    with gc_paused():
         for k in order:
             args = (stamps[k] - seq0) * seconds, stamps[k], weather, time_of_day_h
             try:
@@ -217,22 +216,6 @@ def from_lawbreaker_dict(data: Any, *, source: str = "<string>", reorder: bool =
 
 
 # ------------------------------------------------------------------------------ parts
-@contextlib.contextmanager
-def _gc_paused():
-    """Pause the cyclic garbage collector while millions of acyclic JSON objects are made.
-
-    Each generation-0 collection would rescan them all; a 30,000-state record parses about
-    twice as fast without. The previous state is restored on exit.
-    """
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
-
-
 class _Slow(Exception):
     """The fast path met something it does not vouch for: take the careful path."""
 

@@ -53,6 +53,7 @@ from typing import Any
 import numpy as np
 
 from ..scene import AgentType, LightColor, Record, Scene, TurnSignal
+from ._gc import gc_paused
 from .errors import RecordError
 from .geometry import boxes_corners, convex_distance_pairs, convex_overlap_pairs
 
@@ -166,7 +167,8 @@ def to_trace(record: Record | Sequence[Scene], *, profile: str = DEFAULT_PROFILE
     _check_profile(profile)
     scenes = _scenes_of(record)
     time, unit = _time_axis(scenes, profile)
-    columns = _columns(scenes, profile)
+    with gc_paused():
+        columns = _columns(scenes, profile)
     try:
         return Trace(time, columns, time_unit=unit)
     except TraceError as exc:
