@@ -13,6 +13,7 @@ the transformer is unwrapped from Lark's ``VisitError``.
 from __future__ import annotations
 
 import functools
+import re
 from decimal import Decimal, InvalidOperation
 from importlib import resources
 from pathlib import Path
@@ -27,7 +28,7 @@ from stlrobust.span import SourceSpan
 from . import ast
 from .errors import Diagnostic, MudriveError, MudriveSyntaxError
 
-__all__ = ["parse", "grammar_text", "unescape_string"]
+__all__ = ["parse", "grammar_text", "unescape_string", "comments"]
 
 GRAMMAR_FILE = "mudrive.lark"
 
@@ -50,6 +51,15 @@ TERMINAL_DESC: dict[str, str] = {
     "COMMA": '","',
     "$END": "end of input",
 }
+
+
+# Strings first, so a '#' inside a rule name is not a comment (the grammar's STRING and COMMENT).
+_COMMENT_SCAN = re.compile(r'"(?:\\.|[^"\\])*"|\'(?:\\.|[^\'\\])*\'|(#[^\n]*|//[^\n]*)')
+
+
+def comments(text: str) -> list[str]:
+    """The comments of ``text`` (the parser drops them; ``mudrive fmt`` uses this to warn)."""
+    return [m.group(1) for m in _COMMENT_SCAN.finditer(text) if m.group(1) is not None]
 
 
 def grammar_text() -> str:

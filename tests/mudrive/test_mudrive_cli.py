@@ -55,7 +55,10 @@ def test_fmt_prints_checks_and_writes(tmp_path: Path) -> None:
     assert result.exit_code == 0
     assert result.stdout == 'rule "x"\ntrigger\n  always\nthen\n  stop_dist(8)\nend\n'
     assert runner.invoke(app, ["fmt", "--check", str(path)]).exit_code == 1
-    assert runner.invoke(app, ["fmt", "--write", str(path)]).exit_code == 0
+    refused = runner.invoke(app, ["fmt", "--write", str(path)])
+    assert refused.exit_code == 1 and "would drop 1 comment(s)" in refused.output
+    assert "# note" in path.read_text()
+    assert runner.invoke(app, ["fmt", "--write", "--drop-comments", str(path)]).exit_code == 0
     assert runner.invoke(app, ["fmt", "--check", str(path)]).exit_code == 0
     assert mudrive.parse(path.read_text()) == mudrive.parse('rule "x" trigger always then stop_dist(8) end')
 

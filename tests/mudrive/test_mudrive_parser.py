@@ -161,3 +161,11 @@ def test_import_is_silent_and_builds_nothing() -> None:
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert proc.returncode == 0 and proc.stdout.strip() == "" and proc.stderr == ""
+
+
+def test_comments_are_found_outside_strings() -> None:
+    from mudrive.parser import comments
+
+    text = "rule \"a # not a comment\" trigger always # one\nthen stop // two\nend"
+    assert comments(text) == ["# one", "// two"]
+    assert mudrive.parse(text).rules[0].name == "a # not a comment"

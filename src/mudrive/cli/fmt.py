@@ -17,9 +17,12 @@ def fmt(
     files: Annotated[list[Path], typer.Argument(help="μDrive programs, or - for stdin")],
     check_only: Annotated[bool, typer.Option("--check", help="exit 1 if a file is not in canonical form")] = False,
     write: Annotated[bool, typer.Option("--write", "-w", help="rewrite the files in place")] = False,
+    drop_comments: Annotated[
+        bool, typer.Option("--drop-comments", help="allow --write to drop comments (the canonical form has none)")
+    ] = False,
 ) -> None:
-    """Format μDrive programs canonically (comments are not kept)."""
-    from ..parser import parse
+    """Format μDrive programs canonically (comments are not kept: --write refuses to drop them unless told)."""
+    from ..parser import comments, parse
     from ..printer import format_program
 
     status = 0
@@ -34,7 +37,14 @@ def fmt(
                 typer.echo(f"{path}: not canonical", err=True)
                 status = 1
         elif write and str(path) != "-":
-            if canonical != text:
+            dropped = comments(text)
+            if dropped and not drop_comments:
+                typer.echo(
+                    f"{path}: not rewritten: formatting would drop {len(dropped)} comment(s); pass --drop-comments",
+                    err=True,
+                )
+                status = 1
+            elif canonical != text:
                 path.write_text(canonical, encoding="utf-8")
         else:
             typer.echo(canonical, nl=False)
