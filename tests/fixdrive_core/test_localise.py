@@ -216,6 +216,7 @@ def test_cli_localise_table_and_errors(lawbreaker_record_path, lawbreaker_spec_p
     runner = CliRunner()
     table = runner.invoke(app, ["localise", str(lawbreaker_record_path), "--spec", str(lawbreaker_spec_path), "--law", "law38"])
     assert table.exit_code == 0 and "broken: law38" in table.stdout and "law38_sub2_2" in table.stdout
+    assert "note: law38 starts at robustness 5 <= delta 15" in table.stdout
     bad = runner.invoke(app, ["localise", str(lawbreaker_record_path), "--spec", str(lawbreaker_spec_path), "--law", "law83"])
     assert bad.exit_code == 1 and "no law named 'law83'" in bad.output
     missing = runner.invoke(app, ["localise", str(tmp_path / "none.json"), "--spec", str(lawbreaker_spec_path)])

@@ -150,6 +150,13 @@ def localise(
     Console(file=sys.stdout, width=160).print(table)
     broken = [lm.law for lm in loc.broken]
     typer.echo("broken: " + (", ".join(broken) if broken else "none"))
+    for lm in loc.broken:
+        if lm.near_miss is not None and lm.near_miss.index == 0 and lm.violation.index > 0:
+            start = float(lm.prefix[0][1] if lm.prefix.ndim == 2 else lm.prefix[0])
+            typer.echo(
+                f"note: {lm.law} starts at robustness {start:.3g} <= delta {delta:g}, so its near miss is the first "
+                f"sample; a delta below {start:.3g} moves it towards the violation"
+            )
     if plot is not None:
         typer.echo(f"plot written to {plot}")
 
