@@ -34,16 +34,18 @@ TOKENS = [
 ]
 
 
-def _only_stl_errors(text: str) -> None:
-    for dialect in ("auto", "lawbreaker", "plain"):
-        try:
-            spec = stl.compile(text, dialect=dialect)  # type: ignore[arg-type]
-        except stl.StlError as exc:
-            assert str(exc)
-            json.dumps(exc.to_dict())
-        else:
-            # whatever compiles prints in canonical form and that form parses again
-            assert stl.parse(str(spec.formula), dialect="plain") == spec.formula
+DIALECTS = st.sampled_from(["auto", "lawbreaker", "plain"])
+
+
+def _only_stl_errors(text: str, dialect: str) -> None:
+    try:
+        spec = stl.compile(text, dialect=dialect)  # type: ignore[arg-type]
+    except stl.StlError as exc:
+        assert str(exc)
+        json.dumps(exc.to_dict())
+    else:
+        # whatever compiles prints in canonical form and that form parses again
+        assert stl.parse(str(spec.formula), dialect="plain") == spec.formula
 
 
 @st.composite
@@ -71,35 +73,35 @@ random_text = st.text(alphabet=st.characters(codec="utf-8"), max_size=80) | st.t
 printed = formulas(max_leaves=8).map(str)
 
 
-@given(random_text)
-def test_fuzz_random_text(text: str) -> None:
-    _only_stl_errors(text)
+@given(random_text, DIALECTS)
+def test_fuzz_random_text(text: str, dialect: str) -> None:
+    _only_stl_errors(text, dialect)
 
 
-@given(token_soup)
-def test_fuzz_token_soup(text: str) -> None:
-    _only_stl_errors(text)
+@given(token_soup, DIALECTS)
+def test_fuzz_token_soup(text: str, dialect: str) -> None:
+    _only_stl_errors(text, dialect)
 
 
-@given(mutated())
-def test_fuzz_mutated_specs(text: str) -> None:
-    _only_stl_errors(text)
+@given(mutated(), DIALECTS)
+def test_fuzz_mutated_specs(text: str, dialect: str) -> None:
+    _only_stl_errors(text, dialect)
 
 
-@given(printed, st.integers(0, 200), st.sampled_from(TOKENS))
-def test_fuzz_mutated_printed_formulas(text: str, at: int, token: str) -> None:
+@given(printed, st.integers(0, 200), st.sampled_from(TOKENS), DIALECTS)
+def test_fuzz_mutated_printed_formulas(text: str, at: int, token: str, dialect: str) -> None:
     at = min(at, len(text))
-    _only_stl_errors(text[:at] + token + text[at:])
+    _only_stl_errors(text[:at] + token + text[at:], dialect)
 
 
 # The long runs: the same fuzzers, for HYPOTHESIS_PROFILE=thorough (100,000 inputs each).
 @pytest.mark.slow
-@given(random_text | token_soup)
-def test_fuzz_long_random(text: str) -> None:
-    _only_stl_errors(text)
+@given(random_text | token_soup, DIALECTS)
+def test_fuzz_long_random(text: str, dialect: str) -> None:
+    _only_stl_errors(text, dialect)
 
 
 @pytest.mark.slow
-@given(mutated())
-def test_fuzz_long_mutated(text: str) -> None:
-    _only_stl_errors(text)
+@given(mutated(), DIALECTS)
+def test_fuzz_long_mutated(text: str, dialect: str) -> None:
+    _only_stl_errors(text, dialect)
