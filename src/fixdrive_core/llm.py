@@ -651,6 +651,8 @@ class LlmProposer:
                         text=ok.text,
                         program_json=ok.obj,
                         warnings=ok.warnings,
+                        # whatever the model wrote beside the call, kept as data for the report
+                        rationale=_short(reply.content.strip(), _ECHO_CHARS) if reply.content and reply.content.strip() else None,
                         provenance=Provenance(
                             proposer=self.name,
                             model=reply.model or self.model,

@@ -503,3 +503,9 @@ def test_a_key_sent_over_plain_http_to_a_remote_host_is_warned_about(caplog):
         OpenAiClient(base_url="https://llm.example.org/v1", api_key=SECRET)
     warnings = [r.getMessage() for r in caplog.records]
     assert len(warnings) == 1 and "http://llm.example.org" in warnings[0] and SECRET not in warnings[0]
+
+
+def test_text_beside_the_call_is_kept_as_the_rationale(request_):
+    reply = ScriptedLlm.tool_call(TOOL, GOOD, content="Stop earlier: the light turns yellow 2.5 m before the line.")
+    (cand,) = LlmProposer(ScriptedLlm([reply]), model="scripted").propose(request_, 1).candidates
+    assert cand.rationale.startswith("Stop earlier") and cand.to_dict()["rationale"] == cand.rationale
