@@ -27,7 +27,10 @@ def test_wheel_carries_the_grammars_and_parses_in_a_fresh_venv(tmp_path: Path, r
     if importlib.util.find_spec("build") is None:
         pytest.skip("the 'build' package (extra 'dev') is not installed")
     dist = tmp_path / "dist"
-    _run([sys.executable, "-m", "build", "--wheel", "--outdir", str(dist), str(repo_root)], cwd=tmp_path)
+    cmd = [sys.executable, "-m", "build", "--wheel", "--outdir", str(dist), str(repo_root)]
+    if importlib.util.find_spec("hatchling") is not None:
+        cmd.insert(3, "--no-isolation")  # the backend is here already: no download
+    _run(cmd, cwd=tmp_path)
     (wheel,) = dist.glob("*.whl")
     with zipfile.ZipFile(wheel) as zf:
         names = set(zf.namelist())
