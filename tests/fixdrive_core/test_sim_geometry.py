@@ -42,3 +42,31 @@ def test_paths_have_arc_length_and_projection_is_consistent():
     s, l, _h, dist = project_points(p, np.array([5.0, 12.0]), np.array([1.0, 5.0]))
     assert abs(s[0] - 5.0) < 0.3 and abs(l[0] - 1.0) < 1e-9 and abs(dist[0] - 1.0) < 1e-9
     assert abs(s[1] - 15.0) < 0.3 and l[1] < 0
+
+
+@given(boxes, st.lists(boxes, min_size=1, max_size=6))
+def test_the_tick_kernel_matches_the_numpy_box_distances(ego, others):
+    from fixdrive_core.sim.kernels import ego_distances
+
+    arr = [np.array(col, dtype=float) for col in zip(*others)]
+    want = box_distances(box_corners(*(np.array([v]) for v in ego))[0], box_corners(*arr))
+    got = np.empty(len(others))
+    ego_distances(*ego, *arr, got)
+    np.testing.assert_allclose(got, want, atol=1e-9)
+
+
+@given(st.lists(st.floats(0, 60), min_size=1, max_size=8), st.lists(st.floats(-3, 3), min_size=8, max_size=8))
+def test_agent_poses_kernel_is_linear_interpolation(gs, lats):
+    from fixdrive_core.sim.kernels import agent_poses
+
+    tab_g = np.linspace(0, 50, 101)
+    cols = [np.sin(tab_g * k / 10.0) * 5 for k in range(1, 7)]
+    g = np.array(gs)
+    lat = np.array(lats[: len(gs)])
+    out = np.empty((len(g), 6))
+    agent_poses(g, tab_g, *cols, lat, out)
+    x, y, h, es, el, al = (np.interp(g, tab_g, c) for c in cols)
+    np.testing.assert_allclose(out[:, 0], x - lat * np.sin(h), atol=1e-9)
+    np.testing.assert_allclose(out[:, 1], y + lat * np.cos(h), atol=1e-9)
+    np.testing.assert_allclose(out[:, 3], es, atol=1e-9)
+    np.testing.assert_allclose(out[:, 4], el + al * lat, atol=1e-9)

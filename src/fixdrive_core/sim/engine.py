@@ -12,6 +12,7 @@ Outcomes (in ``RecordMeta.outcome``): ``collision`` (the ego's box meets another
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from dataclasses import dataclass
@@ -22,7 +23,7 @@ from .. import scene as sc
 from ..scenarios import schema as S
 from .agents import AgentState
 from .controller import Controller, DefaultController
-from .geometry import box_corners, box_distances
+from .kernels import agent_poses, ego_distances
 from .metrics import Metrics, compute_metrics
 from .planner import STOPPED_MPS, AgentView, PlanOutput, Planner
 from .world import World, build_world
@@ -64,6 +65,18 @@ def simulate(
 def run_world(world: World, controller: Controller | None = None, *, dt_s: float = DT_S, deadline_s: float | None = None) -> RunOutput:
     """Run ``world`` to its outcome. ``deadline_s`` (a ``time.perf_counter()`` value) raises
     ``SimulationTimeout`` when the run is still going then."""
+    # A run allocates thousands of small acyclic objects (the scenes); the cyclic collector
+    # would rescan all of them again and again (it tripled the run time), so it pauses.
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return _run(world, controller, dt_s, deadline_s)
+    finally:
+        if was_enabled:
+            gc.enable()
+
+
+def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: float | None) -> RunOutput:
     ctrl = controller or DefaultController()
     ctrl.reset()
     scen = world.scenario
@@ -105,6 +118,7 @@ def run_world(world: World, controller: Controller | None = None, *, dt_s: float
     decisions: list[str] = []
     g_tab, x_tab, y_tab, h_tab = world.table_g_m, world.table_x_m, world.table_y_m, world.table_h_rad
     es_tab, el_tab, al_tab = world.table_es_m, world.table_el_m, world.table_align
+    pose = np.empty((n, 6))
     for k in range(steps + 1):
         t = k * dt_s
         if deadline_s is not None and k % 50 == 0 and time.perf_counter() > deadline_s:
@@ -122,18 +136,10 @@ def run_world(world: World, controller: Controller | None = None, *, dt_s: float
         colors = {lid: world.lights[lid].color(t) for lid in light_ids}
         if n:
             g = world.path_offset_m + np.minimum(agents.s, world.path_length_m)
-            ax = np.interp(g, g_tab, x_tab)
-            ay = np.interp(g, g_tab, y_tab)
-            ah = np.interp(g, g_tab, h_tab)
-            al = np.interp(g, g_tab, al_tab)
-            aes = np.interp(g, g_tab, es_tab)
-            ael = np.interp(g, g_tab, el_tab) + al * agents.lat
-            lat = agents.lat
-            ax = ax - lat * np.sin(ah)
-            ay = ay + lat * np.cos(ah)
-            corners = box_corners(ax, ay, ah, lengths, widths)
-            ego_c = box_corners(np.array([ex]), np.array([ey]), np.array([heading]), np.array([L]), np.array([W]))[0]
-            dist = box_distances(ego_c, corners)
+            agent_poses(g, g_tab, x_tab, y_tab, h_tab, es_tab, el_tab, al_tab, agents.lat, pose)
+            ax, ay, ah, aes, ael, al = pose[:, 0], pose[:, 1], pose[:, 2], pose[:, 3], pose[:, 4], pose[:, 5]
+            dist = np.empty(n)
+            ego_distances(ex, ey, heading, L, W, ax, ay, ah, lengths, widths, dist)
             min_dist = float(dist.min())
             view.s, view.v, view.es, view.el, view.align = agents.s, agents.v, aes, ael, al
             view.align_conf = al[conf_agent] if len(conf_agent) else view.align_conf

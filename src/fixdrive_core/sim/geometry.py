@@ -126,19 +126,25 @@ def project_points(path: Path, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray
     out_l = np.empty(len(x))
     out_h = np.empty(len(x))
     out_d = np.empty(len(x))
+    step = 8  # coarse search over every 8th sample (4 m), then the exact nearest sample around it
+    cx, cy = path.x_m[::step], path.y_m[::step]
     chunk = 512
     for lo in range(0, len(x), chunk):
-        xs, ys = x[lo : lo + chunk, None], y[lo : lo + chunk, None]
-        d2 = (xs - path.x_m[None, :]) ** 2 + (ys - path.y_m[None, :]) ** 2
-        k = np.argmin(d2, axis=1)
+        xs, ys = x[lo : lo + chunk], y[lo : lo + chunk]
+        d2c = (xs[:, None] - cx[None, :]) ** 2 + (ys[:, None] - cy[None, :]) ** 2
+        kc = np.argmin(d2c, axis=1) * step
+        cand = np.clip(kc[:, None] + np.arange(-step, step + 1)[None, :], 0, len(path.s_m) - 1)
+        d2 = (xs[:, None] - path.x_m[cand]) ** 2 + (ys[:, None] - path.y_m[cand]) ** 2
+        j = np.argmin(d2, axis=1)
+        k = cand[np.arange(len(j)), j]
         h = path.heading_rad[k]
-        dx = x[lo : lo + chunk] - path.x_m[k]
-        dy = y[lo : lo + chunk] - path.y_m[k]
+        dx = xs - path.x_m[k]
+        dy = ys - path.y_m[k]
         along = dx * np.cos(h) + dy * np.sin(h)
         out_s[lo : lo + chunk] = np.clip(path.s_m[k] + along, 0.0, path.length_m)
         out_l[lo : lo + chunk] = -dx * np.sin(h) + dy * np.cos(h)
         out_h[lo : lo + chunk] = h
-        out_d[lo : lo + chunk] = np.sqrt(d2[np.arange(len(k)), k])
+        out_d[lo : lo + chunk] = np.sqrt(d2[np.arange(len(j)), j])
     return out_s, out_l, out_h, out_d
 
 

@@ -1,0 +1,120 @@
+"""Numba kernels for the tick loop: agent poses from the path tables, ego-to-agent box distances.
+
+Each kernel has a plain numpy counterpart it is tested against (``geometry.box_distances``
+and ``numpy.interp``); they exist because a tick touches every agent several times and the
+per-call cost of small numpy operations dominated the run time. Compiled lazily on the first
+call (no ``cache=True``, see the style notes), never at import.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = ["agent_poses", "ego_distances"]
+
+
+@numba.njit
+def _interp_at(g: float, xp: np.ndarray, k: int) -> tuple[int, float]:
+    """Index k (xp[k] <= g < xp[k+1], clamped) and the fraction between them."""
+    n = len(xp)
+    if g <= xp[0]:
+        return 0, 0.0
+    if g >= xp[n - 1]:
+        return n - 2, 1.0
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if xp[mid] <= g:
+            lo = mid
+        else:
+            hi = mid
+    return lo, (g - xp[lo]) / (xp[lo + 1] - xp[lo])
+
+
+@numba.njit
+def agent_poses(g, table_g, table_x, table_y, table_h, table_es, table_el, table_al, lat, out):
+    """Pose of every agent at global arc length ``g`` with lateral offset ``lat``.
+
+    ``out`` is an (n, 6) array: x, y, heading, route s, route lateral (shifted by the agent's
+    own offset along its alignment), alignment; linear interpolation as ``numpy.interp``.
+    """
+    for i in range(len(g)):
+        k, f = _interp_at(g[i], table_g, 0)
+        x = table_x[k] + f * (table_x[k + 1] - table_x[k])
+        y = table_y[k] + f * (table_y[k + 1] - table_y[k])
+        h = table_h[k] + f * (table_h[k + 1] - table_h[k])
+        es = table_es[k] + f * (table_es[k + 1] - table_es[k])
+        el = table_el[k] + f * (table_el[k + 1] - table_el[k])
+        al = table_al[k] + f * (table_al[k + 1] - table_al[k])
+        out[i, 0] = x - lat[i] * math.sin(h)
+        out[i, 1] = y + lat[i] * math.cos(h)
+        out[i, 2] = h
+        out[i, 3] = es
+        out[i, 4] = el + al * lat[i]
+        out[i, 5] = al
+
+
+@numba.njit
+def _corners(x, y, h, length, width, out):
+    c, s = math.cos(h), math.sin(h)
+    hl, hw = 0.5 * length, 0.5 * width
+    sx = (1.0, -1.0, -1.0, 1.0)
+    sy = (1.0, 1.0, -1.0, -1.0)
+    for k in range(4):
+        ax, ay = sx[k] * hl, sy[k] * hw
+        out[k, 0] = x + ax * c - ay * s
+        out[k, 1] = y + ax * s + ay * c
+
+
+@numba.njit
+def _seg_dist(px, py, ax, ay, bx, by):
+    dx, dy = bx - ax, by - ay
+    den = dx * dx + dy * dy
+    t = 0.0
+    if den > 1e-12:
+        t = ((px - ax) * dx + (py - ay) * dy) / den
+        t = min(max(t, 0.0), 1.0)
+    qx, qy = ax + t * dx - px, ay + t * dy - py
+    return math.sqrt(qx * qx + qy * qy)
+
+
+@numba.njit
+def _separated(a, b):
+    # separating axis test over the two edge normals of each rectangle
+    for poly in range(2):
+        p = a if poly == 0 else b
+        for e in range(2):
+            nx = p[e + 1, 0] - p[e, 0]
+            ny = p[e + 1, 1] - p[e, 1]
+            amin, amax, bmin, bmax = 1e300, -1e300, 1e300, -1e300
+            for k in range(4):
+                va = a[k, 0] * nx + a[k, 1] * ny
+                vb = b[k, 0] * nx + b[k, 1] * ny
+                amin, amax = min(amin, va), max(amax, va)
+                bmin, bmax = min(bmin, vb), max(bmax, vb)
+            if amax < bmin or bmax < amin:
+                return True
+    return False
+
+
+@numba.njit
+def ego_distances(ex, ey, eh, el, ew, ax, ay, ah, alen, awid, out):
+    """Polygon distance between the ego box and each agent box (0 when they overlap) into ``out``."""
+    e = np.empty((4, 2))
+    o = np.empty((4, 2))
+    _corners(ex, ey, eh, el, ew, e)
+    for i in range(len(ax)):
+        _corners(ax[i], ay[i], ah[i], alen[i], awid[i], o)
+        if not _separated(e, o):
+            out[i] = 0.0
+            continue
+        best = 1e300
+        for k in range(4):
+            k2 = (k + 1) % 4
+            for j in range(4):
+                best = min(best, _seg_dist(o[j, 0], o[j, 1], e[k, 0], e[k, 1], e[k2, 0], e[k2, 1]))
+                best = min(best, _seg_dist(e[j, 0], e[j, 1], o[k, 0], o[k, 1], o[k2, 0], o[k2, 1]))
+        out[i] = best
