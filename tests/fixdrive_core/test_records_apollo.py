@@ -138,3 +138,18 @@ def test_unexpected_message_type_is_named(tmp_path):
     with pytest.raises(RecordError, match="apollo.canbus.Chassis") as err:
         read_apollo_record(path)
     assert err.value.path == "/apollo/localization/pose"
+
+
+def test_a_folder_of_segments_is_one_record(record_path, tmp_path):
+    from cyber_record.record import Record as CyberRecord
+
+    folder = tmp_path / "segments"
+    folder.mkdir()
+    messages = list(gen._messages(6.0, 20.0, 10.0))
+    half = gen.T0_NS + 3 * 10**9
+    for name, part in (("r.record.00000", [m for m in messages if m[2] < half]), ("r.record.00001", [m for m in messages if m[2] >= half])):
+        with CyberRecord(str(folder / name), mode="w") as rec:
+            for topic, msg, t_ns in part:
+                rec.write(topic, msg, t_ns)
+    assert record_kind(folder) == "apollo"
+    assert read_record(folder).scenes == read_apollo_record(record_path).scenes

@@ -99,38 +99,21 @@ def read_apollo_record(
     gps_offset_m: float = 1.348649,
     time_of_day_h: float = 12.0,
 ) -> Record:
-    """Read an Apollo cyber record (see the module docstring for what is taken from where)."""
+    """Read an Apollo cyber record (see the module docstring for what is taken from where).
+
+    ``path`` is one ``.record`` file, or a folder: then every file of it whose name contains
+    ``.record`` (Apollo's segments ``x.record.00000``, ``x.record.00001``, ...) is read,
+    in name order, as one record.
+    """
     path = Path(path)
     source = str(path)
     CyberRecord = _cyber_record()
+    files = sorted(p for p in path.iterdir() if ".record" in p.name) if path.is_dir() else [path]
+    if not files:
+        raise RecordError("the folder holds no .record files", source=source)
     streams: dict[str, list[tuple[int, Any]]] = {topic: [] for topic in TOPICS}
-    try:
-        rec = CyberRecord(source)
-    except Exception as exc:  # noqa: BLE001 - cyber_record raises many kinds on bad files
-        raise RecordError(f"not a readable cyber record: {type(exc).__name__}: {exc}", source=source) from None
-    try:
-        for topic, msg, t_ns in rec.read_messages(topics=list(TOPICS)):
-            expected = TOPICS.get(topic)
-            if expected is None:
-                continue
-            got = msg.DESCRIPTOR.full_name
-            if got != expected:
-                raise RecordError(
-                    f"unexpected message type {got} on {topic}",
-                    source=source,
-                    path=topic,
-                    hint=f"this reader expects {expected}",
-                )
-            streams[topic].append((int(t_ns), msg))
-    except RecordError:
-        raise
-    except Exception as exc:  # noqa: BLE001 - a truncated or corrupt file
-        raise RecordError(f"the record is corrupt or truncated: {type(exc).__name__}: {exc}", source=source) from None
-    finally:
-        close = getattr(rec, "close", None)
-        if callable(close):
-            close()
-
+    for file in files:
+        _read_into(CyberRecord, file, streams)
     warnings: list[str] = []
     poses = streams[LOCALIZATION]
     if not poses:
@@ -268,6 +251,36 @@ def read_apollo_record(
         warnings=tuple(warnings),
     )
     return Record(scenes=tuple(scenes), meta=meta)
+
+
+def _read_into(CyberRecord: Any, file: Path, streams: dict[str, list[tuple[int, Any]]]) -> None:
+    source = str(file)
+    try:
+        rec = CyberRecord(source)
+    except Exception as exc:  # noqa: BLE001 - cyber_record raises many kinds on bad files
+        raise RecordError(f"not a readable cyber record: {type(exc).__name__}: {exc}", source=source) from None
+    try:
+        for topic, msg, t_ns in rec.read_messages(topics=list(TOPICS)):
+            expected = TOPICS.get(topic)
+            if expected is None:
+                continue
+            got = msg.DESCRIPTOR.full_name
+            if got != expected:
+                raise RecordError(
+                    f"unexpected message type {got} on {topic}",
+                    source=source,
+                    path=topic,
+                    hint=f"this reader expects {expected}",
+                )
+            streams[topic].append((int(t_ns), msg))
+    except RecordError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a truncated or corrupt file
+        raise RecordError(f"the record is corrupt or truncated: {type(exc).__name__}: {exc}", source=source) from None
+    finally:
+        close = getattr(rec, "close", None)
+        if callable(close):
+            close()
 
 
 def _f(msg: Any, name: str, default: float = 0.0) -> float:

@@ -5,7 +5,8 @@ The reader is chosen by the file's content, not only its name:
 * the project's format (``.jsonl``, ``.jsonl.gz``, ``.parquet``; the first line is the
   ``fixdrive-record`` header);
 * a LawBreaker / LGSVL JSON record (a JSON object with a ``trace`` array);
-* an Apollo cyber record (``*.record``, ``*.record.00000``; needs the ``apollo`` extra).
+* an Apollo cyber record (``*.record``, ``*.record.00000``, or a folder of such segments;
+  needs the ``apollo`` extra).
 
 With ``road_map`` (a ``RoadMap`` or the path of a map file) every scene's ``RoadContext`` is
 measured on the map where the record did not give it.
@@ -28,6 +29,10 @@ def record_kind(path: str | Path) -> str:
     """``"fixdrive"``, ``"lawbreaker-json"`` or ``"apollo"`` for the file at ``path``."""
     path = Path(path)
     name = path.name.lower()
+    if path.is_dir():  # Apollo writes long records as segments x.record.00000, x.record.00001, ...
+        if any(".record" in p.name for p in path.iterdir()):
+            return "apollo"
+        raise RecordError("the folder holds no record files", source=str(path))
     try:
         with path.open("rb") as fh:
             head = fh.read(4096)

@@ -384,7 +384,10 @@ def _seconds_per_step(ctx: _Ctx, states: list, stamps: list[int], order: list[in
     if c1 - c0 >= 5.0 and span_seq > 0:
         return (c1 - c0) / span_seq
     if span_seq > 0:
-        warnings.append("the chassis clock spans less than 5 s: time_s assumes 10 localisation messages per second")
+        warnings.append(
+            "the chassis clock (Chasis.day/hours/minutes/seconds) is missing or spans less than 5 s: "
+            "time_s assumes 10 localisation messages per second"
+        )
     return 0.1
 
 
