@@ -6,7 +6,7 @@ Shape (``json_schema()``)::
                 "trigger": "always" | <event>,
                 "conditions": [<condition variant>, ...],
                 "actions": [<action variant>, ...],            # at least one
-                "until": {"event": <event>, "negated": bool} | null}]}
+                "until": {"event": <event>, "negated": bool} | null}]}   # negated only for state events
 
 Each condition and action is an ``anyOf`` of one variant per catalogue name: an object whose
 ``name`` is that name (a one-value ``enum``), plus ``negated`` for conditions, plus one
@@ -24,8 +24,10 @@ Ranges. Numeric ranges are written into each parameter's description and enforce
 By default they are NOT emitted as ``minimum``/``maximum``: strict mode on older deployments
 rejects those keywords, and a schema the server refuses helps nobody, while the
 description-plus-validation pair works everywhere and feeds the repair loop the exact
-message. ``json_schema(ranges=True)`` adds ``minimum``/``maximum`` for deployments that
-support them (current OpenAI strict mode does).
+message. ``json_schema(ranges=True)`` adds ``minimum``/``maximum`` (and ``minItems: 1`` on
+``rules`` and ``actions``, equally absent from older strict deployments) for deployments
+that support them (current OpenAI strict mode does); that variant accepts exactly what
+``from_json`` accepts, aliases aside (a differential test checks it).
 
 ``tool_definition()`` wraps the schema as an OpenAI ``tools`` entry (``"strict": true``) and
 ``response_format()`` as a ``response_format`` of type ``json_schema``.
@@ -114,9 +116,6 @@ def _build(cat: Catalogue, ranges: bool) -> dict[str, Any]:
     trigger_names = ["always", *[e.name for e in events if e.name != "always"]]
     exit_events = [e for e in events if e.name != "always"]
     trigger_help = "; ".join(f"{e.name}: {e.description}" for e in events)
-    exit_help = "; ".join(
-        f"{e.name}{' (negatable)' if e.negatable else ''}" for e in exit_events
-    )
     defs: dict[str, Any] = {}
     cond_refs = []
     for spec in cat.conditions:
@@ -128,12 +127,26 @@ def _build(cat: Catalogue, ranges: bool) -> dict[str, Any]:
         key = f"action_{spec.name}"
         defs[key] = _variant(spec, "action", ranges)
         action_refs.append({"$ref": f"#/$defs/{key}"})
-    defs["until"] = {
+    # Two variants so the schema says exactly what from_json accepts: only a state event
+    # (a level predicate) has a complement; an edge or a one-tick command does not.
+    negatable = [e.name for e in exit_events if e.negatable]
+    plain = [e.name for e in exit_events if not e.negatable]
+    defs["until_state"] = {
         "type": "object",
-        "description": "The exit event of a latched rule. Only state events can be negated: " + exit_help + ".",
+        "description": "Exit on a state event; negated: true ends the rule when the state stops holding.",
         "properties": {
-            "event": {"type": "string", "enum": [e.name for e in exit_events]},
+            "event": {"type": "string", "enum": negatable},
             "negated": {"type": "boolean", "description": "true: the rule ends when the event's state stops holding."},
+        },
+        "required": ["event", "negated"],
+        "additionalProperties": False,
+    }
+    defs["until_event"] = {
+        "type": "object",
+        "description": "Exit on an edge or command event (these cannot be negated).",
+        "properties": {
+            "event": {"type": "string", "enum": plain},
+            "negated": {"type": "boolean", "enum": [False]},
         },
         "required": ["event", "negated"],
         "additionalProperties": False,
@@ -156,9 +169,10 @@ def _build(cat: Catalogue, ranges: bool) -> dict[str, Any]:
                 "type": "array",
                 "description": "What the rule does while active; at least one action.",
                 "items": {"anyOf": action_refs},
+                **({"minItems": 1} if ranges else {}),
             },
             "until": {
-                "anyOf": [{"$ref": "#/$defs/until"}, {"type": "null"}],
+                "anyOf": [{"$ref": "#/$defs/until_state"}, {"$ref": "#/$defs/until_event"}, {"type": "null"}],
                 "description": "null for a rule that is active exactly while its trigger and conditions hold.",
             },
         },
@@ -173,6 +187,7 @@ def _build(cat: Catalogue, ranges: bool) -> dict[str, Any]:
                 "type": "array",
                 "description": "The rules, in priority order (later rules win); at least one.",
                 "items": {"$ref": "#/$defs/rule"},
+                **({"minItems": 1} if ranges else {}),
             }
         },
         "required": ["rules"],

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
+import jsonschema
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -156,3 +157,39 @@ def test_long_mutated_programs(text: str) -> None:
 @given(mutated_answers())
 def test_long_mutated_answers(answer: Any) -> None:
     _read_answer(answer)
+
+
+_RANGED = jsonschema.Draft202012Validator(mudrive.json_schema(ranges=True))
+
+
+def _same_verdict(answer: Any) -> None:
+    valid = _RANGED.is_valid(answer)
+    try:
+        program = mudrive.from_json(answer)
+    except mudrive.MudriveSchemaError:
+        assert not valid, "the schema accepts an answer from_json rejects"
+        return
+    if not valid:
+        # from_json also reads aliases (stop_dist, r, 1.0 for an integer); nothing else
+        assert mudrive.normalize(program) != program, "from_json accepts an answer the schema rejects"
+        assert _RANGED.is_valid(mudrive.to_json(program))
+
+
+@given(mutated_answers())
+def test_ranged_schema_and_from_json_give_the_same_verdict(answer: Any) -> None:
+    _same_verdict(answer)
+
+
+@pytest.mark.parametrize(
+    "answer",
+    [
+        {"rules": []},
+        {"rules": [{"name": "a", "trigger": "always", "conditions": [], "actions": [], "until": None}]},
+        {"rules": [{"name": "a", "trigger": "always", "conditions": [], "actions": [{"name": "stop"}], "until": {"event": "stopping", "negated": True}}]},
+        {"rules": [{"name": "a", "trigger": "always", "conditions": [], "actions": [{"name": "stop"}], "until": {"event": "is_raining", "negated": True}}]},
+        {"rules": [{"name": "a", "trigger": "always", "conditions": [], "actions": [{"name": "follow_dist", "distance_m": 100.5}], "until": None}]},
+        {"rules": [{"name": "a", "trigger": "always", "conditions": [], "actions": [{"name": "change_lane", "direction": "left", "times": 2.0}], "until": None}]},
+    ],
+)
+def test_schema_and_from_json_agree_on_the_edge_cases(answer: Any) -> None:
+    _same_verdict(answer)
