@@ -42,6 +42,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = [
     "MODES",
+    "SEMANTICS",
     "DEFAULT_DELTA",
     "Moment",
     "LawMoments",
@@ -255,15 +256,20 @@ def _compiled(node: Any) -> "Spec":
     return stlrobust.compile(node)
 
 
-def _part_value(part: "Spec", trace: "Trace", k: int, mode: str) -> float:
+def _part_value(part: "Spec", trace: "Trace", k: int, mode: str, extra: dict[str, Any]) -> float:
     """ρ of one sub-rule on the prefix ending at k (its upper bound in interval mode).
 
     In truncated mode this is the offline robustness of the prefix itself (the definition
     of the prefix value), which costs one linear pass instead of all n prefixes.
     """
     if mode == "truncated":
-        return float(part.robustness(trace.prefix(k + 1)))
-    return float(_upper(np.asarray(part.prefix_robustness(trace.prefix(k + 1), mode=mode)))[k])
+        return float(part.robustness(trace.prefix(k + 1), **extra))
+    return float(_upper(np.asarray(part.prefix_robustness(trace.prefix(k + 1), mode=mode, **extra)))[k])
+
+
+#: ``standard``: the quantitative semantics of the paper and of stlrobust's engine;
+#: ``lawbreaker``: LawBreaker's own numbers (rtamt 0.2.8 dense time, ``stlrobust.lawbreaker``).
+SEMANTICS = ("standard", "lawbreaker")
 
 
 def localise(
@@ -274,6 +280,7 @@ def localise(
     mode: str = "truncated",
     laws: Sequence[str] | None = None,
     sub_rules: bool = True,
+    semantics: str = "standard",
 ) -> Localisation:
     """The violation (ρ ≤ 0) and near-miss (ρ ≤ δ) moments of every law of ``spec``.
 
@@ -281,14 +288,22 @@ def localise(
     default; a single-formula spec counts as one law named after the spec). ``delta`` is in
     the robustness unit of the law (LawBreaker's laws mix km/h, m and 0/1 flags). The
     results hold every prefix value, for plots and reports.
+
+    ``semantics="lawbreaker"`` evaluates every prefix as LawBreaker does (rtamt 0.2.8's
+    dense-time monitor; quadratic, for LawBreaker-sized records; truncated mode only).
     """
     _check_mode(mode)
+    if semantics not in SEMANTICS:
+        raise FixdriveInputError(f"unknown semantics {semantics!r}", hint="use one of: " + ", ".join(SEMANTICS))
+    if semantics == "lawbreaker" and mode != "truncated":
+        raise FixdriveInputError("the lawbreaker semantics has no interval mode", hint="use --mode truncated")
+    extra: dict[str, Any] = {"profile": "lawbreaker"} if semantics == "lawbreaker" else {}
     delta = float(delta)
     if not math.isfinite(delta) or delta < 0:
         raise FixdriveInputError(f"delta must be a finite number >= 0, got {delta!r}")
     results: list[LawMoments] = []
     for name, law_spec in _law_specs(spec, laws):
-        prefix = np.asarray(law_spec.prefix_robustness(trace, mode=mode), dtype=np.float64)
+        prefix = np.asarray(law_spec.prefix_robustness(trace, mode=mode, **extra), dtype=np.float64)
         upper = _upper(prefix)
         k_violation = _first_at_most(upper, 0.0)
         k_near = _first_at_most(upper, delta)
@@ -303,7 +318,7 @@ def localise(
                 return None
             sub, sub_rho = None, None
             if parts:
-                values = [(part_name, _part_value(part, trace, k, mode)) for part_name, part in parts]
+                values = [(part_name, _part_value(part, trace, k, mode, extra)) for part_name, part in parts]
                 sub, sub_rho = min(values, key=lambda p: p[1])
             return Moment(
                 kind=kind,
@@ -340,6 +355,7 @@ def localise_record(
     mode: str = "truncated",
     laws: Sequence[str] | None = None,
     profile: str | None = None,
+    semantics: str = "standard",
 ) -> tuple[Localisation, "Trace"]:
     """Build the record's LawBreaker-signal trace and localise ``spec`` on it.
 
@@ -349,7 +365,7 @@ def localise_record(
 
     kwargs = {} if profile is None else {"profile": profile}
     trace = signals.to_trace(record, **kwargs)
-    return localise(spec, trace, delta=delta, mode=mode, laws=laws), trace
+    return localise(spec, trace, delta=delta, mode=mode, laws=laws, semantics=semantics), trace
 
 
 # ------------------------------------------------------------------ plot

@@ -235,3 +235,19 @@ def test_cli_reads_project_format_records_too(tmp_path, lawbreaker_record, lawbr
     assert result.exit_code == 0, result.output
     (law38,) = json.loads(result.stdout)["laws"]
     assert law38["violation"]["index"] == lawbreaker_localised[0].law("law38").violation.index
+
+
+def test_lawbreaker_semantics_gives_lawbreakers_violation_moment(lawbreaker_localised, lawbreaker_spec):
+    # notes/lawbreaker-dialect.md §5: under LawBreaker's own monitor law38 drops to 0 at the
+    # first yellow sample with the stop line a few metres ahead
+    _, trace = lawbreaker_localised
+    lb = localise(lawbreaker_spec, trace, laws=["law38"], semantics="lawbreaker").laws[0]
+    std = lawbreaker_localised[0].law("law38")
+    assert lb.violation.index == std.violation.index
+    assert lb.violation.robustness == 0.0 and lb.violation.sub_rule == "law38_sub2_2"
+    expected = lawbreaker_spec.laws["law38"].prefix_robustness(trace, profile="lawbreaker")
+    assert np.array_equal(lb.prefix, expected)
+    with pytest.raises(FixdriveInputError, match="no interval mode"):
+        localise(lawbreaker_spec, trace, laws=["law38"], semantics="lawbreaker", mode="interval")
+    with pytest.raises(FixdriveInputError, match="unknown semantics"):
+        localise(lawbreaker_spec, trace, semantics="rtamt")

@@ -61,12 +61,21 @@ def _spec(path: Path):
     return stlrobust.compile(path)
 
 
-def _localise(record_path: Path, spec_path: Path, laws: list[str] | None, delta: float, mode: str, profile: str | None, road_map: Path | None = None):
+def _localise(
+    record_path: Path,
+    spec_path: Path,
+    laws: list[str] | None,
+    delta: float,
+    mode: str,
+    profile: str | None,
+    road_map: Path | None = None,
+    semantics: str = "standard",
+):
     from ..localise import localise_record
 
     record = load_any_record(record_path, road_map)
     spec = _spec(spec_path)
-    loc, trace = localise_record(record, spec, delta=delta, mode=mode, laws=laws or None, profile=profile)
+    loc, trace = localise_record(record, spec, delta=delta, mode=mode, laws=laws or None, profile=profile, semantics=semantics)
     return record, spec, loc, trace
 
 
@@ -109,11 +118,12 @@ def localise(
     mode: str = _MODE,
     profile: Optional[str] = _PROFILE,
     road_map: Optional[Path] = _MAP,
+    semantics: str = typer.Option("standard", "--semantics", help="standard, or lawbreaker (LawBreaker's own rtamt 0.2.8 numbers)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
     plot: Optional[Path] = typer.Option(None, "--plot", help="Write a robustness-over-time plot (PNG)."),
 ) -> None:
     """The violation (ρ ≤ 0) and near-miss (ρ ≤ δ) moments of every law."""
-    rec, _spec_obj, loc, _trace = _localise(record, spec, law, delta, mode, profile, road_map)
+    rec, _spec_obj, loc, _trace = _localise(record, spec, law, delta, mode, profile, road_map, semantics)
     if plot is not None:
         from ..localise import plot_robustness
 
@@ -130,7 +140,7 @@ def localise(
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"{record.name}: {len(rec)} scenes, δ = {delta:g}, mode {mode}")
+    table = Table(title=f"{record.name}: {len(rec)} scenes, δ = {delta:g}, mode {mode}, {semantics} semantics")
     for col in ("law", "ρ(trace)", "violation k", "t (s)", "sub-rule", "near-miss k", "t (s)", "ρ", "sub-rule"):
         table.add_column(col)
     for lm in loc.laws:
