@@ -50,7 +50,12 @@ __all__ = [
     "Rule",
     "Program",
     "KEYWORDS",
+    "MAX_INT",
 ]
+
+# Integers are 64-bit: every parameter range is far inside, and Python cannot print ints of
+# more than 4300 digits (sys.int_info.default_max_str_digits), so messages stay printable.
+MAX_INT = 2**63 - 1
 
 # The language's keywords: never usable as a call name or an enum word.
 KEYWORDS: frozenset[str] = frozenset({"rule", "trigger", "always", "condition", "then", "until", "end"})
@@ -92,6 +97,8 @@ class Number(Node):
     def _finite(cls, value: int | float) -> int | float:
         if isinstance(value, float) and not math.isfinite(value):
             raise ValueError("a number must be finite")
+        if isinstance(value, int) and abs(value) > MAX_INT:
+            raise ValueError("an integer must lie within ±2**63 - 1")
         return value
 
 

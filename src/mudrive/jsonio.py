@@ -174,6 +174,9 @@ class _Reader:
         if isinstance(value, float) and not math.isfinite(value):
             self.fail(path, f"{where} must be finite", code="type")
             return None
+        if isinstance(value, int) and abs(value) > ast.MAX_INT:
+            self.fail(path, f"{where} is too large", code="range", expected=(param_expectation(p),))
+            return None
         if p.type == "integer":
             if not float(value).is_integer():
                 self.fail(path, f"{where} must be an integer, got {value!r}", code="type", expected=(param_expectation(p),))

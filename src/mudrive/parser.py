@@ -148,10 +148,12 @@ class _ToAst(Transformer):
                 value = float(text)
             else:
                 value = int(text)
-        except (InvalidOperation, ValueError, OverflowError):  # pragma: no cover - the lexer's regex guards this
-            raise _syntax(f"{text!r} is not a number", token) from None
-        if isinstance(value, float) and (value != value or value in (float("inf"), float("-inf"))):
-            raise _syntax(f"{text} is too large to be a number", token, hint="numbers must be finite doubles")
+        except (InvalidOperation, ValueError, OverflowError):
+            # int() refuses more than 4300 digits; the regex guarantees the rest is a number
+            raise _syntax("this number is too large", token, hint="integers are 64-bit, decimals finite doubles") from None
+        too_big = isinstance(value, int) and abs(value) > ast.MAX_INT
+        if too_big or isinstance(value, float) and (value != value or value in (float("inf"), float("-inf"))):
+            raise _syntax("this number is too large", token, hint="integers are 64-bit, decimals finite doubles")
         return ast.Number(value=value, span=_span(meta))
 
     @v_args(meta=True)

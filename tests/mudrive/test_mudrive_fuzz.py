@@ -193,3 +193,16 @@ def test_ranged_schema_and_from_json_give_the_same_verdict(answer: Any) -> None:
 )
 def test_schema_and_from_json_agree_on_the_edge_cases(answer: Any) -> None:
     _same_verdict(answer)
+
+
+def test_huge_integers_are_errors_with_printable_messages() -> None:
+    # Python refuses to print ints of more than 4300 digits; such a value must not crash a message.
+    huge = 10**5000
+    answer = {"rules": [{"name": "a", "trigger": "always", "conditions": [], "actions": [{"name": "follow_dist", "distance_m": huge}], "until": None}]}
+    with pytest.raises(mudrive.MudriveSchemaError, match="too large"):
+        mudrive.from_json(answer)
+    for literal in ("9" * 5000, str(2**63)):
+        with pytest.raises(mudrive.MudriveSyntaxError, match="this number is too large"):
+            mudrive.parse(f'rule "a" trigger always then follow_dist({literal}) end')
+    with pytest.raises(ValueError):
+        mudrive.ast.Number(value=2**63)
