@@ -48,8 +48,16 @@ _EXPORTS: dict[str, str] = {
     "RepairRequest": "fixdrive_core.protocols",
     "RepairCandidate": "fixdrive_core.protocols",
     "Proposals": "fixdrive_core.protocols",
+    # the repair loop: search, verify, report
+    "Pipeline": "fixdrive_core.pipeline",
+    "PipelineConfig": "fixdrive_core.config",
+    "SearchConfig": "fixdrive_core.config",
+    "SearchProposer": "fixdrive_core.search",
+    "Verifier": "fixdrive_core.verify",
+    "RepairReport": "fixdrive_core.report",
+    "run_benchmark": "fixdrive_core.benchmark",
 }
-_SUBMODULES: set[str] = {"scene", "records", "errors", "localise", "render", "prompt", "llm", "protocols", "testing"}
+_SUBMODULES: set[str] = {"scene", "records", "errors", "localise", "render", "prompt", "llm", "protocols", "testing", "config", "search", "verify", "pipeline", "report", "benchmark"}
 
 
 

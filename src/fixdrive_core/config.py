@@ -1,0 +1,92 @@
+"""``PipelineConfig``: every knob of the repair loop, validated (pydantic, frozen, no extras).
+
+Units are in the names. The defaults are the README's main job: the search proposer, 20
+candidates, 20 seeded repetitions, δ = 15 (the paper's threshold study), the regression
+suite checked on one seed per normal scenario. ``SearchConfig`` is the search proposer's
+budget (``docs/repair.md`` explains each number).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+__all__ = ["SearchConfig", "PipelineConfig"]
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class SearchConfig(_Frozen):
+    """The budget of ``SearchProposer`` (in simulator runs and in program size).
+
+    The search screens the catalogue's actions in rounds on ``screen_seeds`` runs (stopping
+    once ``stop_after_passing`` candidates pass), refines the values of the ``refine_top``
+    most promising actions, tries the guards built from the spec and the near-miss scene on
+    the best ones, combines actions when no single one passes, and confirms the finalists on
+    ``confirm_seeds`` runs. It never spends more than ``budget_runs`` simulator runs (cached
+    repeats are free); a share is kept for the confirmation.
+    """
+
+    budget_runs: int = Field(120, ge=1, description="simulator runs the search may spend (screen, refine, guard, combine, confirm)")
+    screen_seeds: int = Field(1, ge=1, le=5, description="runs per candidate while screening (the violating seed first)")
+    confirm_seeds: int = Field(5, ge=1, description="runs per finalist before it is returned")
+    refine_top: int = Field(4, ge=1, description="actions whose values are refined after the screen")
+    refine_values: int = Field(4, ge=1, le=12, description="extra values tried per refined action")
+    localise_top: int = Field(2, ge=0, description="best unguarded candidates tried again under guards")
+    localise_guards: int = Field(3, ge=1, description="guards tried per localised candidate")
+    max_conditions: int = Field(3, ge=0, le=6, description="conditions in one guard")
+    max_actions: int = Field(2, ge=1, le=4, description="actions in one rule (combinations)")
+    combine_top: int = Field(4, ge=2, description="best single actions considered for combinations")
+    stop_after_passing: int = Field(3, ge=1, description="the screen stops once this many candidates pass its runs")
+
+
+class PipelineConfig(_Frozen):
+    """What ``Pipeline.run`` does, and how hard it tries.
+
+    * ``candidates``: repairs asked of the proposer (the paper's 20);
+    * ``seeds`` / ``first_seed``: the repetitions every candidate is verified on (the paper's
+      20), seeds ``first_seed … first_seed + seeds − 1``;
+    * ``delta`` / ``mode``: the near-miss threshold and prefix semantics of localisation;
+    * ``law``: the law to repair (default: the earliest broken one);
+    * a run **passes** when the spec holds on its record (ρ > 0) and, unless switched off,
+      it neither collides (``require_no_collision``) nor ends stuck (``require_not_stuck``):
+      a program that parks the car satisfies every speed law;
+    * ``feedback_rounds``: extra proposer rounds fed with the verification results when no
+      candidate passes every seed (the LLM's second round);
+    * ``regression``: check the chosen repair on the normal suite (``regression_scenarios``,
+      default all, each on ``regression_seeds`` seeds); a repair regresses when a scenario
+      gains a violation or an accident, or the finish rate drops. Up to
+      ``max_regression_checks`` candidates are tried in order of success;
+    * ``render``: draw the two moments for the report.
+    """
+
+    proposer: Literal["search", "llm"] = "search"
+    candidates: int = Field(20, ge=1, le=200)
+    seeds: int = Field(20, ge=1, le=1000)
+    first_seed: int = Field(0, ge=0)
+    workers: int | None = Field(None, ge=1, description="processes for simulator runs; None = the executor's default")
+    delta: float = Field(15.0, ge=0)
+    mode: Literal["truncated", "interval"] = "truncated"
+    law: str | None = None
+    require_no_collision: bool = True
+    require_not_stuck: bool = True
+    feedback_rounds: int = Field(1, ge=0, le=5)
+    regression: bool = True
+    regression_scenarios: tuple[str, ...] | None = None
+    regression_seeds: int = Field(1, ge=1, le=20)
+    max_regression_checks: int = Field(3, ge=1)
+    render: bool = True
+    repaired_pass_rate: float = Field(0.95, ge=0, le=1, description="a chosen repair passing this share of the seeds (and not regressing) counts as repaired")
+    search: SearchConfig = SearchConfig()
+
+    @model_validator(mode="after")
+    def _check(self) -> "PipelineConfig":
+        if self.law is not None and not self.law.strip():
+            raise ValueError("law must be a law name or None")
+        return self
+
+    def seed_list(self) -> tuple[int, ...]:
+        return tuple(range(self.first_seed, self.first_seed + self.seeds))

@@ -1,0 +1,437 @@
+"""The FixDrive repair loop, the whole story in one readable function: ``Pipeline.run``.
+
+baseline runs → the violating record → localise (violation and near-miss moments) → draw
+the two moments → propose repairs (search or LLM) → verify every candidate on every seed
+(in parallel, through the executor) → choose the most frequently successful → check the
+regression suite (no new violation or accident, finish rate not lower) → report.
+
+``notes/fixdrive-method.md`` is the method; ``docs/repair.md`` this loop. With the LLM
+proposer a second round sends the verification results back as feedback when no
+candidate passes every seed (``PipelineConfig.feedback_rounds``).
+
+The pipeline runs candidates through a ``fixdrive_core.verify.Verifier``: any executor with
+``map(fn, items)`` (a local process pool by default, one worker per core asked for) runs
+the replays, and a memo makes every (program, seed) one simulator run.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .config import PipelineConfig
+from .errors import FixdriveError, PipelineError, ProposalError
+from .protocols import Proposals, RepairCandidate, RepairRequest
+from .verify import RunVerdict, Summary, Task, Verifier, run_task, run_tasks
+
+__all__ = ["Pipeline", "Progress", "resolve_target", "regression_check", "RegressionResult"]
+
+# Progress callback: (step, advance, total) — a step starts with advance 0, then advances.
+Progress = Callable[[str, int, int], None]
+
+
+def _quiet(step: str, advance: int, total: int) -> None:
+    return None
+
+
+@dataclass(frozen=True)
+class _Target:
+    scenario: Any  # Scenario to replay
+    record: Any | None  # a record given by the user (else the first failing baseline run)
+    spec: str
+    source: str
+
+
+def resolve_target(target: Any, spec: str | None = None) -> _Target:
+    """A scenario (object, shipped name, JSON file) or a record (object or file) to repair.
+
+    A record is repaired by replaying the scenario it was recorded in (``meta.scenario``), so
+    only records of known scenarios can be verified.
+    """
+    from . import scenarios
+    from .scene import Record
+
+    record = None
+    scen = None
+    source = str(target)
+    if isinstance(target, Record):
+        record = target
+    elif isinstance(target, (str, Path)):
+        text = str(target)
+        path = Path(text)
+        if path.is_file() and not _is_scenario_file(path):
+            from .records.io import read_record
+
+            record = read_record(path)
+        else:
+            scen = scenarios.load(text)
+    else:
+        scen = target
+        source = getattr(target, "name", source)
+    if record is not None:
+        name = record.meta.scenario
+        if not name:
+            raise PipelineError(
+                "this record names no scenario, so a repair cannot be replayed",
+                stage="baseline",
+                hint="repair a shipped scenario (`fixdrive scenarios`) or a record the simulator wrote",
+            )
+        scen = scenarios.load(name)
+    if spec is not None:
+        spec_text = Path(spec).read_text(encoding="utf-8") if Path(str(spec)).is_file() else str(spec)
+    else:
+        spec_text = scen.spec
+    return _Target(scen, record, spec_text, source)
+
+
+def _is_scenario_file(path: Path) -> bool:
+    if path.suffix != ".json":
+        return False
+    try:
+        head = path.read_text(encoding="utf-8")[:4000]
+    except OSError:
+        return False
+    return '"layout"' in head and '"ego"' in head
+
+
+# ------------------------------------------------------------------ regression
+
+
+@dataclass(frozen=True)
+class RegressionResult:
+    """The normal suite at the defaults and with one program: per-run verdicts, suite metrics, regressions."""
+
+    program: str
+    scenarios: tuple[str, ...]
+    before: tuple[RunVerdict, ...]
+    after: tuple[RunVerdict, ...]
+    regressions: tuple[str, ...]
+    before_metrics: dict[str, Any] = field(default_factory=dict)
+    after_metrics: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return not self.regressions
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "program": self.program,
+            "scenarios": list(self.scenarios),
+            "runs": len(self.after),
+            "ok": self.ok,
+            "regressions": list(self.regressions),
+            "before": self.before_metrics,
+            "after": self.after_metrics,
+            "violations_before": sum(bool(v.violated) for v in self.before),
+            "violations_after": sum(bool(v.violated) for v in self.after),
+        }
+
+
+def _suite_metrics(verdicts: Sequence[RunVerdict]) -> dict[str, Any]:
+    from .sim.metrics import Metrics, suite_metrics
+
+    items = [Metrics(**v.metrics) for v in verdicts if v.metrics]
+    out = suite_metrics(items).to_dict()
+    return {k: (("inf" if v > 0 else "-inf") if isinstance(v, float) and math.isinf(v) else v) for k, v in out.items()}
+
+
+def regression_check(
+    program: str,
+    names: Sequence[str],
+    *,
+    seeds: Sequence[int],
+    executor: Any = None,
+    memo: dict[tuple[str, str | None, int], RunVerdict] | None = None,
+    on_done: Callable[[], None] | None = None,
+    simulator: Any = None,
+) -> RegressionResult:
+    """Run the normal scenarios ``names`` on ``seeds`` at the defaults and with ``program``.
+
+    A regression is a run that gains a violation of its scenario's spec or a collision, or
+    a suite finish rate that drops. ``memo`` (keyed by scenario, program, seed) lets the
+    defaults be run once for many programs.
+    """
+    from . import scenarios
+
+    memo = {} if memo is None else memo
+    scen = {n: scenarios.load(n) for n in names}
+    keys = [(n, p, s) for p in (None, program) for n in names for s in seeds]
+    todo = [k for k in keys if k not in memo]
+    # a normal scenario passes or fails on its own spec; "stuck" is judged by finish_journey there
+    tasks = [Task(scen[n], s, p, scen[n].spec, None, True, False, simulator=simulator) for n, p, s in todo]
+    for key, verdict in zip(todo, run_tasks(executor, tasks, on_done=on_done)):
+        memo[key] = verdict
+    before = tuple(memo[(n, None, s)] for n in names for s in seeds)
+    after = tuple(memo[(n, program, s)] for n in names for s in seeds)
+    regressions: list[str] = []
+    for (n, s), b, a in zip([(n, s) for n in names for s in seeds], before, after):
+        new = sorted(set(a.violated) - set(b.violated))
+        if new:
+            regressions.append(f"{n} seed {s}: now violates {', '.join(new)}")
+        if a.outcome == "collision" and b.outcome != "collision":
+            regressions.append(f"{n} seed {s}: now collides")
+        if a.error and not b.error:
+            regressions.append(f"{n} seed {s}: the run failed ({a.error})")
+    fin_b = sum(v.outcome == "arrived" for v in before)
+    fin_a = sum(v.outcome == "arrived" for v in after)
+    if fin_a < fin_b:
+        regressions.append(f"finish rate dropped from {fin_b}/{len(before)} to {fin_a}/{len(after)}")
+    return RegressionResult(
+        program, tuple(names), before, after, tuple(regressions), _suite_metrics(before), _suite_metrics(after)
+    )
+
+
+# ------------------------------------------------------------------ the pipeline
+
+
+def _default_executor(workers: int | None) -> Any:
+    """The simulator's local process pool of ``workers`` processes (one worker runs in-process)."""
+    from .sim import LocalExecutor
+
+    return LocalExecutor(workers or 1)
+
+
+def _choose(candidates: Sequence[RepairCandidate], summaries: Sequence[Summary]) -> list[int]:
+    """Candidate indices, most frequently successful first; ties: the smaller program, then the proposer's order."""
+
+    def size(c: RepairCandidate) -> int:
+        return sum(1 + len(r.conditions) + len(r.actions) for r in c.program.rules)
+
+    return sorted(range(len(candidates)), key=lambda i: (-summaries[i].passes, size(candidates[i]), i))
+
+
+def _feedback(candidates: Sequence[RepairCandidate], summaries: Sequence[Summary]) -> tuple[str, ...]:
+    out = []
+    for c, s in zip(candidates, summaries):
+        outcomes = ", ".join(f"{k} {v}" for k, v in s.to_dict()["outcomes"].items())
+        program = " ".join(c.text.split())
+        out.append(f"{program!r} passed {s.passes} of {s.runs} replays (outcomes: {outcomes}; mean robustness {s.mean_robustness:.3g})")
+    return tuple(out)
+
+
+class Pipeline:
+    """The repair loop. ``proposer``: a ``RepairProposer`` (default: ``SearchProposer``);
+    ``simulator``: a picklable ``fixdrive_core.protocols.Simulator`` (default: the built-in
+    one); ``executor``: a ``fixdrive_core.protocols.Executor`` (default: the simulator's local
+    process pool of ``config.workers``); ``progress(step, advance, total)`` drives progress bars.
+    """
+
+    def __init__(
+        self,
+        proposer: Any = None,
+        simulator: Any = None,
+        executor: Any = None,
+        config: PipelineConfig | None = None,
+        *,
+        progress: Progress | None = None,
+        run: Callable[[Task], RunVerdict] = run_task,
+    ) -> None:
+        self.config = config or PipelineConfig()
+        if proposer is None:
+            from .search import SearchProposer
+
+            proposer = SearchProposer(config=self.config.search)
+        self.proposer = proposer
+        self.simulator = simulator
+        self._executor = executor
+        self._owns_executor = executor is None
+        self.progress = progress or _quiet
+        self._run = run
+        self.regression_memo: dict[tuple[str, str | None, int], RunVerdict] = {}
+
+    @property
+    def executor(self) -> Any:
+        if self._executor is None and self._owns_executor:
+            self._executor = _default_executor(self.config.workers)
+            self._owns_executor = False
+        return self._executor
+
+    def close(self) -> None:
+        ex = self._executor
+        if ex is not None and hasattr(ex, "close"):
+            ex.close()
+
+    def __enter__(self) -> "Pipeline":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ the story
+    def run(self, target: Any, *, spec: str | None = None) -> Any:
+        """Repair ``target`` (a scenario, its name, or a record of it) and return a ``RepairReport``."""
+        import stlrobust
+        from mudrive.parameters import APOLLO_9_DEFAULTS
+
+        from .localise import localise_record
+        from .report import CandidateResult, RepairReport
+
+        cfg = self.config
+        steps: list[Any] = []
+        tgt = resolve_target(target, spec)
+        seeds = cfg.seed_list()
+        verifier = Verifier(
+            tgt.scenario, tgt.spec, law=cfg.law, seeds=seeds, executor=self.executor,
+            require_no_collision=cfg.require_no_collision, require_not_stuck=cfg.require_not_stuck, run=self._run,
+            simulator=self.simulator,
+        )
+
+        def report(**parts: Any) -> RepairReport:
+            return RepairReport(
+                scenario=tgt.scenario.name, title=getattr(tgt.scenario, "title", ""), source=tgt.source, spec=tgt.spec,
+                config=cfg.model_dump(mode="json"), baseline=baseline, localisation=loc, record_seed=_seed_of(record),
+                steps=tuple(steps), repaired_pass_rate=cfg.repaired_pass_rate, **parts,
+            )
+
+        # 1. baseline: the ADS at its defaults on every seed; the first failing run is the record
+        clock = _Clock("baseline", self.progress, len(seeds))
+        verifier.on_progress = clock.advance
+        baseline = verifier.evaluate([None], seeds, keep_records=tgt.record is None)[0]
+        steps.append(clock.done(runs=verifier.runs))
+        failing = [v for v in baseline.verdicts if not v.passed and v.record is not None]
+        record = tgt.record if tgt.record is not None else (failing[0].record if failing else baseline.verdicts[0].record)
+        if record is None:
+            errors = "; ".join(sorted({v.error for v in baseline.verdicts if v.error}))
+            raise PipelineError(f"no baseline run produced a record: {errors}", stage="baseline")
+
+        # 2. localise: violation and near-miss moments of the law to repair
+        clock = _Clock("localise", self.progress, 1)
+        try:
+            spec_obj = stlrobust.compile(tgt.spec)
+        except stlrobust.StlError as exc:
+            raise PipelineError(f"the spec does not compile: {exc}", stage="localise") from exc
+        loc, _trace = localise_record(record, spec_obj, delta=cfg.delta, mode=cfg.mode, laws=[cfg.law] if cfg.law else None)
+        steps.append(clock.done())
+        if not loc.broken:
+            return report(note="the record violates no law of the spec: nothing to repair")
+        moments = loc.broken[0]
+        verifier.law = moments.law
+
+        # 3. draw the two moments
+        images: dict[str, bytes] = {}
+        if cfg.render:
+            clock = _Clock("render", self.progress, 2)
+            images = _render(record, moments)
+            steps.append(clock.done())
+
+        # 4. propose, 5. verify every candidate on every seed; feedback rounds for proposers that take it
+        proposer = self.proposer.bind(verifier) if hasattr(self.proposer, "bind") else self.proposer
+        request = RepairRequest(record=record, moments=moments, defaults=APOLLO_9_DEFAULTS, formula=tgt.spec)
+        candidates: list[RepairCandidate] = []
+        summaries: list[Summary] = []
+        proposals_seen: list[dict[str, Any]] = []
+        errors: list[dict[str, Any]] = []
+        rounds = 1 + (cfg.feedback_rounds if proposer.name != "search" else 0)
+        for round_no in range(rounds):
+            clock = _Clock("propose" if round_no == 0 else f"propose (round {round_no + 1})", self.progress, cfg.candidates)
+            runs_before = verifier.runs
+            verifier.on_progress = clock.advance
+            try:
+                proposals: Proposals = proposer.propose(request, cfg.candidates)
+            except ProposalError as exc:
+                steps.append(clock.done(runs=verifier.runs - runs_before))
+                errors.append(exc.to_dict())
+                break
+            steps.append(
+                clock.done(
+                    runs=verifier.runs - runs_before, prompt_tokens=proposals.prompt_tokens,
+                    completion_tokens=proposals.completion_tokens, cost_usd=proposals.cost_usd,
+                )
+            )
+            proposals_seen.append(proposals.to_dict())
+            known = {x.text for x in candidates}
+            new = [c for c in proposals.candidates if c.text not in known]
+            clock = _Clock("verify", self.progress, len(new) * len(seeds))
+            runs_before = verifier.runs
+            verifier.on_progress = clock.advance
+            new_summaries = verifier.evaluate([c.text for c in new], seeds)
+            steps.append(clock.done(runs=verifier.runs - runs_before))
+            candidates += new
+            summaries += new_summaries
+            if any(s.passes == s.runs for s in summaries) or round_no + 1 == rounds:
+                break
+            request = RepairRequest(
+                record=record, moments=moments, defaults=APOLLO_9_DEFAULTS, formula=tgt.spec, feedback=_feedback(new, new_summaries)
+            )
+
+        # 6. choose the most frequently successful; 7. check it on the regression suite (next one if it regresses)
+        results = [CandidateResult(c, s, fixes=_fixes(s, _seed_of(record))) for c, s in zip(candidates, summaries)]
+        order = [i for i in _choose(candidates, summaries) if summaries[i].passes > 0]
+        chosen = order[0] if order and not cfg.regression else None
+        if cfg.regression and order:
+            from . import scenarios
+
+            names = list(cfg.regression_scenarios or scenarios.normal_names())
+            reg_seeds = tuple(range(cfg.first_seed, cfg.first_seed + cfg.regression_seeds))
+            for i in order[: cfg.max_regression_checks]:
+                pending = sum((n, p, s) not in self.regression_memo for p in (None, candidates[i].text) for n in names for s in reg_seeds)
+                clock = _Clock("regression", self.progress, pending)
+                reg = regression_check(
+                    candidates[i].text, names, seeds=reg_seeds, executor=self.executor, memo=self.regression_memo,
+                    on_done=lambda: clock.advance(1, pending), simulator=self.simulator,
+                )
+                steps.append(clock.done(runs=pending))
+                results[i].regression = reg
+                if reg.ok:
+                    chosen = i
+                    break
+        return report(
+            law=moments.law, candidates=tuple(results), chosen=chosen, images=images,
+            proposals=tuple(proposals_seen), proposal_errors=tuple(errors),
+        )
+
+
+class _Clock:
+    def __init__(self, step: str, progress: Progress, total: int) -> None:
+        self.step, self.progress, self.total = step, progress, total
+        self.t0 = time.perf_counter()
+        progress(step, 0, total)
+
+    def advance(self, n: int, total: int) -> None:
+        self.progress(self.step, n, self.total)
+
+    def done(self, **costs: Any) -> Any:
+        from .report import Step
+
+        return Step(self.step, time.perf_counter() - self.t0, **costs)
+
+
+def _seed_of(record: Any) -> int | None:
+    for key, value in getattr(record.meta, "attributes", ()):
+        if key == "seed":
+            try:
+                return int(value)
+            except (TypeError, ValueError):
+                return None
+    return None
+
+
+def _fixes(summary: Summary, seed: int | None) -> bool:
+    """The paper's Fix: the repair makes the violating replay pass (that seed, else the first)."""
+    for v in summary.verdicts:
+        if seed is None or v.seed == seed:
+            return v.passed
+    return False
+
+
+def _render(record: Any, moments: Any) -> dict[str, bytes]:
+    import io
+
+    from .render import render_moment
+
+    out: dict[str, bytes] = {}
+    for kind, moment in (("near_miss", moments.near_miss), ("violation", moments.violation)):
+        if moment is None:
+            continue
+        try:
+            img = render_moment(record, moment.index, moment=kind.replace("_", "-") + " moment", law=moments.law, robustness=moment.robustness)
+        except FixdriveError:
+            continue
+        buf = io.BytesIO()
+        img.save(buf, format="PNG")
+        out[kind] = buf.getvalue()
+    return out

@@ -1,0 +1,720 @@
+"""``SearchProposer``: μDrive repairs without an LLM, by a budgeted search verified in the simulator.
+
+It sees what an LLM would see and nothing else: the violated law (its formula), the
+localised moments, the record's scenes at those moments, the planner defaults and the
+μDrive catalogue. It never reads the scenario's name, description or hints, and holds no
+table of answers. Its only oracle is the simulator, through a ``Verifier`` (robustness of
+the law on replays with a candidate applied). ``docs/repair.md`` walks through it.
+
+**Building blocks.**
+
+* *Conditions* come from the law's atoms. Every signal the violated sub-rule reads
+  (``trafficLightAhead.color``, ``stoplineAhead``, ``NPCAhead``, ``isTrafficJam``, ...) maps
+  to the μDrive sensed variables that measure the same thing (``LAWBREAKER_SENSED``, after
+  ``mudrive.state.lawbreaker_columns``); every catalogue condition reading one of those is
+  instantiated with the value the scene had at the moments: a distance threshold is the
+  larger of the near-miss and violation values rounded up (the rule is on from the near
+  miss to the violation), an enum or flag is its value at the violation moment. A guard is
+  a conjunction of such conditions (``always`` is the empty guard).
+* *Actions* come from the catalogue: every action that sets a ``PlannerParameters`` field
+  (values on a grid around the Apollo default: ½×, 2×, 4× for distances; for speeds the
+  speed constants of the law and ½×, ¾× the ego's speed at the near miss; the other end of
+  a ratio; the opposite of a flag) and every manoeuvre (each enum value).
+
+**The search** (budget ``SearchConfig.budget_runs`` simulator runs; a memo makes repeats free):
+
+1. *screen*: every parameter action under ``always`` and every manoeuvre under each guard
+   (an unconditional ``stop`` or ``wait`` can never finish a journey, so manoeuvres always
+   get a guard), each on ``screen_seeds`` runs, the violating seed first; the score is
+   (pass, ρ, how late the first violation comes, progress to the destination), averaged
+   over the runs — ρ alone is flat for laws made of flags;
+2. *refine*: for the ``refine_top`` actions that raised the score most, more values along
+   the direction that helped (towards the default and beyond the best value);
+3. *localise*: each passing action again under each guard, so a repair can act only in the
+   situation the law is about;
+4. *combine*: when nothing passes, the best actions two by two in one rule;
+5. *confirm*: the best candidates on ``confirm_seeds`` runs; candidates are returned passing
+   first, then by pass rate, program size (rules + conditions + actions: the smallest program
+   that passes every repetition comes first), the size of the change from the defaults (the
+   least invasive value), score.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from typing import Any
+
+from .config import SearchConfig
+from .errors import FixdriveInputError, ProposalError
+from .protocols import Proposals, Provenance, RepairCandidate, RepairRequest
+
+__all__ = ["LAWBREAKER_SENSED", "Condition", "Action", "Candidate", "SearchProposer", "spec_atoms", "conditions_for", "actions_for"]
+
+# LawBreaker signal -> the μDrive sensed variables that measure it (mudrive.state.lawbreaker_columns
+# documents the one-to-one part; NearestNPC and the priority flags have no omnidirectional
+# sensed variable, so the nearest-ahead ones stand in for them).
+LAWBREAKER_SENSED: dict[str, tuple[str, ...]] = {
+    "speed": ("ego_speed_kmh",),
+    "acc": (),
+    "trafficLightAhead.color": ("traffic_light_color",),
+    "signalAhead": ("traffic_light_distance_m",),
+    "stoplineAhead": ("traffic_light_distance_m", "stop_sign_distance_m"),
+    "stopSignAhead": ("stop_sign_distance_m",),
+    "junctionAhead": ("junction_distance_m", "in_junction"),
+    "currentLane.number": ("in_junction", "in_fast_lane"),
+    "direction": ("turn_type",),
+    "NPCAhead": ("front_vehicle_distance_m",),
+    "NPCAhead.speed": ("front_vehicle_speed_kmh",),
+    "NearestNPC": ("front_obstacle_distance_m", "front_vehicle_distance_m"),
+    "PriorityNPCAhead": ("front_vehicle_distance_m",),
+    "PriorityPedsAhead": ("front_obstacle_distance_m",),
+    "isTrafficJam": ("junction_jammed",),
+    "isLaneChanging": ("changing_lane",),
+    "rain": ("raining",),
+    "snow": ("snowing",),
+    "fog": ("foggy",),
+    "visibility": ("foggy",),
+    "dest": (),
+}
+
+# the distance a threshold is rounded up to (metres), so guards read like a person wrote them
+_ROUND_M = 5.0
+# manoeuvres that hold the car: without a guard they can never finish a journey
+_HOLDING = frozenset({"stop", "wait"})
+# candidates per screening batch: enough to keep a few workers busy, few enough to stop early
+_CHUNK = 8
+
+
+# ------------------------------------------------------------------ building blocks
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One μDrive condition call: ``name(args)``, with why it was built."""
+
+    name: str
+    args: tuple[Any, ...] = ()
+    negated: bool = False
+    why: str = ""
+
+    def text(self) -> str:
+        return ("!" if self.negated else "") + _call(self.name, self.args)
+
+
+@dataclass(frozen=True)
+class Action:
+    name: str
+    args: tuple[Any, ...] = ()
+    sets: str | None = None  # the PlannerParameters field, None for a manoeuvre
+    default: Any = None
+
+    def text(self) -> str:
+        return _call(self.name, self.args)
+
+    @property
+    def manoeuvre(self) -> bool:
+        return self.sets is None
+
+    @property
+    def change(self) -> float:
+        if self.sets is None or not self.args:
+            return 1.0
+        v = self.args[0]
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            return 1.0
+        d = self.default
+        if d is None or isinstance(d, bool):
+            return 1.0
+        return abs(float(v) - float(d)) / max(abs(float(d)), 1.0)
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A program as the search builds it: one or more rules of (guard, actions)."""
+
+    rules: tuple[tuple[tuple[Condition, ...], tuple[Action, ...]], ...]
+    stage: str = "screen"
+
+    @property
+    def size(self) -> int:
+        return sum(1 + len(g) + len(a) for g, a in self.rules)
+
+    @property
+    def change(self) -> float:
+        """How far the actions move the planner from its defaults (relative; a manoeuvre counts 1):
+        among programs of one size, the least invasive repair is preferred."""
+        return sum(a.change for _, acts in self.rules for a in acts)
+
+    def text(self) -> str:
+        out = []
+        for i, (guard, actions) in enumerate(self.rules, start=1):
+            name = f"repair {i}" if len(self.rules) > 1 else "repair"
+            lines = [f'rule "{name}"', "trigger", "  always"]
+            if guard:
+                lines.append("condition")
+                lines += [f"  {c.text()}" for c in guard]
+            lines.append("then")
+            lines += [f"  {a.text()}" for a in actions]
+            lines.append("end")
+            out.append("\n".join(lines))
+        return "\n\n".join(out) + "\n"
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        if v.is_integer():
+            return str(int(v))
+        return f"{v:.3g}" if abs(v) < 1 else f"{v:.1f}".rstrip("0").rstrip(".")
+    return str(v)
+
+
+def _call(name: str, args: tuple[Any, ...]) -> str:
+    return name if not args else f"{name}({', '.join(_fmt(a) for a in args)})"
+
+
+# ------------------------------------------------------------------ spec atoms
+
+
+def spec_atoms(formula: Any) -> tuple[tuple[str, float | None], ...]:
+    """Every (signal, constant it is compared with or None) in a formula, in formula order."""
+    from stlrobust import ast
+
+    out: list[tuple[str, float | None]] = []
+
+    def terms(node: Any) -> list[str]:
+        if isinstance(node, ast.Signal):
+            return [node.name]
+        return [s for child in _children(node) for s in terms(child)]
+
+    def consts(node: Any) -> list[float]:
+        if isinstance(node, ast.Const):
+            return [float(node.value)]
+        return [c for child in _children(node) for c in consts(child)]
+
+    def walk(node: Any) -> None:
+        if isinstance(node, ast.Compare):
+            names = terms(node.left) + terms(node.right)
+            values = consts(node.left) + consts(node.right)
+            for n in names:
+                item = (n, values[0] if values else None)
+                if item not in out:
+                    out.append(item)
+            return
+        if isinstance(node, ast.Signal):
+            if (node.name, None) not in out:
+                out.append((node.name, None))
+            return
+        for child in _children(node):
+            walk(child)
+
+    walk(formula)
+    return tuple(out)
+
+
+def _children(node: Any) -> list[Any]:
+    import dataclasses
+
+    if not dataclasses.is_dataclass(node):
+        return []
+    out = []
+    for f in dataclasses.fields(node):
+        if f.name == "span":
+            continue
+        v = getattr(node, f.name)
+        if dataclasses.is_dataclass(v) and not isinstance(v, type):
+            out.append(v)
+    return out
+
+
+# ------------------------------------------------------------------ conditions from the scene
+
+
+def _round_up(x: float, step: float = _ROUND_M) -> float:
+    return float(max(step, math.ceil((x + 0.5) / step) * step))
+
+
+def conditions_for(
+    atoms: Sequence[tuple[str, float | None]],
+    near: Any,
+    violation: Any,
+    catalogue: Any,
+) -> tuple[Condition, ...]:
+    """Catalogue conditions over the sensed variables the atoms map to, valued from the moments.
+
+    ``near`` and ``violation`` are ``mudrive.SensedState`` of the two moments. A condition is
+    kept only when it holds at the violation moment (it is about the broken situation).
+    """
+    wanted: list[str] = []
+    for signal, _ in atoms:
+        for var in LAWBREAKER_SENSED.get(signal, ()):
+            if var not in wanted:
+                wanted.append(var)
+    out: list[Condition] = []
+    seen: set[str] = set()
+    for var in wanted:
+        for spec in catalogue.conditions:
+            if spec.sensed.sensed != var or spec.name in seen:
+                continue
+            cond = _instantiate(spec, var, near, violation, catalogue)
+            if cond is not None:
+                seen.add(spec.name)
+                out.append(cond)
+    return tuple(out)
+
+
+def _instantiate(spec: Any, var: str, near: Any, violation: Any, catalogue: Any) -> Condition | None:
+    pred = spec.sensed
+    v_now = getattr(violation, var)
+    v_near = getattr(near, var)
+    params = spec.params
+    operand = pred.operand
+    if pred.comparison == "<=" and operand is not None and operand.param is not None and len(params) == 1:
+        p = params[0]
+        vals = [x for x in (v_near, v_now) if isinstance(x, (int, float)) and math.isfinite(x)]
+        if not vals or not math.isfinite(v_now):
+            return None
+        step = _ROUND_M if p.unit == "m" else 5.0
+        thr = min(_round_up(max(vals), step), p.max if p.max is not None else math.inf)
+        return Condition(spec.name, (thr,), why=f"{var} was {_fmt(float(v_near))} at the near miss and {_fmt(float(v_now))} at the violation")
+    if pred.comparison == ">=" and operand is not None and operand.param is not None and len(params) == 1:
+        p = params[0]
+        vals = [x for x in (v_near, v_now) if isinstance(x, (int, float)) and math.isfinite(x)]
+        if not vals:
+            return None
+        thr = max(0.0, math.floor(min(vals) / 5.0) * 5.0)
+        if thr <= (p.min if p.min is not None else 0.0):
+            return None  # "at least the minimum" always holds: no guard
+        return Condition(spec.name, (thr,), why=f"{var} was {_fmt(float(v_near))} at the near miss and {_fmt(float(v_now))} at the violation")
+    if pred.comparison == "==":
+        if operand is not None and operand.param is not None and len(params) == 1:
+            p = params[0]
+            if p.type == "enum":
+                if v_now in ("black", "none") or (p.enum and v_now not in p.enum):
+                    return None
+                return Condition(spec.name, (v_now,), why=f"{var} was {v_now} at the violation")
+            if p.type == "bool":
+                if not bool(v_now):
+                    return None
+                return Condition(spec.name, (True,), why=f"{var} held at the violation")
+            return None
+        if not params and operand is not None and operand.const is not None:
+            if getattr(violation, var) == operand.const and operand.const is True:
+                return Condition(spec.name, (), why=f"{var} held at the violation")
+    return None
+
+
+# ------------------------------------------------------------------ actions from the catalogue
+
+
+def _clip(v: float, p: Any) -> float:
+    lo = p.min if p.min is not None else -math.inf
+    hi = p.max if p.max is not None else math.inf
+    return float(min(hi, max(lo, v)))
+
+
+def _nice(v: float, unit: str) -> float:
+    if unit == "ratio":
+        return round(v, 2)
+    if abs(v) >= 10:
+        return float(round(v))
+    return round(v, 1)
+
+
+def action_values(spec: Any, default: Any, *, speed_constants_kmh: Sequence[float], ego_speed_kmh: float) -> list[tuple[Any, ...]]:
+    """Argument tuples to try for one action (see the module docstring)."""
+    params = spec.params
+    if not params:
+        return [()]
+    if len(params) == 1:
+        p = params[0]
+        if p.type == "bool":
+            return [(not bool(default),)] if default is not None else [(True,), (False,)]
+        if p.type == "enum":
+            return [(v,) for v in (p.enum or ())]
+        if p.type in ("number", "integer"):
+            vals: list[float] = []
+            if p.unit == "km/h":
+                base = [c - 2.0 for c in speed_constants_kmh if c > 2.0]
+                if ego_speed_kmh > 5:
+                    base += [0.5 * ego_speed_kmh, 0.75 * ego_speed_kmh]
+                if default is not None and default > 0:
+                    base += [0.5 * default, 1.5 * default]
+                vals = base
+            elif p.unit == "ratio":
+                d = 0.0 if default is None else float(default)
+                vals = [1.0 if d < 0.5 else 0.2, 0.5 if d < 0.3 or d > 0.7 else 1.0]
+            else:
+                d = float(default) if default else (p.max or 10.0) / 10.0
+                vals = [0.5 * d, 2.0 * d, 4.0 * d]
+            out: list[tuple[Any, ...]] = []
+            for v in vals:
+                v = _nice(_clip(v, p), p.unit)
+                if p.type == "integer":
+                    v = int(round(v))
+                if (default is None or abs(v - float(default)) > 1e-9) and (v,) not in out:
+                    out.append((v,))
+            return out
+        return []
+    # several parameters (change_lane(direction, times), all_change_lane(direction, allowed))
+    combos: list[tuple[Any, ...]] = [()]
+    for p in params:
+        if p.type == "enum":
+            choices: list[Any] = list(p.enum or ())
+        elif p.type == "bool":
+            choices = [False] if default in (None, True) else [True]
+        elif p.type == "integer":
+            choices = [int(p.min) if p.min is not None else 1]
+        else:
+            return []
+        combos = [c + (x,) for c in combos for x in choices]
+    return combos
+
+
+def actions_for(catalogue: Any, defaults: Any, *, speed_constants_kmh: Sequence[float] = (), ego_speed_kmh: float = 0.0) -> tuple[Action, ...]:
+    """Every catalogue action with the values the screen tries (one ``Action`` per value)."""
+    out: list[Action] = []
+    for spec in catalogue.actions:
+        fields = spec.fields_set()
+        field_name = fields[0] if fields else None
+        default = getattr(defaults, field_name) if field_name is not None and hasattr(defaults, field_name) else None
+        if len(fields) > 1:  # a template over an enum (allow_lane_change_{direction}): both default True
+            default = getattr(defaults, fields[0], None)
+        for args in action_values(spec, default, speed_constants_kmh=speed_constants_kmh, ego_speed_kmh=ego_speed_kmh):
+            out.append(Action(spec.name, args, field_name, default))
+    return tuple(out)
+
+
+# ------------------------------------------------------------------ the proposer
+
+
+@dataclass
+class _Trail:
+    """What the search evaluated: (candidate, summary) in evaluation order."""
+
+    items: list[tuple[Candidate, Any]] = field(default_factory=list)
+    by_text: dict[str, tuple[Candidate, Any]] = field(default_factory=dict)
+
+
+class SearchProposer:
+    """``RepairProposer`` that searches μDrive programs and verifies them in the simulator.
+
+    ``verifier`` is a ``fixdrive_core.verify.Verifier`` for the scenario being repaired (the
+    pipeline binds one with ``bind``). ``catalogue`` defaults to the shipped one. The
+    search's trail (every candidate evaluated, its score) is returned in ``Proposals.tried``.
+    """
+
+    name = "search"
+
+    def __init__(self, verifier: Any = None, *, catalogue: Any = None, config: SearchConfig | None = None) -> None:
+        self.verifier = verifier
+        self._catalogue = catalogue
+        self.config = config or SearchConfig()
+
+    def bind(self, verifier: Any) -> "SearchProposer":
+        """The same proposer with ``verifier`` as its oracle."""
+        return SearchProposer(verifier, catalogue=self._catalogue, config=self.config)
+
+    @property
+    def catalogue(self) -> Any:
+        if self._catalogue is None:
+            import mudrive
+
+            self._catalogue = mudrive.default_catalogue()
+        return self._catalogue
+
+    # -- the situation
+    def _moments(self, request: RepairRequest) -> tuple[int, int]:
+        lm = request.moments
+        if lm.violation is None:
+            raise FixdriveInputError(f"law {lm.law!r} is not violated in this record: nothing to repair")
+        near = lm.near_miss.index if lm.near_miss is not None else lm.violation.index
+        return near, lm.violation.index
+
+    def _formula(self, request: RepairRequest) -> Any:
+        import stlrobust
+
+        if request.formula is None:
+            raise FixdriveInputError("the search proposer needs the law's formula (RepairRequest.formula)")
+        spec = stlrobust.compile(request.formula)
+        law = request.moments.law
+        laws = dict(spec.laws) if spec.laws else {}
+        target = laws.get(law, spec)
+        sub = request.moments.violation.sub_rule if request.moments.violation is not None else None
+        if sub and sub in spec.definitions:
+            return spec.definitions[sub], target.formula
+        if sub:
+            from .localise import split_sub_rules
+
+            for name, node in split_sub_rules(target.formula, spec.definitions, law):
+                if name == sub:
+                    return node, target.formula
+        return target.formula, target.formula
+
+    def situation(self, request: RepairRequest) -> dict[str, Any]:
+        """The atoms, sensed states and conditions the search builds its guards from."""
+        from .sensing import sensed_states
+
+        sub_formula, law_formula = self._formula(request)
+        atoms = spec_atoms(sub_formula)
+        near_k, viol_k = self._moments(request)
+        states = sensed_states(request.record)
+        near, viol = states[near_k], states[viol_k]
+        conditions = conditions_for(atoms, near, viol, self.catalogue)
+        speed_consts = sorted({c for s, c in spec_atoms(law_formula) if s == "speed" and c is not None and c > 5.0})
+        return {
+            "atoms": atoms,
+            "near": near,
+            "violation": viol,
+            "near_index": near_k,
+            "violation_index": viol_k,
+            "conditions": conditions,
+            "speed_constants_kmh": tuple(speed_consts),
+        }
+
+    def guards(self, conditions: Sequence[Condition]) -> list[tuple[Condition, ...]]:
+        """Non-empty guards, most specific first: the conjunction, then each condition alone."""
+        conj = tuple(conditions[: self.config.max_conditions])
+        out: list[tuple[Condition, ...]] = []
+        if conj:
+            out.append(conj)
+        for c in conditions:
+            if (c,) not in out:
+                out.append((c,))
+        return out
+
+    # -- the protocol
+    def propose(self, request: RepairRequest, n: int) -> Proposals:
+        if n < 1:
+            raise FixdriveInputError(f"n must be at least 1, got {n}")
+        if self.verifier is None:
+            raise ProposalError(self.name, "the search proposer has no simulator to verify with", hint="use Pipeline, or SearchProposer(verifier=...)")
+        from mudrive.parameters import APOLLO_9_DEFAULTS
+
+        cfg = self.config
+        ver = self.verifier
+        sit = self.situation(request)
+        defaults = request.defaults or APOLLO_9_DEFAULTS
+        actions = actions_for(
+            self.catalogue, defaults, speed_constants_kmh=sit["speed_constants_kmh"], ego_speed_kmh=float(sit["near"].ego_speed_kmh)
+        )
+        guards = self.guards(sit["conditions"])
+        seeds = self._screen_seeds(request)
+        budget = cfg.budget_runs
+        trail = _Trail()
+        start_runs = ver.runs
+
+        def spent() -> int:
+            return ver.runs - start_runs
+
+        def evaluate(cands: list[Candidate], on: Sequence[int], limit: int = budget) -> None:
+            fresh: list[Candidate] = []
+            for c in cands:
+                text = c.text()
+                if text in trail.by_text or text in {f.text() for f in fresh} or not _valid(text, self.catalogue):
+                    continue
+                fresh.append(c)
+            # respect the budget: cut the batch to what is left
+            left = limit - spent()
+            fresh = fresh[: max(0, left // max(1, len(on)))]
+            if not fresh:
+                return
+            summaries = ver.evaluate([c.text() for c in fresh], on)
+            for c, s in zip(fresh, summaries):
+                trail.items.append((c, s))
+                trail.by_text[c.text()] = (c, s)
+
+        def passing() -> int:
+            return sum(s.pass_rate == 1.0 for _, s in trail.items)
+
+        baseline = ver.evaluate([None], seeds)[0]
+        base_score = baseline.score
+        # keep enough of the budget to confirm the finalists
+        reserve = min(budget // 3, cfg.confirm_seeds * min(n, cfg.stop_after_passing))
+        search_budget = budget - reserve
+
+        # 1. screen, in rounds: the first value of every action, then the second, ...; parameter
+        # actions under `always`, manoeuvres under the guards (and under `always` unless they hold
+        # the car); stop early once enough candidates pass
+        params = [a for a in actions if not a.manoeuvre]
+        manoeuvres = [a for a in actions if a.manoeuvre]
+        by_action: dict[str, list[Candidate]] = {}
+        for a in params:
+            by_action.setdefault(a.name, []).append(Candidate((((), (a,)),)))
+        for a in manoeuvres:
+            key = a.name + repr(a.args)
+            options = [] if a.name in _HOLDING else [Candidate((((), (a,)),))]
+            options += [Candidate(((g, (a,)),)) for g in guards]
+            by_action.setdefault(key, []).extend(options)
+        screen = [c for r in range(max((len(v) for v in by_action.values()), default=0)) for v in by_action.values() if r < len(v) for c in (v[r],)]
+        for k in range(0, len(screen), _CHUNK):
+            evaluate(screen[k : k + _CHUNK], seeds, search_budget)
+            if passing() >= cfg.stop_after_passing or spent() >= search_budget:
+                break
+
+        # 2. refine the values of the actions that helped most
+        singles = [(c, s) for c, s in trail.items if len(c.rules) == 1 and len(c.rules[0][1]) == 1]
+        singles_text = {c.text() for c, _ in singles}
+        helped = [cs for cs in self._ranked(trail, base_score) if cs[0].text() in singles_text and cs[1].score > base_score]
+        refined: list[Candidate] = []
+        seen_actions: set[str] = set()
+        for c, _s in helped:
+            guard, (act,) = c.rules[0]
+            if act.name in seen_actions:
+                continue
+            seen_actions.add(act.name)
+            for args in self._refinements(act):
+                refined.append(Candidate(((guard, (Action(act.name, args, act.sets, act.default),)),), "refine"))
+            if len(seen_actions) >= cfg.refine_top:
+                break
+        evaluate(refined, seeds, search_budget)
+
+        # 3. localise what passes (or helped most) under the guards
+        ranked = self._ranked(trail, base_score)
+        localise = []
+        for c, s in [cs for cs in ranked if not cs[0].rules[0][0]][: cfg.localise_top]:
+            for g in guards[: cfg.localise_guards]:
+                localise.append(Candidate(((g, c.rules[0][1]),), "localise"))
+        evaluate(localise, seeds, search_budget)
+
+        # 4. combine when nothing passes yet
+        if not any(s.pass_rate == 1.0 for _, s in trail.items):
+            best = []
+            names: set[str] = set()
+            for c, s in self._ranked(trail, base_score):
+                if len(c.rules) == 1 and len(c.rules[0][1]) == 1 and c.rules[0][1][0].name not in names:
+                    names.add(c.rules[0][1][0].name)
+                    best.append(c)
+                if len(best) >= cfg.combine_top:
+                    break
+            combos: list[Candidate] = []
+            for i in range(len(best)):
+                for j in range(i + 1, len(best)):
+                    (g1, (a1,)), (g2, (a2,)) = best[i].rules[0], best[j].rules[0]
+                    if g1 == g2:
+                        combos.append(Candidate(((g1, (a1, a2)),), "combine"))
+                    else:
+                        combos.append(Candidate(((g1, (a1,)), (g2, (a2,))), "combine"))
+            evaluate(combos, seeds, search_budget)
+
+        # 5. confirm the finalists on more seeds
+        finalists = [c for c, _ in self._ranked(trail, base_score)][: max(n, 1)]
+        confirm = tuple(ver.seeds[: cfg.confirm_seeds]) if ver.seeds else seeds
+        left = budget - spent()
+        todo = finalists[: max(0, left // max(1, len(confirm)))] if left > 0 else []
+        confirmed: dict[str, Any] = {}
+        if todo:
+            for c, s in zip(todo, ver.evaluate([c.text() for c in todo], confirm)):
+                confirmed[c.text()] = s
+        order = sorted(
+            finalists,
+            key=lambda c: (
+                -(confirmed[c.text()].pass_rate if c.text() in confirmed else trail.by_text[c.text()][1].pass_rate * 0.99),
+                c.size,
+                c.change,
+                tuple(-x for x in (confirmed.get(c.text()) or trail.by_text[c.text()][1]).score),
+            ),
+        )
+        return self._proposals(order[:n], trail, confirmed, sit, base_score, n, spent())
+
+    # -- helpers
+    def _screen_seeds(self, request: RepairRequest) -> tuple[int, ...]:
+        seeds = list(self.verifier.seeds or (0,))
+        own = None
+        for key, value in request.record.meta.attributes:
+            if key == "seed":
+                own = int(value)
+        if own is not None:
+            seeds = [own] + [s for s in seeds if s != own]
+        return tuple(seeds[: self.config.screen_seeds])
+
+    def _refinements(self, act: Action) -> list[tuple[Any, ...]]:
+        spec = self.catalogue.action(act.name)
+        if spec is None or len(spec.params) != 1 or spec.params[0].type not in ("number", "integer") or not act.args:
+            return []
+        p = spec.params[0]
+        best = float(act.args[0])
+        d = float(act.default) if act.default is not None else best * 1.5
+        out: list[tuple[Any, ...]] = []
+        for f in (0.5, 0.75, 1.5, 2.0, 0.25, 3.0)[: self.config.refine_values + 2]:
+            v = _nice(_clip(d + (best - d) * f, p), p.unit)
+            if p.type == "integer":
+                v = int(round(v))
+            if abs(v - best) > 1e-9 and (act.default is None or abs(v - d) > 1e-9) and (v,) not in out:
+                out.append((v,))
+            if len(out) >= self.config.refine_values:
+                break
+        return out
+
+    def _ranked(self, trail: _Trail, base_score: tuple[float, ...]) -> list[tuple[Candidate, Any]]:
+        # passing first; among passing, small and close to the defaults; among failing, the best score
+        return sorted(
+            trail.items,
+            key=lambda cs: (-cs[1].pass_rate, cs[0].size if cs[1].pass_rate == 1.0 else 0, cs[0].change if cs[1].pass_rate == 1.0 else 0.0, tuple(-x for x in cs[1].score)),
+        )
+
+    def _proposals(
+        self, chosen: list[Candidate], trail: _Trail, confirmed: Mapping[str, Any], sit: Mapping[str, Any], base_score: Any, n: int, runs: int
+    ) -> Proposals:
+        import mudrive
+
+        now = datetime.now(timezone.utc).isoformat(timespec="seconds")
+        cands: list[RepairCandidate] = []
+        for i, c in enumerate(chosen):
+            program = mudrive.parse(c.text())
+            text = mudrive.format(program)
+            summary = confirmed.get(c.text()) or trail.by_text[c.text()][1]
+            cands.append(
+                RepairCandidate(
+                    program=program,
+                    text=text,
+                    program_json=mudrive.to_json(program),
+                    provenance=Provenance(proposer=self.name, candidate=i, attempts=1, created_utc=now),
+                    rationale=self._rationale(c, summary, base_score, sit),
+                )
+            )
+        tried = tuple(
+            {
+                "program": c.text(),
+                "stage": c.stage,
+                "size": c.size,
+                "runs": s.runs,
+                "pass_rate": s.pass_rate,
+                "mean_robustness": s.to_dict()["mean_robustness"],
+                "score": [float(x) for x in s.score],
+            }
+            for c, s in trail.items
+        )
+        return Proposals(candidates=tuple(cands), requested=n, tried=tried, runs=runs)
+
+    def _rationale(self, c: Candidate, summary: Any, base_score: Any, sit: Mapping[str, Any]) -> str:
+        parts: list[str] = []
+        for guard, actions in c.rules:
+            if guard:
+                parts.append("only while " + " and ".join(f"{g.text()} ({g.why})" for g in guard))
+            else:
+                parts.append("on every tick")
+            for a in actions:
+                if a.sets is not None:
+                    parts.append(f"{a.text()}: {a.sets} {_fmt(a.default) if a.default is not None else 'unset'} -> {_fmt(a.args[0]) if a.args else ''}")
+                else:
+                    parts.append(f"{a.text()}: manoeuvre request")
+        parts.append(
+            f"found at the {c.stage} stage; robustness {_fmt(float(base_score[1]))} at the defaults -> {_fmt(float(summary.score[1]))} "
+            f"(mean over {summary.runs} run(s)), passing {summary.passes}/{summary.runs}"
+        )
+        return "; ".join(parts)
+
+
+def _valid(text: str, catalogue: Any) -> bool:
+    import mudrive
+
+    try:
+        mudrive.check(mudrive.parse(text), catalogue=catalogue)
+    except mudrive.MudriveError:
+        return False
+    return True

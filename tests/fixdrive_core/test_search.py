@@ -1,0 +1,137 @@
+"""The search proposer: its building blocks from the spec and the catalogue, and searches verified in the simulator."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+import mudrive
+import stlrobust
+from fixdrive_core import scenarios
+from fixdrive_core.config import SearchConfig
+from fixdrive_core.errors import FixdriveInputError, ProposalError
+from fixdrive_core.protocols import RepairProposer, RepairRequest
+from fixdrive_core.scenarios.specs import spec_text
+from fixdrive_core.search import LAWBREAKER_SENSED, SearchProposer, actions_for, conditions_for, spec_atoms
+from fixdrive_core.verify import Verifier
+from mudrive.parameters import APOLLO_9_DEFAULTS
+from mudrive.state import FIELD_NAMES, SensedState
+
+
+def test_atoms_of_the_yellow_light_rule_name_its_signals_and_constants():
+    spec = stlrobust.compile(spec_text("law38"))
+    atoms = spec_atoms(spec.definitions["law38_sub2_2"])
+    signals = {s for s, _ in atoms}
+    assert {"trafficLightAhead.color", "stoplineAhead", "currentLane.number", "speed"} <= signals
+    assert ("stoplineAhead", 3.5) in atoms and ("speed", 0.5) in atoms
+
+
+def test_every_mapped_sensed_variable_exists():
+    # the table maps LawBreaker signals to sensed variables; a typo would silently drop a guard
+    known = set(FIELD_NAMES) | {"front_obstacle_distance_m"}
+    for signal, variables in LAWBREAKER_SENSED.items():
+        assert set(variables) <= known, signal
+    assert set(stlrobust.compile(spec_text(*scenarios.SPECS)).signals) <= set(LAWBREAKER_SENSED) | {
+        "isTurningAround", "speedLimit.lowerLimit", "speedLimit.upperLimit", "NPCAhead.speed"
+    }
+
+
+def test_conditions_come_from_the_atoms_and_the_scene_at_the_moments():
+    cat = mudrive.default_catalogue()
+    atoms = (("trafficLightAhead.color", 2.0), ("stoplineAhead", 3.5), ("speed", 0.5))
+    near = SensedState(ego_speed_kmh=40.0, traffic_light_distance_m=21.0, traffic_light_color="green")
+    viol = SensedState(ego_speed_kmh=38.0, traffic_light_distance_m=3.0, traffic_light_color="yellow")
+    conds = {c.name: c for c in conditions_for(atoms, near, viol, cat)}
+    assert conds["is_traffic_light"].args == ("yellow",)
+    # the distance threshold covers the near miss (21 m), rounded up to 5 m
+    assert conds["traffic_light_distance_leq"].args == (25.0,)
+    # the stop-sign reading of stoplineAhead is dropped: there is no stop sign (inf)
+    assert "stop_sign_distance_leq" not in conds
+    # speed conditions keep the ego in its speed band: ≤ rounds up, ≥ rounds down
+    assert conds["ego_speed_leq"].args == (45.0,) and conds["ego_speed_geq"].args == (35.0,)
+    for c in conds.values():
+        mudrive.check(mudrive.parse(f'rule "r" trigger always condition {c.text()} then stop end'))
+
+
+def test_a_flag_condition_is_built_only_when_it_held_at_the_violation():
+    cat = mudrive.default_catalogue()
+    atoms = (("isTrafficJam", 1.0),)
+    jam = SensedState(junction_jammed=True)
+    assert [c.text() for c in conditions_for(atoms, SensedState(), jam, cat)] == ["is_jam(true)"]
+    assert conditions_for(atoms, SensedState(), SensedState(), cat) == ()
+
+
+def test_actions_cover_the_whole_catalogue_and_move_away_from_the_defaults():
+    cat = mudrive.default_catalogue()
+    actions = actions_for(cat, APOLLO_9_DEFAULTS, speed_constants_kmh=(30.0,), ego_speed_kmh=40.0)
+    assert {a.name for a in actions} == set(cat.names("action"))
+    for a in actions:
+        mudrive.check(mudrive.parse(f'rule "r" trigger always condition is_jam(true) then {a.text()} end'))
+        if a.sets is not None and a.args and isinstance(a.args[0], float) and a.default is not None and not isinstance(a.default, bool):
+            assert not math.isclose(a.args[0], a.default), a
+    speeds = {a.args[0] for a in actions if a.name == "max_plan_speed"}
+    assert 28.0 in speeds  # the law's 30 km/h less a margin
+
+
+def test_the_proposer_satisfies_the_protocol_and_needs_a_simulator():
+    prop = SearchProposer()
+    assert isinstance(prop, RepairProposer) and prop.name == "search"
+    scen = scenarios.load("S6")
+    with pytest.raises(ProposalError, match="no simulator"):
+        prop.propose(_request(scen, seed=0)[0], 3)
+
+
+def _request(scen, seed: int):
+    from fixdrive_core.localise import localise_record
+    from fixdrive_core.sim import simulate
+
+    record = simulate(scen, seed).record
+    loc, _ = localise_record(record, stlrobust.compile(scen.spec))
+    return RepairRequest(record=record, moments=loc.broken[0], defaults=APOLLO_9_DEFAULTS, formula=scen.spec), loc
+
+
+def test_a_request_without_a_violation_is_refused():
+    scen = scenarios.load("straight_40kmh_1lane")
+    from fixdrive_core.localise import localise_record
+    from fixdrive_core.sim import simulate
+
+    record = simulate(scen, 0).record
+    loc, _ = localise_record(record, stlrobust.compile(scen.spec))
+    lm = loc.laws[0]
+    assert not lm.violated
+    ver = Verifier(scen, scen.spec, seeds=(0,))
+    with pytest.raises(FixdriveInputError, match="not violated"):
+        SearchProposer(ver).propose(RepairRequest(record=record, moments=lm, formula=scen.spec), 2)
+
+
+@pytest.fixture(scope="module")
+def fog_search():
+    scen = scenarios.load("S6")
+    request, _ = _request(scen, seed=0)
+    ver = Verifier(scen, scen.spec, law=request.law, seeds=(0, 1, 2))
+    prop = SearchProposer(ver, config=SearchConfig(budget_runs=50, confirm_seeds=3))
+    return scen, request, ver, prop.propose(request, 4)
+
+
+def test_search_finds_a_checked_program_that_passes_every_seed_within_its_budget(fog_search):
+    scen, request, ver, proposals = fog_search
+    assert proposals.candidates and len(proposals.candidates) <= 4
+    assert proposals.runs <= 50 and proposals.tried
+    best = proposals.candidates[0]
+    mudrive.check(best.program)
+    assert mudrive.parse(best.text) == best.program
+    summary = ver.evaluate([best.text])[0]
+    assert summary.passes == summary.runs == 3
+    assert best.rationale and best.provenance.proposer == "search"
+    # the law's robustness rises from violated to satisfied
+    base = ver.evaluate([None])[0]
+    assert base.passes == 0 and summary.min_robustness > 0 >= max(v.robustness for v in base.verdicts)
+
+
+def test_search_ignores_the_scenario_name_description_and_hints(fog_search):
+    scen, request, _, proposals = fog_search
+    renamed = scen.model_copy(update={"name": "anonymous", "title": "", "description": "", "repair_hint": "cruise_speed(1)"})
+    ver = Verifier(renamed, renamed.spec, law=request.law, seeds=(0, 1, 2))
+    again = SearchProposer(ver, config=SearchConfig(budget_runs=50, confirm_seeds=3)).propose(request, 4)
+    assert [c.text for c in again.candidates] == [c.text for c in proposals.candidates]
