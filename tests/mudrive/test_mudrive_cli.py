@@ -83,3 +83,12 @@ def test_compile_apollo(tmp_path: Path, reference_programs: dict[str, str], shar
     result = runner.invoke(app, ["compile", str(latched), "--target", "apollo"])
     assert result.exit_code == 1 and "'until' cannot be compiled" in result.output
     assert runner.invoke(app, ["compile", str(latched), "--target", "carla"]).exit_code == 2
+
+
+def test_check_reads_markdown_code_blocks_with_the_file_s_line_numbers(shared_reference: Path) -> None:
+    path = shared_reference / "mudrive" / "programs" / "udriver_rules.md"
+    result = runner.invoke(app, ["check", "--json", str(path)])
+    assert result.exit_code == 0
+    units = [d for d in json.loads(result.stdout) if d["code"] == "unit"]
+    lines = path.read_text(encoding="utf-8").splitlines()
+    assert units and all("ego_speed_leq(0.5)" in lines[d["span"]["line"] - 1] for d in units)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -11,7 +12,7 @@ import typer
 from ..ast import Program
 from ..errors import Diagnostic, MudriveError
 
-__all__ = ["read_text", "load_program", "fail", "emit_diagnostics"]
+__all__ = ["read_text", "load_program", "markdown_program_text", "fail", "emit_diagnostics"]
 
 
 def read_text(path: Path) -> str:
@@ -25,14 +26,32 @@ def read_text(path: Path) -> str:
         raise typer.Exit(2) from None
 
 
+_FENCE = re.compile(r"^```[^\n]*\n(.*?)^```", re.M | re.S)
+
+
+def markdown_program_text(text: str) -> str:
+    """The fenced code blocks of a Markdown file, everything else blanked to spaces.
+
+    Newlines are kept, so line and column numbers in diagnostics are those of the Markdown
+    file (wkyml/UDriver ``Rule.md`` holds one rule per block).
+    """
+    keep = [False] * len(text)
+    for match in _FENCE.finditer(text):
+        for i in range(match.start(1), match.end(1)):
+            keep[i] = True
+    return "".join(c if k or c == "\n" else " " for c, k in zip(text, keep))
+
+
 def load_program(path: Path) -> Program:
-    """Parse a ``.mud`` file, or read a ``.json`` file as an LLM answer (``from_json``)."""
+    """Parse a ``.mud`` file or the code blocks of a ``.md`` file; read a ``.json`` file as an LLM answer."""
     from ..jsonio import from_json
     from ..parser import parse
 
     text = read_text(path)
     if path.suffix == ".json":
         return from_json(text, source_name=str(path))
+    if path.suffix == ".md":
+        return parse(markdown_program_text(text), source_name=str(path))
     return parse(text, source_name=str(path))
 
 
