@@ -509,3 +509,16 @@ def test_text_beside_the_call_is_kept_as_the_rationale(request_):
     reply = ScriptedLlm.tool_call(TOOL, GOOD, content="Stop earlier: the light turns yellow 2.5 m before the line.")
     (cand,) = LlmProposer(ScriptedLlm([reply]), model="scripted").propose(request_, 1).candidates
     assert cand.rationale.startswith("Stop earlier") and cand.to_dict()["rationale"] == cand.rationale
+
+
+def test_back_off_grows_exponentially_and_honours_retry_after(httpserver, request_):
+    busy = (503, {"error": {"message": "busy"}}, {})
+    later = (429, {"error": {"message": "slow down"}}, {"Retry-After": "7"})
+    server = Server(httpserver, [busy, busy, busy, later, ok(json.dumps(GOOD))])
+    slept: list[float] = []
+    client = OpenAiClient(base_url=server.base_url, api_key=SECRET, max_retries=4, backoff_s=1.0, max_backoff_s=5.0, sleep=slept.append)
+    result = LlmProposer(client, model="m", max_corrections=0).propose(request_, 1)
+    assert len(result.candidates) == 1 and len(slept) == 4
+    for attempt, delay in enumerate(slept[:3]):  # base · 2^attempt with ±50 % jitter
+        assert 0.5 * 2**attempt <= delay <= 1.5 * 2**attempt
+    assert slept[3] == 5.0  # Retry-After: 7, capped at max_backoff_s
