@@ -9,7 +9,7 @@ import typer
 
 from ..errors import MudriveError
 from . import app
-from ._io import emit_diagnostics, fail, load_program
+from ._io import emit_diagnostics, load_program
 
 
 @app.command()
