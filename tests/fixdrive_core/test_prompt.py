@@ -210,6 +210,11 @@ def test_cli_prompt_writes_messages_tools_and_pictures(tmp_path, lawbreaker_reco
     text = CliRunner().invoke(app, [*args[:4], "-o", str(tmp_path / "t.json"), "--text-only"])
     assert text.exit_code == 0
     assert json.loads((tmp_path / "t.json").read_text())["text_only"] is True
+    low = CliRunner().invoke(app, [*args[:4], "-o", str(tmp_path / "low.json"), "--image-detail", "low"])
+    assert low.exit_code == 0
+    data = json.loads((tmp_path / "low.json").read_text())
+    assert data["token_estimate"]["images"] == 2 * 85
+    assert {p["image_url"]["detail"] for p in data["messages"][1]["content"] if p["type"] == "image_url"} == {"low"}
 
 
 def test_both_pictures_show_the_yellow_light_at_the_stop_line_when_the_moments_coincide(

@@ -247,6 +247,7 @@ def prompt(
     road_map: Optional[Path] = _MAP,
     text_only: bool = typer.Option(False, "--text-only", help="Describe the two moments in words instead of images."),
     images: Optional[Path] = typer.Option(None, "--images", help="Also write the two pictures into this folder."),
+    image_detail: str = typer.Option("high", "--image-detail", help="high, low or auto (OpenAI's image detail; low costs 85 tokens)."),
 ) -> None:
     """Build the six-part multimodal prompt for one broken law."""
     from ..prompt import build_prompt
@@ -254,7 +255,7 @@ def prompt(
     rec, _s, loc, _t = _localise(record, spec, [law] if law else None, delta, mode, profile, road_map)
     lm = _pick_law(loc, law)
     tools = _tools()
-    p = build_prompt(rec, lm, text_only=text_only, tools=tools)
+    p = build_prompt(rec, lm, text_only=text_only, tools=tools, image_detail=image_detail)
     p.write_json(output, tools=tools)
     if images is not None and p.images:
         images.mkdir(parents=True, exist_ok=True)
@@ -295,6 +296,7 @@ def propose(
     profile: Optional[str] = _PROFILE,
     road_map: Optional[Path] = _MAP,
     text_only: bool = typer.Option(False, "--text-only", help="Describe the moments in words instead of images."),
+    image_detail: str = typer.Option("high", "--image-detail", help="high, low or auto."),
     temperature: float = typer.Option(1.0, "--temperature"),
     timeout_s: float = typer.Option(120.0, "--timeout", help="Seconds per HTTP request."),
     price_in: Optional[float] = typer.Option(None, "--price-in", help="USD per million input tokens (for the cost)."),
@@ -319,6 +321,7 @@ def propose(
         max_corrections=max_corrections,
         temperature=temperature,
         text_only=text_only,
+        image_detail=image_detail,
         timeout_s=timeout_s,
         price_in_per_mtok=price_in,
         price_out_per_mtok=price_out,
