@@ -56,9 +56,6 @@ from .parameters import Manoeuvre
 
 __all__ = ["check", "diagnose", "bind", "operand_value", "normalize", "signature", "param_expectation", "effects", "Effect"]
 
-_KIND_OF_NODE: dict[type, Kind] = {ast.Event: "event", ast.Until: "event", ast.Condition: "condition", ast.Action: "action"}
-
-
 def signature(spec: EventSpec | ConditionSpec | ActionSpec) -> str:
     """``follow_dist(distance_m)`` or ``stop``: how a call is written."""
     if not spec.params:
