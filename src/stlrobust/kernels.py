@@ -35,6 +35,7 @@ from .program import (
     OP_F,
     OP_G,
     OP_H,
+    OP_LAW,
     OP_NOT,
     OP_O,
     OP_OR,
@@ -177,6 +178,8 @@ def _closed(op, c1, c2, blo, bhi, fin, t, nd, i, k):
     o = op[nd]
     if o == OP_BOOL or o == OP_CMP:
         return True
+    if o == OP_LAW:
+        return False
     if o == OP_NOT:
         return i < fin[c1[nd]]
     if o == OP_AND or o == OP_OR:
@@ -214,139 +217,148 @@ def _closed(op, c1, c2, blo, bhi, fin, t, nd, i, k):
 
 
 @_jit
-def step(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow,
-         sig, t, k, W, aux, fin, auxfin, fold, foldpos, mode, dq, tmp, stack):
-    """Bring every node up to date for the prefix ending at sample k (see module doc)."""
+def run(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow, lawrow,
+        sig, t, W, aux, fin, auxfin, fold, foldpos, mode, dq, tmp, stack, LI, LF, LS, LFS, k0, k1, out):
+    """For k = k0 .. k1 - 1, bring every node up to date for the prefix ending at sample k
+    (see the module doc) and record out[k - k0, p] = plane p of the root at sample 0."""
     nplanes = W.shape[0]
     nn = op.shape[0]
-    for nd in range(nn):
-        o = op[nd]
-        first = need[nd] == NEED_FIRST
-        f0 = fin[nd]
-        lo_i = f0
-        hi_i = k
-        if first:
-            lo_i = 0
-            hi_i = 0 if f0 == 0 else -1
-        a = blo[nd]
-        b = bhi[nd]
-        ca = c1[nd]
-        cb = c2[nd]
-        if hi_i >= lo_i:
-            if o == OP_BOOL:
-                for p in range(nplanes):
-                    for i in range(lo_i, hi_i + 1):
-                        W[p, nd, i] = a
-            elif o == OP_CMP:
-                atom_range(tcode, targ, tstart[nd], tend[nd], sig, lo_i, hi_i, stack, flag[nd], W, nd)
-            elif o == OP_NOT:
-                for i in range(lo_i, hi_i + 1):
-                    if nplanes == 1:
-                        W[0, nd, i] = -W[0, ca, i]
-                    else:
-                        lo_v = -W[1, ca, i]
-                        W[1, nd, i] = -W[0, ca, i]
-                        W[0, nd, i] = lo_v
-            elif o == OP_AND:
-                for p in range(nplanes):
-                    for i in range(lo_i, hi_i + 1):
-                        W[p, nd, i] = min(W[p, ca, i], W[p, cb, i])
-            elif o == OP_OR:
-                for p in range(nplanes):
-                    for i in range(lo_i, hi_i + 1):
-                        W[p, nd, i] = max(W[p, ca, i], W[p, cb, i])
-            elif o == OP_X:
-                for p in range(nplanes):
-                    if mode == MODE_INTERVAL:
-                        pad = -INF if p == 0 else INF
-                    else:
-                        pad = -INF if flag[nd] == 1 else INF
-                    for i in range(lo_i, hi_i + 1):
-                        W[p, nd, i] = W[p, ca, i + 1] if i + 1 <= k else pad
-            elif o == OP_Y:
-                pad = -INF if flag[nd] == 1 else INF
-                for p in range(nplanes):
-                    for i in range(lo_i, hi_i + 1):
-                        W[p, nd, i] = W[p, ca, i - 1] if i >= 1 else pad
-            elif (o == OP_F or o == OP_G or o == OP_U) and first and b == INF:
-                _fold_first(o, ca, cb, nd, a, t, k, W, fin, fold, foldpos, mode, nplanes)
-            elif o == OP_F or o == OP_G:
-                is_max = o == OP_F
-                for p in range(nplanes):
-                    slide(W[p, ca], t, k, lo_i, hi_i, a, b, is_max, dq, W[p, nd])
-                    # eq. 20: an open window may still receive any value
-                    if mode == MODE_INTERVAL and ((p == 1) == is_max):
-                        pad = INF if is_max else -INF
+    root = nn - 1
+    for k in range(k0, k1):
+        for nd in range(nn):
+            o = op[nd]
+            first = need[nd] == NEED_FIRST
+            f0 = fin[nd]
+            lo_i = f0
+            hi_i = k
+            if first:
+                lo_i = 0
+                hi_i = 0 if f0 == 0 else -1
+            a = blo[nd]
+            b = bhi[nd]
+            ca = c1[nd]
+            cb = c2[nd]
+            if hi_i >= lo_i:
+                if o == OP_BOOL:
+                    for p in range(nplanes):
                         for i in range(lo_i, hi_i + 1):
-                            if t[i] + b > t[k]:
-                                W[p, nd, i] = pad
-            elif o == OP_U:
-                for p in range(nplanes):
-                    open_pad = mode == MODE_INTERVAL and p == 1
+                            W[p, nd, i] = a
+                elif o == OP_CMP:
+                    atom_range(tcode, targ, tstart[nd], tend[nd], sig, lo_i, hi_i, stack, flag[nd], W, nd)
+                elif o == OP_NOT:
+                    for i in range(lo_i, hi_i + 1):
+                        if nplanes == 1:
+                            W[0, nd, i] = -W[0, ca, i]
+                        else:
+                            lo_v = -W[1, ca, i]
+                            W[1, nd, i] = -W[0, ca, i]
+                            W[0, nd, i] = lo_v
+                elif o == OP_AND:
+                    for p in range(nplanes):
+                        for i in range(lo_i, hi_i + 1):
+                            W[p, nd, i] = min(W[p, ca, i], W[p, cb, i])
+                elif o == OP_OR:
+                    for p in range(nplanes):
+                        for i in range(lo_i, hi_i + 1):
+                            W[p, nd, i] = max(W[p, ca, i], W[p, cb, i])
+                elif o == OP_X:
+                    for p in range(nplanes):
+                        if mode == MODE_INTERVAL:
+                            pad = -INF if p == 0 else INF
+                        else:
+                            pad = -INF if flag[nd] == 1 else INF
+                        for i in range(lo_i, hi_i + 1):
+                            W[p, nd, i] = W[p, ca, i + 1] if i + 1 <= k else pad
+                elif o == OP_Y:
+                    pad = -INF if flag[nd] == 1 else INF
+                    for p in range(nplanes):
+                        for i in range(lo_i, hi_i + 1):
+                            W[p, nd, i] = W[p, ca, i - 1] if i >= 1 else pad
+                elif o == OP_LAW:
+                    W[0, nd, 0] = law_row_step(LI, LF, LS, LFS, lawrow[nd], W, ca, cb, t, k, a, b, flag[nd] == 1, tmp)
+                elif (o == OP_F or o == OP_G or o == OP_U) and first and b == INF:
+                    _fold_first(o, ca, cb, nd, a, t, k, W, fin, fold, foldpos, mode, nplanes)
+                elif o == OP_F or o == OP_G:
+                    is_max = o == OP_F
+                    for p in range(nplanes):
+                        slide(W[p, ca], t, k, lo_i, hi_i, a, b, is_max, dq, W[p, nd])
+                        # eq. 20: an open window may still receive any value
+                        if mode == MODE_INTERVAL and ((p == 1) == is_max):
+                            pad = INF if is_max else -INF
+                            for i in range(lo_i, hi_i + 1):
+                                if t[i] + b > t[k]:
+                                    W[p, nd, i] = pad
+                elif o == OP_U:
+                    for p in range(nplanes):
+                        open_pad = mode == MODE_INTERVAL and p == 1
+                        if b == INF:
+                            _until_unbounded(W[p, ca], W[p, cb], t, k, lo_i, hi_i, a, open_pad, tmp, W[p, nd])
+                        else:
+                            _until_bounded(W[p, ca], W[p, cb], t, k, lo_i, hi_i, a, b, open_pad, W[p, nd])
+                elif o == OP_O or o == OP_H:
+                    is_max = o == OP_O
                     if b == INF:
-                        _until_unbounded(W[p, ca], W[p, cb], t, k, lo_i, hi_i, a, open_pad, tmp, W[p, nd])
+                        r = auxrow[nd]
+                        for p in range(nplanes):
+                            _prefix_agg(W[p, ca], auxfin[nd], k, is_max, aux[p, r])
+                            ident = -INF if is_max else INF
+                            for i in range(lo_i, hi_i + 1):
+                                pe = upper_bound(t, t[i] - a, 0, k) - 1
+                                W[p, nd, i] = aux[p, r, pe] if pe >= 0 else ident
+                        auxfin[nd] = min(fin[ca], k + 1)
                     else:
-                        _until_bounded(W[p, ca], W[p, cb], t, k, lo_i, hi_i, a, b, open_pad, W[p, nd])
-            elif o == OP_O or o == OP_H:
-                is_max = o == OP_O
-                if b == INF:
-                    r = auxrow[nd]
-                    for p in range(nplanes):
-                        _prefix_agg(W[p, ca], auxfin[nd], k, is_max, aux[p, r])
-                        ident = -INF if is_max else INF
-                        for i in range(lo_i, hi_i + 1):
-                            pe = upper_bound(t, t[i] - a, 0, k) - 1
-                            W[p, nd, i] = aux[p, r, pe] if pe >= 0 else ident
-                    auxfin[nd] = min(fin[ca], k + 1)
-                else:
-                    for p in range(nplanes):
-                        slide(W[p, ca], t, k, lo_i, hi_i, -b, -a, is_max, dq, W[p, nd])
-            else:  # OP_S
-                if b == INF:
-                    r = auxrow[nd]
-                    for p in range(nplanes):
-                        _since_unbounded(W[p, ca], W[p, cb], t, k, lo_i, hi_i, a, auxfin[nd], aux[p, r], W[p, nd])
-                    auxfin[nd] = min(fin[ca], fin[cb], k + 1)
-                else:
-                    for p in range(nplanes):
-                        _since_bounded(W[p, ca], W[p, cb], t, k, lo_i, hi_i, a, b, W[p, nd])
-        # advance the finality frontier
-        if o == OP_BOOL or o == OP_CMP:
-            fin[nd] = k + 1 if not first else 1
-        elif o == OP_NOT:
-            fin[nd] = fin[ca] if not first else min(fin[ca], 1)
-        elif o == OP_AND or o == OP_OR:
-            fin[nd] = min(fin[ca], fin[cb]) if not first else min(fin[ca], fin[cb], 1)
-        elif first:
-            if f0 == 0 and _closed(op, c1, c2, blo, bhi, fin, t, nd, 0, k):
-                fin[nd] = 1
-        else:
-            # the loops of _closed, specialised per operator (no call per sample)
-            f = f0
-            tk = t[k]
-            f1 = fin[ca]
-            if o == OP_X:
-                f = max(f0, min(k, f1 - 1))
-            elif o == OP_Y:
-                f = max(f0, min(k + 1, f1 + 1))
-            elif o == OP_F or o == OP_G or o == OP_U:
-                if b != INF:
-                    f2 = fin[cb] if o == OP_U else k + 1
+                        for p in range(nplanes):
+                            slide(W[p, ca], t, k, lo_i, hi_i, -b, -a, is_max, dq, W[p, nd])
+                else:  # OP_S
+                    if b == INF:
+                        r = auxrow[nd]
+                        for p in range(nplanes):
+                            _since_unbounded(W[p, ca], W[p, cb], t, k, lo_i, hi_i, a, auxfin[nd], aux[p, r], W[p, nd])
+                        auxfin[nd] = min(fin[ca], fin[cb], k + 1)
+                    else:
+                        for p in range(nplanes):
+                            _since_bounded(W[p, ca], W[p, cb], t, k, lo_i, hi_i, a, b, W[p, nd])
+            # advance the finality frontier
+            if o == OP_BOOL or o == OP_CMP:
+                fin[nd] = k + 1 if not first else 1
+            elif o == OP_NOT:
+                fin[nd] = fin[ca] if not first else min(fin[ca], 1)
+            elif o == OP_AND or o == OP_OR:
+                fin[nd] = min(fin[ca], fin[cb]) if not first else min(fin[ca], fin[cb], 1)
+            elif first:
+                # an unbounded future window (and a fused law) never closes
+                never = o == OP_LAW or ((o == OP_F or o == OP_G or o == OP_U) and b == INF)
+                if f0 == 0 and not never and _closed(op, c1, c2, blo, bhi, fin, t, nd, 0, k):
+                    fin[nd] = 1
+            else:
+                # the loops of _closed, specialised per operator (no call per sample)
+                f = f0
+                tk = t[k]
+                f1 = fin[ca]
+                if o == OP_X:
+                    f = max(f0, min(k, f1 - 1))
+                elif o == OP_Y:
+                    f = max(f0, min(k + 1, f1 + 1))
+                elif o == OP_F or o == OP_G or o == OP_U:
+                    if b != INF:
+                        f2 = fin[cb] if o == OP_U else k + 1
+                        while f <= k:
+                            tb = t[f] + b
+                            if tb > tk or (f1 <= k and t[f1] <= tb) or (f2 <= k and t[f2] <= tb):
+                                break
+                            f += 1
+                else:  # past operators
+                    f2 = fin[cb] if o == OP_S else k + 1
+                    g1 = f2 if o == OP_S else f1  # the operand read over the window
                     while f <= k:
-                        tb = t[f] + b
-                        if tb > tk or (f1 <= k and t[f1] <= tb) or (f2 <= k and t[f2] <= tb):
+                        if o == OP_S and f >= f1:
+                            break
+                        if g1 <= k and t[g1] <= t[f] - a:
                             break
                         f += 1
-            else:  # past operators
-                f2 = fin[cb] if o == OP_S else k + 1
-                g1 = f2 if o == OP_S else f1  # the operand read over the window
-                while f <= k:
-                    if o == OP_S and f >= f1:
-                        break
-                    if g1 <= k and t[g1] <= t[f] - a:
-                        break
-                    f += 1
-            fin[nd] = f
+                fin[nd] = f
+        for p in range(nplanes):
+            out[k - k0, p] = W[p, root, 0]
 
 
 @_jit
@@ -481,16 +493,20 @@ def _since_unbounded(s1, s2, t, k, lo_i, hi_i, a, start, acc, out):
         out[i] = min(m1, acc[pe]) if pe >= 0 else -INF
 
 
-@_jit
-def run_prefix(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow,
-               sig, t, W, aux, fin, auxfin, fold, foldpos, mode, dq, tmp, stack, k0, k1, out):
-    """Steps k = k0 .. k1 - 1; out[k - k0, p] = plane p of the root at the first sample."""
-    root = op.shape[0] - 1
-    for k in range(k0, k1):
-        step(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow,
-             sig, t, k, W, aux, fin, auxfin, fold, foldpos, mode, dq, tmp, stack)
-        for p in range(W.shape[0]):
-            out[k - k0, p] = W[p, root, 0]
+# state of a fused law conjunct (row r of LI / LF / LS / LFS; docs/engine.md §3)
+LI_LO, LI_HI, LI_DL, LI_DP = 0, 1, 2, 3  # per block: sample range; the two deques
+LF_VAL, LF_MINA, LF_V, LF_CUMF, LF_CUMB = 0, 1, 2, 3, 4  # per block
+(LS_FIRST, LS_LAST, LS_SPLIT, LS_DLH, LS_DLT, LS_DLUPTO, LS_DPH, LS_DPT, LS_PLO, LS_PHI, LS_C) = range(11)
+LS_SIZE = 11
+
+
+def law_state_init(LS, LFS):
+    """Empty law states (plain numpy; called once per evaluation)."""
+    LS[:, :] = 0
+    LS[:, LS_LAST] = -1
+    LS[:, LS_DLUPTO] = -1
+    LS[:, LS_PHI] = -1
+    LFS[:, 0] = np.inf
 
 
 @_jit
@@ -505,7 +521,7 @@ def _rebalance(V, cumF, cumB, g_first, g_last, split):
 
 
 @_jit
-def law_prefix(A, B, t, a, b, is_max, out):
+def law_chunk(A, B, t, k0, k1, a, b, is_max, LI, LF, S, FS, out):
     """Every-prefix robustness of G (A | F[a,b] B) (is_max) or G (A | G[a,b] B), truncated
     mode (eq. 18), for pointwise A, B and a >= 0: out[k] = ρ(φ, π^k).
 
@@ -519,31 +535,21 @@ def law_prefix(A, B, t, a, b, is_max, out):
     window has not started. Every sample and block enters and leaves each structure once:
     O(n) amortised in total, independent of the window length (docs/engine.md §3).
     """
-    n = A.shape[0]
-    g_lo = np.empty(n + 1, dtype=np.int64)
-    g_hi = np.empty(n + 1, dtype=np.int64)
-    g_val = np.empty(n + 1)
-    g_minA = np.empty(n + 1)
-    V = np.empty(n + 1)
-    cumF = np.empty(n + 1)
-    cumB = np.empty(n + 1)
-    g_first = 0
-    g_last = -1
-    split = 0  # ids < split are in the front stack, ids >= split in the back stack
-    # monotone deque of A over the left-most block (indices, increasing A)
-    dl = np.empty(n + 1, dtype=np.int64)
-    dl_h = 0
-    dl_t = 0
-    dl_upto = -1
-    # monotone deque of A over the pending samples (window not started yet)
-    dp = np.empty(n + 1, dtype=np.int64)
-    dp_h = 0
-    dp_t = 0
-    p_lo = 0
-    p_hi = -1
-    finals = INF
-    c = 0
-    for k in range(n):
+    g_lo, g_hi, dl, dp = LI[LI_LO], LI[LI_HI], LI[LI_DL], LI[LI_DP]
+    g_val, g_minA, V, cumF, cumB = LF[LF_VAL], LF[LF_MINA], LF[LF_V], LF[LF_CUMF], LF[LF_CUMB]
+    g_first = S[LS_FIRST]
+    g_last = S[LS_LAST]
+    split = S[LS_SPLIT]
+    dl_h = S[LS_DLH]
+    dl_t = S[LS_DLT]
+    dl_upto = S[LS_DLUPTO]
+    dp_h = S[LS_DPH]
+    dp_t = S[LS_DPT]
+    p_lo = S[LS_PLO]
+    p_hi = S[LS_PHI]
+    c = S[LS_C]
+    finals = FS[0]
+    for k in range(k0, k1):
         tk = t[k]
         # 1. samples whose window ended before t_k are final
         while c < k and t[c] + b < tk:
@@ -647,4 +653,23 @@ def law_prefix(A, B, t, a, b, is_max, out):
             r = min(r, cumB[g_last])
         if is_max and p_lo <= p_hi:
             r = min(r, A[dp[dp_h]])
-        out[k] = r
+        out[k - k0] = r
+    S[LS_FIRST] = g_first
+    S[LS_LAST] = g_last
+    S[LS_SPLIT] = split
+    S[LS_DLH] = dl_h
+    S[LS_DLT] = dl_t
+    S[LS_DLUPTO] = dl_upto
+    S[LS_DPH] = dp_h
+    S[LS_DPT] = dp_t
+    S[LS_PLO] = p_lo
+    S[LS_PHI] = p_hi
+    S[LS_C] = c
+    FS[0] = finals
+
+
+@_jit
+def law_row_step(LI, LF, LS, LFS, r, W, ca, cb, t, k, a, b, is_max, res):
+    """``law_chunk`` for sample k on law state row r of the engine (A = W[0, ca], B = W[0, cb])."""
+    law_chunk(W[0, ca], W[0, cb], t, k, k + 1, a, b, is_max, LI[r], LF[r], LS[r], LFS[r], res)
+    return res[0]

@@ -1,97 +1,27 @@
-"""Every-prefix robustness of the shapes the traffic laws are built from, in O(n log n).
+"""Interval-mode every-prefix robustness of the shapes the traffic laws are built from.
 
 A spec whose kernel is a conjunction of conjuncts ``G ψ`` (unbounded always) is split
-into its conjuncts; each ``ψ`` is split further over ``and`` (``G(ψ1 & ψ2) = Gψ1 & Gψ2``).
-A conjunct whose body is ``A | F[a,b] B`` or ``A | G[a,b] B`` (``A -> ...`` is ``~A | ...``),
-with A and B pointwise (Boolean combinations of atoms) and ``a >= 0``, runs the block
-kernel ``kernels.law_prefix``; a pointwise body is a running minimum; any other conjunct
-runs the incremental evaluator. The prefix value of the spec is the minimum over its
-conjuncts (eq. 6). See docs/engine.md §3.
+into its conjuncts (``program.decompose``; ``G(ψ1 & ψ2) = Gψ1 & Gψ2``). For a conjunct
+``G (A | F[a,b] B)`` / ``G (A | G[a,b] B)`` with pointwise A, B the robust satisfaction
+interval of every prefix takes a few array passes (lo is -inf: the top-level G stays open;
+hi is a running minimum over the closed windows, or the truncated value for an inner G);
+any other conjunct runs the incremental evaluator. The prefix value of the spec is the
+minimum over its conjuncts (eq. 6). See docs/engine.md §3. (Truncated mode fuses the
+same conjuncts into ``kernels._law_step`` nodes instead, see ``program.compile_program``.)
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from . import ast
 from .offline import program_of, signal_matrix
+from .program import Shape, decompose
 
 __all__ = ["prefix_by_shape", "Shape", "decompose"]
-
-
-@dataclass(frozen=True)
-class Shape:
-    """One conjunct ``G (A | op[a,b] B)``: ``inner`` is "F", "G" or None (``G A``)."""
-
-    a_node: ast.Node | None  # pointwise A (None: -inf, i.e. no pointwise disjunct)
-    inner: str | None
-    b_node: ast.Node | None
-    lo: float
-    hi: float
-
-
-def _pointwise(node: ast.Node) -> bool:
-    if isinstance(node, (ast.Compare, ast.BoolConst)):
-        return True
-    if isinstance(node, ast.Not):
-        return _pointwise(node.arg)
-    if isinstance(node, (ast.And, ast.Or, ast.Implies, ast.Iff)):
-        return _pointwise(node.left) and _pointwise(node.right)
-    return False
-
-
-def _flatten(node: ast.Node, cls: type) -> list[ast.Node]:
-    if cls is ast.Or and isinstance(node, ast.Implies):  # eq. 7
-        return [ast.Not(node.left)] + _flatten(node.right, cls)
-    if isinstance(node, cls):
-        return _flatten(node.left, cls) + _flatten(node.right, cls)  # type: ignore[attr-defined]
-    return [node]
-
-
-def _unbounded(interval: ast.Interval | None) -> bool:
-    return interval is None or (interval.lo == 0 and math.isinf(interval.hi))
-
-
-def _body_shape(body: ast.Node) -> Shape | None:
-    pointwise: list[ast.Node] = []
-    temporal: list[ast.Node] = []
-    for d in _flatten(body, ast.Or):
-        (pointwise if _pointwise(d) else temporal).append(d)
-    a_node = None
-    for d in pointwise:
-        a_node = d if a_node is None else ast.Or(a_node, d)
-    if not temporal:
-        return Shape(a_node, None, None, 0.0, 0.0) if a_node is not None else None
-    if len(temporal) != 1:
-        return None
-    d = temporal[0]
-    if isinstance(d, ast.Not) and isinstance(d.arg, (ast.Eventually, ast.Always)):
-        dual = ast.Always if isinstance(d.arg, ast.Eventually) else ast.Eventually
-        d = dual(ast.Not(d.arg.arg), d.arg.interval)
-    if not isinstance(d, (ast.Eventually, ast.Always)) or not _pointwise(d.arg):
-        return None
-    lo, hi = (0.0, math.inf) if d.interval is None else (float(d.interval.lo), float(d.interval.hi))
-    if lo < 0 or lo > hi:
-        return None
-    return Shape(a_node, "F" if isinstance(d, ast.Eventually) else "G", d.arg, lo, hi)
-
-
-def decompose(formula: ast.Node) -> list[tuple[Shape | None, ast.Node]] | None:
-    """Split a kernel formula into law-shaped conjuncts; None if its root is not a
-    conjunction of unbounded ``always`` formulas. A conjunct that is not a law shape comes
-    back as ``(None, conjunct)``."""
-    out: list[tuple[Shape | None, ast.Node]] = []
-    for c in _flatten(formula, ast.And):
-        if not isinstance(c, ast.Always) or not _unbounded(c.interval):
-            return None
-        for body in _flatten(c.arg, ast.And):
-            shape = _body_shape(body)
-            out.append((shape, ast.Always(body)))
-    return out
 
 
 _DECOMP: dict[int, tuple[ast.Node, Any]] = {}
@@ -108,67 +38,88 @@ def _decomposition(formula: ast.Node) -> Any:
     return parts
 
 
-def _pointwise_values(node: ast.Node, trace: Any) -> np.ndarray:
-    from .kernels import step
-    from .offline import EngineState
-    from .program import NEED_ALL
+def _pointwise_signals(parts: list, trace: Any) -> dict[int, np.ndarray]:
+    """Offline values of every A and B of the law-shaped conjuncts, from one program."""
+    from .offline import evaluate_all
+    from .program import compile_many
 
-    prog = program_of(node)
-    sig = signal_matrix(prog, trace)
-    n = len(trace)
-    st = EngineState.allocate(prog, n, root_need=NEED_ALL, mode=0)
-    step(*st.args(), sig, trace.time, n - 1, *st.buffers())
-    return st.W[0, prog.root, :n]
+    nodes: list[ast.Node] = []
+    for shape, _ in parts:
+        if shape is not None:
+            nodes += [x for x in (shape.a_node, shape.b_node) if x is not None]
+    if not nodes:
+        return {}
+    key = tuple(id(x) for x in nodes)
+    hit = _MANY.get(key)
+    if hit is None or any(a is not b for a, b in zip(hit[0], nodes)):
+        hit = (nodes, *compile_many(nodes))
+        _MANY.clear()
+        _MANY[key] = hit
+    _, prog, rows = hit
+    W = evaluate_all(prog, trace).W[0]
+    return {id(x): W[r, : len(trace)] for x, r in zip(nodes, rows)}
 
 
-def _shape_prefix(shape: Shape, trace: Any, mode: int) -> np.ndarray:
-    from .kernels import law_prefix, slide
+_MANY: dict[tuple[int, ...], Any] = {}
+
+
+def _shape_prefix(shape: Shape, trace: Any, mode: int, vals: dict[int, np.ndarray]) -> np.ndarray:
+    """Every-prefix values ((n, planes) array) of one law conjunct G (A | op[a,b] B)."""
+    from .kernels import LS_SIZE, law_chunk, law_state_init, slide
 
     n = len(trace)
     t = trace.time
-    a_vals = _pointwise_values(shape.a_node, trace) if shape.a_node is not None else np.full(n, -np.inf)
     out = np.empty((n, 2 if mode else 1))
+    a_vals = vals[id(shape.a_node)] if shape.a_node is not None else np.full(n, -np.inf)
+    if mode:
+        out[:, 0] = -np.inf  # eq. 20: the unbounded window of the top-level G is always open
     if shape.inner is None:
         out[:, -1] = np.minimum.accumulate(a_vals)
-        if mode:
-            out[:, 0] = -np.inf  # eq. 20: the unbounded window of G is always open
         return out
-    b_vals = _pointwise_values(shape.b_node, trace)  # type: ignore[arg-type]
-    is_max = shape.inner == "F"
-    if mode and is_max:
-        # interval mode, G(A | F B): hi_k is the minimum over the samples whose window is
-        # closed at k (t_i + b <= t_k) of max(A_i, F B_i); an open window may still be met
+    b_vals = vals[id(shape.b_node)]
+    if mode and shape.inner == "F":
+        # hi_k is the minimum over the samples whose window is closed at k (t_i + b <= t_k)
+        # of max(A_i, F B_i): an open window may still be met by a later sample
         full = np.empty(n)
         dq = np.empty(n + 1, dtype=np.int64)
         slide(b_vals, t, n - 1, 0, n - 1, shape.lo, shape.hi, True, dq, full)
         e_min = np.minimum.accumulate(np.maximum(a_vals, full))
-        closed = np.searchsorted(t + shape.hi, t, side="right") if math.isfinite(shape.hi) else np.zeros(n, np.int64)
+        if math.isfinite(shape.hi):
+            closed = np.searchsorted(t + shape.hi, t, side="right")
+        else:
+            closed = np.zeros(n, dtype=np.int64)
         out[:, 1] = np.where(closed > 0, e_min[np.maximum(closed - 1, 0)], np.inf)
-        out[:, 0] = -np.inf
         return out
+    # truncated mode; and for G (A | G B) in interval mode the upper bound of the inner G
+    # is the minimum over the samples seen, so hi_k is the truncated value
     res = np.empty(n)
-    law_prefix(a_vals, b_vals, t, shape.lo, shape.hi, is_max, res)
+    LS = np.empty((1, LS_SIZE), dtype=np.int64)
+    LFS = np.empty((1, 1))
+    law_state_init(LS, LFS)
+    LI = np.empty((4, n + 1), dtype=np.int64)
+    LF = np.empty((5, n + 1))
+    law_chunk(a_vals, b_vals, t, 0, n, shape.lo, shape.hi, shape.inner == "F", LI, LF, LS[0], LFS[0], res)
     out[:, -1] = res
-    if mode:
-        # G(A | G B): hi of the inner G is the minimum over the samples seen (no pad)
-        out[:, 0] = -np.inf
     return out
 
 
 def prefix_by_shape(spec: Any, trace: Any, mode: int) -> np.ndarray | None:
     """Every-prefix robustness ((n, planes) array) by conjuncts, or None when the spec is
-    not a conjunction of unbounded ``always`` formulas (the caller then runs the generic
-    incremental evaluator on the whole formula)."""
+    not a conjunction of unbounded ``always`` formulas with a law-shaped conjunct (the
+    caller then runs the incremental evaluator on the whole formula)."""
     from .prefix import _generic
 
     formula = getattr(spec, "kernel", spec)
     parts = _decomposition(formula)
     if parts is None or all(shape is None for shape, _ in parts):
         return None
-    program_of(formula)  # validates intervals and signals once, with the usual errors
-    signal_matrix(program_of(formula), trace)
+    signal_matrix(program_of(formula), trace)  # the usual errors for missing signals, once
+    vals = _pointwise_signals(parts, trace)
     acc: np.ndarray | None = None
     for shape, conjunct in parts:
-        vals = _shape_prefix(shape, trace, mode) if shape is not None else _generic(program_of(conjunct), trace, mode)
-        acc = vals if acc is None else np.minimum(acc, vals)
+        if shape is not None:
+            part = _shape_prefix(shape, trace, mode, vals)
+        else:
+            part = _generic(program_of(conjunct, fused=mode == 0), trace, mode)
+        acc = part if acc is None else np.minimum(acc, part)
     return acc

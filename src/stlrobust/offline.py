@@ -32,22 +32,24 @@ def mode_code(mode: str) -> int:
     raise StlEvaluationError(f"unknown mode {mode!r}: expected one of {', '.join(MODES)}")
 
 
-def program_of(spec_or_formula: Any) -> Program:
-    """The (cached) program of a ``Spec`` or a formula."""
+def program_of(spec_or_formula: Any, *, fused: bool = False) -> Program:
+    """The (cached) program of a ``Spec`` or a formula; ``fused=True`` gives the
+    every-prefix / online program with its law conjuncts fused (``OP_LAW``)."""
     formula = getattr(spec_or_formula, "kernel", spec_or_formula)
     if not isinstance(formula, ast.Node):
         raise StlEvaluationError(f"expected a Spec or an ast formula, got {type(spec_or_formula).__name__}")
-    cache = _PROGRAMS.get(id(formula))
+    key = (id(formula), fused)
+    cache = _PROGRAMS.get(key)
     if cache is not None and cache[0] is formula:
         return cache[1]
-    prog = compile_program(formula)
-    if len(_PROGRAMS) > 256:
+    prog = compile_program(formula, fuse_laws=fused)
+    if len(_PROGRAMS) > 512:
         _PROGRAMS.clear()
-    _PROGRAMS[id(formula)] = (formula, prog)
+    _PROGRAMS[key] = (formula, prog)
     return prog
 
 
-_PROGRAMS: dict[int, tuple[ast.Node, Program]] = {}
+_PROGRAMS: dict[tuple[int, bool], tuple[ast.Node, Program]] = {}
 
 
 def signal_matrix(prog: Program, trace: Trace) -> np.ndarray:
@@ -78,14 +80,25 @@ class EngineState:
     dq: np.ndarray
     tmp: np.ndarray
     stack: np.ndarray
+    LI: np.ndarray
+    LF: np.ndarray
+    LS: np.ndarray
+    LFS: np.ndarray
 
     @classmethod
     def allocate(cls, prog: Program, cap: int, *, root_need: int, mode: int) -> "EngineState":
+        from .kernels import LS_SIZE, law_state_init
+
         nn = len(prog)
         nplanes = 2 if mode == 1 else 1
         fold = np.empty((nplanes, nn, 2))
         fold[:, :, 0] = np.where(prog.op == OP_G, np.inf, -np.inf)[None, :]
         fold[:, :, 1] = np.inf
+        nlaw = max(prog.nlaw, 1)
+        LS = np.empty((nlaw, LS_SIZE), dtype=np.int64)
+        LFS = np.empty((nlaw, 1))
+        law_state_init(LS, LFS)
+        lcap = cap + 1 if prog.nlaw else 1
         return cls(
             prog=prog,
             need=prog.need(root_need),
@@ -100,35 +113,44 @@ class EngineState:
             dq=np.empty(cap + 1, dtype=np.int64),
             tmp=np.empty(cap + 2),
             stack=np.empty(len(prog.tcode) + 2),
+            LI=np.empty((nlaw, 4, lcap), dtype=np.int64),
+            LF=np.empty((nlaw, 5, lcap)),
+            LS=LS,
+            LFS=LFS,
         )
 
     def grow(self, cap: int) -> None:
         """Enlarge the per-sample buffers to ``cap`` samples, keeping their contents."""
-        def bigger(arr: np.ndarray, extra: int = 0) -> np.ndarray:
-            out = np.empty(arr.shape[:-1] + (cap + extra,), dtype=arr.dtype)
+
+        def bigger(arr: np.ndarray, size: int) -> np.ndarray:
+            out = np.empty(arr.shape[:-1] + (size,), dtype=arr.dtype)
             out[..., : arr.shape[-1]] = arr
             return out
 
-        self.W = bigger(self.W)
-        self.aux = bigger(self.aux)
+        self.W = bigger(self.W, cap)
+        self.aux = bigger(self.aux, cap)
+        if self.prog.nlaw:
+            self.LI = bigger(self.LI, cap + 1)
+            self.LF = bigger(self.LF, cap + 1)
         self.dq = np.empty(cap + 1, dtype=np.int64)
         self.tmp = np.empty(cap + 2)
 
-    def args(self) -> tuple:
+    def run(self, sig: np.ndarray, time: np.ndarray, k0: int, k1: int, out: np.ndarray) -> None:
+        """Steps k0 .. k1 - 1 (kernels.run); out[k - k0] = the root at the first sample."""
+        from .kernels import run
+
         p = self.prog
-        return (p.op, p.c1, p.c2, p.lo, p.hi, p.flag, self.need, p.tstart, p.tend, p.tcode, p.targ, p.auxrow)
+        run(p.op, p.c1, p.c2, p.lo, p.hi, p.flag, self.need, p.tstart, p.tend, p.tcode, p.targ, p.auxrow,
+            p.lawrow, sig, time, self.W, self.aux, self.fin, self.auxfin, self.fold, self.foldpos, self.mode,
+            self.dq, self.tmp, self.stack, self.LI, self.LF, self.LS, self.LFS, k0, k1, out)
 
-    def buffers(self) -> tuple:
-        return (self.W, self.aux, self.fin, self.auxfin, self.fold, self.foldpos, self.mode, self.dq, self.tmp, self.stack)
 
-
-def _evaluate_all(prog: Program, trace: Trace, mode: int = 0) -> EngineState:
-    from .kernels import step
-
+def evaluate_all(prog: Program, trace: Trace, mode: int = 0) -> EngineState:
+    """One step at k = n - 1 with every node needed at every sample: offline values."""
     sig = signal_matrix(prog, trace)
     n = len(trace)
     st = EngineState.allocate(prog, n, root_need=NEED_ALL, mode=mode)
-    step(*st.args(), sig, trace.time, n - 1, *st.buffers())
+    st.run(sig, trace.time, n - 1, n, np.empty((1, st.nplanes)))
     return st
 
 
@@ -140,7 +162,7 @@ def robustness_signal(spec: Any, trace: Trace, **kwargs: Any) -> np.ndarray:
     """
     _no_options(kwargs, "robustness_signal")
     prog = program_of(spec)
-    st = _evaluate_all(prog, trace)
+    st = evaluate_all(prog, trace)
     out = st.W[0, prog.root, : len(trace)].copy()
     return out
 

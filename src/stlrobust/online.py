@@ -37,7 +37,8 @@ class OnlineMonitor:
     def __init__(self, spec: Any, *, mode: str = "truncated", capacity: int = 1024) -> None:
         self._code = mode_code(mode)
         self.mode = mode
-        self._prog = program_of(spec)
+        # law conjuncts are fused into O(1)-per-sample nodes in truncated mode
+        self._prog = program_of(spec, fused=self._code == 0)
         self.signals: tuple[str, ...] = self._prog.signals
         self._cap0 = max(int(capacity), 16)
         self.reset()
@@ -85,8 +86,6 @@ class OnlineMonitor:
     # ---------------------------------------------------------------- updates
     def update(self, time: float, sample: Mapping[str, float]) -> Any:
         """Add one sample; return ρ of the prefix so far."""
-        from .kernels import run_prefix
-
         k = self._k
         time = float(time)
         self._check_time(time, k)
@@ -104,14 +103,12 @@ class OnlineMonitor:
             sig[j, k] = v
         self._t[k] = time
         st = self._st
-        run_prefix(*st.args(), sig, self._t, *st.buffers(), k, k + 1, self._out)
+        st.run(sig, self._t, k, k + 1, self._out)
         self._k = k + 1
         return self._result(self._out[0])
 
     def update_many(self, times: Sequence[float] | np.ndarray, columns: Mapping[str, Any]) -> np.ndarray:
         """Add a chunk of samples; return ρ after each one ((m,) or (m, 2) array)."""
-        from .kernels import run_prefix
-
         t = np.asarray(times, dtype=np.float64)
         if t.ndim != 1:
             raise TraceError("times must be a one-dimensional sequence", signal="time")
@@ -144,6 +141,6 @@ class OnlineMonitor:
             self._sig[j, k0 : k0 + m] = col
         st = self._st
         out = np.empty((m, st.nplanes))
-        run_prefix(*st.args(), self._sig, self._t, *st.buffers(), k0, k0 + m, out)
+        st.run(self._sig, self._t, k0, k0 + m, out)
         self._k = k0 + m
         return out[:, 0].copy() if self._code == 0 else out

@@ -4,12 +4,13 @@
 trace ended there. ``interval``: the robust satisfaction interval [lo, hi] of each prefix
 over every continuation. See docs/engine.md for the algorithms and their cost:
 
+* the incremental evaluator ``kernels.run`` recomputes only the non-final samples of each
+  node per prefix: O(n · window) in total for bounded formulas under a top-level
+  always / eventually / until;
 * the law shapes ``G (A | F[a,b] B)``, ``G (A | G[a,b] B)`` (``->`` included), and
-  conjunctions of them, with A, B pointwise: ``kernels.law_prefix``, O(n log n) in total and
-  independent of the window;
-* every other formula: the incremental evaluator (``kernels.run_prefix``), which recomputes
-  only the non-final samples of each node per prefix: O(n · window) in total for bounded
-  formulas under a top-level always / eventually / until.
+  conjunctions of them, with A, B pointwise, are fused into one node each
+  (``kernels._law_step``): O(n) amortised in total, independent of the window; in interval
+  mode ``lawshape`` computes them with a few array passes.
 """
 
 from __future__ import annotations
@@ -29,13 +30,11 @@ __all__ = ["prefix_robustness", "first_below", "first_below_array"]
 
 
 def _generic(prog: Any, trace: Trace, mode: int) -> np.ndarray:
-    from .kernels import run_prefix
-
     sig = signal_matrix(prog, trace)
     n = len(trace)
     st = EngineState.allocate(prog, n, root_need=NEED_FIRST, mode=mode)
     out = np.empty((n, st.nplanes))
-    run_prefix(*st.args(), sig, trace.time, *st.buffers(), 0, n, out)
+    st.run(sig, trace.time, 0, n, out)
     return out
 
 
@@ -49,14 +48,11 @@ def prefix_robustness(spec: Any, trace: Trace, mode: str = "truncated", **kwargs
     if kwargs:
         raise StlEvaluationError(f"prefix_robustness() got unexpected option(s) {', '.join(sorted(kwargs))}")
     code = mode_code(mode)
-    prog = program_of(spec)
     from .lawshape import prefix_by_shape
 
-    fast = prefix_by_shape(spec, trace, code)
-    if fast is not None:
-        out = fast
-    else:
-        out = _generic(prog, trace, code)
+    out = prefix_by_shape(spec, trace, code)
+    if out is None:
+        out = _generic(program_of(spec, fused=code == 0), trace, code)
     return out[:, 0].copy() if code == 0 else out
 
 

@@ -21,10 +21,13 @@ import numpy as np
 from . import ast
 from .errors import StlEvaluationError
 
-__all__ = ["OpSpec", "OPS", "Program", "compile_program", "NEED_ALL", "NEED_FIRST"]
+__all__ = ["OpSpec", "OPS", "Program", "compile_program", "NEED_ALL", "NEED_FIRST", "Shape", "decompose"]
 
 # opcodes (kernels.py switches on these; keep the two lists in step)
 OP_BOOL, OP_CMP, OP_NOT, OP_AND, OP_OR, OP_F, OP_G, OP_X, OP_U, OP_O, OP_H, OP_Y, OP_S = range(13)
+# a fused law conjunct G (A | F[a,b] B) / G (A | G[a,b] B), read at the first sample only
+# (every-prefix and online evaluation, truncated mode; docs/engine.md §3)
+OP_LAW = 13
 # postfix term codes
 T_CONST, T_SIG, T_ADD, T_SUB, T_MUL, T_DIV, T_NEG, T_ABS = range(8)
 # comparison codes: '<' and '<=' share one robustness (anchors trap 2), likewise '>' and '>='
@@ -86,7 +89,8 @@ class Program:
     ``lo``/``hi`` interval bounds in the trace's time unit (``hi`` may be inf),
     ``flag`` (comparison code of an atom; 1 for a strong next / previous), ``tstart``/``tend``
     the atom's slice of the postfix term code ``tcode``/``targ``, ``auxrow`` the row of the
-    auxiliary prefix-aggregate buffer used by unbounded past operators (-1 if none).
+    auxiliary prefix-aggregate buffer used by unbounded past operators (-1 if none),
+    ``lawrow`` the state row of a fused law conjunct (``OP_LAW``, -1 otherwise).
     """
 
     nodes: tuple[ast.Node, ...]
@@ -103,6 +107,8 @@ class Program:
     targ: np.ndarray
     auxrow: np.ndarray
     naux: int
+    lawrow: np.ndarray
+    nlaw: int
 
     def __len__(self) -> int:
         return len(self.nodes)
@@ -161,6 +167,7 @@ class _Builder:
         self.tcode: list[int] = []
         self.targ: list[float] = []
         self.naux = 0
+        self.nlaw = 0
 
     def term(self, t: ast.Node) -> None:
         if isinstance(t, ast.Const):
@@ -217,14 +224,53 @@ class _Builder:
             aux = self.naux
             self.naux += 1
         self.nodes.append(node)
-        self.rows.append((code, c1, c2, lo, hi, flag, ts, te, aux))
+        self.rows.append((code, c1, c2, lo, hi, flag, ts, te, aux, -1))
         return len(self.nodes) - 1
 
+    def law(self, shape: "Shape", node: ast.Node) -> int:
+        # no pointwise disjunct: A is false (-inf), the neutral element of max
+        c1 = self.formula(shape.a_node if shape.a_node is not None else ast.BoolConst(False))
+        c2 = self.formula(shape.b_node)  # type: ignore[arg-type]
+        self.nodes.append(node)
+        flag = 1 if shape.inner == "F" else 0
+        self.rows.append((OP_LAW, c1, c2, shape.lo, shape.hi, flag, 0, 0, -1, self.nlaw))
+        self.nlaw += 1
+        return len(self.nodes) - 1
 
-def compile_program(formula: ast.Node) -> Program:
+    def fused(self, formula: ast.Node) -> int:
+        """The root of an every-prefix / online program: law conjuncts fused (OP_LAW)."""
+        parts = decompose(formula)
+        if parts is None or all(shape is None or shape.inner is None for shape, _ in parts):
+            return self.formula(formula)
+        root = -1
+        root_node: ast.Node | None = None
+        for shape, conj in parts:
+            row = self.law(shape, conj) if shape is not None and shape.inner is not None else self.formula(conj)
+            if root < 0:
+                root, root_node = row, conj
+            else:
+                root_node = ast.And(root_node, conj)  # type: ignore[arg-type]
+                self.nodes.append(root_node)
+                self.rows.append((OP_AND, root, row, 0.0, 0.0, 0, 0, 0, -1, -1))
+                root = len(self.nodes) - 1
+        return root
+
+
+def compile_many(formulas: list[ast.Node]) -> tuple[Program, list[int]]:
+    """One program holding several formulas (the root is the last one); also returns the
+    row of each formula, so one offline pass gives every formula's signal."""
+    b = _Builder()
+    rows = [b.formula(f) for f in formulas]
+    return _finish(b), rows
+
+
+def compile_program(formula: ast.Node, *, fuse_laws: bool = False) -> Program:
     """Flatten ``formula`` (kernel operators, plus ``Implies``/``Iff``) into a ``Program``.
 
-    Raises ``StlEvaluationError`` for ill-formed intervals or nodes the engine cannot run.
+    ``fuse_laws``: for an evaluation that reads the root at the first sample only
+    (every prefix, online; truncated mode), replace each top-level conjunct of a law shape
+    (``decompose``) by one ``OP_LAW`` node. Raises ``StlEvaluationError`` for ill-formed
+    intervals or nodes the engine cannot run.
     """
     b = _Builder()
     import sys
@@ -232,9 +278,16 @@ def compile_program(formula: ast.Node) -> Program:
     limit = sys.getrecursionlimit()
     try:
         sys.setrecursionlimit(max(limit, 20_000))
-        b.formula(formula)
+        if fuse_laws:
+            b.fused(formula)
+        else:
+            b.formula(formula)
     finally:
         sys.setrecursionlimit(limit)
+    return _finish(b)
+
+
+def _finish(b: _Builder) -> Program:
     rows = list(zip(*b.rows))
 
     def col(i: int, dtype: type) -> np.ndarray:
@@ -259,4 +312,80 @@ def compile_program(formula: ast.Node) -> Program:
         targ=targ,
         auxrow=col(8, np.int64),
         naux=b.naux,
+        lawrow=col(9, np.int64),
+        nlaw=b.nlaw,
     )
+
+
+# --------------------------------------------------------------- law shapes
+
+
+@dataclass(frozen=True)
+class Shape:
+    """One conjunct ``G (A | op[a,b] B)``: ``inner`` is "F", "G" or None (``G A``)."""
+
+    a_node: ast.Node | None  # pointwise A (None: -inf, i.e. no pointwise disjunct)
+    inner: str | None
+    b_node: ast.Node | None
+    lo: float
+    hi: float
+
+
+def _pointwise(node: ast.Node) -> bool:
+    if isinstance(node, (ast.Compare, ast.BoolConst)):
+        return True
+    if isinstance(node, ast.Not):
+        return _pointwise(node.arg)
+    if isinstance(node, (ast.And, ast.Or, ast.Implies, ast.Iff)):
+        return _pointwise(node.left) and _pointwise(node.right)
+    return False
+
+
+def _flatten(node: ast.Node, cls: type) -> list[ast.Node]:
+    if cls is ast.Or and isinstance(node, ast.Implies):  # eq. 7
+        return [ast.Not(node.left)] + _flatten(node.right, cls)
+    if isinstance(node, cls):
+        return _flatten(node.left, cls) + _flatten(node.right, cls)  # type: ignore[attr-defined]
+    return [node]
+
+
+def _unbounded(interval: ast.Interval | None) -> bool:
+    return interval is None or (interval.lo == 0 and math.isinf(interval.hi))
+
+
+def _body_shape(body: ast.Node) -> Shape | None:
+    pointwise: list[ast.Node] = []
+    temporal: list[ast.Node] = []
+    for d in _flatten(body, ast.Or):
+        (pointwise if _pointwise(d) else temporal).append(d)
+    a_node = None
+    for d in pointwise:
+        a_node = d if a_node is None else ast.Or(a_node, d)
+    if not temporal:
+        return Shape(a_node, None, None, 0.0, 0.0) if a_node is not None else None
+    if len(temporal) != 1:
+        return None
+    d = temporal[0]
+    if isinstance(d, ast.Not) and isinstance(d.arg, (ast.Eventually, ast.Always)):
+        dual = ast.Always if isinstance(d.arg, ast.Eventually) else ast.Eventually
+        d = dual(ast.Not(d.arg.arg), d.arg.interval)
+    if not isinstance(d, (ast.Eventually, ast.Always)) or not _pointwise(d.arg):
+        return None
+    lo, hi = (0.0, math.inf) if d.interval is None else (float(d.interval.lo), float(d.interval.hi))
+    if lo < 0 or lo > hi:
+        return None
+    return Shape(a_node, "F" if isinstance(d, ast.Eventually) else "G", d.arg, lo, hi)
+
+
+def decompose(formula: ast.Node) -> list[tuple[Shape | None, ast.Node]] | None:
+    """Split a kernel formula into law-shaped conjuncts; None if its root is not a
+    conjunction of unbounded ``always`` formulas. A conjunct that is not a law shape comes
+    back as ``(None, conjunct)``."""
+    out: list[tuple[Shape | None, ast.Node]] = []
+    for c in _flatten(formula, ast.And):
+        if not isinstance(c, ast.Always) or not _unbounded(c.interval):
+            return None
+        for body in _flatten(c.arg, ast.And):
+            shape = _body_shape(body)
+            out.append((shape, ast.Always(body)))
+    return out

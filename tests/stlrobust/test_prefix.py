@@ -108,3 +108,9 @@ def test_law_shape_kernel_equals_reference_on_every_prefix(phi, trace, mode):
     signals = {n: trace[n] for n in trace.names}
     expected = reference.prefix_values(phi, trace.time, signals, mode)
     np.testing.assert_array_equal(prefix_robustness(phi, trace, mode=mode), expected)
+    # the online monitor runs the same fused kernel one chunk at a time
+    mon = stl.OnlineMonitor(phi, mode=mode, capacity=16)
+    half = len(trace) // 2
+    got = [mon.update_many(trace.time[:half], {n: v[:half] for n, v in signals.items()}),
+           mon.update_many(trace.time[half:], {n: v[half:] for n, v in signals.items()})]
+    np.testing.assert_array_equal(np.concatenate(got), expected)
