@@ -378,10 +378,12 @@ class ProgramMonitor:
         n = times.shape[0]
         st = EngineState.allocate(self._prog, n, root_need=NEED_ALL, mode=0)
         sig = columns if len(self.signals) else np.zeros((1, n))
+        # fresh writable copies: the same array types as ``update`` passes, so the engine
+        # compiles once per process (numba specialises on read-only arrays separately)
         _advance(
             st,
-            np.ascontiguousarray(sig, dtype=np.float64),
-            np.ascontiguousarray(times, dtype=np.float64),
+            np.array(sig, dtype=np.float64, order="C"),
+            np.array(times, dtype=np.float64, order="C"),
             n - 1,
             n,
             np.empty((1, st.nplanes)),

@@ -35,7 +35,7 @@ import operator
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
@@ -68,6 +68,10 @@ Policy = Literal["last_writer", "most_conservative"]
 POLICIES: tuple[str, ...] = ("last_writer", "most_conservative")
 
 _FIELDS: tuple[str, ...] = tuple(PARAMETER_UNITS)
+
+
+def _zero(_state: Any) -> float:
+    return 0.0
 
 
 def _conservative_rule(name: str) -> str:
@@ -137,9 +141,8 @@ def _show(value: Any) -> str:
     return repr(value)
 
 
-@dataclass(frozen=True, slots=True)
-class Decision:
-    """What the planner reads at one tick.
+class Decision(NamedTuple):
+    """What the planner reads at one tick (immutable; a named tuple, so it is cheap to build).
 
     * ``parameters``: every effective planner parameter (units in the field names; ``units``
       maps each field to its unit);
@@ -300,17 +303,15 @@ class Interpreter:
         self._monitor = ProgramMonitor(self.compiled)
         self.signals = self._monitor.signals
         self._commands = {command_signal(c): c for c in self.compiled.commands}
-        # how each monitor signal is read from (state, commands)
-        readers = []
-        for i, name in enumerate(self.signals):
-            if name in self._commands:
-                readers.append((i, None, None))
-            else:
-                readers.append((i, operator.attrgetter(name), encoder_for(cat, name)))
-        self._state_readers = tuple((get, enc) for _, get, enc in readers if get is not None)
-        self._state_slots = tuple(i for i, get, _ in readers if get is not None)
+        # how each monitor signal is read from the state, in the engine's signal order
+        # (a command signal reads 0 here; the commands of the tick set their slots to 1)
+        self._readers = tuple(
+            (_zero, float) if name in self._commands else (operator.attrgetter(name), encoder_for(cat, name))
+            for name in self.signals
+        )
         self._command_slots = {self._commands[name]: i for i, name in enumerate(self.signals) if name in self._commands}
-        self._contiguous = self._state_slots == tuple(range(len(self._state_slots)))
+        # active rules by the bytes of the monitor's "rho > 0" vector: (active tuple, resolved)
+        self._by_key: dict[bytes, tuple[tuple[int, ...], _Resolved]] = {}
         self._cache: dict[tuple[int, ...], _Resolved] = {}
         self._command_names = {
             name: spec.name
@@ -346,17 +347,33 @@ class Interpreter:
             raise MudriveRuntimeError(f"tick {self._tick}: time_s must be a number, got {time_s!r}") from None
         if not math.isfinite(time_s):
             raise MudriveRuntimeError(f"tick {self._tick}: time_s is {time_s!r}; time stamps must be finite")
-        values = [enc(get(state)) for get, enc in self._state_readers]
-        if self._command_slots or commands:
-            values = self._with_commands(values, commands)
-        elif not self._contiguous:  # pragma: no cover - state signals always come first when there are no commands
-            raise AssertionError("signal order")
+        values = [enc(get(state)) for get, enc in self._readers]
+        if commands:
+            self._set_commands(values, commands)
         rho = self._monitor.update(time_s, values)
-        active = tuple(np.flatnonzero(rho > 0.0).tolist())
-        return self._decide(active, time_s)
+        key = (rho > 0.0).tobytes()
+        hit = self._by_key.get(key)
+        if hit is None:
+            active = tuple(np.flatnonzero(rho > 0.0).tolist())
+            hit = (active, self.resolve(active))
+            if len(self._by_key) >= 4096:
+                self._by_key.clear()
+            self._by_key[key] = hit
+        active, res = hit
+        prev = self._active
+        if active is prev or active == prev:
+            on = off = ()
+        else:
+            on = tuple(i for i in active if i not in prev)
+            off = tuple(i for i in prev if i not in active)
+        d = Decision(
+            self._tick, time_s, res.parameters, res.manoeuvres, active, on, off, res.conflicts, res.set_by, self.rule_names
+        )
+        self._active = active
+        self._tick += 1
+        return d
 
-    def _with_commands(self, values: list[float], commands: Iterable[str]) -> list[float]:
-        given = set()
+    def _set_commands(self, values: list[float], commands: Iterable[str]) -> None:
         if isinstance(commands, str):
             commands = (commands,)
         for name in commands:
@@ -366,13 +383,9 @@ class Interpreter:
                     f"tick {self._tick}: unknown command event {name!r}",
                     hint="expected one of " + ", ".join(sorted(self._command_names)),
                 )
-            given.add(canonical)
-        out = [0.0] * len(self.signals)
-        for slot, v in zip(self._state_slots, values):
-            out[slot] = v
-        for name, slot in self._command_slots.items():
-            out[slot] = 1.0 if name in given else 0.0
-        return out
+            slot = self._command_slots.get(canonical)
+            if slot is not None:
+                values[slot] = 1.0
 
     def _coerce_state(self, state: Any) -> SensedState:
         if isinstance(state, SensedState):
@@ -382,22 +395,6 @@ class Interpreter:
         raise MudriveRuntimeError(
             f"tick {self._tick}: expected a mudrive.SensedState (or a mapping of its fields), got {type(state).__name__}"
         )
-
-    def _decide(self, active: tuple[int, ...], time_s: float) -> Decision:
-        prev = self._active
-        if active == prev:
-            on = off = ()
-        else:
-            a, p = set(active), set(prev)
-            on = tuple(i for i in active if i not in p)
-            off = tuple(i for i in prev if i not in a)
-        res = self.resolve(active)
-        d = Decision(
-            self._tick, time_s, res.parameters, res.manoeuvres, active, on, off, res.conflicts, res.set_by, self.rule_names
-        )
-        self._active = active
-        self._tick += 1
-        return d
 
     # ------------------------------------------------------------------ batch
     def activity(

@@ -92,9 +92,17 @@ class Timeline:
         if n > 1:
             changed[1:] = np.any(active[1:] != active[:-1], axis=1)
         self._starts = np.flatnonzero(changed)
-        self._sets = [tuple(np.flatnonzero(active[k]).tolist()) for k in self._starts]
-        self._resolved = [interpreter.resolve(s) for s in self._sets]
+        # each distinct set of active rules is resolved once (segments index into them)
+        packed = np.packbits(active[self._starts], axis=1) if active.shape[1] else np.zeros((len(self._starts), 1), np.uint8)
+        uniq, self._set_of = np.unique(packed, axis=0, return_inverse=True)
+        self._set_of = self._set_of.reshape(-1)
+        rows = np.unpackbits(uniq, axis=1, count=active.shape[1]).astype(bool) if active.shape[1] else uniq
+        self._unique_sets = [tuple(np.flatnonzero(r).tolist()) for r in rows]
+        self._unique_resolved = [interpreter.resolve(a) for a in self._unique_sets]
         self._params: dict[str, np.ndarray] | None = None
+
+    def _set(self, s: int) -> tuple[int, ...]:
+        return self._unique_sets[self._set_of[s]]
 
     def __len__(self) -> int:
         return len(self.time_s)
@@ -106,11 +114,12 @@ class Timeline:
             lengths = np.diff(np.append(self._starts, len(self.time_s)))
             out = {}
             for name in PARAMETER_UNITS:
-                values = [getattr(r.parameters, name) for r in self._resolved]
+                values = [getattr(r.parameters, name) for r in self._unique_resolved]
                 if PARAMETER_UNITS[name] == "bool":
-                    arr = np.repeat(np.array(values, dtype=bool), lengths)
+                    per_set = np.array(values, dtype=bool)
                 else:
-                    arr = np.repeat(np.array([np.nan if v is None else v for v in values], dtype=np.float64), lengths)
+                    per_set = np.array([np.nan if v is None else v for v in values], dtype=np.float64)
+                arr = np.repeat(per_set[self._set_of], lengths)
                 arr.setflags(write=False)
                 out[name] = arr
             self._params = out
@@ -124,14 +133,14 @@ class Timeline:
     def decision(self, k: int) -> Decision:
         """The decision ``Interpreter.step`` gives at tick ``k``."""
         s = self._segment_index(k)
-        active = self._sets[s]
+        active = self._set(s)
         if k == self._starts[s]:
-            prev = self._sets[s - 1] if s > 0 else ()
+            prev = self._set(s - 1) if s > 0 else ()
             on = tuple(i for i in active if i not in prev)
             off = tuple(i for i in prev if i not in active)
         else:
             on = off = ()
-        r = self._resolved[s]
+        r = self._unique_resolved[self._set_of[s]]
         return Decision(
             k, float(self.time_s[k]), r.parameters, r.manoeuvres, active, on, off, r.conflicts, r.set_by, self.rule_names
         )
@@ -214,7 +223,7 @@ def replay(
         n = len(states)
         wanted = [name for name in interp.signals if name in FIELD_NAMES or name == "front_obstacle_distance_m"]
         columns = _columns_of_states(states, wanted)
-    t = np.arange(n, dtype=np.float64) * float(dt_s) if time_s is None else np.asarray(time_s, dtype=np.float64)
+    t = np.arange(n, dtype=np.float64) * float(dt_s) if time_s is None else np.array(time_s, dtype=np.float64)
     if t.shape != (n,):
         from .compile_rules import MudriveRuntimeError
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 
@@ -257,7 +256,7 @@ def test_decisions_are_deterministic_immutable_and_json_ready():
     states = [EMPTY.replace(front_vehicle_distance_m=g) for g in (5.0, 15.0, 50.0)]
     a, b = run(TWO, states), run(TWO, states)
     assert a == b
-    with pytest.raises(dataclasses.FrozenInstanceError):
+    with pytest.raises(AttributeError):
         a[0].active = ()  # type: ignore[misc]
     doc = json.loads(json.dumps(a[0].to_dict()))
     assert doc["parameters"]["follow_min_distance_m"] == {"value": 15.0, "unit": "m", "set_by": 1}
@@ -363,3 +362,11 @@ def test_negated_threshold_just_above_the_bound_holds():
         [EMPTY.replace(ego_speed_kmh=v) for v in (30.0, math.nextafter(30.0, -math.inf), 29.0)],
     )
     assert [bool(d.active) for d in ds] == [False, True, True]
+
+
+def test_replay_leaves_the_callers_arrays_alone():
+    times = np.arange(5) * 0.1
+    gaps = np.array([5.0, 15.0, 5.0, 50.0, 5.0])
+    tl = replay(mudrive.parse(TWO), {"front_vehicle_distance_m": gaps}, times)
+    assert times.flags.writeable and gaps.flags.writeable
+    assert not tl.time_s.flags.writeable and not tl.active.flags.writeable
