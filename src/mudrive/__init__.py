@@ -35,6 +35,8 @@ _EXPORTS: dict[str, str] = {
     "strict_violations": "mudrive.schema",
     "to_json": "mudrive.jsonio",
     "from_json": "mudrive.jsonio",
+    "compile_apollo": "mudrive.backend_apollo",
+    "ApolloProgram": "mudrive.backend_apollo",
     "Catalogue": "mudrive.catalogue",
     "default_catalogue": "mudrive.catalogue",
     "load_catalogue": "mudrive.catalogue",
