@@ -92,11 +92,9 @@ class AgentState:
         self._lane_count = np.array([int(a.route.lane_count.max()) if len(a.route.lane_count) else 1 for a in world.agents]).reshape(n)
         self._route_lane = np.array([int(a.route.lane_index[0]) for a in world.agents]).reshape(n)
         # curve-speed envelopes along each agent's path (for IDM agents)
-        self._env = []
-        for a in world.agents:
-            p = a.route.path
-            v_curve = np.sqrt(AGENT_CENTRIPETAL_MPS2 / np.maximum(np.abs(p.kappa_per_m), 1e-4))
-            self._env.append((p.s_m, _envelope(p.s_m, np.minimum(v_curve, a.route.speed_limit_mps), IDM_B_MPS2)))
+        # curve-speed envelopes of all agent paths, on the world's concatenated table
+        self._env_table = world.agent_envelope_mps
+        self._env_now = np.full(n, np.inf)
         self._step = 0
 
     # ------------------------------------------------------------------ helpers
@@ -151,6 +149,8 @@ class AgentState:
             need = self.v[idx] ** 2 / (2 * np.maximum(rem, 0.05))
             a[idx] = np.where(rem < self.v[idx] ** 2 / (2 * 3.0) + 1.0, np.minimum(a[idx], -need), a[idx])
         if len(self.idm_idx):
+            g = w.path_offset_m + np.minimum(self.s, self.path_len)
+            self._env_now = np.interp(g, w.table_g_m, self._env_table)
             lane = self.effective_lane()
             gap, v_lead = self._leaders(lane)
             use_ego = ego_gap < gap
@@ -188,11 +188,17 @@ class AgentState:
         self.a = a
 
     def _v0_eff(self, idx: np.ndarray) -> np.ndarray:
-        out = np.empty(len(idx))
-        for k, i in enumerate(idx):
-            s_tab, env = self._env[i]
-            out[k] = min(self.v0[i], float(np.interp(self.s[i], s_tab, env)))
-        return out
+        return np.minimum(self.v0[idx], self._env_now[idx])
+
+    def _v0_one(self, i: int) -> float:
+        return min(float(self.v0[i]), float(self._env_now[i]))
+
+    @staticmethod
+    def _idm_one(v: float, gap: float, v_lead: float, v0: float) -> float:
+        """The IDM acceleration of one vehicle (scalar twin of ``_idm``)."""
+        s_star = IDM_S0_M + max(0.0, v * IDM_T_S + v * (v - v_lead) / (2 * math.sqrt(IDM_A_MPS2 * IDM_B_MPS2)))
+        acc = IDM_A_MPS2 * (1.0 - (v / max(v0, 0.1)) ** 4 - (s_star / max(gap, 0.1)) ** 2)
+        return min(max(acc, -6.0), IDM_A_MPS2)
 
     @staticmethod
     def _idm(v: np.ndarray, gap: np.ndarray, v_lead: np.ndarray, v0: np.ndarray) -> np.ndarray:
@@ -207,7 +213,7 @@ class AgentState:
         for i in np.flatnonzero(self._mobil & self.idm):
             if abs(self.lat[i] - self.lat_target[i]) > 0.05:
                 continue  # already changing
-            a_cur = self._idm(self.v[i : i + 1], gap[i : i + 1], v_lead[i : i + 1], self._v0_eff(np.array([i])))[0]
+            a_cur = self._idm_one(float(self.v[i]), float(gap[i]), float(v_lead[i]), self._v0_one(i))
             best, best_gain = None, MOBIL_THRESHOLD_MPS2
             for step in (-1, 1):
                 new_lane = lane[i] + step
@@ -223,12 +229,12 @@ class AgentState:
                     continue
                 g_new = (ds - half)[ahead].min() if ahead.any() else _FAR
                 vl_new = self.v[ahead][np.argmin((ds - half)[ahead])] if ahead.any() else 0.0
-                a_new = self._idm(self.v[i : i + 1], np.array([g_new]), np.array([vl_new]), self._v0_eff(np.array([i])))[0]
+                a_new = self._idm_one(float(self.v[i]), float(g_new), float(vl_new), self._v0_one(i))
                 gain = a_new - a_cur
                 if behind.any():
                     f = np.flatnonzero(behind)[np.argmax(ds[behind])]
                     g_f = -ds[f] - half[f]
-                    a_f_new = self._idm(self.v[f : f + 1], np.array([g_f]), self.v[i : i + 1], self._v0_eff(np.array([f])))[0]
+                    a_f_new = self._idm_one(float(self.v[f]), float(g_f), float(self.v[i]), self._v0_one(f))
                     if a_f_new < -MOBIL_B_SAFE_MPS2:
                         continue
                     gain += MOBIL_POLITENESS * (a_f_new - self.a[f])

@@ -119,6 +119,9 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     g_tab, x_tab, y_tab, h_tab = world.table_g_m, world.table_x_m, world.table_y_m, world.table_h_rad
     es_tab, el_tab, al_tab = world.table_es_m, world.table_el_m, world.table_align
     pose = np.empty((n, 6))
+    ds_route = float(path.s_m[1] - path.s_m[0])
+    last_seg = len(path.s_m) - 1 - 1e-9
+    px_l, py_l, ph_l, pk_l = path.x_m.tolist(), path.y_m.tolist(), path.heading_rad.tolist(), path.kappa_per_m.tolist()
     for k in range(steps + 1):
         t = k * dt_s
         if deadline_s is not None and k % 50 == 0 and time.perf_counter() > deadline_s:
@@ -126,10 +129,14 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
 
             raise SimulationTimeout(f"the run went over its time budget at t = {t:.1f} s of {scen.duration_s:.0f} s")
         # ---------------------------------------------------------------- observe
-        ex = float(np.interp(s, path.s_m, path.x_m))
-        ey = float(np.interp(s, path.s_m, path.y_m))
-        eh = float(np.interp(s, path.s_m, path.heading_rad))
-        kappa = float(np.interp(s, path.s_m, path.kappa_per_m))
+        # the route is sampled uniformly (geometry.polyline_path), so the segment is an index
+        pos = min(max(s / ds_route, 0.0), last_seg)
+        k0 = int(pos)
+        fr = pos - k0
+        ex = px_l[k0] + fr * (px_l[k0 + 1] - px_l[k0])
+        ey = py_l[k0] + fr * (py_l[k0 + 1] - py_l[k0])
+        eh = ph_l[k0] + fr * (ph_l[k0 + 1] - ph_l[k0])
+        kappa = pk_l[k0] + fr * (pk_l[k0 + 1] - pk_l[k0])
         ex -= d * math.sin(eh)
         ey += d * math.cos(eh)
         heading = eh + math.atan2(d_dot, max(v, 0.5))

@@ -129,10 +129,7 @@ class Planner:
         route = world.ego_route
         p = route.path
         self._s = p.s_m
-        v_curve = np.sqrt(CENTRIPETAL_MPS2 / np.maximum(np.abs(p.kappa_per_m), 1e-5))
-        from .agents import _envelope
-
-        self._env = _envelope(p.s_m, np.minimum(v_curve, route.speed_limit_mps), COMFORT_DECEL_MPS2)
+        self._env = _ego_envelope(route)
         self._lane_count = route.lane_count
         self._lane_index = route.lane_index
         self._left = route.left
@@ -674,6 +671,25 @@ class Planner:
         if ok_right:
             return -1
         return 0
+
+
+_ENVELOPES: dict[int, tuple] = {}
+
+
+def _ego_envelope(route) -> np.ndarray:
+    """The curve- and lane-limit braking envelope of a route (cached per route table, which is cached per scenario)."""
+    hit = _ENVELOPES.get(id(route))
+    if hit is not None and hit[0] is route:
+        return hit[1]
+    from .agents import _envelope
+
+    p = route.path
+    v_curve = np.sqrt(CENTRIPETAL_MPS2 / np.maximum(np.abs(p.kappa_per_m), 1e-5))
+    env = _envelope(p.s_m, np.minimum(v_curve, route.speed_limit_mps), COMFORT_DECEL_MPS2)
+    if len(_ENVELOPES) > 128:
+        _ENVELOPES.clear()
+    _ENVELOPES[id(route)] = (route, env)
+    return env
 
 
 def _reach(v: float, v_cap: float, t: float) -> float:

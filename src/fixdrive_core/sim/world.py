@@ -86,6 +86,7 @@ class World:
     conf_e0_m: np.ndarray
     conf_e1_m: np.ndarray
     lights: dict[str, PhasePlan]
+    agent_envelope_mps: np.ndarray  # IDM curve-speed envelope on the concatenated table
     lengths_m: np.ndarray
     widths_m: np.ndarray
     type_codes: np.ndarray
@@ -103,9 +104,7 @@ def _u(rng: np.random.Generator, half: float) -> float:
 def build_world(scenario: S.Scenario, seed: int = 0) -> World:
     rng = np.random.default_rng(seed)
     jit = scenario.jitter
-    road = build_road(scenario.layout)
-    ego_route = road.route(scenario.ego.route)
-    features = road.features(ego_route, scenario.ego.route)
+    road, ego_route, features, route_tables = _static_geometry(scenario)
     route_len = ego_route.path.length_m
     dest = scenario.ego.destination_s_m if scenario.ego.destination_s_m is not None else route_len - 10.0
     dest = min(dest, route_len - 1.0)
@@ -115,8 +114,7 @@ def build_world(scenario: S.Scenario, seed: int = 0) -> World:
     tables = []
     offset = 0.0
     offsets, lengths = [], []
-    for spec in scenario.agents:
-        table = road.route(spec.route)
+    for spec, table in zip(scenario.agents, route_tables):
         length, width = _DEFAULT_SIZE[spec.type]
         length = spec.length_m or length
         width = spec.width_m or width
@@ -160,7 +158,7 @@ def build_world(scenario: S.Scenario, seed: int = 0) -> World:
         lengths.append(table.path.length_m)
         offset += table.path.length_m + 10.0
 
-    (g, x, y, h, es, el, al), conflicts = _agent_tables(ego_route.path, tables, offsets, agents, scenario.ego)
+    (g, x, y, h, es, el, al), conflicts, env = _agent_tables_cached(scenario, ego_route.path, tables, offsets, agents)
     lights = {}
     if isinstance(scenario.layout, S.JunctionLayout):
         shift = _u(rng, jit.light_time_s)  # one shift for the junction: the lights stay coordinated
@@ -195,11 +193,57 @@ def build_world(scenario: S.Scenario, seed: int = 0) -> World:
         conf_e0_m=np.array([c[3] for c in conflicts], dtype=float),
         conf_e1_m=np.array([c[4] for c in conflicts], dtype=float),
         lights=lights,
+        agent_envelope_mps=env,
         lengths_m=np.array([a.length_m for a in agents], dtype=float).reshape(n),
         widths_m=np.array([a.width_m for a in agents], dtype=float).reshape(n),
         type_codes=np.array([TYPE_CODES[a.type] for a in agents], dtype=np.int64).reshape(n),
         behaviours=np.array([a.behaviour for a in agents], dtype=np.int64).reshape(n),
     )
+
+
+_TABLE_CACHE: dict[str, tuple] = {}
+_GEOMETRY_CACHE: dict[str, tuple] = {}
+
+
+def _static_geometry(scenario: S.Scenario):
+    """Road, ego route, its features and every agent's route table: seed-independent, built once per process."""
+    key = scenario.model_dump_json(include={"layout", "ego", "agents"})
+    hit = _GEOMETRY_CACHE.get(key)
+    if hit is None:
+        road = build_road(scenario.layout)
+        ego_route = road.route(scenario.ego.route)
+        features = road.features(ego_route, scenario.ego.route)
+        hit = (road, ego_route, features, tuple(road.route(a.route) for a in scenario.agents))
+        if len(_GEOMETRY_CACHE) > 64:
+            _GEOMETRY_CACHE.clear()
+        _GEOMETRY_CACHE[key] = hit
+    return hit
+
+
+def _agent_tables_cached(scenario: S.Scenario, route: Path, paths, offsets, agents):
+    """The agent tables depend on the scenario's geometry only, not on the seed: built once per process."""
+    key = scenario.model_dump_json(include={"layout", "ego", "agents"})
+    hit = _TABLE_CACHE.get(key)
+    if hit is None:
+        tables, conflicts = _agent_tables(route, paths, offsets, agents, scenario.ego)
+        env = _envelopes(paths, agents, tables[0])
+        hit = (tables, conflicts, env)
+        if len(_TABLE_CACHE) > 64:
+            _TABLE_CACHE.clear()
+        _TABLE_CACHE[key] = hit
+    return hit
+
+
+def _envelopes(paths: list[Path], agents: list[AgentStatic], table_g: np.ndarray) -> np.ndarray:
+    from .agents import AGENT_CENTRIPETAL_MPS2, IDM_B_MPS2, _envelope
+
+    if not paths:
+        return np.full(len(table_g), np.inf)
+    out = []
+    for p, a in zip(paths, agents):
+        v_curve = np.sqrt(AGENT_CENTRIPETAL_MPS2 / np.maximum(np.abs(p.kappa_per_m), 1e-4))
+        out.append(_envelope(p.s_m, np.minimum(v_curve, a.route.speed_limit_mps), IDM_B_MPS2))
+    return np.concatenate(out)
 
 
 def _agent_tables(route: Path, paths: list[Path], offsets: list[float], agents: list[AgentStatic], ego: S.EgoSpec):

@@ -1,0 +1,103 @@
+"""Benchmark of the built-in simulator (writes its section of docs/benchmarks.md).
+
+Run: ``python benchmarks/bench_sim.py [--quick]``
+
+1. One 60 s run with 10 agents (a two-lane road with IDM/MOBIL traffic, an oncoming lane
+   and a parked car), with and without a μDrive program driving the planner, the record
+   (every scene) included: the median of repeated runs after a warm-up run (which pays the
+   numba compilation). Target: ≤ 50 ms on one core.
+2. The eight benchmark scenarios × 20 seeds through a 2-worker local process pool, wall
+   time from submitting to the last result, worker start-up and numba compilation
+   included; and the same batch serially for the ratio. Target: ≤ 15 s on 2 cores.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import sys
+import time
+
+from common import timed, write_section  # noqa: F401  (common puts src/ on sys.path)
+
+from fixdrive_core.protocols import SimulationRequest
+from fixdrive_core.scenarios import benchmark_names
+from fixdrive_core.scenarios.schema import Scenario
+from fixdrive_core.scenarios.specs import spec_text
+from fixdrive_core.sim import BuiltinSimulator, LocalExecutor, SerialExecutor, simulate
+
+PROGRAM = """
+rule "slow in fog" trigger always condition is_raining then max_plan_speed(30) end
+rule "keep distance" trigger always condition front_vehicle_closer_than(15) then follow_dist(10) yield_dist(15) end
+"""
+
+
+def ten_agent_scenario() -> Scenario:
+    agents = []
+    for k in range(6):
+        agents.append({"id": f"car_{k}", "behaviour": "idm", "route": {"lane": k % 2}, "start_s_m": 40 + 45 * k, "speed_kmh": 36 + 3 * (k % 3), "mobil": True})
+    for k in range(3):
+        agents.append({"id": f"oncoming_{k}", "behaviour": "idm", "route": {"lane": 0, "opposite": True}, "start_s_m": 30 + 120 * k, "speed_kmh": 40})
+    agents.append({"id": "parked", "behaviour": "static", "route": {"lane": 0}, "start_s_m": 500, "parked": True, "lateral_offset_m": -0.8})
+    return Scenario.model_validate(
+        {
+            "name": "bench_60s_10_agents",
+            "layout": {"kind": "straight", "length_m": 900, "lanes": 2, "opposite_lanes": 1, "speed_limit_kmh": 60},
+            "ego": {"route": {"lane": 1}, "start_s_m": 10, "start_speed_kmh": 30, "destination_s_m": 880},
+            "agents": agents,
+            "duration_s": 60,
+            "spec": spec_text("no_collision"),
+        }
+    )
+
+
+def main() -> None:
+    quick = "--quick" in sys.argv
+    scen = ten_agent_scenario()
+    from fixdrive_core.sim import ProgramController
+
+    out = simulate(scen, 0)  # warm-up: numba compilation
+    ticks = out.ticks
+    plain, _ = timed(lambda: simulate(scen, 1), repeat=3 if quick else 7)
+    ctrl = ProgramController(PROGRAM)
+    simulate(scen, 0, ctrl)
+    with_program, _ = timed(lambda: simulate(scen, 1, ProgramController(PROGRAM)), repeat=3 if quick else 7)
+
+    names = benchmark_names()
+    seeds = 5 if quick else 20
+    requests = [SimulationRequest(scenario=n, seed=s, keep_record=True) for n in names for s in range(seeds)]
+    sim = BuiltinSimulator()
+    t0 = time.perf_counter()
+    pooled = sim.run_many(requests, LocalExecutor(2))
+    pool_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    serial = sim.run_many(requests, SerialExecutor())
+    serial_s = time.perf_counter() - t0
+    same = [(a.outcome, dict(a.metrics)) for a in pooled] == [(b.outcome, dict(b.metrics)) for b in serial]
+    errors = sum(r.error is not None for r in pooled)
+
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    lines = [
+        "## Built-in simulator (`benchmarks/bench_sim.py`)",
+        "",
+        f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
+        f"load average {load:.1f} when measured (the cores are shared). Medians after a warm-up run.",
+        "",
+        "| measurement | time | target |",
+        "|---|---|---|",
+        f"| 60 s run, 10 agents, {ticks} ticks, record included, Apollo defaults | {plain * 1000:.0f} ms | ≤ 50 ms |",
+        f"| the same with a μDrive program (interpreter every tick) | {with_program * 1000:.0f} ms | ≤ 50 ms |",
+        f"| per tick, with the program | {with_program / ticks * 1e6:.0f} µs | |",
+        f"| {len(names)} benchmark scenarios × {seeds} seeds, 2-worker pool (start-up + compilation included) | {pool_s:.1f} s | ≤ 15 s |",
+        f"| the same batch serially, in this process | {serial_s:.1f} s | |",
+        "",
+        f"Pool and serial results identical: {same}; failed runs: {errors}.",
+    ]
+    text = "\n".join(lines)
+    print(text)
+    if not quick:
+        write_section("bench_sim", text)
+
+
+if __name__ == "__main__":
+    main()
