@@ -27,10 +27,12 @@ Not reproduced: rtamt 0.2.8 shares one arithmetic monitor between equal sub-term
 keeps its inputs from one evaluation to the next, so a term such as ``x + 1`` written twice
 in one formula is evaluated on doubled input there; no shipped law does that.
 
-Prefix evaluation (``prefix_robustness``, ``first_below``) evaluates every prefix
-``trace[:k+1]`` the same way: LawBreaker's violation moment is the first prefix whose
-robustness is at or below 0 (quadratic in the trace length; fine for LawBreaker's records
-of a few hundred states).
+Prefix evaluation (``prefix_robustness``, ``first_below``) gives the robustness of every
+prefix ``trace[:k+1]`` as if LawBreaker had evaluated the record cut there; its violation
+moment is the first prefix at or below 0. For law files (a conjunction of ``G ψ`` with
+bounded ψ) each prefix costs the length of ψ's windows, not of the prefix (``_Windowed``;
+checked against whole-prefix evaluation on generated formulas); other formulas are
+evaluated prefix by prefix (quadratic).
 """
 
 from __future__ import annotations
@@ -378,13 +380,108 @@ def _prefixes(spec: "Spec | ast.Node", trace: "Trace", kwargs: dict[str, Any]):
     _no_options(kwargs)
     node = _formula_of(spec)
     full = _points(trace, _signal_names(node))
+    windowed = _Windowed.build(node, full, trace.time.tolist())
     for k in range(1, len(trace) + 1):
-        yield _first(_Evaluator({n: p[:k] for n, p in full.items()}).formula(node))
+        if windowed is not None and windowed.applies(k):
+            yield windowed.value(k)
+        else:
+            yield _first(_Evaluator({n: p[:k] for n, p in full.items()}).formula(node))
+
+
+def _horizon(node: ast.Node) -> tuple[float, float]:
+    """(future, past) reach of a formula: how far after / before t its value at t reads.
+
+    ``inf`` for unbounded temporal operators and until (rtamt 0.2.8's bounded until contains
+    an unbounded one)."""
+    if isinstance(node, (ast.Always, ast.Eventually)):
+        iv = node.interval
+        if iv is None or math.isinf(iv.hi):
+            return math.inf, math.inf
+        f, p = _horizon(node.arg)
+        return f + max(iv.hi, 0.0), p + max(-iv.lo, 0.0)
+    if isinstance(node, (ast.Until, ast.Next, ast.Previous, ast.Once, ast.Historically, ast.Since)):
+        return math.inf, math.inf
+    reach = [_horizon(c) for c in ast.children(node) if not isinstance(c, ast.TERM_NODES)]
+    return (max(r[0] for r in reach), max(r[1] for r in reach)) if reach else (0.0, 0.0)
+
+
+def _conjuncts(node: ast.Node) -> list[ast.Node]:
+    if isinstance(node, ast.And):
+        return _conjuncts(node.left) + _conjuncts(node.right)
+    return [node]
+
+
+class _Windowed:
+    """Prefix robustness of ``G ψ1 and G ψ2 and ...`` (LawBreaker's law files) in
+    O(window) per prefix instead of O(k).
+
+    For a prefix ending at t_last, ψ's value at any t with t + H < t_last (H its future
+    reach) is what it is on the whole trace: the pieces its windows read are the same. So
+    ρ(G ψ, prefix) = min( min of ψ(full trace) over pieces starting before T = t_last - H,
+    min of ψ(prefix) over pieces starting at or after T ), and the second part needs only
+    the samples from T minus ψ's past reach on (plus one). Used once the prefix is long enough for
+    every sub-result to start at time 0 (shorter prefixes are evaluated whole); the
+    property test checks it against whole-prefix evaluation.
+    """
+
+    def __init__(self, laws: list[tuple[ast.Node, float, float, list[float], list[float]]], time: list[float],
+                 full: dict[str, Points]) -> None:
+        self.laws = laws
+        self.time = time
+        self.full = full
+        self.start_k = len(time) + 1
+        need = max(f + p for _, f, p, _, _ in laws)
+        for k in range(1, len(time) + 1):
+            if time[k - 1] - time[0] > need + 1e-9 and k >= 3:
+                self.start_k = k
+                break
+
+    @classmethod
+    def build(cls, node: ast.Node, full: dict[str, Points], time: list[float]) -> "_Windowed | None":
+        laws = []
+        for leaf in _conjuncts(node):
+            if not (isinstance(leaf, ast.Always) and leaf.interval is None):
+                return None
+            future, past = _horizon(leaf.arg)
+            if math.isinf(future) or math.isinf(past):
+                return None
+            try:
+                result = _Evaluator(full).formula(leaf.arg)
+            except StlEvaluationError:
+                return None
+            starts = [t for t, _ in result]
+            running, acc = [], math.inf
+            for _, v in result:
+                acc = min(acc, v)
+                running.append(acc)
+            laws.append((leaf.arg, future, past, starts, running))
+        return cls(laws, time, full) if laws else None
+
+    def applies(self, k: int) -> bool:
+        return k >= self.start_k
+
+    def value(self, k: int) -> float:
+        import bisect
+
+        t_last = self.time[k - 1]
+        rho = math.inf
+        for psi, future, past, starts, running in self.laws:
+            cut = t_last - future
+            j = bisect.bisect_left(starts, cut)  # full-trace pieces starting before the cut
+            head = running[j - 1] if j > 0 else math.inf
+            # from the last sample at or before cut - past, and one more: the closing value
+            # of a bounded operator's result is that of its input's last piece, which
+            # starts one sample before the end
+            s = max(0, bisect.bisect_right(self.time, cut - past) - 2)
+            window = _Evaluator({n: p[s:k] for n, p in self.full.items()}).formula(psi)
+            tail = min((v for t, v in window if t >= cut), default=math.inf)
+            rho = min(rho, head, tail)
+        return rho
 
 
 def prefix_robustness(spec: "Spec | ast.Node", trace: "Trace", **kwargs: Any) -> np.ndarray:
-    """ρ of every prefix ``trace[:k+1]`` under this profile, k = 0 .. n-1 (each prefix is
-    evaluated afresh, as LawBreaker would evaluate a record cut there: O(n²) overall)."""
+    """ρ of every prefix ``trace[:k+1]`` under this profile, k = 0 .. n-1: what LawBreaker
+    would report for the record cut there (linear for law files, see the module docstring)."""
     return np.fromiter(_prefixes(spec, trace, kwargs), dtype=np.float64, count=len(trace))
 
 

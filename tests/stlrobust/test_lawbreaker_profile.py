@@ -195,3 +195,56 @@ def test_the_example_record_facts_lawbreaker_reports(law_spec, example_signals):
     assert _law(law_spec, "no_collision").robustness(example_signals, profile="lawbreaker") == pytest.approx(
         28.82561805418092 - 0.1, abs=1e-12
     )
+
+
+# ------------------------------------------- windowed prefixes against whole prefixes
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_sig = st.sampled_from(["x", "y"]).map(ast.Signal)
+_atom = st.builds(
+    ast.Compare, st.sampled_from(["<", "<=", ">", ">=", "==", "!="]), _sig, st.sampled_from([-1.0, 0.0, 0.5, 1.0, 2.0]).map(ast.Const)
+)
+_interval = st.tuples(st.sampled_from([0.0, 0.0, 0.5, 1.0, -1.0]), st.sampled_from([0.0, 0.5, 1.0, 2.0, 3.0])).map(
+    lambda p: ast.Interval(p[0], p[0] + p[1])
+)
+_psi = st.recursive(
+    _atom,
+    lambda inner: st.one_of(
+        st.builds(ast.Not, inner),
+        st.builds(ast.And, inner, inner),
+        st.builds(ast.Or, inner, inner),
+        st.builds(ast.Implies, inner, inner),
+        st.builds(ast.Eventually, inner, _interval),
+        st.builds(ast.Always, inner, _interval),
+    ),
+    max_leaves=5,
+)
+_laws = st.lists(_psi.map(ast.Always), min_size=1, max_size=3).map(
+    lambda laws: laws[0] if len(laws) == 1 else __import__("functools").reduce(ast.And, laws)
+)
+
+
+@st.composite
+def _traces(draw):
+    n = draw(st.integers(1, 40))
+    steps = draw(st.lists(st.sampled_from([0.2, 0.3, 0.5, 1.0, 1.5]), min_size=n - 1, max_size=n - 1))
+    t = np.concatenate([[0.0], np.cumsum(steps)]) if n > 1 else np.array([0.0])
+    values = st.lists(st.sampled_from([-1.0, 0.0, 0.5, 1.0, 2.0, 3.0]), min_size=n, max_size=n)
+    return Trace(np.round(t, 6), {"x": draw(values), "y": draw(values)}, time_unit="lb")
+
+
+@settings(max_examples=150)
+@given(_laws, _traces())
+def test_windowed_prefixes_equal_whole_prefix_evaluation(node, trace):
+    slow = []
+    for k in range(1, len(trace) + 1):
+        try:
+            slow.append(lawbreaker.robustness(node, trace.prefix(k)))
+        except TraceError:  # a prefix shorter than a window's lower bound: rtamt fails too
+            slow.append(None)
+    if None in slow:
+        with pytest.raises(TraceError):
+            lawbreaker.prefix_robustness(node, trace)
+    else:
+        assert lawbreaker.prefix_robustness(node, trace).tolist() == slow
