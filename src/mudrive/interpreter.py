@@ -223,7 +223,7 @@ class _RuleEffects:
     requests: tuple[ManoeuvreRequest, ...]
 
 
-def _rule_effects(cat: Catalogue, index: int, rule: ast.Rule) -> _RuleEffects:
+def _rule_effects(cat: Catalogue, rule: ast.Rule) -> _RuleEffects:
     writes: list[tuple[str, Any]] = []
     requests: list[ManoeuvreRequest] = []
     for action in rule.actions:
@@ -297,7 +297,7 @@ class Interpreter:
             program, catalogue=cat, recheck_conditions_while_latched=recheck_conditions_while_latched
         )
         self.rule_names: tuple[str, ...] = tuple(r.name for r in program.rules)
-        self._effects = tuple(_rule_effects(cat, i, r) for i, r in enumerate(program.rules))
+        self._effects = tuple(_rule_effects(cat, r) for r in program.rules)
         self._defaults_tuple = tuple(getattr(defaults, f) for f in _FIELDS)
         self._field_index = {f: i for i, f in enumerate(_FIELDS)}
         self._monitor = ProgramMonitor(self.compiled)

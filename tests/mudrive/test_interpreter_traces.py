@@ -60,10 +60,15 @@ def test_udriver_rules_over_lawbreakers_example_record(example_trace, reference_
         "Start the vehicle once the intersection is no longer congested.": (lanes > 0) & (light_m <= 5) & ~jam & stopped & green,
         "Wait for vehicles within the intersection.": (lanes > 0) & (stop_sign_m <= 3) & (speed <= 0.5) & (trace["NPCAhead"] <= 25),
     }
-    for j, name in enumerate(tl.rule_names):
-        if name in expected and j != 3 and j != 4:  # rules 4-5 read the side vehicles LawBreaker lacks
-            assert np.array_equal(tl.active[:, j], expected[name]), name
-            assert (tl.on_ticks(j), tl.off_ticks(j)) == edges(expected[name]), name
+    # LawBreaker has no signal for side vehicles, static obstacles or the fast lane
+    # (mudrive.state.lawbreaker_columns): the rules that read them never fire here
+    never = np.zeros(len(trace), dtype=bool)
+    for j, rule in enumerate(program.rules):
+        reads = {c.name for c in rule.conditions}
+        unsensed = reads & {"vehicle_left_dist_leq", "vehicle_right_dist_leq", "static_front_dist_leq", "is_fast_lane"}
+        want = never if unsensed else expected[rule.name]
+        assert np.array_equal(tl.active[:, j], want), (j, rule.name)
+        assert (tl.on_ticks(j), tl.off_ticks(j)) == edges(want), (j, rule.name)
     # the record does drive through both junction zones: the test is not vacuous
     assert tl.on_ticks(0) and tl.on_ticks(1) and tl.off_ticks(0)
     assert np.array_equal(tl.parameters["expected_speed_kmh"] == 20.0, expected["Reduce speed near intersections."])
