@@ -438,6 +438,10 @@ class _Windowed:
 
     @classmethod
     def build(cls, node: ast.Node, full: dict[str, Points], time: list[float]) -> "_Windowed | None":
+        if time[0] != 0.0:
+            # rtamt clips bounded operators' results at t = 0, not at the first stamp, so
+            # the laws' results start at different times unless the trace starts at 0
+            return None
         laws = []
         for leaf in _conjuncts(node):
             if not (isinstance(leaf, ast.Always) and leaf.interval is None):

@@ -235,7 +235,7 @@ def _traces(draw):
 
 
 @settings(max_examples=150)
-@given(_laws, _traces())
+@given(_laws, _traces() | _traces().map(lambda tr: Trace(tr.time + 5.0, tr.signals)))
 def test_windowed_prefixes_equal_whole_prefix_evaluation(node, trace):
     slow = []
     for k in range(1, len(trace) + 1):
