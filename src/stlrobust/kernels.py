@@ -91,6 +91,25 @@ def upper_bound(t, x, lo, hi):
 @_jit
 def atom_range(tcode, targ, ts, te, sig, lo_i, hi_i, stack, cmp, W, nd):
     """W[:, nd, i] = robustness of the atom ``left cmp right`` at samples lo_i..hi_i."""
+    if te - ts == 3 and tcode[ts] == T_SIG and tcode[ts + 1] == T_CONST and tcode[ts + 2] == T_SUB:
+        # the common atom "signal cmp constant": no interpreter
+        s = np.int64(targ[ts])
+        c = targ[ts + 1]
+        for i in range(lo_i, hi_i + 1):
+            d = sig[s, i] - c
+            if d != d:
+                v = 0.0
+            elif cmp == C_LT:
+                v = -d
+            elif cmp == C_GT:
+                v = d
+            elif cmp == C_EQ:
+                v = -abs(d)
+            else:
+                v = abs(d)
+            for p in range(W.shape[0]):
+                W[p, nd, i] = v
+        return
     for i in range(lo_i, hi_i + 1):
         v = atom_value(tcode, targ, ts, te, sig, i, stack, cmp)
         for p in range(W.shape[0]):
@@ -141,9 +160,11 @@ def atom_value(tcode, targ, ts, te, sig, i, stack, cmp):
 
 
 @_jit
-def slide(src, t, k, lo_i, hi_i, a, b, is_max, dq, out):
-    """out[i] = max (or min) of src[j] over the samples j <= k with a <= t[j] - t[i] <= b,
-    for i in [lo_i, hi_i] (eqs. 10, 11, 14, 15); an empty window gives -inf (max) / +inf.
+def slide(W, p, cs, nd, t, k, lo_i, hi_i, a, b, is_max, dq):
+    """W[p, nd, i] = max (or min) of W[p, cs, j] over the samples j <= k with
+    t[i] + a <= t[j] <= t[i] + b, for i in [lo_i, hi_i] (eqs. 9-11, 14, 15); an empty
+    window gives -inf (max) / +inf (min). Rows are passed by index, not as views: a view
+    per call costs more than a short window.
 
     Both window ends move forward with i, so a monotone deque of candidate indices makes
     the sweep O(hi_i - lo_i + window) (Lemire's streaming min/max)."""
@@ -157,19 +178,19 @@ def slide(src, t, k, lo_i, hi_i, a, b, is_max, dq, out):
         while nxt <= k and t[nxt] < ta:
             nxt += 1
         while nxt <= k and t[nxt] <= tb:
-            v = src[nxt]
+            v = W[p, cs, nxt]
             if is_max:
-                while tail > head and src[dq[tail - 1]] <= v:
+                while tail > head and W[p, cs, dq[tail - 1]] <= v:
                     tail -= 1
             else:
-                while tail > head and src[dq[tail - 1]] >= v:
+                while tail > head and W[p, cs, dq[tail - 1]] >= v:
                     tail -= 1
             dq[tail] = nxt
             tail += 1
             nxt += 1
         while head < tail and t[dq[head]] < ta:
             head += 1
-        out[i] = src[dq[head]] if head < tail else ident
+        W[p, nd, i] = W[p, cs, dq[head]] if head < tail else ident
 
 
 @_jit
@@ -281,7 +302,7 @@ def run(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow, law
                 elif o == OP_F or o == OP_G:
                     is_max = o == OP_F
                     for p in range(nplanes):
-                        slide(W[p, ca], t, k, lo_i, hi_i, a, b, is_max, dq, W[p, nd])
+                        slide(W, p, ca, nd, t, k, lo_i, hi_i, a, b, is_max, dq)
                         # eq. 20: an open window may still receive any value
                         if mode == MODE_INTERVAL and ((p == 1) == is_max):
                             pad = INF if is_max else -INF
@@ -292,9 +313,9 @@ def run(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow, law
                     for p in range(nplanes):
                         open_pad = mode == MODE_INTERVAL and p == 1
                         if b == INF:
-                            _until_unbounded(W[p, ca], W[p, cb], t, k, lo_i, hi_i, a, open_pad, tmp, W[p, nd])
+                            _until_unbounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, open_pad, tmp)
                         else:
-                            _until_bounded(W[p, ca], W[p, cb], t, k, lo_i, hi_i, a, b, open_pad, W[p, nd])
+                            _until_bounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, b, open_pad)
                 elif o == OP_O or o == OP_H:
                     is_max = o == OP_O
                     if b == INF:
@@ -308,16 +329,16 @@ def run(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow, law
                         auxfin[nd] = min(fin[ca], k + 1)
                     else:
                         for p in range(nplanes):
-                            slide(W[p, ca], t, k, lo_i, hi_i, -b, -a, is_max, dq, W[p, nd])
+                            slide(W, p, ca, nd, t, k, lo_i, hi_i, -b, -a, is_max, dq)
                 else:  # OP_S
                     if b == INF:
                         r = auxrow[nd]
                         for p in range(nplanes):
-                            _since_unbounded(W[p, ca], W[p, cb], t, k, lo_i, hi_i, a, auxfin[nd], aux[p, r], W[p, nd])
+                            _since_unbounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, auxfin[nd], aux[p, r])
                         auxfin[nd] = min(fin[ca], fin[cb], k + 1)
                     else:
                         for p in range(nplanes):
-                            _since_bounded(W[p, ca], W[p, cb], t, k, lo_i, hi_i, a, b, W[p, nd])
+                            _since_bounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, b)
             # advance the finality frontier
             if o == OP_BOOL or o == OP_CMP:
                 fin[nd] = k + 1 if not first else 1
@@ -411,7 +432,7 @@ def _fold_first(o, ca, cb, nd, a, t, k, W, fin, fold, foldpos, mode, nplanes):
 
 
 @_jit
-def _until_bounded(s1, s2, t, k, lo_i, hi_i, a, b, open_pad, out):
+def _until_bounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, b, open_pad):
     """eq. 13 by a direct scan of each window: O(window) per sample."""
     for i in range(lo_i, hi_i + 1):
         ta = t[i] + a
@@ -420,25 +441,25 @@ def _until_bounded(s1, s2, t, k, lo_i, hi_i, a, b, open_pad, out):
         m1 = INF
         j = i
         while j <= k and t[j] <= tb:
-            m1 = min(m1, s1[j])
+            m1 = min(m1, W[p, i1, j])
             if t[j] >= ta:
-                best = max(best, min(s2[j], m1))
+                best = max(best, min(W[p, i2, j], m1))
             j += 1
         if open_pad and tb > t[k]:
             best = max(best, m1)
-        out[i] = best
+        W[p, nd, i] = best
 
 
 @_jit
-def _until_unbounded(s1, s2, t, k, lo_i, hi_i, a, open_pad, tmp, out):
+def _until_unbounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, open_pad, tmp):
     """eq. 13 with I = [a, inf): U0(j) = max(min(r2, r1), min(r1, U0(j+1))) backwards from
     the prefix end (eq. 13a), then U(i) = min(min r1 over [i, st(i)), U0(st(i)))."""
     pad = INF if open_pad else -INF
     s0 = lower_bound(t, t[lo_i] + a, 0, k)
     tmp[k + 1] = pad
     for j in range(k, s0 - 1, -1):
-        r1 = s1[j]
-        tmp[j] = max(min(s2[j], r1), min(r1, tmp[j + 1]))
+        r1 = W[p, i1, j]
+        tmp[j] = max(min(W[p, i2, j], r1), min(r1, tmp[j + 1]))
     st = s0
     for i in range(lo_i, hi_i + 1):
         ta = t[i] + a
@@ -446,12 +467,12 @@ def _until_unbounded(s1, s2, t, k, lo_i, hi_i, a, open_pad, tmp, out):
             st += 1
         m1 = INF
         for j in range(i, st):
-            m1 = min(m1, s1[j])
-        out[i] = min(m1, tmp[st])
+            m1 = min(m1, W[p, i1, j])
+        W[p, nd, i] = min(m1, tmp[st])
 
 
 @_jit
-def _since_bounded(s1, s2, t, k, lo_i, hi_i, a, b, out):
+def _since_bounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, b):
     """eq. 17 by a direct scan of each window: O(window) per sample."""
     for i in range(lo_i, hi_i + 1):
         ta = t[i] - b
@@ -460,11 +481,11 @@ def _since_bounded(s1, s2, t, k, lo_i, hi_i, a, b, out):
         m1 = INF
         j = i
         while j >= 0 and t[j] >= ta:
-            m1 = min(m1, s1[j])
+            m1 = min(m1, W[p, i1, j])
             if t[j] <= tb:
-                best = max(best, min(s2[j], m1))
+                best = max(best, min(W[p, i2, j], m1))
             j -= 1
-        out[i] = best
+        W[p, nd, i] = best
 
 
 @_jit
@@ -478,19 +499,19 @@ def _prefix_agg(src, start, k, is_max, acc):
 
 
 @_jit
-def _since_unbounded(s1, s2, t, k, lo_i, hi_i, a, start, acc, out):
+def _since_unbounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, start, acc):
     """eq. 17 with I = [a, inf): S0(j) = max(min(r2, r1), min(r1, S0(j-1))) forwards
     (eq. 17a), then S(i) = min(min r1 over (pe(i), i], S0(pe(i)))."""
     for j in range(start, k + 1):
-        r1 = s1[j]
+        r1 = W[p, i1, j]
         prev = acc[j - 1] if j > 0 else -INF
-        acc[j] = max(min(s2[j], r1), min(r1, prev))
+        acc[j] = max(min(W[p, i2, j], r1), min(r1, prev))
     for i in range(lo_i, hi_i + 1):
         pe = upper_bound(t, t[i] - a, 0, k) - 1
         m1 = INF
         for j in range(max(pe + 1, 0), i + 1):
-            m1 = min(m1, s1[j])
-        out[i] = min(m1, acc[pe]) if pe >= 0 else -INF
+            m1 = min(m1, W[p, i1, j])
+        W[p, nd, i] = min(m1, acc[pe]) if pe >= 0 else -INF
 
 
 # state of a fused law conjunct (row r of LI / LF / LS / LFS; docs/engine.md §3)

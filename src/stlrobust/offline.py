@@ -101,7 +101,8 @@ class EngineState:
         lcap = cap + 1 if prog.nlaw else 1
         return cls(
             prog=prog,
-            need=prog.need(root_need),
+            # offline: every row at every sample (a program may hold several formulas)
+            need=prog.need(root_need) if root_need != NEED_ALL else np.full(nn, NEED_ALL, dtype=np.int64),
             mode=mode,
             nplanes=nplanes,
             W=np.empty((nplanes, nn, cap)),

@@ -121,13 +121,15 @@ class Program:
         """For each node, whether its parents read every sample (``NEED_ALL``) or only the
         first (``NEED_FIRST``); connectives pass the root's need down, temporal operators
         read their operands at every sample."""
-        need = np.full(len(self.nodes), NEED_ALL, dtype=np.int64)
+        # identical sub-formulas share one row (the program is a DAG): a row read at
+        # every sample by any parent is computed at every sample
+        need = np.full(len(self.nodes), NEED_FIRST, dtype=np.int64)
         need[self.root] = root_need
         for i in range(self.root, -1, -1):
             pass_down = need[i] if self.op[i] in (OP_NOT, OP_AND, OP_OR) else NEED_ALL
             for c in (self.c1[i], self.c2[i]):
-                if c >= 0:
-                    need[c] = pass_down
+                if c >= 0 and pass_down == NEED_ALL:
+                    need[c] = NEED_ALL
         return need
 
     @cached_property
@@ -168,6 +170,8 @@ class _Builder:
         self.targ: list[float] = []
         self.naux = 0
         self.nlaw = 0
+        # common sub-formulas: equal nodes (structural equality, spans ignored) share a row
+        self.rows_of: dict[ast.Node, int] = {}
 
     def term(self, t: ast.Node) -> None:
         if isinstance(t, ast.Const):
@@ -195,6 +199,14 @@ class _Builder:
 
     def formula(self, node: ast.Node) -> int:
         node = _lower(node)
+        row = self.rows_of.get(node)
+        if row is not None:
+            return row
+        row = self._formula(node)
+        self.rows_of[node] = row
+        return row
+
+    def _formula(self, node: ast.Node) -> int:
         spec = OPS.get(type(node))
         if spec is None:
             raise StlEvaluationError(f"{type(node).__name__} is not a formula the engine evaluates")
