@@ -245,3 +245,17 @@ def test_bad_values_inside_a_state_are_named(example, edit, path, message):
     with pytest.raises(RecordError, match=message) as err:
         from_lawbreaker_dict(data)
     assert err.value.path == path
+
+
+def test_hostile_nesting_is_a_clear_error(tmp_path):
+    from fixdrive_core.records.format import loads_record
+    from fixdrive_core.records.roadmap import load_road_map
+
+    deep = "[" * 200_000 + "]" * 200_000
+    with pytest.raises(RecordError, match="nested too deeply"):
+        parse_lawbreaker_json(deep)
+    with pytest.raises(RecordError, match="nested too deeply"):
+        loads_record(deep)
+    (tmp_path / "m.json").write_text(deep)
+    with pytest.raises(RecordError, match="nested too deeply"):
+        load_road_map(tmp_path / "m.json")

@@ -258,6 +258,8 @@ def _loads_json(text: str, source: str, line: int) -> Any:
         return json.loads(text)
     except json.JSONDecodeError as exc:
         raise RecordError(f"malformed JSON: {exc.msg}", source=source, line=line, column=exc.colno) from None
+    except RecursionError:
+        raise RecordError("malformed JSON: nested too deeply", source=source, line=line) from None
 
 
 def _finish(scenes: list[sc.Scene], meta: sc.RecordMeta, count: int | None, source: str) -> sc.Record:

@@ -139,6 +139,8 @@ def parse_lawbreaker_json(text: str, *, source: str = "<string>", reorder: bool 
             line=exc.lineno,
             column=exc.colno,
         ) from None
+    except RecursionError:
+        raise RecordError("malformed JSON: nested too deeply", source=source) from None
     return from_lawbreaker_dict(data, source=source, reorder=reorder)
 
 

@@ -121,6 +121,8 @@ def load_road_map(path: str | Path) -> RoadMap:
         raise RecordError(f"cannot read the map: {exc}", source=str(path)) from None
     except json.JSONDecodeError as exc:
         raise RecordError(f"malformed JSON: {exc.msg}", source=str(path), line=exc.lineno, column=exc.colno) from None
+    except RecursionError:
+        raise RecordError("malformed JSON: nested too deeply", source=str(path)) from None
     return parse_road_map(data, source=str(path))
 
 
