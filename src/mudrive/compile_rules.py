@@ -312,10 +312,12 @@ class ProgramMonitor:
 
         self.compiled = compiled
         self._prog = stl_program(compiled.formula)
-        rows = []
-        for r in compiled.rules:
-            rows.append(next(i for i, node in enumerate(self._prog.nodes) if node is r.active))
-        self._rows = np.array(rows, dtype=np.int64)
+        # the row of each rule's formula; equal sub-formulas may share one row (the engine
+        # builds a DAG), so look rows up by equality, the first row of an equal node
+        row_of: dict[stl.Node, int] = {}
+        for i, node in enumerate(self._prog.nodes):
+            row_of.setdefault(node, i)
+        self._rows = np.array([row_of[r.active] for r in compiled.rules], dtype=np.int64)
         # the engine's signal order (first appearance in the formula)
         self.signals: tuple[str, ...] = self._prog.signals
         self._cap0 = max(int(capacity), 16)

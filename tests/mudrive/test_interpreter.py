@@ -370,3 +370,15 @@ def test_replay_leaves_the_callers_arrays_alone():
     tl = replay(mudrive.parse(TWO), {"front_vehicle_distance_m": gaps}, times)
     assert times.flags.writeable and gaps.flags.writeable
     assert not tl.time_s.flags.writeable and not tl.active.flags.writeable
+
+
+def test_identical_rules_and_shared_sub_formulas_each_report_their_own_activity():
+    # the engine evaluates equal sub-formulas once (one row); every rule still reads its own value
+    program = """
+    rule "a" trigger always condition front_vehicle_closer_than(10) then follow_dist(12) end
+    rule "a again" trigger always condition front_vehicle_closer_than(10) then follow_dist(12) end
+    rule "inside a" trigger always condition front_vehicle_closer_than(10) ego_speed_leq(20) then wait end
+    """
+    ds = run(program, [EMPTY.replace(front_vehicle_distance_m=g, ego_speed_kmh=v) for g, v in [(5, 10), (5, 30), (20, 10)]])
+    assert active_rules(ds) == [(0, 1, 2), (0, 1), ()]
+    assert ds[0].conflicts == ()  # equal values
