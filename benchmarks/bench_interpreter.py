@@ -160,19 +160,22 @@ def main() -> None:
 
     # ---- replay: 30,000 ticks from columns, one batch
     replay(program, columns, times, commands=commands)
-    replay_s, tl = best(lambda: replay(program, columns, times, commands=commands), repeat=7)
-    params_s, _ = best(lambda: replay(program, columns, times, commands=commands).parameters, repeat=5)
+    prebuilt = Interpreter(program)
+    replay_s, tl = best(lambda: replay(prebuilt, columns, times, commands=commands), repeat=7)
+    from_text_s, _ = best(lambda: replay(PROGRAM, columns, times, commands=commands), repeat=5)
+    params_s, _ = best(lambda: replay(prebuilt, columns, times, commands=commands).parameters, repeat=5)
     switches = len(tl.switches())
     # from SensedState objects (the conversion to columns included)
     many = states_of(columns, N)
-    objects_s, _ = best(lambda: replay(program, many, times, commands=commands), repeat=5)
+    objects_s, _ = best(lambda: replay(prebuilt, many, times, commands=commands), repeat=5)
 
     rows = [
         ("program", f"20 rules (3 latched, 1 command-pair), {nodes} formula nodes in one monitor"),
         ("`step()` per tick (3,000 ticks, commands every 500)", f"{fmt(step_s)} (target ≤ 10 µs)"),
         ("of which the engine's update (`ProgramMonitor.update`)", fmt(update_s)),
-        ("replay, 30,000 ticks from columns", f"{fmt(replay_s)} (target ≤ 50 ms); {switches} switches"),
+        ("replay, 30,000 ticks from columns (an `Interpreter` built beforehand)", f"{fmt(replay_s)} (target ≤ 50 ms); {switches} switches"),
         ("of which the engine's batch evaluation (`ProgramMonitor.evaluate`)", fmt(evaluate_s)),
+        ("replay from the program text (parse, check, compile included)", fmt(from_text_s)),
         ("replay + every parameter column", fmt(params_s)),
         ("replay, 30,000 `SensedState` objects", fmt(objects_s)),
         ("first call (numba compile of the engine)", fmt(jit_s)),

@@ -508,12 +508,14 @@ def _sensed_column(cat: Catalogue, name: str, columns: Mapping[str, Any], n: int
     spec = cat.sensed_variable(name)
     if spec is not None and spec.type == "enum":
         index = {v: float(i) for i, v in enumerate(spec.enum or ())}
+        words, inverse = np.unique(arr.astype(str), return_inverse=True)
         try:
-            return np.array([index[str(v)] for v in arr], dtype=np.float64)
+            codes = np.array([index[str(w)] for w in words], dtype=np.float64)
         except KeyError as exc:
             raise MudriveRuntimeError(
                 f"column {name!r}: {exc.args[0]!r} is not one of " + ", ".join(spec.enum or ())
             ) from None
+        return codes[inverse.reshape(-1)]
     try:
         out = arr.astype(np.float64)
     except (TypeError, ValueError):

@@ -232,9 +232,24 @@ def replay(
     if commands is None or isinstance(commands, Mapping):
         cmd_columns = commands
     else:
-        per_tick = list(commands)
-        names = sorted({c for tick in per_tick for c in ((tick,) if isinstance(tick, str) else tick)})
-        cmd_columns = {c: [c in ((tick,) if isinstance(tick, str) else tick) for tick in per_tick] for c in names}
+        # one pass over the ticks; most ticks inject nothing
+        cols: dict[str, np.ndarray] = {}
+        count = 0
+        for k, tick in enumerate(commands):
+            count += 1
+            if not tick:
+                continue
+            for c in (tick,) if isinstance(tick, str) else tick:
+                col = cols.get(c)
+                if col is None:
+                    col = cols[c] = np.zeros(n, dtype=bool)
+                if k < n:
+                    col[k] = True
+        if count != n:
+            from .compile_rules import MudriveRuntimeError
+
+            raise MudriveRuntimeError(f"commands has {count} ticks for {n} states")
+        cmd_columns = cols
     active = interp.activity(t, columns, cmd_columns)
     return Timeline(interp, t, active)
 

@@ -382,3 +382,14 @@ def test_identical_rules_and_shared_sub_formulas_each_report_their_own_activity(
     ds = run(program, [EMPTY.replace(front_vehicle_distance_m=g, ego_speed_kmh=v) for g, v in [(5, 10), (5, 30), (20, 10)]])
     assert active_rules(ds) == [(0, 1, 2), (0, 1), ()]
     assert ds[0].conflicts == ()  # equal values
+
+
+def test_replay_checks_its_inputs():
+    program = mudrive.parse(STOP)
+    with pytest.raises(MudriveRuntimeError, match="commands has 2 ticks for 3 states"):
+        replay(program, [EMPTY] * 3, commands=[(), ()])
+    with pytest.raises(MudriveRuntimeError, match="purple"):
+        replay(mudrive.parse('rule "r" trigger always condition is_traffic_light(red) then stop end'),
+               {"traffic_light_color": np.array(["red", "purple"], dtype=object)}, [0.0, 0.1])
+    with pytest.raises(MudriveRuntimeError, match="not after the previous tick"):
+        replay(program, [EMPTY] * 2, [0.0, 0.0])
