@@ -28,7 +28,8 @@ _EXPORTS: dict[str, str] = {
     "PluginError": "fixdrive_core.errors",
     "ProposalError": "fixdrive_core.errors",
     "PipelineError": "fixdrive_core.errors",
-    "localise": "fixdrive_core.localise",
+    # (the verb itself is fixdrive_core.localise.localise: importing the submodule would
+    # replace a package attribute of the same name)
     "localise_record": "fixdrive_core.localise",
     "Localisation": "fixdrive_core.localise",
     "LawMoments": "fixdrive_core.localise",
