@@ -225,13 +225,23 @@ class OpenAiClient:
                 status = getattr(exc, "status_code", None)
                 what = f"HTTP {status}" if status else type(exc).__name__
                 detail = self._redact(str(getattr(exc, "message", None) or exc))[:_MAX_MESSAGE_CHARS]
+                hint = "check the base URL, the model name and the server's log"
+                if status in (400, 415, 422) and _has_images(kwargs["messages"]):
+                    hint += "; a model without vision support needs the text-only prompt (--text-only)"
                 raise PluginError(
                     self.name,
                     f"the LLM server at {self.server} failed ({what}) after {attempt + 1} attempt(s): {detail}",
-                    hint="check the base URL, the model name and the server's log",
+                    hint=hint,
                 ) from None
         latency = time.perf_counter() - start
         return _reply_from_response(response, latency, attempt + 1)
+
+
+def _has_images(messages: list[dict[str, Any]]) -> bool:
+    return any(
+        isinstance(m.get("content"), list) and any(isinstance(p, dict) and p.get("type") == "image_url" for p in m["content"])
+        for m in messages
+    )
 
 
 def _reply_from_response(response: Any, latency_s: float, http_attempts: int) -> LlmReply:

@@ -261,9 +261,10 @@ def test_a_server_that_stays_down_is_a_proposal_error_naming_the_plugin(httpserv
 
 def test_client_errors_are_not_retried(httpserver, request_):
     server = Server(httpserver, [(400, {"error": {"message": "unknown model"}}, {})])
-    with pytest.raises(ProposalError, match="HTTP 400"):
+    with pytest.raises(ProposalError, match="HTTP 400") as err:
         proposer(server, max_retries=3).propose(request_, 1)
     assert len(server.requests) == 1
+    assert "--text-only" in str(err.value)  # the request carried pictures: say what to try
 
 
 def test_timeouts_are_retried_then_reported(httpserver, request_):
