@@ -17,6 +17,7 @@
 
 from __future__ import annotations
 
+import math
 import statistics
 import sys
 import time
@@ -167,3 +168,83 @@ def write_section(name: str, body: str) -> None:
         text = text.rstrip() + "\n\n" + block + "\n"
     path.parent.mkdir(exist_ok=True)
     path.write_text(text, encoding="utf-8")
+
+
+def rtamt_name(name: str) -> str:
+    """A signal name rtamt accepts (LawBreaker's own translation drops the dots)."""
+    return name.replace(".", "_")
+
+
+def to_rtamt(node: Any) -> str:
+    """A kernel formula in rtamt 0.4.10's syntax (discrete time: bounds count samples)."""
+    from stlrobust import ast
+
+    def term(t: Any) -> str:
+        if isinstance(t, ast.Const):
+            return repr(float(t.value))
+        if isinstance(t, ast.Signal):
+            return rtamt_name(t.name)
+        if isinstance(t, ast.Arith):
+            return f"({term(t.left)} {t.op} {term(t.right)})"
+        if isinstance(t, ast.Neg):
+            return f"(0.0 - {term(t.arg)})"
+        if isinstance(t, ast.Abs):
+            return f"abs({term(t.arg)})"
+        raise TypeError(type(t).__name__)
+
+    def iv(i: Any) -> str:
+        if i is None:
+            return ""
+        hi = "inf" if math.isinf(i.hi) else repr(float(i.hi))
+        return f"[{float(i.lo)!r},{hi}]"
+
+    def f(n: Any) -> str:
+        if isinstance(n, ast.Compare):
+            op = {"==": "==", "!=": "!=="}.get(n.op, n.op)
+            return f"({term(n.left)} {op} {term(n.right)})"
+        if isinstance(n, ast.BoolConst):
+            return "(1.0 > 0.0)" if n.value else "(1.0 < 0.0)"
+        if isinstance(n, ast.Not):
+            return f"(not {f(n.arg)})"
+        if isinstance(n, ast.And):
+            return f"({f(n.left)} and {f(n.right)})"
+        if isinstance(n, ast.Or):
+            return f"({f(n.left)} or {f(n.right)})"
+        if isinstance(n, ast.Always):
+            return f"(always{iv(n.interval)} {f(n.arg)})"
+        if isinstance(n, ast.Eventually):
+            return f"(eventually{iv(n.interval)} {f(n.arg)})"
+        if isinstance(n, ast.Next):
+            return f"(next {f(n.arg)})"
+        raise TypeError(type(n).__name__)
+
+    return f(node)
+
+
+def rtamt_spec(formula: Any, names: Any, online: bool = False) -> Any:
+    import rtamt
+
+    spec = rtamt.StlDiscreteTimeSpecification()
+    for n in names:
+        spec.declare_var(rtamt_name(n), "float")
+    spec.spec = to_rtamt(formula)
+    spec.parse()
+    if online:
+        spec.pastify()
+    return spec
+
+
+def rtamt_dataset(trace: Trace, names: Any, k: int | None = None) -> dict[str, list[float]]:
+    """rtamt's offline input: time = the sample index (its bounds count samples)."""
+    n = len(trace) if k is None else k
+    data = {"time": list(range(n))}
+    for name in names:
+        data[rtamt_name(name)] = trace[name][:n].tolist()
+    return data
+
+
+def optional(module: str) -> Any:
+    try:
+        return __import__(module)
+    except ImportError:
+        return None

@@ -136,14 +136,19 @@ class EngineState:
         self.dq = np.empty(cap + 1, dtype=np.int64)
         self.tmp = np.empty(cap + 2)
 
+    def bind(self, sig: np.ndarray, time: np.ndarray) -> tuple:
+        """The arguments of ``kernels.run`` before (k0, k1, out), gathered once (the online
+        monitor calls ``run`` per sample; rebind after ``grow``)."""
+        p = self.prog
+        return (p.op, p.c1, p.c2, p.lo, p.hi, p.flag, self.need, p.tstart, p.tend, p.tcode, p.targ, p.auxrow,
+                p.lawrow, sig, time, self.W, self.aux, self.fin, self.auxfin, self.fold, self.foldpos, self.mode,
+                self.dq, self.tmp, self.stack, self.LI, self.LF, self.LS, self.LFS)
+
     def run(self, sig: np.ndarray, time: np.ndarray, k0: int, k1: int, out: np.ndarray) -> None:
         """Steps k0 .. k1 - 1 (kernels.run); out[k - k0] = the root at the first sample."""
         from .kernels import run
 
-        p = self.prog
-        run(p.op, p.c1, p.c2, p.lo, p.hi, p.flag, self.need, p.tstart, p.tend, p.tcode, p.targ, p.auxrow,
-            p.lawrow, sig, time, self.W, self.aux, self.fin, self.auxfin, self.fold, self.foldpos, self.mode,
-            self.dq, self.tmp, self.stack, self.LI, self.LF, self.LS, self.LFS, k0, k1, out)
+        run(*self.bind(sig, time), k0, k1, out)
 
 
 def evaluate_all(prog: Program, trace: Trace, mode: int = 0) -> EngineState:

@@ -21,6 +21,8 @@ from .program import NEED_FIRST
 
 __all__ = ["OnlineMonitor"]
 
+_INF = math.inf
+
 
 class OnlineMonitor:
     """Online prefix robustness of one spec.
@@ -52,6 +54,7 @@ class OnlineMonitor:
         self._sig = np.zeros((max(len(self.signals), 1), cap))
         self._k = 0
         self._out = np.empty((1, self._st.nplanes))
+        self._args = self._st.bind(self._sig, self._t)
 
     def __len__(self) -> int:
         return self._k
@@ -69,6 +72,7 @@ class OnlineMonitor:
         sig = np.zeros((self._sig.shape[0], cap))
         sig[:, : self._k] = self._sig[:, : self._k]
         self._t, self._sig = t, sig
+        self._args = self._st.bind(sig, t)
 
     def _check_time(self, first: float, index: int) -> None:
         if not math.isfinite(first):
@@ -86,10 +90,14 @@ class OnlineMonitor:
     # ---------------------------------------------------------------- updates
     def update(self, time: float, sample: Mapping[str, float]) -> Any:
         """Add one sample; return ρ of the prefix so far."""
+        from .kernels import run
+
         k = self._k
         time = float(time)
-        self._check_time(time, k)
-        self._ensure(1)
+        if not (k == 0 or time > self._t[k - 1]) or time != time or time in (_INF, -_INF):
+            self._check_time(time, k)
+        if k >= self._t.shape[0]:
+            self._ensure(1)
         sig = self._sig
         for j, name in enumerate(self.signals):
             try:
@@ -102,10 +110,10 @@ class OnlineMonitor:
                 raise TraceError(f"update {k}: signal {name!r} is NaN", signal=name, index=k)
             sig[j, k] = v
         self._t[k] = time
-        st = self._st
-        st.run(sig, self._t, k, k + 1, self._out)
+        out = self._out
+        run(*self._args, k, k + 1, out)
         self._k = k + 1
-        return self._result(self._out[0])
+        return float(out[0, 0]) if self._code == 0 else (float(out[0, 0]), float(out[0, 1]))
 
     def update_many(self, times: Sequence[float] | np.ndarray, columns: Mapping[str, Any]) -> np.ndarray:
         """Add a chunk of samples; return ρ after each one ((m,) or (m, 2) array)."""
@@ -139,8 +147,9 @@ class OnlineMonitor:
         self._t[k0 : k0 + m] = t
         for j, col in enumerate(cols):
             self._sig[j, k0 : k0 + m] = col
-        st = self._st
-        out = np.empty((m, st.nplanes))
-        st.run(self._sig, self._t, k0, k0 + m, out)
+        from .kernels import run
+
+        out = np.empty((m, self._st.nplanes))
+        run(*self._args, k0, k0 + m, out)
         self._k = k0 + m
         return out[:, 0].copy() if self._code == 0 else out
