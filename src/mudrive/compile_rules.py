@@ -364,7 +364,7 @@ class ProgramMonitor:
         self._t[k] = time_s
         if values:
             self._sig[: len(values), k] = values
-        _advance(self._st, self._sig, self._t, k, k + 1, self._out)
+        self._st.run(self._sig, self._t, k, k + 1, self._out)
         self._k = k + 1
         return self._st.W[0, self._rows, k]
 
@@ -382,8 +382,7 @@ class ProgramMonitor:
         sig = columns if len(self.signals) else np.zeros((1, n))
         # fresh writable copies: the same array types as ``update`` passes, so the engine
         # compiles once per process (numba specialises on read-only arrays separately)
-        _advance(
-            st,
+        st.run(
             np.array(sig, dtype=np.float64, order="C"),
             np.array(times, dtype=np.float64, order="C"),
             n - 1,
@@ -392,18 +391,3 @@ class ProgramMonitor:
         )
         return st.W[0, self._rows, :n].T.copy()
 
-
-def _advance(st: Any, sig: np.ndarray, t: np.ndarray, k0: int, k1: int, out: np.ndarray) -> None:
-    """Bring every node up to date for ticks k0 .. k1 - 1 (stlrobust's incremental step).
-
-    ``EngineState.run`` is the engine's entry point; engines without it expose the
-    single-step kernel ``kernels.step`` instead.
-    """
-    run = getattr(st, "run", None)
-    if run is not None:
-        run(sig, t, k0, k1, out)
-        return
-    from stlrobust.kernels import step  # type: ignore[attr-defined]
-
-    for k in range(k0, k1):
-        step(*st.args(), sig, t, k, *st.buffers())
