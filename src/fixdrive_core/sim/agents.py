@@ -33,6 +33,7 @@ MOBIL_POLITENESS = 0.3
 MOBIL_THRESHOLD_MPS2 = 0.2
 MOBIL_B_SAFE_MPS2 = 4.0
 MOBIL_PERIOD_STEPS = 5
+MOBIL_LOOKAHEAD_M = 80.0
 LATERAL_SPEED_MPS = 1.0
 STOP_SIGN_WAIT_S = 1.5
 _FAR = 1e9
@@ -210,7 +211,9 @@ class AgentState:
 
     def _mobil_step(self, lane: np.ndarray, gap: np.ndarray, v_lead: np.ndarray, ego_gap: np.ndarray) -> None:
         w = self.world
-        for i in np.flatnonzero(self._mobil & self.idm):
+        # only a vehicle held up by its leader can gain from a change (MOBIL's incentive term)
+        held = self._mobil & self.idm & (gap < MOBIL_LOOKAHEAD_M) & (v_lead < self.v0 - 0.5)
+        for i in np.flatnonzero(held):
             if abs(self.lat[i] - self.lat_target[i]) > 0.05:
                 continue  # already changing
             a_cur = self._idm_one(float(self.v[i]), float(gap[i]), float(v_lead[i]), self._v0_one(i))
