@@ -216,3 +216,28 @@ def test_docs_planner_loop_reads_its_parameters_every_tick():
     never = mudrive.parse('rule "jam only" trigger always condition is_jam(true) then follow_dist(20) end')
     _, gap0, _, follow0 = map(np.array, zip(*ns["follow"](never)))
     assert (follow0 == 3.0).all() and gap0[-1] == pytest.approx(5.0 * 2.5, abs=1e-2)
+
+
+def test_cli_replay_reads_signal_and_state_tables(example_trace, reference_programs, tmp_path):
+    path, trace = example_trace
+    prog = tmp_path / "udriver.mud"
+    prog.write_text(reference_programs["udriver_rules.md"], encoding="utf-8")
+    runner = CliRunner()
+    from_record = json.loads(runner.invoke(app, ["replay", str(prog), str(path), "--json"]).output)
+    table = tmp_path / "signals.csv"
+    trace.to_csv(table)
+    res = runner.invoke(app, ["replay", str(prog), str(table), "--json"])
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.output)["segments"] == from_record["segments"]
+    states = tmp_path / "states.csv"
+    states.write_text(
+        "time_s,front_vehicle_distance_m,traffic_light_color,commands\n"
+        "0.0,20,green,\n0.1,8,green,\n0.2,8,red,stopping\n0.3,inf,red,\n",
+        encoding="utf-8",
+    )
+    prog2 = tmp_path / "s1.mud"
+    prog2.write_text(reference_programs["fixdrive_s1_repair.mud"] + '\nrule "Stop" trigger stopping then stop until launch end\n', encoding="utf-8")
+    res = runner.invoke(app, ["replay", str(prog2), str(states), "--json"])
+    assert res.exit_code == 0, res.output
+    segs = json.loads(res.output)["segments"]
+    assert [(s["start_tick"], [a["rule"] for a in s["active"]]) for s in segs] == [(0, []), (1, [0]), (2, [0, 2]), (3, [2])]
