@@ -70,8 +70,9 @@ POLICIES: tuple[str, ...] = ("last_writer", "most_conservative")
 _FIELDS: tuple[str, ...] = tuple(PARAMETER_UNITS)
 
 
-def _zero(_state: Any) -> float:
-    return 0.0
+def _enum_codes(cat: Catalogue, name: str) -> dict[str, float]:
+    spec = cat.sensed_variable(name)
+    return {v: float(i) for i, v in enumerate(spec.enum or ())} if spec is not None else {}
 
 
 def _conservative_rule(name: str) -> str:
@@ -303,11 +304,17 @@ class Interpreter:
         self._monitor = ProgramMonitor(self.compiled)
         self.signals = self._monitor.signals
         self._commands = {command_signal(c): c for c in self.compiled.commands}
-        # how each monitor signal is read from the state, in the engine's signal order
-        # (a command signal reads 0 here; the commands of the tick set their slots to 1)
-        self._readers = tuple(
-            (_zero, float) if name in self._commands else (operator.attrgetter(name), encoder_for(cat, name))
-            for name in self.signals
+        # how the monitor's signals are read from the state, in the engine's signal order:
+        # one C-level attrgetter for all of them (flags go in as Python bools, which numpy
+        # stores as 1.0 / 0.0), then the enum words become their codes; a command signal
+        # reads 0 here and the commands of the tick set their slots to 1
+        state_names = [name for name in self.signals if name not in self._commands]
+        self._state_slots = tuple(i for i, name in enumerate(self.signals) if name not in self._commands)
+        self._getter = operator.attrgetter(*state_names) if state_names else None
+        self._enum_slots = tuple(
+            (j, _enum_codes(cat, name))
+            for j, name in enumerate(state_names)
+            if (spec := cat.sensed_variable(name)) is not None and spec.type == "enum"
         )
         self._command_slots = {self._commands[name]: i for i, name in enumerate(self.signals) if name in self._commands}
         # active rules by the bytes of the monitor's "rho > 0" vector: (active tuple, resolved)
@@ -347,7 +354,7 @@ class Interpreter:
             raise MudriveRuntimeError(f"tick {self._tick}: time_s must be a number, got {time_s!r}") from None
         if not math.isfinite(time_s):
             raise MudriveRuntimeError(f"tick {self._tick}: time_s is {time_s!r}; time stamps must be finite")
-        values = [enc(get(state)) for get, enc in self._readers]
+        values = self._read(state)
         if commands:
             self._set_commands(values, commands)
         rho = self._monitor.update(time_s, values)
@@ -372,6 +379,23 @@ class Interpreter:
         self._active = active
         self._tick += 1
         return d
+
+    def _read(self, state: SensedState) -> list[Any]:
+        getter = self._getter
+        if getter is None:
+            values: list[Any] = []
+        elif len(self._state_slots) == 1:
+            values = [getter(state)]
+        else:
+            values = list(getter(state))
+        for j, codes in self._enum_slots:
+            values[j] = codes[values[j]]
+        if self._command_slots:
+            out: list[Any] = [0.0] * len(self.signals)
+            for slot, v in zip(self._state_slots, values):
+                out[slot] = v
+            return out
+        return values
 
     def _set_commands(self, values: list[float], commands: Iterable[str]) -> None:
         if isinstance(commands, str):
