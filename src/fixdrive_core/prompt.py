@@ -299,7 +299,8 @@ _BACKGROUND = (
     "and a white arrow, labelled EGO. Other road users are boxes: vehicles green, pedestrians "
     "yellow, cyclists blue (outlined, lighter than the ego), unknown objects purple; small ones "
     "are drawn as circles. Each box is labelled with its distance to the ego (outline to "
-    "outline, in metres) and its speed (km/h); the white edge of a box is its front. Lines with "
+    "outline, in metres) and its speed (km/h); the white edge of a box is its front; a road "
+    "user touching the ego is ringed in red and labelled CONTACT. Lines with "
     "dots in a road user's colour are its predicted path. Roads are grey with dashed lane "
     "markings, junctions lighter grey, stop lines thick white lines, crosswalks white stripes; "
     "features marked '(from record)' were measured by the vehicle ahead of it rather than taken "
@@ -458,16 +459,19 @@ def describe_scene(scene: Scene, *, label: str, max_agents: int = 12, range_m: f
         colour = tl.color.name.lower() if tl.color in (LightColor.RED, LightColor.YELLOW, LightColor.GREEN) else "unknown/off"
         lines.append(f"- traffic light ahead: {colour}" + (" (blinking)" if tl.blink else ""))
     road = scene.road
-    for name, value in (
+    ahead = (
         ("stop line", road.stop_line_ahead_m),
         ("junction", road.junction_ahead_m),
         ("crosswalk", road.crosswalk_ahead_m),
         ("stop sign", road.stop_sign_ahead_m),
-    ):
+    )
+    if road.in_junction:
+        # inside, the stop line and the junction entrance are behind the ego
+        lines.append("- the ego is inside the junction")
+        ahead = ahead[2:]
+    for name, value in ahead:
         if value is not None and math.isfinite(value) and value < range_m:
             lines.append(f"- {name} {value:.1f} m ahead")
-    if road.in_junction:
-        lines.append("- the ego is inside the junction")
     lines.append(f"- weather: {describe_weather(scene)}")
     near = []
     for agent in scene.agents:

@@ -399,11 +399,18 @@ def _draw_recorded_features(draw: ImageDraw.ImageDraw, view: _View, scene: Scene
         _label(draw, (xb + 6, yb - 12), f"STOP LINE {sd:.1f} m", COLOURS["stop_line"], opts.font_px, view.size)
 
 
+#: at or below this outline distance a road user touches the ego (FixDrive's no_collision, 0.1 m)
+CONTACT_M = 0.1
+
+
+def _agent_distance(agent: Agent, ego_box: Box) -> float:
+    return agent.distance_to_ego_m if agent.distance_to_ego_m is not None else box_distance_m(agent.box, ego_box)
+
+
 def _agent_label(agent: Agent, ego_box: Box) -> str:
-    dist = agent.distance_to_ego_m
-    if dist is None:
-        dist = box_distance_m(agent.box, ego_box)
-    return f"{dist:.1f} m | {agent.speed_mps * 3.6:.0f} km/h"
+    dist = _agent_distance(agent, ego_box)
+    head = "CONTACT " if dist <= CONTACT_M else ""
+    return f"{head}{dist:.1f} m | {agent.speed_mps * 3.6:.0f} km/h"
 
 
 def _draw_agents(draw: ImageDraw.ImageDraw, view: _View, scene: Scene, opts: RenderOptions) -> int:
@@ -434,6 +441,11 @@ def _draw_agents(draw: ImageDraw.ImageDraw, view: _View, scene: Scene, opts: Ren
             draw.polygon(_poly(corners), fill=(*colour, 90), outline=colour, width=3)
             # the front edge, brighter, shows the heading
             draw.line(_poly(corners[:2]), fill=(255, 255, 255), width=2)
+        if _agent_distance(agent, scene.ego.box) <= CONTACT_M:
+            # a collision must be seen at a glance: a red ring around the road user
+            x, y = corners.mean(axis=0)
+            r = max(float(np.hypot(*(corners[0] - corners[2]))) / 2 + 6, 14.0)
+            draw.ellipse([x - r, y - r, x + r, y + r], outline=COLOURS["violation"], width=3)
         text = _agent_label(agent, scene.ego.box)
         text_w = _text_mask(text, opts.font_px - 1)[0].width
         x = float(corners[:, 0].max()) + 6
@@ -564,11 +576,15 @@ def _draw_panel(
     stop = scene.road.stop_line_ahead_m
     if (stop is None or not math.isfinite(stop)) and tl is not None and tl.stop_line_distance_m is not None:
         stop = tl.stop_line_distance_m
-    if stop is not None and math.isfinite(stop):
-        _text(draw, (tx, y + 58), f"stop line {stop:.1f} m ahead", COLOURS["text"], opts.font_px)
     jd = scene.road.junction_ahead_m
-    if jd is not None and math.isfinite(jd):
-        _text(draw, (tx, y + 84), f"junction {jd:.1f} m ahead", COLOURS["text"], opts.font_px)
+    if scene.road.in_junction:
+        # inside, the distances ahead are 0 and say nothing: the stop line is behind
+        _text(draw, (tx, y + 58), "inside the junction", COLOURS["text"], opts.font_px)
+    else:
+        if stop is not None and math.isfinite(stop):
+            _text(draw, (tx, y + 58), f"stop line {stop:.1f} m ahead", COLOURS["text"], opts.font_px)
+        if jd is not None and math.isfinite(jd):
+            _text(draw, (tx, y + 84), f"junction {jd:.1f} m ahead", COLOURS["text"], opts.font_px)
     y += 136
 
     # speed and controls

@@ -244,3 +244,12 @@ def test_a_property_without_a_statement_is_shown_by_its_formula(lawbreaker_recor
     p = build_prompt(lawbreaker_record, own, formula="G(speed < 50)", text_only=True)
     assert "'my_rule'" in p.parts.rule and "G(speed < 50)" in p.parts.rule
     assert "G(speed < 50)" not in build_prompt(lawbreaker_record, law38, formula="G(speed < 50)", text_only=True).parts.rule
+
+
+def test_inside_a_junction_the_distances_ahead_are_not_reported(lawbreaker_record, law38):
+    from dataclasses import replace
+
+    scene = lawbreaker_record.scenes[law38.violation.index]
+    inside = replace(scene, road=replace(scene.road, in_junction=True, stop_line_ahead_m=0.0, junction_ahead_m=0.0))
+    text = describe_scene(inside, label="violation moment")
+    assert "inside the junction" in text and "stop line" not in text and "junction 0.0 m" not in text

@@ -278,3 +278,12 @@ def test_any_scene_draws_and_describes(ego_box, agents, colour, road, steering, 
     assert img.size == OPTS.size
     assert describe_scene(scene, label="violation moment").startswith("The violation moment")
     assert render_scene(replace(scene, agents=()), road_map=RoadMap()).size == OPTS.size
+
+
+def test_a_road_user_touching_the_ego_is_ringed_in_red():
+    touching = Agent("car", AgentType.VEHICLE, Box(100.0, 54.5, math.pi / 2, 4.5, 2.0), 5.0)  # overlaps the ego's front
+    apart = Agent("car", AgentType.VEHICLE, Box(100.0, 70.0, math.pi / 2, 4.5, 2.0), 5.0)
+    hit = np.asarray(render_scene(scene_with([touching])))[:, : OPTS.view_px]
+    clear = np.asarray(render_scene(scene_with([apart])))[:, : OPTS.view_px]
+    assert near(hit, COLOURS["violation"], tol=12).sum() > 100
+    assert near(clear, COLOURS["violation"], tol=12).sum() == 0
