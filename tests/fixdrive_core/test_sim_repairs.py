@@ -75,3 +75,23 @@ def test_a_mudrive_program_drives_the_simulator():
     out = simulate(scen, 0, ProgramController(program))
     assert out.outcome == "arrived"
     assert stl.compile(scen.spec).robustness(to_trace(out.record)) > 0
+
+
+@pytest.mark.parametrize(
+    "pid, program",
+    [
+        ("S1", 'rule "slow approach" trigger always condition intersection_distance_leq(60) then cruise_speed(20) end'),
+        ("S2", 'rule "yield at the stop sign" trigger always condition stop_sign_distance_leq(5) front_vehicle_closer_than(60) then wait end'),
+        ("S6", 'rule "fog" trigger always then max_plan_speed(29.988) end'),
+    ],
+)
+def test_mudrive_repairs_of_the_collision_and_fog_scenarios(pid, program):
+    pytest.importorskip("mudrive.interpreter")
+    from fixdrive_core.sim import ProgramController
+
+    scen = load(pid)
+    spec = stl.compile(scen.spec)
+    for seed in (0, 3):
+        out = simulate(scen, seed, ProgramController(program))
+        assert out.outcome == "arrived"
+        assert spec.robustness(to_trace(out.record)) > 0
