@@ -171,7 +171,8 @@ def slide(W, p, cs, nd, t, k, lo_i, hi_i, a, b, is_max, dq):
     ident = -INF if is_max else INF
     head = 0
     tail = 0
-    nxt = lower_bound(t, t[lo_i] + a, 0, k)
+    # the first sample of the first window: at or after lo_i when a >= 0 (a short search)
+    nxt = lower_bound(t, t[lo_i] + a, lo_i, k) if a >= 0 else lower_bound(t, t[lo_i] + a, 0, lo_i)
     for i in range(lo_i, hi_i + 1):
         ta = t[i] + a
         tb = t[i] + b
