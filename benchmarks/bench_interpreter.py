@@ -17,10 +17,10 @@ import time
 
 import numpy as np
 
-from common import fmt, machine, write_section  # (importing common puts src/ on sys.path)
+from common import ROOT, fmt, machine, write_section  # (importing common puts src/ on sys.path)
 
 import mudrive  # noqa: E402
-from mudrive import Interpreter, SensedState  # noqa: E402
+from mudrive import APOLLO_9_DEFAULTS, Interpreter, SensedState  # noqa: E402
 from mudrive.replay import replay  # noqa: E402
 
 N = 30_000
@@ -142,6 +142,22 @@ def main() -> None:
         return time.perf_counter() - t1
 
     step_s = min(step_run() for _ in range(7)) / n_states
+    # side by side: the plain-Python reference interpreter of the tests (docs/interpreter.md
+    # written out literally), the only other implementation of these semantics
+    import sys
+
+    sys.path.insert(0, str(ROOT / "tests" / "mudrive"))
+    from reference_interpreter import ReferenceInterpreter
+
+    def reference_run() -> float:
+        ref = ReferenceInterpreter(program, APOLLO_9_DEFAULTS)
+        t1 = time.perf_counter()
+        for k in range(n_states):
+            ref.step(states[k], times[k], set(commands[k]))
+        return time.perf_counter() - t1
+
+    reference_s = min(reference_run() for _ in range(3)) / n_states
+
     interp = Interpreter(program)
     monitor = interp._monitor  # the engine alone: one update per tick, no Decision
     nodes = monitor.nodes
@@ -173,6 +189,7 @@ def main() -> None:
         ("program", f"20 rules (3 latched, 1 command-pair), {nodes} formula nodes in one monitor"),
         ("`step()` per tick (3,000 ticks, commands every 500)", f"{fmt(step_s)} (target ≤ 10 µs)"),
         ("of which the engine's update (`ProgramMonitor.update`)", fmt(update_s)),
+        ("the plain-Python reference interpreter, same ticks", f"{fmt(reference_s)} ({reference_s / step_s:.1f}x `step()`)"),
         ("replay, 30,000 ticks from columns (an `Interpreter` built beforehand)", f"{fmt(replay_s)} (target ≤ 50 ms); {switches} switches"),
         ("of which the engine's batch evaluation (`ProgramMonitor.evaluate`)", fmt(evaluate_s)),
         ("replay from the program text (parse, check, compile included)", fmt(from_text_s)),
