@@ -14,7 +14,7 @@ import numpy as np
 
 from . import ast
 from .errors import StlEvaluationError, TraceError
-from .program import NEED_ALL, OP_F, OP_G, OP_U, Program, compile_program
+from .program import NEED_ALL, NEED_FIRST, OP_F, OP_G, OP_U, Program, compile_program
 from .trace import Trace
 
 __all__ = ["robustness", "robustness_signal", "program_of", "EngineState"]
@@ -176,7 +176,15 @@ def robustness_signal(spec: Any, trace: Trace, **kwargs: Any) -> np.ndarray:
 def robustness(spec: Any, trace: Trace, **kwargs: Any) -> float:
     """ρ(φ, trace) at the first sample (offline), a float (may be ±inf)."""
     _no_options(kwargs, "robustness")
-    return float(robustness_signal(spec, trace)[0])
+    # only the first sample of the root is read: one step at k = n - 1 with the root marked
+    # NEED_FIRST folds a top-level always instead of sliding it over every sample
+    prog = program_of(spec)
+    sig = signal_matrix(prog, trace)
+    n = len(trace)
+    st = EngineState.allocate(prog, n, root_need=NEED_FIRST, mode=0)
+    out = np.empty((1, 1))
+    st.run(sig, trace.time, n - 1, n, out)
+    return float(out[0, 0])
 
 
 def _no_options(kwargs: dict[str, Any], what: str) -> None:

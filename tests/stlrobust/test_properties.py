@@ -32,7 +32,9 @@ def _same(a, b):
 @given(pairs)
 def test_offline_signal_equals_reference(case):
     phi, trace = case
-    _same(offline.robustness_signal(phi, trace), reference.signal_at(phi, trace.time, _sig(trace)))
+    expected = reference.signal_at(phi, trace.time, _sig(trace))
+    _same(offline.robustness_signal(phi, trace), expected)
+    _same(offline.robustness(phi, trace), expected[0])
 
 
 @given(pairs)
