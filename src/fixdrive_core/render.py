@@ -416,7 +416,13 @@ def _agent_label(agent: Agent, ego_box: Box) -> str:
 def _draw_agents(draw: ImageDraw.ImageDraw, view: _View, scene: Scene, opts: RenderOptions) -> int:
     """Draw paths, boxes and labels; return how many agents are outside the view."""
     hidden = 0
-    placed: list[tuple[float, float]] = []
+    # the ego and its EGO label are drawn on top: labels must not hide under them
+    ego = view.px(_box_corners(scene.ego.box))
+    ex, ey = ego.mean(axis=0)
+    taken: list[tuple[float, float, float, float]] = [
+        (float(ego[:, 0].min()) - 2, float(ego[:, 1].min()) - 2, float(ego[:, 0].max()) + 2, float(ego[:, 1].max()) + 2),
+        (ex + 14, ey + 8, ex + 64, ey + 34),
+    ]
     drawn: list[tuple[Agent, np.ndarray, Rgb]] = []
     for agent in scene.agents:
         colour = COLOURS[_AGENT_KEY.get(agent.type, "unknown")]
@@ -447,17 +453,30 @@ def _draw_agents(draw: ImageDraw.ImageDraw, view: _View, scene: Scene, opts: Ren
             r = max(float(np.hypot(*(corners[0] - corners[2]))) / 2 + 6, 14.0)
             draw.ellipse([x - r, y - r, x + r, y + r], outline=COLOURS["violation"], width=3)
         text = _agent_label(agent, scene.ego.box)
-        text_w = _text_mask(text, opts.font_px - 1)[0].width
-        x = float(corners[:, 0].max()) + 6
-        if x + text_w + 10 > view.size:  # no room on the right: put the label on the left
-            x = float(corners[:, 0].min()) - text_w - 14
-        y = float(corners[:, 1].mean()) - 10
-        for px, py in placed:  # keep labels from sitting on each other
-            if abs(px - x) < 150 and abs(py - y) < 22:
-                y = py + 24
-        placed.append((x, y))
+        mask = _text_mask(text, opts.font_px - 1)[0]
+        x, y = _place_label(corners, mask.width + 8, mask.height + 6, taken, view.size)
+        taken.append((x, y, x + mask.width + 8, y + mask.height + 6))
         _label(draw, (x, y), text, colour, opts.font_px - 1, view.size)
     return hidden
+
+
+def _overlaps(a: tuple[float, float, float, float], b: tuple[float, float, float, float]) -> bool:
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+
+
+def _place_label(
+    corners: np.ndarray, w: float, h: float, taken: list[tuple[float, float, float, float]], size: int
+) -> tuple[float, float]:
+    """The first of right, left, below, above the box where the label covers neither the
+    ego nor another label and stays in the picture (else right of the box)."""
+    x0, x1 = float(corners[:, 0].min()), float(corners[:, 0].max())
+    y0, y1 = float(corners[:, 1].min()), float(corners[:, 1].max())
+    ym = (y0 + y1) / 2 - h / 2
+    for x, y in ((x1 + 6, ym), (x0 - w - 6, ym), (x0, y1 + 4), (x0, y0 - h - 4)):
+        rect = (x, y, x + w, y + h)
+        if x >= 2 and y >= 2 and x + w <= size - 2 and y + h <= size - 2 and not any(_overlaps(rect, t) for t in taken):
+            return x, y
+    return x1 + 6, ym
 
 
 def _draw_ego(draw: ImageDraw.ImageDraw, view: _View, scene: Scene, opts: RenderOptions) -> None:

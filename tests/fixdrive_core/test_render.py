@@ -287,3 +287,12 @@ def test_a_road_user_touching_the_ego_is_ringed_in_red():
     clear = np.asarray(render_scene(scene_with([apart])))[:, : OPTS.view_px]
     assert near(hit, COLOURS["violation"], tol=12).sum() > 100
     assert near(clear, COLOURS["violation"], tol=12).sum() == 0
+
+
+def test_a_label_never_hides_under_the_ego():
+    # a car right beside the ego on its left: its label goes to its left, not onto the ego
+    car = Agent("car", AgentType.VEHICLE, Box(96.5, 50.0, math.pi / 2, 4.5, 2.0), 11.0)
+    img = np.asarray(render_scene(scene_with([car])))
+    x_car, y_car = to_px(0, 3.5)
+    left_strip = img[y_car - 12 : y_car + 12, max(0, x_car - 200) : x_car - 20]
+    assert near(left_strip, COLOURS["vehicle"], tol=40).sum() > 30  # the label's text
