@@ -6,24 +6,32 @@ active at k (docs/interpreter.md §2); the rules of a program are joined into on
 evaluated by one incremental monitor (``ProgramMonitor``), which reads every rule's value
 at the current tick.
 
-Truth values. A formula holds at tick k when its robustness there is > 0. To make that
-reading exact, every atom is written so that its robustness is never 0, whatever the
-sensed value (then ``not`` and every temporal operator keep the reading exact too;
-docs/interpreter.md §2.1):
+Truth values (docs/interpreter.md §2.1). A formula holds at tick k when its robustness
+there is > 0. The formulas are built in negation normal form: ``not`` never appears, every
+negation is pushed down to the atoms (De Morgan; the negation of a strong ``previous`` is
+the weak one), and each atom and its complement are written so that "> 0" is exactly the
+μDrive meaning:
 
-* ``x <= d`` becomes ``(d - x) + (d⁺ - x) > 0`` with d⁺ = nextafter(d, +inf): > 0 exactly
-  when ``x <= d``, < 0 otherwise (``x >= d`` mirrors it). The backend's ``v_f_disL(10)``
-  passes at exactly 10 m (notes §3.3), and so does ``front_vehicle_closer_than(10)`` here;
-* a boolean (stored 0/1) becomes ``b > 0.5`` or ``b < 0.5`` (robustness ±0.5);
-* an enum (stored as its index in the catalogue's value list) equal to value c becomes
-  ``abs(x - c) < 0.5`` (robustness 0.5 - |x - c|, never 0 on integer codes).
+* ``x <= d`` is ``x < d⁺`` with d⁺ = nextafter(d, +inf) (robustness d⁺ - x, > 0 exactly
+  when x <= d: IEEE subtraction keeps the sign); its complement ``x > d`` is > 0 exactly
+  when x > d. ``x >= d`` is ``x > d⁻``, complement ``x < d``. The backend's
+  ``v_f_disL(10)`` passes at exactly 10 m (notes §3.3), and so does
+  ``front_vehicle_closer_than(10)`` here;
+* a flag (stored 0/1) is ``b > 0.5``, complement ``b < 0.5``;
+* an enum (stored as its index in the catalogue's value list) equal to c is
+  ``abs(x - c) < 0.5``, complement ``abs(x - c) > 0.5``.
+
+An atom may score 0 only where it is false, and ``and``/``or`` (min/max), ``previous`` and
+``since`` keep "> 0" exact over operands that are exact, so every formula reads exactly.
+(``not`` would not: the complement of an atom that scores 0 would score 0 too.)
 
 Events (notes §7.3.1, the catalogue's event classes):
 
 * a ``state`` event reads its predicate (``always`` is ``true``);
 * an ``edge`` event fires on the tick its predicate becomes true:
-  ``p and previous(not p)`` with the *strong* ``previous`` (false at the first tick), so no
-  edge fires on the first tick of a run: an edge needs a tick before it;
+  ``p and strong previous p'`` (p' the complement of p; the strong ``previous`` is false at
+  the first tick), so no edge fires on the first tick of a run: an edge needs a tick
+  before it;
 * a ``command`` event is the signal ``command.<name>``: 1 on the ticks where the caller
   injects it (``Interpreter.step(..., commands={"stopping"})``), else 0.
 
@@ -32,10 +40,11 @@ Rules (notes §7.3.2-3):
 * without ``until`` (level): ``state(trigger) and c1 and ... and cn``, where the state of an
   edge event is its predicate (``entering_junction`` reads "inside the junction") and the
   state of a command is its pulse;
-* with ``until`` (latched): ``(not exit) since (fires(trigger) and c1 ... cn and not exit)``,
-  i.e. active at k when the trigger fired with the conditions true at some j <= k and the
-  exit event has not fired in [j, k]. It switches off on the tick the exit fires. With
-  ``recheck_conditions_while_latched`` the conditions join the left operand too.
+* with ``until`` (latched): ``(not exit) since (fires(trigger) and c1 ... cn and not exit)``
+  (``not exit`` in negation normal form), i.e. active at k when the trigger fired with the
+  conditions true at some j <= k and the exit event has not fired in [j, k]. It switches
+  off on the tick the exit fires. With ``recheck_conditions_while_latched`` the conditions
+  join the left operand too.
 """
 
 from __future__ import annotations
@@ -58,9 +67,10 @@ __all__ = [
     "CompiledRule",
     "CompiledProgram",
     "ProgramMonitor",
+    "Literal",
     "compile_program",
     "command_signal",
-    "predicate_formula",
+    "predicate_literal",
     "MudriveRuntimeError",
 ]
 
@@ -76,7 +86,24 @@ def command_signal(event_name: str) -> str:
     return COMMAND_PREFIX + event_name
 
 
-# ----------------------------------------------------------------------------- atoms
+# ----------------------------------------------------------------------------- literals
+
+
+@dataclass(frozen=True)
+class Literal:
+    """A formula and its negation, both in negation normal form (``no`` is ``None`` where
+    nothing needs the negation: a rule's ``since``)."""
+
+    yes: stl.Node
+    no: stl.Node | None
+
+    def negate(self) -> "Literal":
+        if self.no is None:  # pragma: no cover - rule formulas are never negated
+            raise MudriveError("internal: a since formula has no negation here")
+        return Literal(self.no, self.yes)
+
+
+TRUE = Literal(stl.BoolConst(True), stl.BoolConst(False))
 
 
 def _sig(name: str) -> stl.Signal:
@@ -87,29 +114,61 @@ def _const(value: float) -> stl.Const:
     return stl.Const(float(value))
 
 
-def _true_at(name: str, value: bool) -> stl.Node:
-    # booleans are stored 0/1: robustness +-0.5, never 0
-    return stl.Compare(">" if value else "<", _sig(name), _const(0.5))
+def _cmp(op: str, name: str, value: float) -> stl.Node:
+    return stl.Compare(op, _sig(name), _const(value))  # type: ignore[arg-type]
 
 
-def _enum_is(name: str, code: int) -> stl.Node:
-    return stl.Compare("<", stl.Abs(stl.Arith("-", _sig(name), _const(code))), _const(0.5))
+def _flag(name: str, value: bool) -> Literal:
+    # flags are stored 0/1: robustness +-0.5
+    hi, lo = _cmp(">", name, 0.5), _cmp("<", name, 0.5)
+    return Literal(hi, lo) if value else Literal(lo, hi)
 
 
-def predicate_formula(pred: Predicate, values: dict[str, Any], catalogue: Catalogue) -> stl.Node:
-    """The atom of a catalogue predicate (``sensed comparison operand``) with bound ``values``."""
+def _enum_is(name: str, code: int) -> Literal:
+    dist = stl.Abs(stl.Arith("-", _sig(name), _const(code)))
+    return Literal(stl.Compare("<", dist, _const(0.5)), stl.Compare(">", dist, _const(0.5)))
+
+
+def _at_most(name: str, d: float) -> Literal:
+    """``x <= d``: ``x < d⁺`` (> 0 exactly when x <= d); complement ``x > d``."""
+    return Literal(_cmp("<", name, math.nextafter(d, math.inf)), _cmp(">", name, d))
+
+
+def _at_least(name: str, d: float) -> Literal:
+    """``x >= d``: ``x > d⁻`` (> 0 exactly when x >= d); complement ``x < d``."""
+    return Literal(_cmp(">", name, math.nextafter(d, -math.inf)), _cmp("<", name, d))
+
+
+def _and(parts: Sequence[Literal]) -> Literal:
+    parts = [p for p in parts if not (isinstance(p.yes, stl.BoolConst) and p.yes.value)]
+    if not parts:
+        return TRUE
+    yes, no = parts[0].yes, parts[0].no
+    for p in parts[1:]:
+        yes = stl.And(yes, p.yes)
+        no = None if no is None or p.no is None else stl.Or(no, p.no)
+    return Literal(yes, no)
+
+
+def _previous_strong(lit: Literal) -> Literal:
+    # not (strong previous a) = weak previous (not a): the first tick flips false <-> true
+    assert lit.no is not None
+    return Literal(stl.Previous(lit.yes, strong=True), stl.Previous(lit.no, strong=False))
+
+
+def predicate_literal(pred: Predicate, values: dict[str, Any], catalogue: Catalogue) -> Literal:
+    """The literal of a catalogue predicate (``sensed comparison operand``) with bound ``values``."""
     if pred.comparison == "always":
-        return stl.BoolConst(True)
+        return TRUE
     assert pred.sensed is not None
     sensed = catalogue.sensed_variable(pred.sensed)
     operand = operand_value(pred.operand, values)
     if sensed is None:  # pragma: no cover - the catalogue validates its predicates
         raise MudriveError(f"the catalogue predicate reads the undeclared sensed variable {pred.sensed!r}")
     if sensed.type == "bool":
-        want = bool(operand)
         if pred.comparison != "==":  # pragma: no cover - the catalogue uses == for booleans
             raise MudriveError(f"{pred.sensed}: a boolean compares with ==, not {pred.comparison}")
-        return _true_at(pred.sensed, want)
+        return _flag(pred.sensed, bool(operand))
     if sensed.type == "enum":
         assert sensed.enum is not None
         return _enum_is(pred.sensed, sensed.enum.index(operand))
@@ -119,44 +178,7 @@ def predicate_formula(pred: Predicate, values: dict[str, Any], catalogue: Catalo
     if pred.comparison == ">=":
         return _at_least(pred.sensed, d)
     # numeric equality (no catalogue entry uses it on a number): both inclusive bounds
-    return stl.And(_at_most(pred.sensed, d), _at_least(pred.sensed, d))
-
-
-def _at_most(name: str, d: float) -> stl.Node:
-    """``x <= d`` as ``(d - x) + (d⁺ - x) > 0`` with d⁺ = nextafter(d, +inf).
-
-    Its robustness is never 0 for any float x (±inf included): both differences are >= 0
-    with the second > 0 when x <= d, and both <= 0 with the first < 0 when x >= d⁺ (IEEE
-    subtraction keeps the sign and is 0 only for equal operands). So the atom and its
-    negation can never both read "false" (docs/interpreter.md §2.1); plain ``x < d⁺`` would
-    score 0 at x = d⁺.
-    """
-    up = math.nextafter(d, math.inf)
-    x = _sig(name)
-    return stl.Compare(">", stl.Arith("+", stl.Arith("-", _const(d), x), stl.Arith("-", _const(up), x)), _const(0.0))
-
-
-def _at_least(name: str, d: float) -> stl.Node:
-    """``x >= d`` as ``(x - d) + (x - d⁻) > 0`` (the mirror of ``_at_most``)."""
-    down = math.nextafter(d, -math.inf)
-    x = _sig(name)
-    return stl.Compare(">", stl.Arith("+", stl.Arith("-", x, _const(d)), stl.Arith("-", x, _const(down))), _const(0.0))
-
-
-def _and(parts: Sequence[stl.Node]) -> stl.Node:
-    parts = [p for p in parts if not (isinstance(p, stl.BoolConst) and p.value)]
-    if not parts:
-        return stl.BoolConst(True)
-    out = parts[0]
-    for p in parts[1:]:
-        out = stl.And(out, p)
-    return out
-
-
-def _not(node: stl.Node) -> stl.Node:
-    if isinstance(node, stl.BoolConst):
-        return stl.BoolConst(not node.value)
-    return stl.Not(node)
+    return _and([_at_most(pred.sensed, d), _at_least(pred.sensed, d)])
 
 
 # ----------------------------------------------------------------------------- events
@@ -169,32 +191,32 @@ def _event_spec(catalogue: Catalogue, call: ast.Call) -> EventSpec:
     return spec
 
 
-def event_state(catalogue: Catalogue, trigger: ast.Always | ast.Event) -> stl.Node:
+def event_state(catalogue: Catalogue, trigger: ast.Always | ast.Event) -> Literal:
     """The level reading of a trigger: its predicate (a command: its pulse)."""
     if isinstance(trigger, ast.Always):
-        return stl.BoolConst(True)
+        return TRUE
     spec = _event_spec(catalogue, trigger)
     if spec.cls == "command":
-        return _true_at(command_signal(spec.name), True)
+        return _flag(command_signal(spec.name), True)
     assert spec.predicate is not None
-    return predicate_formula(spec.predicate, bind(spec, trigger), catalogue)
+    return predicate_literal(spec.predicate, bind(spec, trigger), catalogue)
 
 
-def event_fires(catalogue: Catalogue, event: ast.Always | ast.Event | ast.Until) -> stl.Node:
+def event_fires(catalogue: Catalogue, event: ast.Always | ast.Event | ast.Until) -> Literal:
     """When an event fires: a state event while it holds (negated: while it does not), an
     edge event on the tick its predicate becomes true, a command on its pulse."""
     if isinstance(event, ast.Always):
-        return stl.BoolConst(True)
+        return TRUE
     spec = _event_spec(catalogue, event)
     negated = isinstance(event, ast.Until) and event.negated
     if spec.cls == "command":
-        return _true_at(command_signal(spec.name), True)
+        return _flag(command_signal(spec.name), True)
     assert spec.predicate is not None
-    p = predicate_formula(spec.predicate, bind(spec, event), catalogue)
+    p = predicate_literal(spec.predicate, bind(spec, event), catalogue)
     if spec.cls == "edge":
         # rising edge; strong previous: no edge on the first tick
-        return stl.And(p, stl.Previous(_not(p), strong=True))
-    return _not(p) if negated else p
+        return _and([p, _previous_strong(p.negate())])
+    return p.negate() if negated else p
 
 
 # ----------------------------------------------------------------------------- rules
@@ -246,18 +268,20 @@ def compile_rule(
         spec = cat.condition(c.name)
         if spec is None:  # pragma: no cover - checked before
             raise MudriveError(f"unknown condition {c.name!r}")
-        atom = predicate_formula(spec.sensed, bind(spec, c), cat)
-        conds.append(_not(atom) if c.negated else atom)
+        lit = predicate_literal(spec.sensed, bind(spec, c), cat)
+        conds.append(lit.negate() if c.negated else lit)
     condition = _and(conds)
     if rule.until is None:
         trigger = event_state(cat, rule.trigger)
-        return CompiledRule(index, rule.name, False, trigger, condition, None, _and([trigger, condition]))
+        active = _and([trigger, condition])
+        return CompiledRule(index, rule.name, False, trigger.yes, condition.yes, None, active.yes)
     trigger = event_fires(cat, rule.trigger)
     exit_ = event_fires(cat, rule.until)
-    stay = _not(exit_)
+    stay = exit_.negate()
     start = _and([trigger, condition, stay])
     hold = _and([stay, condition]) if recheck_conditions_while_latched else stay
-    return CompiledRule(index, rule.name, True, trigger, condition, exit_, stl.Since(hold, start))
+    active_node = stl.Since(hold.yes, start.yes)
+    return CompiledRule(index, rule.name, True, trigger.yes, condition.yes, exit_.yes, active_node)
 
 
 def compile_program(

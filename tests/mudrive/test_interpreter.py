@@ -273,9 +273,12 @@ def test_rules_compile_to_past_time_stlrobust_formulas():
     text = latch.text()
     assert "strong previous" in text and "in_junction" in text
     assert "command.stopping" in stop.text() and "command.launching_vehicle" in stop.text()
-    # every compiled formula parses back as plain STL
+    # every compiled formula parses back as plain STL, and is in negation normal form
+    # (docs/interpreter.md §2.1: a `not` over an atom that scores 0 would read false too)
     for rule in interp.compiled.rules:
         assert stlrobust.parse(rule.text()) == rule.active
+        assert " not " not in f" {rule.text()} " and "not (" not in rule.text()
+    assert "front_vehicle_distance_m < 10.000000000000002" in Interpreter(mudrive.parse(TWO)).compiled.text()
 
 
 def _stlrobust_reference():
@@ -309,7 +312,6 @@ def test_the_program_monitor_agrees_with_stlrobusts_reference_rule_by_rule():
     for j, rule in enumerate(interp.compiled.rules):
         rho = reference.signal_at(rule.active, t, signals)
         assert np.array_equal(rho > 0, active[:, j]), rule.name
-        assert not np.any(rho == 0), "an atom scored 0: the Boolean reading would be ambiguous"
     assert active.any(axis=0).all()  # every rule switches on somewhere: not vacuous
 
 
@@ -348,8 +350,9 @@ def test_front_obstacle_distance_is_the_nearest_of_any_kind():
 
 
 def test_negated_threshold_just_above_the_bound_holds():
-    # found by the differential test: with the atom written `x < nextafter(d)` its
-    # robustness is 0 at x = nextafter(d), so neither it nor its negation held there
+    # found by the differential test: the atom `x < nextafter(d)` scores 0 at
+    # x = nextafter(d), so `not` of it scored 0 too and held neither way; the complement
+    # atom `x > d` (negation normal form) holds there
     d = 201.0
     gaps = [d, math.nextafter(d, math.inf), math.nextafter(d, -math.inf), math.inf]
     ds = run(
