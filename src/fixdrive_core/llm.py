@@ -447,7 +447,12 @@ def validate_answer(
         raise AnswerRejected(
             "size", [_diag(f"the answer is {len(raw)} characters long", code="size", expected=f"at most {max_answer_chars}")]
         )
-    obj = _parse_json(raw)
+    try:
+        obj = _parse_json(raw)
+    except AnswerRejected as rej:
+        if reply.finish_reason == "length":  # the server stopped at max_tokens mid-answer
+            rej.diagnostics.append(_diag("the answer was cut off at the token limit", code="length", expected="a shorter program"))
+        raise
     problems = _schema_errors(obj, _default_validator() if schema is None else _validator(schema))
     if problems:
         raise AnswerRejected("schema", problems)

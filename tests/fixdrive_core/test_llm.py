@@ -523,3 +523,10 @@ def test_back_off_grows_exponentially_and_honours_retry_after(httpserver, reques
     for attempt, delay in enumerate(slept[:3]):  # base · 2^attempt with ±50 % jitter
         assert 0.5 * 2**attempt <= delay <= 1.5 * 2**attempt
     assert slept[3] == 5.0  # Retry-After: 7, capped at max_backoff_s
+
+
+def test_an_answer_cut_off_at_the_token_limit_says_so(request_):
+    cut = LlmReply(tool_calls=ScriptedLlm.tool_call(TOOL, json.dumps(GOOD)[:40]).tool_calls, finish_reason="length")
+    result = LlmProposer(ScriptedLlm([cut]), model="scripted", max_corrections=0).propose(request_, 1)
+    (rej,) = result.rejected
+    assert rej.stage == "json" and any(d["code"] == "length" for d in rej.diagnostics)
