@@ -307,7 +307,7 @@ _BACKGROUND = (
     "from a map. The dashboard on the right shows which moment the image is, the time, the "
     "traffic light ahead (icon and colour) with the distance to its stop line and to the "
     "junction, the ego's speed, steering angle (positive = left), acceleration, gear and brake, "
-    "turn signal, lights, the weather, and the law being checked with its robustness (how far "
+    "turn signal, planned turn, lights, the weather, and the law being checked with its robustness (how far "
     "from being broken: at or below 0 means broken)."
 )
 
@@ -450,6 +450,7 @@ def describe_scene(scene: Scene, *, label: str, max_agents: int = 12, range_m: f
     lines.append(
         f"- ego: speed {ego.speed_mps * 3.6:.1f} km/h, acceleration {ego.accel_mps2:+.2f} m/s^2, steering "
         f"{steer:+.1f} degrees ({side}), turn signal {sig.get(ego.turn_signal, str(ego.turn_signal))}, "
+        f"planned turn {ego.planned_turn.name.lower()}, "
         f"gear {'reverse' if ego.gear == 2 else 'drive' if ego.gear == 1 else ego.gear}"
     )
     tl = light_ahead(scene)
@@ -577,7 +578,7 @@ def build_prompt(
 
 _BACKGROUND_TEXT = (
     "How to read the descriptions: each moment lists the ego's state (speed, acceleration, "
-    "steering angle with positive = left, turn signal, gear), the traffic light ahead, the "
+    "steering angle with positive = left, turn signal, planned turn, gear), the traffic light ahead, the "
     "distances to the stop line, junction, crosswalk and stop sign ahead, the weather, and every "
     "other road user nearby: its type, where it is relative to the ego (metres ahead or behind, "
     "metres to the left or right), its distance to the ego (outline to outline) and its speed "

@@ -618,6 +618,7 @@ def _draw_panel(
         ("acceleration", f"{ego.accel_mps2:+.2f} m/s^2"),
         ("gear / brake", f"{_GEARS.get(ego.gear, str(ego.gear))} / {ego.brake_pct:.0f} %"),
         ("turn signal", _signal_text(scene)),
+        ("planned turn", scene.ego.planned_turn.name.lower()),
         ("lights", _lights_text(scene)),
         ("weather", describe_weather(scene)),
     ]
