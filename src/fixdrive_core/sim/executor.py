@@ -77,8 +77,15 @@ class LocalExecutor:
         items = list(items)
         if self.workers <= 1 or len(items) <= 1:
             return SerialExecutor().map(fn, items, on_error=on_error, progress=progress)
+        import multiprocessing
         from concurrent.futures import ProcessPoolExecutor, as_completed
         from concurrent.futures.process import BrokenProcessPool
+
+        if multiprocessing.get_start_method(allow_none=False) == "fork":
+            # forked workers inherit compiled code: compile the simulator's kernels once, here
+            from .kernels import warm_up
+
+            warm_up()
 
         results: list[Any] = [None] * len(items)
         done = [False] * len(items)

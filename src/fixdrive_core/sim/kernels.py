@@ -13,7 +13,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["agent_poses", "ego_distances"]
+__all__ = ["agent_poses", "ego_distances", "warm_up"]
 
 
 @numba.njit
@@ -118,3 +118,11 @@ def ego_distances(ex, ey, eh, el, ew, ax, ay, ah, alen, awid, out):
                 best = min(best, _seg_dist(o[j, 0], o[j, 1], e[k, 0], e[k, 1], e[k2, 0], e[k2, 1]))
                 best = min(best, _seg_dist(e[j, 0], e[j, 1], o[k, 0], o[k, 1], o[k2, 0], o[k2, 1]))
         out[i] = best
+
+
+def warm_up() -> None:
+    """Compile the kernels now (a forked worker pool then inherits them instead of compiling each)."""
+    one = np.zeros(1)
+    tab = np.array([0.0, 1.0])
+    agent_poses(one, tab, tab, tab, tab, tab, tab, tab, one, np.empty((1, 6)))
+    ego_distances(0.0, 0.0, 0.0, 4.7, 2.06, np.array([10.0]), one, one, np.array([5.0]), np.array([2.0]), np.empty(1))
