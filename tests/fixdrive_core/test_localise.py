@@ -208,7 +208,7 @@ def test_cli_localise_json_and_plot(tmp_path, lawbreaker_record_path, lawbreaker
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_cli_localise_table_and_errors(lawbreaker_record_path, lawbreaker_spec_path, tmp_path):
+def test_cli_localise_table_and_errors(lawbreaker_record_path, lawbreaker_spec_path, tmp_path, lawbreaker_localised):
     from typer.testing import CliRunner
 
     from fixdrive_core.cli import app
@@ -216,7 +216,8 @@ def test_cli_localise_table_and_errors(lawbreaker_record_path, lawbreaker_spec_p
     runner = CliRunner()
     table = runner.invoke(app, ["localise", str(lawbreaker_record_path), "--spec", str(lawbreaker_spec_path), "--law", "law38"])
     assert table.exit_code == 0 and "broken: law38" in table.stdout and "law38_sub2_2" in table.stdout
-    assert "note: law38 starts at robustness 5 <= delta 15" in table.stdout
+    start = lawbreaker_localised[0].law("law38").prefix[0]
+    assert f"note: law38 starts at robustness {start:.3g} <= delta 15" in table.stdout
     bad = runner.invoke(app, ["localise", str(lawbreaker_record_path), "--spec", str(lawbreaker_spec_path), "--law", "law83"])
     assert bad.exit_code == 1 and "no law named 'law83'" in bad.output
     missing = runner.invoke(app, ["localise", str(tmp_path / "none.json"), "--spec", str(lawbreaker_spec_path)])
