@@ -70,3 +70,21 @@ def test_agent_poses_kernel_is_linear_interpolation(gs, lats):
     np.testing.assert_allclose(out[:, 1], y + lat * np.cos(h), atol=1e-9)
     np.testing.assert_allclose(out[:, 3], es, atol=1e-9)
     np.testing.assert_allclose(out[:, 4], el + al * lat, atol=1e-9)
+
+
+def test_the_leader_kernel_matches_its_array_formulation():
+    from fixdrive_core.scenarios import load
+    from fixdrive_core.sim.agents import AgentState
+    from fixdrive_core.sim.world import build_world
+
+    for name in ("lane_change_left_traffic2", "S7", "through_red_then_green_traffic", "straight_50kmh_1lane_lead_oncoming"):
+        state = AgentState(build_world(load(name), 2))
+        rng = np.random.default_rng(1)
+        for _ in range(20):
+            state.s = rng.uniform(0, 200, state.n)
+            state.v = rng.uniform(0, 12, state.n)
+            lane = state.effective_lane()
+            g1, v1 = state._leaders(lane)
+            g2, v2 = state._leaders_numpy(lane)
+            np.testing.assert_allclose(g1, g2)
+            np.testing.assert_allclose(v1, v2)

@@ -87,8 +87,8 @@ class AgentState:
         self._approach_end = np.array(
             [(a.stop_line_s_m if a.stop_line_s_m is not None else (a.route.path.length_m if a.arm is None else _approach_end(a))) for a in world.agents]
         ).reshape(n)
-        self._same_movement = np.array([[m1 == m2 for m2 in self._movement] for m1 in self._movement], dtype=bool).reshape(n, n)
-        self._same_group = self._group[:, None] == self._group[None, :]
+        self._same_movement = np.ascontiguousarray(np.array([[m1 == m2 for m2 in self._movement] for m1 in self._movement], dtype=bool).reshape(n, n))
+        self._same_group = np.ascontiguousarray(self._group[:, None] == self._group[None, :])
         self._mobil = np.array([a.mobil for a in world.agents], dtype=bool).reshape(n)
         self._lane_count = np.array([int(a.route.lane_count.max()) if len(a.route.lane_count) else 1 for a in world.agents]).reshape(n)
         self._route_lane = np.array([int(a.route.lane_index[0]) for a in world.agents]).reshape(n)
@@ -103,7 +103,15 @@ class AgentState:
         return self._route_lane + np.round(self.lat / np.maximum(self.lane_width, 1e-6))
 
     def _leaders(self, lane: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Gap (m) and speed of the nearest agent ahead in the same lane, for every agent."""
+        """Gap (m) and speed of the nearest agent ahead in the same lane, for every agent (numba kernel)."""
+        from .kernels import leaders
+
+        gap, v_lead = np.empty(self.n), np.empty(self.n)
+        leaders(self.s, self.v, lane.astype(np.float64), self.length, self._same_group, self._same_movement, self._approach_end, _FAR, gap, v_lead)
+        return gap, v_lead
+
+    def _leaders_numpy(self, lane: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The array formulation of ``_leaders`` (the kernel is tested against it)."""
         n = self.n
         if n < 2:
             return np.full(n, _FAR), np.zeros(n)

@@ -224,7 +224,8 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
             honking_allowed=True,
             street_lights_on=night,
         )
-        prio_npc, prio_ped = _priority(last_plan, turn, ex, ey, heading, agents, ax if n else None, ay if n else None, ah if n else None, world)
+        near = n and min_dist < 30.0  # LawBreaker's priority tests look 30 m at most
+        prio_npc, prio_ped = _priority(last_plan, turn, ex, ey, heading, agents, ax if near else None, ay if near else None, ah if near else None, world)
         signal = sc.TurnSignal.NONE
         if turn == int(sc.PlannedTurn.LEFT) or planner.lane_change_dir > 0 or (planner.borrow_active and planner.d_target > d + 0.3):
             signal = sc.TurnSignal.LEFT

@@ -13,7 +13,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["agent_poses", "ego_distances", "warm_up"]
+__all__ = ["agent_poses", "ego_distances", "leaders", "warm_up"]
 
 
 @numba.njit
@@ -120,9 +120,38 @@ def ego_distances(ex, ey, eh, el, ew, ax, ay, ah, alen, awid, out):
         out[i] = best
 
 
+@numba.njit
+def leaders(s, v, lane, length, same_group, same_movement, approach_end, far, gap_out, v_out):
+    """Gap to and speed of the nearest agent ahead in the same lane of the same road, per agent.
+
+    Agents of different movements share a lane only on the approach (before the junction).
+    The twin of ``AgentState._leaders_numpy``.
+    """
+    n = len(s)
+    for i in range(n):
+        best = far
+        vb = 0.0
+        for j in range(n):
+            if i == j or not same_group[i, j] or lane[i] != lane[j]:
+                continue
+            ds = s[j] - s[i]
+            if ds <= 0.0:
+                continue
+            if not same_movement[i, j] and not (s[i] < approach_end[i] and s[j] < approach_end[j] + 5.0):
+                continue
+            g = ds - 0.5 * (length[i] + length[j])
+            if g < best:
+                best = g
+                vb = v[j]
+        gap_out[i] = best
+        v_out[i] = vb
+
+
 def warm_up() -> None:
     """Compile the kernels now (a forked worker pool then inherits them instead of compiling each)."""
     one = np.zeros(1)
     tab = np.array([0.0, 1.0])
     agent_poses(one, tab, tab, tab, tab, tab, tab, tab, one, np.empty((1, 6)))
     ego_distances(0.0, 0.0, 0.0, 4.7, 2.06, np.array([10.0]), one, one, np.array([5.0]), np.array([2.0]), np.empty(1))
+    flag = np.ones((1, 1), dtype=np.bool_)
+    leaders(one, one, one, one, flag, flag, one, 1e9, np.empty(1), np.empty(1))
