@@ -80,7 +80,7 @@ def main() -> None:
         f"first prefix where the violation is inevitable (hi ≤ 0): {inevitable}. No peer computes this for every prefix.")
     # window independence of the law kernel, and the generic O(n·window) path
     out("")
-    out("| phi1 with window w | law kernel (fused), best | generic incremental path O(n·w), best |")
+    out("| phi1 with window w | law kernel, best | generic incremental path O(n·w), best |")
     out("|---|---|---|")
     law_times = {}
     for w in (200, 2000):

@@ -151,7 +151,8 @@ def machine() -> str:
     import os
     import platform
 
-    return f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+    load = ", load average {:.1f} (a shared machine: best-of-N times are the least disturbed runs)".format(os.getloadavg()[0])
+    return f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}{load}"
 
 
 def write_section(name: str, body: str) -> None:

@@ -160,6 +160,34 @@ def atom_value(tcode, targ, ts, te, sig, i, stack, cmp):
 
 
 @_jit
+def _pointwise_rows(o, nd, ca, cb, a, lo_i, hi_i, W, tcode, targ, ts, te, cmp, sig, stack):
+    """Rows of the pointwise operators (eqs. 1-6) at samples lo_i .. hi_i, every plane."""
+    nplanes = W.shape[0]
+    if o == OP_BOOL:
+        for p in range(nplanes):
+            for i in range(lo_i, hi_i + 1):
+                W[p, nd, i] = a
+    elif o == OP_CMP:
+        atom_range(tcode, targ, ts, te, sig, lo_i, hi_i, stack, cmp, W, nd)
+    elif o == OP_NOT:
+        for i in range(lo_i, hi_i + 1):
+            if nplanes == 1:
+                W[0, nd, i] = -W[0, ca, i]
+            else:
+                lo_v = -W[1, ca, i]
+                W[1, nd, i] = -W[0, ca, i]
+                W[0, nd, i] = lo_v
+    elif o == OP_AND:
+        for p in range(nplanes):
+            for i in range(lo_i, hi_i + 1):
+                W[p, nd, i] = min(W[p, ca, i], W[p, cb, i])
+    else:  # OP_OR
+        for p in range(nplanes):
+            for i in range(lo_i, hi_i + 1):
+                W[p, nd, i] = max(W[p, ca, i], W[p, cb, i])
+
+
+@_jit
 def slide(W, p, cs, nd, t, k, lo_i, hi_i, a, b, is_max, dq):
     """W[p, nd, i] = max (or min) of W[p, cs, j] over the samples j <= k with
     t[i] + a <= t[j] <= t[i] + b, for i in [lo_i, hi_i] (eqs. 9-11, 14, 15); an empty
@@ -246,8 +274,33 @@ def run(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow, law
     nplanes = W.shape[0]
     nn = op.shape[0]
     root = nn - 1
+    # rows whose value at a sample depends on that sample alone, read at every sample:
+    # computed for the whole chunk at once, before the per-sample loop (their values never
+    # change, and nothing reads a sample beyond the prefix end)
+    bulk = np.zeros(nn, dtype=np.bool_)
+    for nd in range(nn):
+        o = op[nd]
+        if o == OP_BOOL or o == OP_CMP:
+            bulk[nd] = True
+        elif o == OP_NOT or o == OP_AND or o == OP_OR:
+            bulk[nd] = bulk[c1[nd]] and (o == OP_NOT or bulk[c2[nd]])
+    for nd in range(nn):
+        if bulk[nd] and need[nd] != NEED_FIRST:
+            _pointwise_rows(op[nd], nd, c1[nd], c2[nd], blo[nd], fin[nd], k1 - 1, W, tcode, targ,
+                            tstart[nd], tend[nd], flag[nd], sig, stack)
+            fin[nd] = k1
+    # fused law rows read only pointwise rows: a whole chunk per row
+    nlaw = LS.shape[0]
+    lawout = np.empty((nlaw, k1 - k0))
+    for nd in range(nn):
+        if op[nd] == OP_LAW:
+            r = lawrow[nd]
+            law_chunk(W[0, c1[nd]], W[0, c2[nd]], t, k0, k1, blo[nd], bhi[nd], flag[nd] == 1,
+                      LI[r], LF[r], LS[r], LFS[r], lawout[r])
     for k in range(k0, k1):
         for nd in range(nn):
+            if bulk[nd] and need[nd] != NEED_FIRST:
+                continue
             o = op[nd]
             first = need[nd] == NEED_FIRST
             f0 = fin[nd]
@@ -261,28 +314,9 @@ def run(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow, law
             ca = c1[nd]
             cb = c2[nd]
             if hi_i >= lo_i:
-                if o == OP_BOOL:
-                    for p in range(nplanes):
-                        for i in range(lo_i, hi_i + 1):
-                            W[p, nd, i] = a
-                elif o == OP_CMP:
-                    atom_range(tcode, targ, tstart[nd], tend[nd], sig, lo_i, hi_i, stack, flag[nd], W, nd)
-                elif o == OP_NOT:
-                    for i in range(lo_i, hi_i + 1):
-                        if nplanes == 1:
-                            W[0, nd, i] = -W[0, ca, i]
-                        else:
-                            lo_v = -W[1, ca, i]
-                            W[1, nd, i] = -W[0, ca, i]
-                            W[0, nd, i] = lo_v
-                elif o == OP_AND:
-                    for p in range(nplanes):
-                        for i in range(lo_i, hi_i + 1):
-                            W[p, nd, i] = min(W[p, ca, i], W[p, cb, i])
-                elif o == OP_OR:
-                    for p in range(nplanes):
-                        for i in range(lo_i, hi_i + 1):
-                            W[p, nd, i] = max(W[p, ca, i], W[p, cb, i])
+                if o == OP_BOOL or o == OP_CMP or o == OP_NOT or o == OP_AND or o == OP_OR:
+                    _pointwise_rows(o, nd, ca, cb, a, lo_i, hi_i, W, tcode, targ, tstart[nd], tend[nd],
+                                    flag[nd], sig, stack)
                 elif o == OP_X:
                     for p in range(nplanes):
                         if mode == MODE_INTERVAL:
@@ -297,7 +331,7 @@ def run(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow, law
                         for i in range(lo_i, hi_i + 1):
                             W[p, nd, i] = W[p, ca, i - 1] if i >= 1 else pad
                 elif o == OP_LAW:
-                    W[0, nd, 0] = law_row_step(LI, LF, LS, LFS, lawrow[nd], W, ca, cb, t, k, a, b, flag[nd] == 1, tmp)
+                    W[0, nd, 0] = lawout[lawrow[nd], k - k0]
                 elif (o == OP_F or o == OP_G or o == OP_U) and first and b == INF:
                     _fold_first(o, ca, cb, nd, a, t, k, W, fin, fold, foldpos, mode, nplanes)
                 elif o == OP_F or o == OP_G:
@@ -688,10 +722,3 @@ def law_chunk(A, B, t, k0, k1, a, b, is_max, LI, LF, S, FS, out):
     S[LS_PHI] = p_hi
     S[LS_C] = c
     FS[0] = finals
-
-
-@_jit
-def law_row_step(LI, LF, LS, LFS, r, W, ca, cb, t, k, a, b, is_max, res):
-    """``law_chunk`` for sample k on law state row r of the engine (A = W[0, ca], B = W[0, cb])."""
-    law_chunk(W[0, ca], W[0, cb], t, k, k + 1, a, b, is_max, LI[r], LF[r], LS[r], LFS[r], res)
-    return res[0]
