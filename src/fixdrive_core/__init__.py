@@ -57,8 +57,17 @@ _EXPORTS: dict[str, str] = {
     "Verifier": "fixdrive_core.verify",
     "RepairReport": "fixdrive_core.report",
     "run_benchmark": "fixdrive_core.benchmark",
+    # the built-in simulator and its scenarios
+    "simulate": "fixdrive_core.sim.engine",
+    "BuiltinSimulator": "fixdrive_core.sim.simulator",
+    "Simulator": "fixdrive_core.protocols",
+    "SimulationRequest": "fixdrive_core.protocols",
+    "SimulationResult": "fixdrive_core.protocols",
+    "Executor": "fixdrive_core.protocols",
+    "load_scenario": "fixdrive_core.scenarios.catalog",
+    "Scenario": "fixdrive_core.scenarios.schema",
 }
-_SUBMODULES: set[str] = {"scene", "records", "errors", "localise", "render", "prompt", "llm", "protocols", "testing", "config", "search", "verify", "pipeline", "report", "benchmark"}
+_SUBMODULES: set[str] = {"scene", "records", "errors", "localise", "render", "prompt", "llm", "protocols", "testing", "config", "search", "verify", "pipeline", "report", "benchmark", "sim", "scenarios"}
 
 
 

@@ -12,7 +12,7 @@ from pydantic import ValidationError
 from ..errors import FixdriveInputError
 from .schema import Scenario
 
-__all__ = ["ScenarioError", "names", "benchmark_names", "normal_names", "load", "load_file", "parse_scenario"]
+__all__ = ["ScenarioError", "names", "benchmark_names", "normal_names", "load", "load_scenario", "load_file", "parse_scenario"]
 
 
 class ScenarioError(FixdriveInputError):
@@ -102,3 +102,7 @@ def load_file(path: str | Path) -> Scenario:
     except json.JSONDecodeError as exc:
         raise ScenarioError(f"not JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})", source=str(p)) from None
     return parse_scenario(data, str(p))
+
+
+# the package façade's name for ``load`` (``fixdrive_core.load_scenario``)
+load_scenario = load
