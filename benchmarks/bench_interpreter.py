@@ -175,22 +175,26 @@ def main() -> None:
     evaluate_s, _ = best(lambda: monitor.evaluate(times, matrix), repeat=7)
 
     # ---- replay: 30,000 ticks from columns, one batch
-    replay(program, columns, times, commands=commands)
+    replay(program, columns, times, commands=commands)  # warm-up (also the per-tick command form)
+    # the batch form of the commands: one flag column per command event
+    command_columns = {
+        name: np.array([name in c for c in commands], dtype=bool) for name in ("stopping", "launch")
+    }
     prebuilt = Interpreter(program)
-    replay_s, tl = best(lambda: replay(prebuilt, columns, times, commands=commands), repeat=7)
-    from_text_s, _ = best(lambda: replay(PROGRAM, columns, times, commands=commands), repeat=5)
-    params_s, _ = best(lambda: replay(prebuilt, columns, times, commands=commands).parameters, repeat=5)
+    replay_s, tl = best(lambda: replay(prebuilt, columns, times, commands=command_columns), repeat=7)
+    from_text_s, _ = best(lambda: replay(PROGRAM, columns, times, commands=command_columns), repeat=5)
+    params_s, _ = best(lambda: replay(prebuilt, columns, times, commands=command_columns).parameters, repeat=5)
     switches = len(tl.switches())
     # from SensedState objects (the conversion to columns included)
     many = states_of(columns, N)
-    objects_s, _ = best(lambda: replay(prebuilt, many, times, commands=commands), repeat=5)
+    objects_s, _ = best(lambda: replay(prebuilt, many, times, commands=command_columns), repeat=5)
 
     rows = [
         ("program", f"20 rules (3 latched, 1 command-pair), {nodes} formula nodes in one monitor"),
         ("`step()` per tick (3,000 ticks, commands every 500)", f"{fmt(step_s)} (target ≤ 10 µs)"),
         ("of which the engine's update (`ProgramMonitor.update`)", fmt(update_s)),
         ("the plain-Python reference interpreter, same ticks", f"{fmt(reference_s)} ({reference_s / step_s:.1f}x `step()`)"),
-        ("replay, 30,000 ticks from columns (an `Interpreter` built beforehand)", f"{fmt(replay_s)} (target ≤ 50 ms); {switches} switches"),
+        ("replay, 30,000 ticks from columns, commands as flag columns (an `Interpreter` built beforehand)", f"{fmt(replay_s)} (target ≤ 50 ms); {switches} switches"),
         ("of which the engine's batch evaluation (`ProgramMonitor.evaluate`)", fmt(evaluate_s)),
         ("replay from the program text (parse, check, compile included)", fmt(from_text_s)),
         ("replay + every parameter column", fmt(params_s)),
