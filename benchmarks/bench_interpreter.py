@@ -12,7 +12,6 @@ Run: ``python benchmarks/bench_interpreter.py`` (rewrites its section of docs/be
 
 from __future__ import annotations
 
-import os
 import time
 
 import numpy as np
@@ -205,8 +204,7 @@ def main() -> None:
         [
             "## mudrive interpreter (`benchmarks/bench_interpreter.py`)",
             "",
-            f"Machine: {machine()}, shared with other jobs (load average {os.getloadavg()[0]:.1f} at the end of "
-            "the run): the fastest of 5-7 runs. The engine is "
+            f"Machine: {machine()}; the fastest of 5-7 runs. The engine is "
             "stlrobust's incremental evaluator; `step()` times include reading the state and "
             "building the `Decision`.",
             "",
