@@ -2,15 +2,16 @@
 
 One incremental evaluator runs every mode (docs/engine.md):
 
-* ``step`` brings every node of a ``Program`` up to date for the prefix that ends at
-  sample ``k``. Each node keeps ``fin[node]``, the number of leading samples whose value
-  is final (its windows are closed: no later sample can enter them, eq. 9, and its
-  operands are final there); a step recomputes only the samples from ``fin`` to ``k``.
-  Offline evaluation is a single step at ``k = n - 1`` with nothing final yet.
-* ``run_prefix`` calls ``step`` for k = 0 .. n-1 and records the root's value at the first
-  sample (eq. 18, the truncated prefix robustness, or eq. 20's interval).
-* ``law_prefix`` is the O(n log n) every-prefix kernel for the law shape
-  ``G (A | F[a,b] B)`` / ``G (A | G[a,b] B)`` with pointwise A, B.
+* ``run(k0, k1)`` brings every row of a ``Program`` up to date for the prefixes ending at
+  samples k0 .. k1 - 1 and records the root's value at the first sample (eq. 18, the
+  truncated prefix robustness, or eq. 20's interval). Each row keeps ``fin``, the number
+  of leading samples whose value is final (its windows are closed: no later sample can
+  enter them, eq. 9, and its operands are final there); a step recomputes only the
+  samples from ``fin`` to ``k``. Offline evaluation is a single step at ``k = n - 1``
+  with nothing final yet; the online monitor calls ``run`` per update or chunk.
+* ``law_chunk`` is the resumable O(1)-amortised-per-sample kernel of the law shape
+  ``G (A | F[a,b] B)`` / ``G (A | G[a,b] B)`` with pointwise A, B (every prefix, and the
+  fused law rows of the online monitor).
 
 Planes: ``W[0]`` holds the value (truncated mode) or the lower bound of the robust
 satisfaction interval (interval mode), ``W[1]`` the upper bound (eqs. 19-20).

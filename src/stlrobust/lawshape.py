@@ -1,13 +1,13 @@
-"""Interval-mode every-prefix robustness of the shapes the traffic laws are built from.
+"""Every-prefix robustness of the shapes the traffic laws are built from, in O(n).
 
 A spec whose kernel is a conjunction of conjuncts ``G ψ`` (unbounded always) is split
-into its conjuncts (``program.decompose``; ``G(ψ1 & ψ2) = Gψ1 & Gψ2``). For a conjunct
-``G (A | F[a,b] B)`` / ``G (A | G[a,b] B)`` with pointwise A, B the robust satisfaction
-interval of every prefix takes a few array passes (lo is -inf: the top-level G stays open;
-hi is a running minimum over the closed windows, or the truncated value for an inner G);
-any other conjunct runs the incremental evaluator. The prefix value of the spec is the
-minimum over its conjuncts (eq. 6). See docs/engine.md §3. (Truncated mode fuses the
-same conjuncts into ``kernels._law_step`` nodes instead, see ``program.compile_program``.)
+into its conjuncts (``program.decompose``; ``G(ψ1 & ψ2) = Gψ1 & Gψ2``). The A and B of
+every law-shaped conjunct ``G (A | F[a,b] B)`` / ``G (A | G[a,b] B)`` come from one offline
+pass of a shared program; then, in truncated mode, ``kernels.law_chunk`` runs once over the
+trace per conjunct; in interval mode lo is -inf (the top-level G stays open) and hi a
+running minimum over the closed windows (inner F) or the truncated value (inner G). Any
+other conjunct runs the incremental evaluator. The prefix value of the spec is the
+minimum over its conjuncts (eq. 6). See docs/engine.md §3.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ import numpy as np
 
 from . import ast
 from .errors import StlEvaluationError, TraceError
-from .program import NEED_ALL, NEED_FIRST, OP_F, OP_G, OP_U, Program, compile_program
+from .program import NEED_ALL, NEED_FIRST, OP_G, Program, compile_program
 from .trace import Trace
 
 __all__ = ["robustness", "robustness_signal", "program_of", "EngineState"]
@@ -190,7 +190,3 @@ def robustness(spec: Any, trace: Trace, **kwargs: Any) -> float:
 def _no_options(kwargs: dict[str, Any], what: str) -> None:
     if kwargs:
         raise StlEvaluationError(f"{what}() got unexpected option(s) {', '.join(sorted(kwargs))}")
-
-
-# used by prefix.py: these operators are what decides the cost of the generic path
-TEMPORAL_FUTURE = (OP_F, OP_G, OP_U)

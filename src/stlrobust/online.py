@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import StlEvaluationError, TraceError
+from .errors import TraceError
 from .offline import EngineState, mode_code, program_of
 from .program import NEED_FIRST
 

@@ -8,9 +8,8 @@ over every continuation. See docs/engine.md for the algorithms and their cost:
   node per prefix: O(n · window) in total for bounded formulas under a top-level
   always / eventually / until;
 * the law shapes ``G (A | F[a,b] B)``, ``G (A | G[a,b] B)`` (``->`` included), and
-  conjunctions of them, with A, B pointwise, are fused into one node each
-  (``kernels._law_step``): O(n) amortised in total, independent of the window; in interval
-  mode ``lawshape`` computes them with a few array passes.
+  conjunctions of them, with A, B pointwise, run ``kernels.law_chunk`` per conjunct
+  (``lawshape``): O(n) amortised in total, independent of the window.
 """
 
 from __future__ import annotations
