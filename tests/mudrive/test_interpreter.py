@@ -396,3 +396,17 @@ def test_replay_checks_its_inputs():
                {"traffic_light_color": np.array(["red", "purple"], dtype=object)}, [0.0, 0.1])
     with pytest.raises(MudriveRuntimeError, match="not after the previous tick"):
         replay(program, [EMPTY] * 2, [0.0, 0.0])
+
+
+def test_hostile_step_arguments_are_clear_errors():
+    interp = Interpreter(STOP)  # μDrive text is accepted too
+    with pytest.raises(MudriveRuntimeError, match="expected a mudrive.SensedState"):
+        interp.step(42, 0.0)  # type: ignore[arg-type]
+    with pytest.raises(MudriveRuntimeError, match="time_s must be a number"):
+        interp.step(EMPTY, "soon")  # type: ignore[arg-type]
+    with pytest.raises(MudriveRuntimeError, match="unknown command event 1"):
+        interp.step(EMPTY, 0.0, commands={1})  # type: ignore[arg-type]
+    with pytest.raises(mudrive.SensedStateError, match="must be true or false"):
+        interp.step({"in_lane": "maybe"}, 0.0)
+    assert interp.tick == 0  # nothing was consumed by the refused calls
+    assert interp.step(EMPTY, 0.0, commands="stopping").active == (0,)
