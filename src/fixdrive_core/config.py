@@ -36,7 +36,8 @@ class SearchConfig(_Frozen):
     refine_top: int = Field(4, ge=1, description="actions whose values are refined after the screen")
     refine_values: int = Field(4, ge=1, le=12, description="extra values tried per refined action")
     localise_top: int = Field(2, ge=0, description="best unguarded candidates tried again under guards")
-    localise_guards: int = Field(3, ge=1, description="guards tried per localised candidate")
+    localise_guards: int = Field(4, ge=1, description="guards tried per localised candidate")
+    lead_s: float = Field(8.0, ge=0, description="the approach guards read the scene this long before the near miss (Apollo's 8 s trajectory)")
     max_conditions: int = Field(3, ge=0, le=6, description="conditions in one guard")
     max_actions: int = Field(2, ge=1, le=4, description="actions in one rule (combinations)")
     combine_top: int = Field(4, ge=2, description="best single actions considered for combinations")
@@ -77,7 +78,7 @@ class PipelineConfig(_Frozen):
     regression: bool = True
     regression_scenarios: tuple[str, ...] | None = None
     regression_seeds: int = Field(1, ge=1, le=20)
-    max_regression_checks: int = Field(3, ge=1)
+    max_regression_checks: int = Field(4, ge=1)
     render: bool = True
     repaired_pass_rate: float = Field(0.95, ge=0, le=1, description="a chosen repair passing this share of the seeds (and not regressing) counts as repaired")
     search: SearchConfig = SearchConfig()

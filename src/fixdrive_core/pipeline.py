@@ -196,12 +196,9 @@ def _default_executor(workers: int | None) -> Any:
 
 
 def _choose(candidates: Sequence[RepairCandidate], summaries: Sequence[Summary]) -> list[int]:
-    """Candidate indices, most frequently successful first; ties: the smaller program, then the proposer's order."""
-
-    def size(c: RepairCandidate) -> int:
-        return sum(1 + len(r.conditions) + len(r.actions) for r in c.program.rules)
-
-    return sorted(range(len(candidates)), key=lambda i: (-summaries[i].passes, size(candidates[i]), i))
+    """Candidate indices, most frequently successful first; ties keep the proposer's order (the
+    search ranks the smallest program first; an LLM's answers stay in the order they came)."""
+    return sorted(range(len(candidates)), key=lambda i: (-summaries[i].passes, i))
 
 
 def _feedback(candidates: Sequence[RepairCandidate], summaries: Sequence[Summary]) -> tuple[str, ...]:

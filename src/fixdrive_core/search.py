@@ -33,10 +33,11 @@ the law on replays with a candidate applied). ``docs/repair.md`` walks through i
 3. *localise*: each passing action again under each guard, so a repair can act only in the
    situation the law is about;
 4. *combine*: when nothing passes, the best actions two by two in one rule;
-5. *confirm*: the best candidates on ``confirm_seeds`` runs; candidates are returned passing
-   first, then by pass rate, program size (rules + conditions + actions: the smallest program
-   that passes every repetition comes first), the size of the change from the defaults (the
-   least invasive value), score.
+5. *confirm*: the best candidates on ``confirm_seeds`` runs. Candidates are returned by
+   pass rate; among those that pass, the smallest program (rules + conditions + actions)
+   comes first, ties going to the smaller change from the defaults (the least invasive
+   value), then guarded and unguarded programs alternate, so that a repair the regression
+   suite rejects has a differently shaped runner-up.
 """
 
 from __future__ import annotations
@@ -68,7 +69,7 @@ LAWBREAKER_SENSED: dict[str, tuple[str, ...]] = {
     "direction": ("turn_type",),
     "NPCAhead": ("front_vehicle_distance_m",),
     "NPCAhead.speed": ("front_vehicle_speed_kmh",),
-    "NearestNPC": ("front_obstacle_distance_m", "front_vehicle_distance_m"),
+    "NearestNPC": ("front_obstacle_distance_m", "front_vehicle_distance_m", "left_vehicle_distance_m", "right_vehicle_distance_m"),
     "PriorityNPCAhead": ("front_vehicle_distance_m",),
     "PriorityPedsAhead": ("front_obstacle_distance_m",),
     "isTrafficJam": ("junction_jammed",),
@@ -79,6 +80,23 @@ LAWBREAKER_SENSED: dict[str, tuple[str, ...]] = {
     "visibility": ("foggy",),
     "dest": (),
 }
+
+# The road situation of a scene (where the ego is, what it is doing): guards built from these
+# say *where* a repair acts, whatever the law reads (the issue: "conditions from the spec's
+# atoms and the scene at the near-miss moment").
+CONTEXT_SENSED: tuple[str, ...] = (
+    "turn_type",
+    "in_junction",
+    "junction_distance_m",
+    "stop_sign_distance_m",
+    "traffic_light_distance_m",
+    "traffic_light_color",
+    "in_fast_lane",
+    "junction_jammed",
+    "raining",
+    "snowing",
+    "foggy",
+)
 
 # the distance a threshold is rounded up to (metres), so guards read like a person wrote them
 _ROUND_M = 5.0
@@ -254,6 +272,26 @@ def conditions_for(
         for var in LAWBREAKER_SENSED.get(signal, ()):
             if var not in wanted:
                 wanted.append(var)
+    return _conditions_over(wanted, near, violation, catalogue)
+
+
+def context_conditions(near: Any, violation: Any, catalogue: Any, *, exclude: Sequence[str] = ()) -> tuple[Condition, ...]:
+    """Conditions on the road situation (``CONTEXT_SENSED``) that hold at both moments.
+
+    They say where the ego was when things went wrong (turning left, in a junction, near a
+    stop sign), so a repair guarded by them acts only there.
+    """
+    out = []
+    for c in _conditions_over(CONTEXT_SENSED, near, violation, catalogue):
+        if c.name in exclude:
+            continue
+        again = _conditions_over((catalogue.condition(c.name).sensed.sensed,), near, near, catalogue)
+        if any(a.name == c.name and (a.args == c.args or (a.args and isinstance(a.args[0], float))) for a in again):
+            out.append(Condition(c.name, c.args, c.negated, c.why.replace("held at the violation", "held at both moments")))
+    return tuple(out)
+
+
+def _conditions_over(wanted: Sequence[str], near: Any, violation: Any, catalogue: Any) -> tuple[Condition, ...]:
     out: list[Condition] = []
     seen: set[str] = set()
     for var in wanted:
@@ -465,6 +503,19 @@ class SearchProposer:
         states = sensed_states(request.record)
         near, viol = states[near_k], states[viol_k]
         conditions = conditions_for(atoms, near, viol, self.catalogue)
+        context = context_conditions(near, viol, self.catalogue, exclude=[c.name for c in conditions])
+        # the same situation one planning horizon earlier: the decisions that led to the near
+        # miss were taken up to a trajectory's length before it (Apollo plans 8 s ahead,
+        # FLAGS_trajectory_time_length), so a guard may have to reach back that far
+        # (one and two horizons back: the car may have waited at a stop line in between)
+        early_k = _index_before(request.record, near_k, self.config.lead_s)
+        far_k = _index_before(request.record, near_k, 2 * self.config.lead_s)
+        approach_list: list[Condition] = []
+        for k in (far_k, early_k):
+            for c in context_conditions(states[k], viol, self.catalogue, exclude=[c.name for c in conditions]):
+                if c not in context and c.name not in {a.name for a in approach_list}:
+                    approach_list.append(c)
+        approach = tuple(approach_list)
         speed_consts = sorted({c for s, c in spec_atoms(law_formula) if s == "speed" and c is not None and c > 5.0})
         return {
             "atoms": atoms,
@@ -473,16 +524,23 @@ class SearchProposer:
             "near_index": near_k,
             "violation_index": viol_k,
             "conditions": conditions,
+            "context": context,
+            "approach": approach,
+            "early_index": early_k,
             "speed_constants_kmh": tuple(speed_consts),
         }
 
-    def guards(self, conditions: Sequence[Condition]) -> list[tuple[Condition, ...]]:
-        """Non-empty guards, most specific first: the conjunction, then each condition alone."""
-        conj = tuple(conditions[: self.config.max_conditions])
+    def guards(
+        self, conditions: Sequence[Condition], context: Sequence[Condition] = (), approach: Sequence[Condition] = ()
+    ) -> list[tuple[Condition, ...]]:
+        """Non-empty guards: the conjunction of the law's conditions, that of the situation at
+        the near miss, that of the approach to it, then each condition alone (the law's first)."""
         out: list[tuple[Condition, ...]] = []
-        if conj:
-            out.append(conj)
-        for c in conditions:
+        for group in (conditions, context, approach):
+            conj = tuple(group[: self.config.max_conditions])
+            if conj and conj not in out:
+                out.append(conj)
+        for c in (*conditions, *context, *approach):
             if (c,) not in out:
                 out.append((c,))
         return out
@@ -502,7 +560,7 @@ class SearchProposer:
         actions = actions_for(
             self.catalogue, defaults, speed_constants_kmh=sit["speed_constants_kmh"], ego_speed_kmh=float(sit["near"].ego_speed_kmh)
         )
-        guards = self.guards(sit["conditions"])
+        guards = self.guards(sit["conditions"], sit["context"], sit["approach"])
         seeds = self._screen_seeds(request)
         budget = cfg.budget_runs
         trail = _Trail()
@@ -542,15 +600,19 @@ class SearchProposer:
         # the car); stop early once enough candidates pass
         params = [a for a in actions if not a.manoeuvre]
         manoeuvres = [a for a in actions if a.manoeuvre]
-        by_action: dict[str, list[Candidate]] = {}
+        by_param: dict[str, list[Candidate]] = {}
         for a in params:
-            by_action.setdefault(a.name, []).append(Candidate((((), (a,)),)))
+            by_param.setdefault(a.name, []).append(Candidate((((), (a,)),)))
+        by_manoeuvre: dict[str, list[Candidate]] = {}
         for a in manoeuvres:
-            key = a.name + repr(a.args)
             options = [] if a.name in _HOLDING else [Candidate((((), (a,)),))]
-            options += [Candidate(((g, (a,)),)) for g in guards]
-            by_action.setdefault(key, []).extend(options)
-        screen = [c for r in range(max((len(v) for v in by_action.values()), default=0)) for v in by_action.values() if r < len(v) for c in (v[r],)]
+            options += [Candidate(((g, (a,)),)) for g in guards[: cfg.localise_guards]]
+            by_manoeuvre.setdefault(a.name + repr(a.args), []).extend(options)
+        # parameter and manoeuvre actions alternate, so a small budget still sees both kinds
+        p_lists, m_lists = list(by_param.values()), list(by_manoeuvre.values())
+        lists = [x for pair in zip(p_lists, m_lists) for x in pair]
+        lists += p_lists[len(lists) // 2 :] + m_lists[len(lists) // 2 :]
+        screen = [v[r] for r in range(max((len(v) for v in lists), default=0)) for v in lists if r < len(v)]
         for k in range(0, len(screen), _CHUNK):
             evaluate(screen[k : k + _CHUNK], seeds, search_budget)
             if passing() >= cfg.stop_after_passing or spent() >= search_budget:
@@ -602,7 +664,18 @@ class SearchProposer:
             evaluate(combos, seeds, search_budget)
 
         # 5. confirm the finalists on more seeds
-        finalists = [c for c, _ in self._ranked(trail, base_score)][: max(n, 1)]
+        # the smallest passing program first, then alternately guarded and unguarded ones, so that
+        # a repair the regression suite rejects has a differently shaped runner-up
+        ranked = self._ranked(trail, base_score)
+        passing = [c for c, s in ranked if s.pass_rate == 1.0]
+        rest = [c for c, s in ranked if s.pass_rate < 1.0]
+        free = [c for c in passing if not any(g for g, _ in c.rules)]
+        guarded = [c for c in passing if any(g for g, _ in c.rules)]
+        if free and guarded and guarded[0].size < free[0].size:
+            free, guarded = guarded, free
+        mixed = [c for pair in zip(free, guarded) for c in pair]
+        mixed += free[len(mixed) // 2 :] + guarded[len(mixed) // 2 :]
+        finalists = (mixed + rest)[: max(n, 1)]
         confirm = tuple(ver.seeds[: cfg.confirm_seeds]) if ver.seeds else seeds
         left = budget - spent()
         todo = finalists[: max(0, left // max(1, len(confirm)))] if left > 0 else []
@@ -610,14 +683,10 @@ class SearchProposer:
         if todo:
             for c, s in zip(todo, ver.evaluate([c.text() for c in todo], confirm)):
                 confirmed[c.text()] = s
+        # stable: within one pass rate the order above stands
         order = sorted(
             finalists,
-            key=lambda c: (
-                -(confirmed[c.text()].pass_rate if c.text() in confirmed else trail.by_text[c.text()][1].pass_rate * 0.99),
-                c.size,
-                c.change,
-                tuple(-x for x in (confirmed.get(c.text()) or trail.by_text[c.text()][1]).score),
-            ),
+            key=lambda c: -(confirmed[c.text()].pass_rate if c.text() in confirmed else trail.by_text[c.text()][1].pass_rate * 0.99),
         )
         return self._proposals(order[:n], trail, confirmed, sit, base_score, n, spent())
 
@@ -708,6 +777,16 @@ class SearchProposer:
             f"(mean over {summary.runs} run(s)), passing {summary.passes}/{summary.runs}"
         )
         return "; ".join(parts)
+
+
+def _index_before(record: Any, k: int, lead_s: float) -> int:
+    """The first scene at most ``lead_s`` seconds before scene ``k``."""
+    scenes = record.scenes
+    t = scenes[k].time_s - lead_s
+    j = k
+    while j > 0 and scenes[j - 1].time_s >= t:
+        j -= 1
+    return j
 
 
 def _valid(text: str, catalogue: Any) -> bool:
