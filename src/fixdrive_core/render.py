@@ -25,6 +25,8 @@ from __future__ import annotations
 import base64
 import io
 import math
+from collections import OrderedDict
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -319,10 +321,69 @@ def _visible_part(view: _View, line: np.ndarray, margin_px: float) -> np.ndarray
     return line[max(0, inside[0] - 1) : inside[-1] + 2]
 
 
+@dataclass(frozen=True)
+class _MapIndex:
+    """Bounding boxes (x0, y0, x1, y1) of every map feature, for culling with numpy."""
+
+    lanes: np.ndarray
+    junctions: np.ndarray
+    crosswalks: np.ndarray
+    stop_lines: np.ndarray
+    stop_signs: np.ndarray
+
+
+def _bboxes(shapes: Sequence[Sequence[tuple[float, float]]]) -> np.ndarray:
+    out = np.full((len(shapes), 4), np.nan)
+    for i, pts in enumerate(shapes):
+        if len(pts):
+            a = np.asarray(pts, dtype=np.float64)
+            out[i] = (a[:, 0].min(), a[:, 1].min(), a[:, 0].max(), a[:, 1].max())
+    return out
+
+
+# a long record's frames share one map: index it once (keyed by identity; the map is kept
+# alive by the entry, so the id cannot be reused while the entry exists)
+_MAP_INDEX: OrderedDict[int, tuple[RoadMap, _MapIndex]] = OrderedDict()
+
+
+def _map_index(road_map: RoadMap) -> _MapIndex:
+    hit = _MAP_INDEX.get(id(road_map))
+    if hit is not None and hit[0] is road_map:
+        _MAP_INDEX.move_to_end(id(road_map))
+        return hit[1]
+    index = _MapIndex(
+        lanes=_bboxes([lane.centerline for lane in road_map.lanes]),
+        junctions=_bboxes([j.polygon for j in road_map.junctions]),
+        crosswalks=_bboxes([c.polygon for c in road_map.crosswalks]),
+        stop_lines=_bboxes([sl.line for sl in road_map.stop_lines]),
+        stop_signs=_bboxes([(s.position,) for s in road_map.stop_signs]),
+    )
+    _MAP_INDEX[id(road_map)] = (road_map, index)
+    while len(_MAP_INDEX) > 4:
+        _MAP_INDEX.popitem(last=False)
+    return index
+
+
+def _near(boxes: np.ndarray, view: _View, pad_m: float) -> np.ndarray:
+    """Indices of the boxes within the view's reach (a square around the ego that holds
+    the whole turned picture, plus ``pad_m``); the rest cannot appear in the picture."""
+    if boxes.shape[0] == 0:
+        return np.empty(0, dtype=np.int64)
+    corners = ((0.0, 0.0), (view.size, 0.0), (0.0, view.size), (view.size, view.size))
+    reach_px = max(math.hypot(x - view.ox, y - view.oy) for x, y in corners)  # ego to the farthest corner
+    r = reach_px / view.k + pad_m
+    with np.errstate(invalid="ignore"):
+        hit = (boxes[:, 0] <= view.cx + r) & (boxes[:, 2] >= view.cx - r) & (boxes[:, 1] <= view.cy + r) & (boxes[:, 3] >= view.cy - r)
+    return np.flatnonzero(hit)
+
+
 def _draw_map(draw: ImageDraw.ImageDraw, view: _View, road_map: RoadMap) -> None:
     margin = 200.0
+    index = _map_index(road_map)
+    pad_m = margin / view.k
     lanes: list[tuple[np.ndarray, float]] = []
-    for lane in road_map.lanes:
+    for i in _near(index.lanes, view, pad_m):
+        lane = road_map.lanes[i]
         line = np.asarray(lane.centerline, dtype=np.float64)
         if len(line) < 2:
             continue
@@ -333,25 +394,25 @@ def _draw_map(draw: ImageDraw.ImageDraw, view: _View, road_map: RoadMap) -> None
     for line, width in lanes:
         left, right = _offset_polyline(line, width / 2), _offset_polyline(line, -width / 2)
         draw.polygon(_poly(view.px(np.vstack((left, right[::-1])))), fill=COLOURS["road"])
-    for junction in road_map.junctions:
-        poly = view.px(junction.polygon)
+    for i in _near(index.junctions, view, pad_m):
+        poly = view.px(road_map.junctions[i].polygon)
         if len(poly) >= 3 and view.visible(poly, margin):
             draw.polygon(_poly(poly), fill=COLOURS["junction"], outline=(110, 116, 124))
     for line, width in lanes:
         for side in (width / 2, -width / 2):
             _dashed(draw, view.px(_offset_polyline(line, side)), COLOURS["lane_mark"], 1, view.size)
-    for cw in road_map.crosswalks:
-        poly = view.px(cw.polygon)
+    for i in _near(index.crosswalks, view, pad_m):
+        poly = view.px(road_map.crosswalks[i].polygon)
         if len(poly) >= 3 and view.visible(poly, margin):
             _zebra(draw, poly)
-    for sl in road_map.stop_lines:
-        pts = view.px(sl.line)
+    for i in _near(index.stop_lines, view, pad_m):
+        pts = view.px(road_map.stop_lines[i].line)
         if len(pts) >= 2 and view.visible(pts, margin):
             draw.line(_poly(pts), fill=COLOURS["stop_line"], width=max(3, int(view.k * 0.5)))
-    for sign in road_map.stop_signs:
-        (x, y), = view.px([sign.position])
+    for i in _near(index.stop_signs, view, pad_m):
+        (x, y), = view.px([road_map.stop_signs[i].position])
         r = max(6.0, view.k * 0.9)
-        octagon = [(x + r * math.cos(math.pi / 8 + i * math.pi / 4), y + r * math.sin(math.pi / 8 + i * math.pi / 4)) for i in range(8)]
+        octagon = [(x + r * math.cos(math.pi / 8 + j * math.pi / 4), y + r * math.sin(math.pi / 8 + j * math.pi / 4)) for j in range(8)]
         draw.polygon(octagon, fill=COLOURS["red"], outline=(255, 255, 255))
 
 

@@ -296,3 +296,14 @@ def test_a_label_never_hides_under_the_ego():
     x_car, y_car = to_px(0, 3.5)
     left_strip = img[y_car - 12 : y_car + 12, max(0, x_car - 200) : x_car - 20]
     assert near(left_strip, COLOURS["vehicle"], tol=40).sum() > 30  # the label's text
+
+
+def test_culling_keeps_every_feature_that_reaches_the_picture():
+    # the same junction drawn alone and inside a map of 400 far-away junctions: identical pixels
+    near_j = Junction("near", ((95.0, 62.0), (110.0, 62.0), (110.0, 80.0), (95.0, 80.0)))
+    corner = Junction("corner", ((60.0, 86.0), (75.0, 86.0), (75.0, 90.0), (60.0, 90.0)))  # in the picture's top-left corner
+    far = tuple(Junction(f"far{i}", ((5000.0 + i, 0.0), (5001.0 + i, 0.0), (5001.0 + i, 1.0), (5000.0 + i, 1.0))) for i in range(400))
+    alone = np.asarray(render_scene(scene_with(), road_map=RoadMap(junctions=(near_j, corner))))
+    crowded = np.asarray(render_scene(scene_with(), road_map=RoadMap(junctions=(near_j, corner, *far))))
+    assert np.array_equal(alone, crowded)
+    assert near(alone[:40, :120], COLOURS["junction"], tol=4).sum() > 50  # the corner one is drawn
