@@ -118,6 +118,9 @@ def lawbreaker_trace(n: int = N, seed: int = SEED) -> Trace:
     cols["rain"] = np.where((time > 3000) & (time < 4500), 0.6, 0.0)
     cols["Time"] = np.where(time > 12000, 21.0, 12.0)
     cols["speedLimit.upperLimit"] = np.full(n, 60.0)
+    # the drive starts calmly: no random event in the first 50 states
+    for name in ("direction", "turnSignal", "isLaneChanging", "isOverTaking", "PriorityNPCAhead"):
+        cols[name][:50] = 0.0
     return Trace(time, cols, time_unit="LawBreaker unit (~0.8 s)")
 
 
@@ -140,6 +143,8 @@ def timed(fn: Callable[[], Any], repeat: int = 5) -> tuple[float, Any]:
 
 
 def fmt(seconds: float) -> str:
+    if seconds < 1e-6:
+        return f"{seconds * 1e9:.0f} ns"
     if seconds < 1e-3:
         return f"{seconds * 1e6:.1f} µs"
     if seconds < 1.0:
