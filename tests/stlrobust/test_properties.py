@@ -4,6 +4,8 @@ depth <= 5 over every operator and random traces (irregular stamps, ties, ±inf)
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -111,3 +113,20 @@ _wrapped = st.one_of(_one_op, st.builds(ast.Always, _one_op), st.builds(ast.Even
 def test_each_operator_prefix_and_offline_equal_reference(phi, trace, mode):
     _same(prefix.prefix_robustness(phi, trace, mode=mode), reference.prefix_values(phi, trace.time, _sig(trace), mode))
     _same(offline.robustness_signal(phi, trace), reference.signal_at(phi, trace.time, _sig(trace)))
+
+
+@functools.cache
+def _spec():
+    import stlrobust as stl
+
+    return stl.compile("always (x < 1.5) or eventually[0, 1] (y > 0)")
+
+
+@settings(max_examples=25)
+@given(st.data())
+def test_satisfying_and_violating_trace_strategies(data):
+    spec = _spec()
+    good = data.draw(sts.satisfying_traces(spec, max_size=6))
+    bad = data.draw(sts.violating_traces(spec, max_size=6))
+    assert spec.robustness(good) > 0 >= spec.robustness(bad)
+    assert set(good.names) == set(spec.signals)
