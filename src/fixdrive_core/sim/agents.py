@@ -218,7 +218,6 @@ class AgentState:
         return np.clip(acc, -6.0, IDM_A_MPS2)
 
     def _mobil_step(self, lane: np.ndarray, gap: np.ndarray, v_lead: np.ndarray, ego_gap: np.ndarray) -> None:
-        w = self.world
         # only a vehicle held up by its leader can gain from a change (MOBIL's incentive term)
         held = self._mobil & self.idm & (gap < MOBIL_LOOKAHEAD_M) & (v_lead < self.v0 - 0.5)
         for i in np.flatnonzero(held):
@@ -253,7 +252,6 @@ class AgentState:
                     best, best_gain = step, gain
             if best is not None:
                 self.lat_target[i] = self.lat[i] + best * self.lane_width[i]
-        del w
 
     def integrate(self, dt_s: float) -> None:
         v_new = np.maximum(self.v + self.a * dt_s, 0.0)

@@ -113,7 +113,6 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     speeds, accels, dists = [], [], []
     stopped_for = 0.0
     outcome = "timeout"
-    ego_s_log = []
     last_plan: PlanOutput | None = None
     decisions: list[str] = []
     g_tab, x_tab, y_tab, h_tab = world.table_g_m, world.table_x_m, world.table_y_m, world.table_h_rad
@@ -247,7 +246,6 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         speeds.append(v)
         accels.append(acc)
         dists.append(min_dist)
-        ego_s_log.append(s)
         # ---------------------------------------------------------------- outcome
         if n and min_dist <= 0.0:
             outcome = "collision"

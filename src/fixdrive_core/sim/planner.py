@@ -135,7 +135,6 @@ class Planner:
         self._left = route.left
         self._right = route.right
         self._lane_w = route.lane_width_m
-        self._in_junction = route.in_junction
         self._boundary = route.boundary_code
         self._center = route.center_code
         f = world.features
@@ -373,7 +372,6 @@ class Planner:
 
     # ------------------------------------------------------------------ parts
     def _conflicts(self, s: float, v: float, params: PlannerParameters, agents: "AgentView", v_target: float):
-        L = self.length_m
         ca = agents.conf_agent
         pos = agents.s[ca]
         va = agents.v[ca]
@@ -411,7 +409,6 @@ class Planner:
                 fence = e0[c] - min(params.yield_distance_m, max(e0[c] - s, 0.0))
             if best is None or fence < best[0]:
                 best = (float(fence), why)
-        del L
         return best, overtaking
 
     def _stop_point(self, s: float, v: float, fences: list[tuple[float, str]], follow) -> float | None:

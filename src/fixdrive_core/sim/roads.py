@@ -49,11 +49,6 @@ NEIGHBOUR_REVERSE = 3  # opposite direction, dashed yellow
 NEIGHBOUR_REVERSE_SOLID = 4  # opposite direction, solid or double yellow
 
 ARM_ROTATION = {"south": 0.0, "east": math.pi / 2, "north": math.pi, "west": -math.pi / 2}
-EXIT_ARM = {
-    ("south", "straight"): "north",
-    ("south", "left"): "west",
-    ("south", "right"): "east",
-}
 _ARMS = ("south", "east", "north", "west")
 CROSSWALK_WIDTH_M = 4.0
 JUNCTION_MARGIN_M = 8.0
