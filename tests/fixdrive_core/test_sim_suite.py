@@ -175,3 +175,25 @@ def test_cli_runs_a_program_and_rejects_a_broken_one(tmp_path):
     assert res.exit_code == 1 and "bad.mud" in res.output
     res = runner.invoke(app, ["simulate", "nope"])
     assert res.exit_code == 1 and "unknown scenario" in res.output
+
+
+def test_simulated_records_render_with_their_map():
+    from fixdrive_core.render import render_moment
+
+    out = simulate(load("S1"), 0)
+    assert out.record.meta.road_map is not None and out.record.meta.road_map.junctions
+    image = render_moment(out.record, len(out.record) - 1, moment="violation moment")
+    assert image.size[0] > 200 and image.size[1] > 200
+    # the picture is not blank: the road, the boxes and the dashboard are drawn
+    assert len(set(image.resize((64, 40)).getdata())) > 20
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", NORMAL)
+def test_normal_scenarios_pass_on_more_seeds(name):
+    scen = load(name)
+    spec = stl.compile(scen.spec)
+    for seed in range(1, 6):
+        out = simulate(scen, seed)
+        assert out.outcome == "arrived"
+        assert spec.robustness(to_trace(out.record)) > 0
