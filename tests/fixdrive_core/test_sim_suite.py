@@ -185,7 +185,8 @@ def test_simulated_records_render_with_their_map():
     image = render_moment(out.record, len(out.record) - 1, moment="violation moment")
     assert image.size[0] > 200 and image.size[1] > 200
     # the picture is not blank: the road, the boxes and the dashboard are drawn
-    assert len(set(image.resize((64, 40)).getdata())) > 20
+    small = image.convert("RGB").resize((64, 40))
+    assert len({small.getpixel((x, y)) for x in range(64) for y in range(40)}) > 20
 
 
 @pytest.mark.slow
