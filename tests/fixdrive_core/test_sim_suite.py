@@ -55,6 +55,11 @@ def test_a_bad_scenario_file_names_the_json_path(tmp_path):
     (tmp_path / "broken.json").write_text("{")
     with pytest.raises(ScenarioError, match="not JSON"):
         load_file(tmp_path / "broken.json")
+    wrong_lane = load("S6").model_dump(mode="json")
+    wrong_lane["agents"][0]["route"]["lane"] = 3
+    (tmp_path / "lane.json").write_text(json.dumps(wrong_lane))
+    with pytest.raises(ScenarioError, match="lane 3 does not exist"):
+        load_file(tmp_path / "lane.json")
 
 
 def test_scenarios_round_trip_through_json_and_load_by_paper_id(tmp_path):

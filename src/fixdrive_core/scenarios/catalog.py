@@ -12,7 +12,7 @@ from pydantic import ValidationError
 from ..errors import FixdriveInputError
 from .schema import Scenario
 
-__all__ = ["ScenarioError", "names", "benchmark_names", "normal_names", "load", "load_scenario", "load_file", "parse_scenario"]
+__all__ = ["ScenarioError", "names", "benchmark_names", "normal_names", "load", "load_scenario", "load_file", "parse_scenario", "check_buildable"]
 
 
 class ScenarioError(FixdriveInputError):
@@ -91,6 +91,18 @@ def load(name: str) -> Scenario:
     raise ScenarioError(f"unknown scenario {name!r}", hint=("did you mean " + ", ".join(close)) if close else "`fixdrive scenarios` lists them")
 
 
+def check_buildable(scenario: Scenario, source: str = "<string>") -> Scenario:
+    """Build the scenario's roads and routes once, so a lane or arm that does not exist is a
+    ``ScenarioError`` at load time rather than a failed run per seed."""
+    from ..sim.world import build_world
+
+    try:
+        build_world(scenario, 0)
+    except ValueError as exc:
+        raise ScenarioError(str(exc), source=source, hint="check the routes (arm, lane, movement) of the ego and the agents") from None
+    return scenario
+
+
 def load_file(path: str | Path) -> Scenario:
     p = Path(path)
     try:
@@ -101,7 +113,7 @@ def load_file(path: str | Path) -> Scenario:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ScenarioError(f"not JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})", source=str(p)) from None
-    return parse_scenario(data, str(p))
+    return check_buildable(parse_scenario(data, str(p)), str(p))
 
 
 # the package façade's name for ``load`` (``fixdrive_core.load_scenario``)
