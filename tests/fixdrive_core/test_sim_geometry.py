@@ -88,3 +88,29 @@ def test_the_leader_kernel_matches_its_array_formulation():
             g2, v2 = state._leaders_numpy(lane)
             np.testing.assert_allclose(g1, g2)
             np.testing.assert_allclose(v1, v2)
+
+
+@given(
+    st.floats(0, 100), st.floats(-4, 4), st.floats(-4, 4),
+    st.lists(st.tuples(st.floats(-50, 150), st.floats(-8, 8), st.floats(-1, 1), st.floats(0, 15), st.floats(0.5, 6), st.floats(0.5, 3)), min_size=1, max_size=8),
+)
+def test_the_path_scan_kernel_matches_its_array_formulation(s, d, d_target, agents_data):
+    from types import SimpleNamespace
+
+    from fixdrive_core.scenarios import load
+    from fixdrive_core.sim.kernels import path_scan
+    from fixdrive_core.sim.planner import COLLISION_SAFETY_RANGE_M, STATIC_SPEED_MPS, Planner
+    from fixdrive_core.sim.world import build_world
+
+    planner = Planner(build_world(load("straight_40kmh_1lane"), 0), 4.7, 2.06)
+    planner.d_target = d_target
+    es, el, al, v, length, width = (np.array(c, dtype=float) for c in zip(*agents_data))
+    view = SimpleNamespace(es=es, el=el, align=al, v=v, length=length, width=width)
+    n = len(es)
+    in_path, ahead, beside = np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, np.int64)
+    any_ahead = path_scan(s, d, d_target, 0.3, 4.7, 2.06, 0.4, STATIC_SPEED_MPS, COLLISION_SAFETY_RANGE_M, es, el, al, v, length, width, in_path, ahead, beside)
+    want = planner._path_scan_numpy(s, d, 0.3, 0.4, view)
+    np.testing.assert_array_equal(in_path, want[0])
+    np.testing.assert_array_equal(ahead, want[1])
+    np.testing.assert_array_equal(beside, want[2])
+    assert any_ahead == bool(want[1].any())

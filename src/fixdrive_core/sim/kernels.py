@@ -13,7 +13,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["agent_poses", "ego_distances", "leaders", "warm_up"]
+__all__ = ["agent_poses", "ego_distances", "leaders", "path_scan", "warm_up"]
 
 
 @numba.njit
@@ -147,6 +147,34 @@ def leaders(s, v, lane, length, same_group, same_movement, approach_end, far, ga
         v_out[i] = vb
 
 
+@numba.njit
+def path_scan(s, d, d_target, rate, ego_len, ego_wid, lat_buffer, static_speed, safety_range, es, el, al, v, length, width, in_path, ahead, beside):
+    """The planner's per-agent path tests (planner.py step 2), the twin of ``Planner._path_scan_numpy``.
+
+    Fills ``in_path`` (the agent meets the planned lateral path), ``ahead`` (in the path and
+    not behind the ego) and ``beside`` (0 none, 1 a static, 2 a moving obstacle within the
+    nudge range beside the ego); returns whether any agent is ahead in the path.
+    """
+    anything = False
+    for i in range(len(es)):
+        ds = es[i] - s
+        reach = rate * max(ds, 0.0)
+        shift = min(max(d_target - d, -reach), reach)
+        half_w = 0.5 * (ego_wid + width[i])
+        half_l = 0.5 * (ego_len + length[i])
+        aligned = abs(al[i]) > 0.7
+        ip = aligned and abs(el[i] - (d + shift)) - half_w < lat_buffer
+        in_path[i] = ip
+        ahead[i] = ip and ds > -half_l + 0.5
+        anything = anything or ahead[i]
+        gap = abs(el[i] - d) - half_w
+        if aligned and abs(ds) < half_l + 2.0 and gap > 0.0 and gap < safety_range:
+            beside[i] = 1 if v[i] < static_speed else 2
+        else:
+            beside[i] = 0
+    return anything
+
+
 def warm_up() -> None:
     """Compile the kernels now (a forked worker pool then inherits them instead of compiling each)."""
     one = np.zeros(1)
@@ -155,3 +183,5 @@ def warm_up() -> None:
     ego_distances(0.0, 0.0, 0.0, 4.7, 2.06, np.array([10.0]), one, one, np.array([5.0]), np.array([2.0]), np.empty(1))
     flag = np.ones((1, 1), dtype=np.bool_)
     leaders(one, one, one, one, flag, flag, one, 1e9, np.empty(1), np.empty(1))
+    b = np.zeros(1, dtype=np.bool_)
+    path_scan(0.0, 0.0, 0.0, 0.4, 4.7, 2.06, 0.4, 0.5, 1.0, one, one, one, one, one, one, b, b.copy(), np.zeros(1, dtype=np.int64))

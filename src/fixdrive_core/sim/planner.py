@@ -57,6 +57,7 @@ import numpy as np
 from mudrive.parameters import Manoeuvre, ManoeuvreRequest, PlannerParameters
 
 from .roads import NEIGHBOUR_FORWARD, NEIGHBOUR_NONE, NEIGHBOUR_REVERSE
+from .kernels import path_scan
 from .world import World
 
 __all__ = ["Planner", "PlanOutput", "MAX_ACCEL_MPS2", "MAX_DECEL_MPS2"]
@@ -162,6 +163,10 @@ class Planner:
         self.creep_clear = 0
         self.ped_static_s = np.zeros(world.n_agents)
         self._change_request_seen = False
+        n = world.n_agents
+        self._in_path = np.zeros(n, dtype=np.bool_)
+        self._ahead = np.zeros(n, dtype=np.bool_)
+        self._beside = np.zeros(n, dtype=np.int64)
 
     # ------------------------------------------------------------------ helpers
     def speed_envelope(self, s: float) -> float:
@@ -217,23 +222,21 @@ class Planner:
         lc_len = max(8.0, 3.0 * v)
         rate = self._lane_w / lc_len  # lateral metres per metre
         if n:
-            es, el, al, av = agents.es, agents.el, agents.align, agents.v
-            ds = es - s
-            # planned lateral offset where each agent is (Apollo's path bounds, §2)
-            shift = np.clip(self.d_target - d, -rate * np.maximum(ds, 0.0), rate * np.maximum(ds, 0.0))
-            d_plan = d + shift
-            half_w = 0.5 * (W + agents.width)
-            lat_gap = np.abs(el - d_plan) - half_w
-            in_path = (lat_gap < params.lat_buffer_m) & (np.abs(al) > 0.7)
-            half_l = 0.5 * (L + agents.length)
-            ahead = in_path & (ds > -half_l + 0.5)
+            es, al, av = agents.es, agents.align, agents.v
+            in_path, ahead, beside = self._in_path, self._ahead, self._beside
+            any_ahead = path_scan(
+                s, d, self.d_target, rate, L, W, params.lat_buffer_m, STATIC_SPEED_MPS, COLLISION_SAFETY_RANGE_M,
+                es, agents.el, al, av, agents.length, agents.width, in_path, ahead, beside,
+            )
             static = av < STATIC_SPEED_MPS
             # nudge slow-down (§1.2 term 3)
-            beside = (np.abs(ds) < half_l + 2.0) & (np.abs(al) > 0.7) & (np.abs(el - d) - half_w > 0.0) & (np.abs(el - d) - half_w < COLLISION_SAFETY_RANGE_M)
-            if beside.any():
-                ratio = params.static_nudge_speed_ratio if (beside & static).any() else params.dynamic_nudge_speed_ratio
+            nudge = int(beside.max()) if n else 0
+            if nudge:
+                ratio = params.static_nudge_speed_ratio if (beside == 1).any() else params.dynamic_nudge_speed_ratio
                 v_target = min(v_target, ratio * cap)
-            if ahead.any():
+            ds = es - s
+            half_l = 0.5 * (L + agents.length)
+            if any_ahead:
                 idx = np.flatnonzero(ahead)
                 gaps = ds[idx] - half_l[idx]
                 for j, g in zip(idx, gaps):
@@ -369,6 +372,21 @@ class Planner:
         if v <= 0.0 and acc < 0:
             acc = 0.0
         return PlanOutput(acc, self.d_target, rate, lane_changing, borrowing, overtaking or borrowing, priority_npc, priority_ped, reason)
+
+    def _path_scan_numpy(self, s, d, rate, lat_buffer, agents):
+        """The array formulation of ``kernels.path_scan`` (in_path, ahead, beside codes)."""
+        L, W = self.length_m, self.width_m
+        ds = agents.es - s
+        shift = np.clip(self.d_target - d, -rate * np.maximum(ds, 0.0), rate * np.maximum(ds, 0.0))
+        half_w = 0.5 * (W + agents.width)
+        aligned = np.abs(agents.align) > 0.7
+        in_path = (np.abs(agents.el - (d + shift)) - half_w < lat_buffer) & aligned
+        half_l = 0.5 * (L + agents.length)
+        ahead = in_path & (ds > -half_l + 0.5)
+        gap = np.abs(agents.el - d) - half_w
+        near = aligned & (np.abs(ds) < half_l + 2.0) & (gap > 0.0) & (gap < COLLISION_SAFETY_RANGE_M)
+        beside = np.where(near, np.where(agents.v < STATIC_SPEED_MPS, 1, 2), 0)
+        return in_path, ahead, beside
 
     # ------------------------------------------------------------------ parts
     def _conflicts(self, s: float, v: float, params: PlannerParameters, agents: "AgentView", v_target: float):
