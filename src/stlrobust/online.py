@@ -55,6 +55,9 @@ class OnlineMonitor:
         self._k = 0
         self._out = np.empty((1, self._st.nplanes))
         self._args = self._st.bind(self._sig, self._t)
+        from .kernels import run
+
+        self._run = run  # looked up once: update() is called per sample
 
     def __len__(self) -> int:
         return self._k
@@ -90,8 +93,6 @@ class OnlineMonitor:
     # ---------------------------------------------------------------- updates
     def update(self, time: float, sample: Mapping[str, float]) -> Any:
         """Add one sample; return ρ of the prefix so far."""
-        from .kernels import run
-
         k = self._k
         time = float(time)
         if not (k == 0 or time > self._t[k - 1]) or time != time or time in (_INF, -_INF):
@@ -111,7 +112,7 @@ class OnlineMonitor:
             sig[j, k] = v
         self._t[k] = time
         out = self._out
-        run(*self._args, k, k + 1, out)
+        self._run(*self._args, k, k + 1, out)
         self._k = k + 1
         return float(out[0, 0]) if self._code == 0 else (float(out[0, 0]), float(out[0, 1]))
 
