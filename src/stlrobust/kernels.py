@@ -59,6 +59,9 @@ MODE_TRUNCATED = 0
 MODE_INTERVAL = 1
 
 _jit = njit(error_model="numpy", nogil=True)
+# small helpers called per row and sample: inlined into run, because passing array
+# arguments to a separate function costs reference counting on every call
+_inline = njit(error_model="numpy", nogil=True, inline="always")
 
 
 @_jit
@@ -160,7 +163,7 @@ def atom_value(tcode, targ, ts, te, sig, i, stack, cmp):
     return abs(d)
 
 
-@_jit
+@_inline
 def _pointwise_rows(o, nd, ca, cb, a, lo_i, hi_i, W, tcode, targ, ts, te, cmp, sig, stack):
     """Rows of the pointwise operators (eqs. 1-6) at samples lo_i .. hi_i, every plane."""
     nplanes = W.shape[0]
@@ -418,7 +421,7 @@ def run(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow, law
             out[k - k0, p] = W[p, root, 0]
 
 
-@_jit
+@_inline
 def _fold_first(o, ca, cb, nd, a, t, k, W, fin, fold, foldpos, mode, nplanes):
     """Value at the first sample of an unbounded F / G / U whose parent reads only that
     sample (the top-level ``always`` of a law): a running fold over the operands' final
