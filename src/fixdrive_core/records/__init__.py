@@ -3,6 +3,7 @@
 * ``format``: the project's own record format (JSON lines with a header; Parquet optional).
 * ``lawbreaker_json``: LawBreaker / LGSVL JSON records -> ``Record``.
 * ``apollo_record``: Apollo cyber ``.record`` files -> ``Record`` (extra ``apollo``).
+* ``apollo_writer``: ``Record`` -> an Apollo cyber ``.record`` file (extra ``apollo``).
 * ``roadmap``: the small map format and the map-derived ``RoadContext`` of a scene.
 * ``signals``: scenes -> the LawBreaker signals as an ``stlrobust.Trace`` (profiles
   ``lawbreaker`` and ``corrected``).
@@ -22,6 +23,7 @@ _EXPORTS: dict[str, str] = {
     "read_lawbreaker_json": "fixdrive_core.records.lawbreaker_json",
     "parse_lawbreaker_json": "fixdrive_core.records.lawbreaker_json",
     "read_apollo_record": "fixdrive_core.records.apollo_record",
+    "write_apollo_record": "fixdrive_core.records.apollo_writer",
     "load_road_map": "fixdrive_core.records.roadmap",
     "save_road_map": "fixdrive_core.records.roadmap",
     "road_context": "fixdrive_core.records.roadmap",
@@ -31,6 +33,6 @@ _EXPORTS: dict[str, str] = {
     "PROFILES": "fixdrive_core.records.signals",
     "DEFAULT_PROFILE": "fixdrive_core.records.signals",
 }
-_SUBMODULES = {"errors", "format", "io", "lawbreaker_json", "apollo_record", "roadmap", "signals", "geometry"}
+_SUBMODULES = {"errors", "format", "io", "lawbreaker_json", "apollo_record", "apollo_writer", "roadmap", "signals", "geometry"}
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, _EXPORTS, _SUBMODULES)
