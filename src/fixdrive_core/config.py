@@ -33,6 +33,7 @@ class SearchConfig(_Frozen):
     budget_runs: int = Field(120, ge=1, description="simulator runs the search may spend (screen, refine, guard, combine, confirm)")
     screen_seeds: int = Field(1, ge=1, le=5, description="runs per candidate while screening (the violating seed first)")
     confirm_seeds: int = Field(5, ge=1, description="runs per finalist before it is returned")
+    confirm_top: int = Field(6, ge=1, description="finalists confirmed (at least the candidates asked for)")
     refine_top: int = Field(4, ge=1, description="actions whose values are refined after the screen")
     refine_values: int = Field(4, ge=1, le=12, description="extra values tried per refined action")
     localise_top: int = Field(2, ge=0, description="best unguarded candidates tried again under guards")

@@ -211,7 +211,8 @@ def _feedback(candidates: Sequence[RepairCandidate], summaries: Sequence[Summary
 
 
 class Pipeline:
-    """The repair loop. ``proposer``: a ``RepairProposer`` (default: ``SearchProposer``);
+    """The repair loop. ``proposer``: a ``RepairProposer`` (default: ``SearchProposer``, or an
+    ``LlmProposer`` configured from the environment when ``config.proposer == "llm"``);
     ``simulator``: a picklable ``fixdrive_core.protocols.Simulator`` (default: the built-in
     one); ``executor``: a ``fixdrive_core.protocols.Executor`` (default: the simulator's local
     process pool of ``config.workers``); ``progress(step, advance, total)`` drives progress bars.
@@ -228,7 +229,11 @@ class Pipeline:
         run: Callable[[Task], RunVerdict] = run_task,
     ) -> None:
         self.config = config or PipelineConfig()
-        if proposer is None:
+        if proposer is None and self.config.proposer == "llm":
+            from .llm import LlmProposer
+
+            proposer = LlmProposer()  # server, model and key from the environment
+        elif proposer is None:
             from .search import SearchProposer
 
             proposer = SearchProposer(config=self.config.search)
@@ -324,7 +329,9 @@ class Pipeline:
         errors: list[dict[str, Any]] = []
         rounds = 1 + (cfg.feedback_rounds if proposer.name != "search" else 0)
         for round_no in range(rounds):
-            clock = _Clock("propose" if round_no == 0 else f"propose (round {round_no + 1})", self.progress, cfg.candidates)
+            # a search advances by simulator runs (its budget), an LLM by candidates
+            total = getattr(getattr(proposer, "config", None), "budget_runs", cfg.candidates)
+            clock = _Clock("propose" if round_no == 0 else f"propose (round {round_no + 1})", self.progress, total)
             runs_before = verifier.runs
             verifier.on_progress = clock.advance
             try:
@@ -383,17 +390,24 @@ class Pipeline:
 
 
 class _Clock:
+    """Times one step and drives its progress bar (filled when the step ends: cached runs count as done)."""
+
     def __init__(self, step: str, progress: Progress, total: int) -> None:
-        self.step, self.progress, self.total = step, progress, total
+        self.step, self.progress, self.total = step, progress, max(total, 1)
         self.t0 = time.perf_counter()
-        progress(step, 0, total)
+        self.advanced = 0
+        progress(step, 0, self.total)
 
     def advance(self, n: int, total: int) -> None:
-        self.progress(self.step, n, self.total)
+        n = min(n, self.total - self.advanced)
+        if n > 0:
+            self.advanced += n
+            self.progress(self.step, n, self.total)
 
     def done(self, **costs: Any) -> Any:
         from .report import Step
 
+        self.advance(self.total - self.advanced, self.total)
         return Step(self.step, time.perf_counter() - self.t0, **costs)
 
 

@@ -512,12 +512,20 @@ class SearchProposer:
         far_k = _index_before(request.record, near_k, 2 * self.config.lead_s)
         approach_list: list[Condition] = []
         for k in (far_k, early_k):
+            lead = scenes_time(request.record, near_k) - scenes_time(request.record, k)
             for c in context_conditions(states[k], viol, self.catalogue, exclude=[c.name for c in conditions]):
                 if c not in context and c.name not in {a.name for a in approach_list}:
-                    approach_list.append(c)
+                    why = c.why.replace("at the near miss", f"{lead:.0f} s before the near miss")
+                    approach_list.append(Condition(c.name, c.args, c.negated, why))
         approach = tuple(approach_list)
         speed_consts = sorted({c for s, c in spec_atoms(law_formula) if s == "speed" and c is not None and c > 5.0})
+        lm = request.moments
+        scenes = request.record.scenes
         return {
+            "law": lm.law,
+            "sub_rule": lm.violation.sub_rule if lm.violation is not None else None,
+            "near_time_s": scenes[near_k].time_s - scenes[0].time_s,
+            "violation_time_s": scenes[viol_k].time_s - scenes[0].time_s,
             "atoms": atoms,
             "near": near,
             "violation": viol,
@@ -592,7 +600,7 @@ class SearchProposer:
         baseline = ver.evaluate([None], seeds)[0]
         base_score = baseline.score
         # keep enough of the budget to confirm the finalists
-        reserve = min(budget // 3, cfg.confirm_seeds * min(n, cfg.stop_after_passing))
+        reserve = min(budget // 3, cfg.confirm_seeds * max(n, cfg.confirm_top))
         search_budget = budget - reserve
 
         # 1. screen, in rounds: the first value of every action, then the second, ...; parameter
@@ -675,7 +683,8 @@ class SearchProposer:
             free, guarded = guarded, free
         mixed = [c for pair in zip(free, guarded) for c in pair]
         mixed += free[len(mixed) // 2 :] + guarded[len(mixed) // 2 :]
-        finalists = (mixed + rest)[: max(n, 1)]
+        # when something passes, only what passes is worth the pipeline's verification
+        finalists = (mixed or rest)[: max(n, cfg.confirm_top)]
         confirm = tuple(ver.seeds[: cfg.confirm_seeds]) if ver.seeds else seeds
         left = budget - spent()
         todo = finalists[: max(0, left // max(1, len(confirm)))] if left > 0 else []
@@ -743,7 +752,7 @@ class SearchProposer:
                     text=text,
                     program_json=mudrive.to_json(program),
                     provenance=Provenance(proposer=self.name, candidate=i, attempts=1, created_utc=now),
-                    rationale=self._rationale(c, summary, base_score, sit),
+                    rationale=self._rationale(c, summary, base_score, sit, len(trail.items)),
                 )
             )
         tried = tuple(
@@ -760,23 +769,32 @@ class SearchProposer:
         )
         return Proposals(candidates=tuple(cands), requested=n, tried=tried, runs=runs)
 
-    def _rationale(self, c: Candidate, summary: Any, base_score: Any, sit: Mapping[str, Any]) -> str:
-        parts: list[str] = []
+    def _rationale(self, c: Candidate, summary: Any, base_score: Any, sit: Mapping[str, Any], tried: int) -> str:
+        parts: list[str] = [
+            f"{sit['law']} broke at scene {sit['violation_index']} (t = {sit['violation_time_s']:.1f} s"
+            + (f", sub-rule {sit['sub_rule']}" if sit.get("sub_rule") else "")
+            + f"); the near miss was scene {sit['near_index']} (t = {sit['near_time_s']:.1f} s)."
+        ]
         for guard, actions in c.rules:
-            if guard:
-                parts.append("only while " + " and ".join(f"{g.text()} ({g.why})" for g in guard))
-            else:
-                parts.append("on every tick")
+            when = "Only while " + " and ".join(f"{g.text()} ({g.why})" for g in guard) if guard else "On every tick"
+            what = []
             for a in actions:
-                if a.sets is not None:
-                    parts.append(f"{a.text()}: {a.sets} {_fmt(a.default) if a.default is not None else 'unset'} -> {_fmt(a.args[0]) if a.args else ''}")
+                if a.sets is not None and a.args:
+                    was = _fmt(a.default) if a.default is not None else "unset"
+                    what.append(f"{a.text()} sets {a.sets} from {was} to {_fmt(a.args[0])}")
                 else:
-                    parts.append(f"{a.text()}: manoeuvre request")
+                    what.append(f"{a.text()} requests the manoeuvre")
+            parts.append(f"{when}: " + ", ".join(what) + ".")
         parts.append(
-            f"found at the {c.stage} stage; robustness {_fmt(float(base_score[1]))} at the defaults -> {_fmt(float(summary.score[1]))} "
-            f"(mean over {summary.runs} run(s)), passing {summary.passes}/{summary.runs}"
+            f"Found at the {c.stage} stage of the search ({tried} candidates tried); on the search's replays "
+            f"robustness went from {_fmt(float(base_score[1]))} at the defaults to {_fmt(float(summary.score[1]))} "
+            f"(mean), passing {summary.passes} of {summary.runs}."
         )
-        return "; ".join(parts)
+        return " ".join(parts)
+
+
+def scenes_time(record: Any, k: int) -> float:
+    return float(record.scenes[k].time_s)
 
 
 def _index_before(record: Any, k: int, lead_s: float) -> int:
