@@ -2,7 +2,8 @@
 
 ``fixdrive simulate SCENARIO [--program P.mud] [--seeds 20] [--workers N] [-o DIR]`` runs the
 scenario for seeds 0..N-1 (the reference ADS at Apollo 9.0's defaults, or driven by a μDrive
-program), writes one record per run in the project's format (``DIR/<scenario>_seed<k>.jsonl``),
+program), writes one record per run in the project's format (``DIR/<scenario>_seed<k>.jsonl``;
+with ``--apollo-record`` also an Apollo cyber record ``DIR/<scenario>_seed<k>.record``),
 judges each run by the scenario's spec and prints the outcomes and the paper's metrics.
 """
 
@@ -70,6 +71,9 @@ def simulate_cmd(
     workers: int = typer.Option(1, "--workers", "-w", min=1, help="local worker processes"),
     output: Optional[Path] = typer.Option(None, "--output", "-o", help="write the records into this folder"),
     ray: bool = typer.Option(False, "--ray", help="run on Ray (extra `ray`) instead of a local process pool"),
+    apollo_record: bool = typer.Option(
+        False, "--apollo-record", help="also write each run as an Apollo cyber record DIR/<name>.record (extra `apollo`; needs -o)"
+    ),
 ) -> None:
     """Run SCENARIO for several seeds; write the records; print outcomes, verdicts and metrics."""
     from rich.console import Console
@@ -99,6 +103,15 @@ def simulate_cmd(
             ProgramController(text)
         except FixdriveError as exc:
             _fail(str(exc))
+    if apollo_record:
+        if output is None:
+            _fail("--apollo-record writes beside the records", "pass -o DIR")
+        try:
+            from ..records.apollo_writer import require_apollo_extra
+
+            require_apollo_extra()
+        except FixdriveError as exc:
+            _fail(str(exc))
     spec = stl.compile(scen.spec, source_name=f"{scen.name}.spec")
     requests = [SimulationRequest(scenario=scen, seed=k, program=text) for k in range(seeds)]
     console = Console()
@@ -123,6 +136,13 @@ def simulate_cmd(
         metrics.append(m)
         if output is not None:
             res.record.save(output / f"{scen.name}_seed{res.seed}.jsonl")
+            if apollo_record:
+                from ..records.apollo_writer import write_apollo_record
+
+                try:
+                    write_apollo_record(res.record, output / f"{scen.name}_seed{res.seed}.record")
+                except FixdriveError as exc:
+                    _fail(str(exc))
         gap = "-" if math.isinf(m.min_obstacle_distance_m) else f"{m.min_obstacle_distance_m:.1f}"
         table.add_row(
             str(res.seed), res.outcome, f"{rho:.3g}", "pass" if ok else "VIOLATED", f"{m.avg_speed_mps * 3.6:.1f}", f"{m.max_speed_mps * 3.6:.1f}",

@@ -55,6 +55,7 @@ __all__ = [
     "ApolloRecordWritten",
     "write_apollo_record",
     "write_apollo_messages",
+    "require_apollo_extra",
     "apollo_messages",
     "localization_message",
     "chassis_message",
@@ -109,6 +110,13 @@ def _cyber_writer():
             hint="pip install 'fixdrive[apollo]'",
         ) from None
     return CyberRecord
+
+
+def require_apollo_extra() -> None:
+    """Raise ``RecordError`` (naming the ``apollo`` extra) unless cyber_record and
+    wheelos-msgs import: lets a caller fail before a long batch instead of after it."""
+    _cyber_writer()
+    _pb()
 
 
 def _header(msg: Any, time_s: float, module: str, sequence_num: int | None = None) -> None:
