@@ -14,6 +14,8 @@ import sys
 import numpy as np
 import pytest
 
+import stlrobust as stl
+
 pytest.importorskip("cyber_record", reason="the apollo extra (cyber_record) is not installed")
 pytest.importorskip("wheelos_msgs", reason="the apollo extra (wheelos-msgs) is not installed")
 
@@ -113,6 +115,15 @@ def test_destination_comes_back(round_trip):
         assert np.all(got <= want + DIST_ATOL_M) and np.any(got < want - 1.0)
 
 
+def test_with_the_scenario_map_the_spec_gives_the_same_robustness(round_trip):
+    name, original, written, _ = round_trip
+    spec = stl.compile(load(name).spec)
+    back = read_apollo_record(written.path, road_map=original.meta.road_map)
+    rho = spec.robustness(to_trace(original))
+    assert rho <= 0  # the benchmark situation is violated within the short run
+    assert spec.robustness(to_trace(back)) == pytest.approx(rho, abs=1e-6)
+
+
 def _scene(t_s: float, agents=(), x_m: float = 0.0) -> Scene:
     return Scene(time_s=t_s, ego=Ego(box=Box(x_m, 0.0, 0.0, 4.7, 2.06), speed_mps=5.0), agents=agents)
 
@@ -162,14 +173,20 @@ def test_cli_writes_an_apollo_record_beside_each_record(tmp_path):
     jsonl = sorted(tmp_path.glob("*.jsonl"))
     assert [p.with_suffix(".record").name for p in jsonl] == sorted(p.name for p in tmp_path.glob("*.record"))
     assert len(jsonl) == 1
+    scen = load("S4")
+    spec = stl.compile(scen.spec)
+    road_map = tmp_path / f"{scen.name}.map.json"
+    assert road_map.exists()
     for path in jsonl:
         sim = Record.load(path)
         apollo = path.with_suffix(".record")
         assert record_kind(apollo) == "apollo"
-        back = read_record(apollo)
+        back = read_record(apollo, road_map=road_map)
         assert len(back) == len(sim)
         np.testing.assert_allclose(to_trace(back)["speed"], to_trace(sim)["speed"], rtol=SPEED_RTOL)
         np.testing.assert_array_equal(to_trace(back)["trafficLightAhead.color"], to_trace(sim)["trafficLightAhead.color"])
+        # the scenario's law (yellow / red light rules: map signals included) judges both alike
+        assert spec.robustness(to_trace(back)) == pytest.approx(spec.robustness(to_trace(sim)), abs=1e-6)
     res = runner.invoke(app, ["simulate", "S4", "--seeds", "1", "--apollo-record"])
     assert res.exit_code == 1 and "-o DIR" in res.output
 

@@ -3,7 +3,8 @@
 ``fixdrive simulate SCENARIO [--program P.mud] [--seeds 20] [--workers N] [-o DIR]`` runs the
 scenario for seeds 0..N-1 (the reference ADS at Apollo 9.0's defaults, or driven by a μDrive
 program), writes one record per run in the project's format (``DIR/<scenario>_seed<k>.jsonl``;
-with ``--apollo-record`` also an Apollo cyber record ``DIR/<scenario>_seed<k>.record``),
+with ``--apollo-record`` also an Apollo cyber record ``DIR/<scenario>_seed<k>.record`` and the
+scenario's map ``DIR/<scenario>.map.json``, which the Apollo record cannot hold),
 judges each run by the scenario's spec and prints the outcomes and the paper's metrics.
 """
 
@@ -72,7 +73,7 @@ def simulate_cmd(
     output: Optional[Path] = typer.Option(None, "--output", "-o", help="write the records into this folder"),
     ray: bool = typer.Option(False, "--ray", help="run on Ray (extra `ray`) instead of a local process pool"),
     apollo_record: bool = typer.Option(
-        False, "--apollo-record", help="also write each run as an Apollo cyber record DIR/<name>.record (extra `apollo`; needs -o)"
+        False, "--apollo-record", help="also write each run as an Apollo cyber record DIR/<name>.record, and the map as DIR/<scenario>.map.json (extra `apollo`; needs -o)"
     ),
 ) -> None:
     """Run SCENARIO for several seeds; write the records; print outcomes, verdicts and metrics."""
@@ -138,9 +139,13 @@ def simulate_cmd(
             res.record.save(output / f"{scen.name}_seed{res.seed}.jsonl")
             if apollo_record:
                 from ..records.apollo_writer import write_apollo_record
+                from ..records.roadmap import save_road_map
 
                 try:
                     write_apollo_record(res.record, output / f"{scen.name}_seed{res.seed}.record")
+                    # an Apollo record holds no map: the map laws need the scenario's map beside it
+                    if res.record.meta.road_map is not None and not (output / f"{scen.name}.map.json").exists():
+                        save_road_map(res.record.meta.road_map, output / f"{scen.name}.map.json")
                 except FixdriveError as exc:
                     _fail(str(exc))
         gap = "-" if math.isinf(m.min_obstacle_distance_m) else f"{m.min_obstacle_distance_m:.1f}"
