@@ -69,7 +69,7 @@ class PipelineConfig(_Frozen):
     candidates: int = Field(20, ge=1, le=200)
     seeds: int = Field(20, ge=1, le=1000)
     first_seed: int = Field(0, ge=0)
-    workers: int | None = Field(None, ge=1, description="processes for simulator runs; None = the executor's default")
+    workers: int | None = Field(None, ge=1, description="processes for simulator runs; None = this process only (the CLI defaults to the cores, at most 4)")
     delta: float = Field(15.0, ge=0)
     mode: Literal["truncated", "interval"] = "truncated"
     law: str | None = None
