@@ -186,14 +186,6 @@ def chassis_message(ego: Ego, time_s: float) -> Any:
     return msg
 
 
-def _box_corners(x: float, y: float, heading: float, length: float, width: float) -> list[tuple[float, float]]:
-    c, s = math.cos(heading), math.sin(heading)
-    return [
-        (x + u * c - v * s, y + u * s + v * c)
-        for u, v in ((length / 2, width / 2), (-length / 2, width / 2), (-length / 2, -width / 2), (length / 2, -width / 2))
-    ]
-
-
 def obstacles_message(agents: Iterable[Agent], time_s: float, *, ids: dict[str, int] | None = None, height_m: float = 1.5) -> Any:
     """``apollo.perception.PerceptionObstacles`` of ``agents`` at ``time_s``.
 
@@ -201,6 +193,8 @@ def obstacles_message(agents: Iterable[Agent], time_s: float, *, ids: dict[str, 
     it does not hold (see the module docstring); without it a whole-number id is kept and
     another id raises ``RecordError``.
     """
+    from .geometry import box_corners
+
     pb = _pb()[2]
     msg = pb.PerceptionObstacles()
     _header(msg, time_s, "perception")
@@ -218,7 +212,7 @@ def obstacles_message(agents: Iterable[Agent], time_s: float, *, ids: dict[str, 
             o.type = _APOLLO_TYPES[agent.type]
         else:
             o.type = _UNKNOWN_UNMOVABLE if agent.is_static else _UNKNOWN_MOVABLE
-        for px, py in _box_corners(box.x_m, box.y_m, box.heading_rad, box.length_m, box.width_m):
+        for px, py in box_corners(box).tolist():
             p = o.polygon_point.add()
             p.x, p.y, p.z = px, py, 0.0
         o.timestamp = time_s
