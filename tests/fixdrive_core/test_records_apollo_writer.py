@@ -146,6 +146,29 @@ def test_whole_number_ids_are_kept_and_names_numbered_the_same_in_every_scene(tm
         obstacles_message([ped], 0.0)
 
 
+def test_wall_clock_start_and_apollo_pose_conventions(tmp_path):
+    from cyber_record.record import Record as CyberRecord
+
+    start_ns = 1_700_000_000 * 10**9
+    heading = 2.0
+    record = Record(tuple(Scene(time_s=0.1 * k, ego=Ego(box=Box(10.0 + k, 5.0, heading, 4.7, 2.06), speed_mps=3.0, accel_mps2=1.5)) for k in range(3)))
+    written = write_apollo_record(record, tmp_path / "clock.record", start_ns=start_ns)
+    back = read_apollo_record(written.path)
+    np.testing.assert_allclose([s.time_s for s in back.scenes], [start_ns / 1e9 + 0.1 * k for k in range(3)], rtol=0, atol=1e-6)
+    assert [s.ego.accel_mps2 for s in back.scenes] == pytest.approx([1.5] * 3)
+    with CyberRecord(str(written.path)) as rec:
+        poses = [msg for topic, msg, _ in rec.read_messages() if topic == "/apollo/localization/pose"]
+    assert len(poses) == 3
+    for k, loc in enumerate(poses):
+        q = loc.pose.orientation
+        # Apollo's QuaternionToHeading (modules/common/math/quaternion.h): yaw + pi/2
+        yaw = math.atan2(2.0 * (q.qw * q.qz + q.qx * q.qy), 1.0 - 2.0 * (q.qy**2 + q.qz**2))
+        assert math.remainder(yaw + math.pi / 2 - heading, 2 * math.pi) == pytest.approx(0.0, abs=1e-12)
+        # the rear axle, 1.348649 m behind the box centre
+        assert math.hypot(loc.pose.position.x - (10.0 + k), loc.pose.position.y - 5.0) == pytest.approx(1.348649)
+        assert loc.header.sequence_num == k
+
+
 @pytest.mark.parametrize("times", [(0.0, 0.1, 0.1), (0.0, 0.2, 0.1), (0.0, math.nan), (-1.0, 0.0)])
 def test_bad_scene_times_are_named_and_leave_no_file(tmp_path, times):
     path = tmp_path / "bad.record"
