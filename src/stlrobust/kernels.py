@@ -57,6 +57,8 @@ from .program import (
 INF = np.inf
 MODE_TRUNCATED = 0
 MODE_INTERVAL = 1
+# samples per block of the pointwise rows (run): 2,048 float64 = 16 KiB per row
+BULK_BLOCK = 2048
 
 _jit = njit(error_model="numpy", nogil=True)
 # small helpers called per row and sample: inlined into run, because passing array
@@ -288,10 +290,23 @@ def run(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow, law
             bulk[nd] = True
         elif o == OP_NOT or o == OP_AND or o == OP_OR:
             bulk[nd] = bulk[c1[nd]] and (o == OP_NOT or bulk[c2[nd]])
+    # in blocks of samples, so that the rows of a block stay in the cache (an offline pass
+    # over a long trace is otherwise bound by memory traffic: 3 rows of n floats per row)
+    b0 = k1
     for nd in range(nn):
         if bulk[nd] and need[nd] != NEED_FIRST:
-            _pointwise_rows(op[nd], nd, c1[nd], c2[nd], blo[nd], fin[nd], k1 - 1, W, tcode, targ,
-                            tstart[nd], tend[nd], flag[nd], sig, stack)
+            b0 = min(b0, fin[nd])
+    while b0 < k1:
+        b1 = min(b0 + BULK_BLOCK, k1)
+        for nd in range(nn):
+            if bulk[nd] and need[nd] != NEED_FIRST:
+                lo_b = max(fin[nd], b0)
+                if lo_b < b1:
+                    _pointwise_rows(op[nd], nd, c1[nd], c2[nd], blo[nd], lo_b, b1 - 1, W, tcode, targ,
+                                    tstart[nd], tend[nd], flag[nd], sig, stack)
+        b0 = b1
+    for nd in range(nn):
+        if bulk[nd] and need[nd] != NEED_FIRST:
             fin[nd] = k1
     # fused law rows read only pointwise rows: a whole chunk per row
     nlaw = LS.shape[0]
@@ -726,3 +741,40 @@ def law_chunk(A, B, t, k0, k1, a, b, is_max, LI, LF, S, FS, out):
     S[LS_PHI] = p_hi
     S[LS_C] = c
     FS[0] = finals
+
+
+@_jit
+def tail_skip(body, lb, t, reach, D, need):
+    """The every-prefix value of G ψ for a bounded ψ, where it does not depend on the tail
+    (docs/engine.md §3b). ``body`` is ψ offline (the whole trace), ``lb`` a lower bound of
+    ψ's value at sample i on every prefix k >= i, ``reach`` how far ψ looks ahead.
+
+    Sample i is final for prefix k once no sample of π^k's cut-off can lie within reach:
+    t_i + reach < t_{k+1} (t_n = inf). D[k] = min of ``body`` over the final samples (a
+    running minimum); need[k] says whether the non-final tail can go below it (its minimum
+    ``lb``, a monotone deque over the tail, is < D[k]). Where need[k] is false, ρ_k = D[k]
+    exactly: the tail's values are >= lb >= D[k]. O(n) in total."""
+    n = t.shape[0]
+    dq = np.empty(n, dtype=np.int64)
+    head = 0
+    tail = 0
+    f = 0
+    run_min = INF
+    for k in range(n):
+        v = lb[k]
+        while tail > head and lb[dq[tail - 1]] >= v:
+            tail -= 1
+        dq[tail] = k
+        tail += 1
+        tn = t[k + 1] if k + 1 < n else INF
+        while f <= k:
+            tf = t[f] + reach
+            # a margin far above the rounding of nested window ends (t_i + a) + b
+            if not (tf + 1e-9 * (abs(tf) + 1.0) < tn):
+                break
+            run_min = min(run_min, body[f])
+            f += 1
+        while head < tail and dq[head] < f:
+            head += 1
+        D[k] = run_min
+        need[k] = head < tail and lb[dq[head]] < run_min

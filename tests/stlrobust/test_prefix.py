@@ -114,3 +114,44 @@ def test_law_shape_kernel_equals_reference_on_every_prefix(phi, trace, mode):
     got = [mon.update_many(trace.time[:half], {n: v[:half] for n, v in signals.items()}),
            mon.update_many(trace.time[half:], {n: v[half:] for n, v in signals.items()})]
     np.testing.assert_array_equal(np.concatenate(got), expected)
+
+
+# --- conjuncts with temporal operators inside the premise (kernels.tail_skip) ----------
+_tail_iv = st.builds(
+    lambda lo, w: ast.Interval(lo, lo + w), st.sampled_from([-2.0, -1.0, 0.0, 0.5, 1.0]), st.sampled_from([0.0, 1.0, 2.5, 4.0])
+)
+_tail_body = st.recursive(
+    _pw,
+    lambda sub: st.one_of(
+        st.builds(ast.Not, sub), st.builds(ast.And, sub, sub), st.builds(ast.Or, sub, sub),
+        st.builds(ast.Implies, sub, sub),
+        st.builds(ast.Eventually, sub, _tail_iv), st.builds(ast.Always, sub, _tail_iv),
+    ),
+    max_leaves=6,
+)
+_tail_laws = st.builds(lambda body: ast.Always(body), _tail_body)
+
+
+@settings(max_examples=150)
+@given(st.one_of(_tail_laws, st.builds(ast.And, _tail_laws, _law)),
+       sts.traces(("x", "y"), max_size=30, values=st.sampled_from([-2.0, -1.0, 0.0, 0.5, 1.0, 2.0, math.inf, -math.inf])))
+def test_tail_skip_conjuncts_equal_reference_on_every_prefix(phi, trace):
+    from stlrobust.lawshape import tail_plan
+
+    parts = decompose(phi)
+    assert parts is not None
+    for shape, conj in parts:
+        # every non-law conjunct drawn here runs the tail-skip path
+        assert shape is not None or tail_plan(conj.arg) is not None
+    signals = {n: trace[n] for n in trace.names}
+    expected = reference.prefix_values(phi, trace.time, signals, "truncated")
+    np.testing.assert_array_equal(prefix_robustness(phi, trace), expected)
+    # the evaluator's steps skip the prefixes between chunks: every chunk a single prefix
+    from stlrobust import lawshape
+
+    gap = lawshape._MERGE_GAP
+    try:
+        lawshape._MERGE_GAP = 0
+        np.testing.assert_array_equal(prefix_robustness(phi, trace), expected)
+    finally:
+        lawshape._MERGE_GAP = gap
