@@ -2,32 +2,9 @@
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
+from stlrobust._cli import make_app
 
-import typer
-
-app = typer.Typer(
-    name="mudrive",
-    help="Parse, check, format and compile μDrive programs; replay them over traces.",
-    no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
-)
-
-
-@app.callback()
-def _root() -> None:
-    """Parse, check, format and compile μDrive programs; replay them over traces."""
-
-
-def _register() -> None:
-    # every module of this package defines its commands on ``app``
-    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
-        importlib.import_module(f"{__name__}.{info.name}")
-
-
-_register()
+app = make_app("mudrive", "Parse, check, format and compile μDrive programs; replay them over traces.", __name__, __path__)
 
 
 def main() -> None:

@@ -2,32 +2,9 @@
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
+from .._cli import make_app
 
-import typer
-
-app = typer.Typer(
-    name="stlrobust",
-    help="Check STL / LawBreaker specs and compute their robustness on traces.",
-    no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
-)
-
-
-@app.callback()
-def _root() -> None:
-    """Check STL / LawBreaker specs and compute their robustness on traces."""
-
-
-def _register() -> None:
-    # every module of this package defines its commands on ``app``
-    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
-        importlib.import_module(f"{__name__}.{info.name}")
-
-
-_register()
+app = make_app("stlrobust", "Check STL / LawBreaker specs and compute their robustness on traces.", __name__, __path__)
 
 
 def main() -> None:
