@@ -23,25 +23,28 @@ from typing import Any
 import numpy as np
 
 from . import ast
+from .errors import TraceError
 from .offline import program_of, signal_matrix
 from .program import Shape, _lower, decompose
+from .trace import Trace
 
 __all__ = ["prefix_by_shape", "Shape", "decompose"]
 
 
-_DECOMP: dict[int, tuple[ast.Node, Any, Any]] = {}
+_DECOMP: dict[int, tuple[ast.Node, Any, Any, Any]] = {}
 
 
 def _decomposition(formula: ast.Node) -> Any:
     return _analysis(formula)[0]
 
 
-def _analysis(formula: ast.Node) -> tuple[Any, dict[int, "TailPlan"]]:
-    """The conjuncts of ``formula`` (``decompose``) and the tail plans of the conjuncts that
-    are not law shapes (keyed by the conjunct's position), cached per formula object."""
+def _analysis(formula: ast.Node) -> tuple[Any, dict[int, "TailPlan"], list[Shape]]:
+    """The conjuncts of ``formula`` (``decompose``), the tail plans of the conjuncts that
+    are not law shapes (keyed by the conjunct's position) and the law-shaped conjuncts
+    merged (``merge_shapes``), cached per formula object."""
     hit = _DECOMP.get(id(formula))
     if hit is not None and hit[0] is formula:
-        return hit[1], hit[2]
+        return hit[1], hit[2], hit[3]
     parts = decompose(formula)
     plans: dict[int, TailPlan] = {}
     for pos, (shape, conj) in enumerate(parts or ()):
@@ -49,10 +52,32 @@ def _analysis(formula: ast.Node) -> tuple[Any, dict[int, "TailPlan"]]:
             plan = tail_plan(conj.arg)  # type: ignore[attr-defined]
             if plan is not None:
                 plans[pos] = plan
+    merged = merge_shapes([shape for shape, _ in parts or () if shape is not None])
     if len(_DECOMP) > 256:
         _DECOMP.clear()
-    _DECOMP[id(formula)] = (formula, parts, plans)
-    return parts, plans
+    _DECOMP[id(formula)] = (formula, parts, plans, merged)
+    return parts, plans, merged
+
+
+def merge_shapes(shapes: list[Shape]) -> list[Shape]:
+    """Law conjuncts with the same inner operator, interval and B merged into one:
+    G (A1 | F B) & G (A2 | F B) = G ((A1 & A2) | F B), because
+    min(max(A1, M), max(A2, M)) = max(min(A1, A2), M) for every M (min distributes over
+    max; exact in float64, ±inf included), likewise for an inner G and for G A (no inner
+    operator). The prefix value of the conjunction is unchanged in both modes: the closed
+    windows of interval mode depend on the interval alone. The 13-law LawBreaker file has
+    24 law conjuncts in 4 groups."""
+    groups: dict[tuple, list[ast.Node | None]] = {}
+    for shape in shapes:
+        groups.setdefault((shape.inner, shape.lo, shape.hi, shape.b_node), []).append(shape.a_node)
+    out = []
+    for (inner, lo, hi, b_node), a_nodes in groups.items():
+        a_node: ast.Node | None = None
+        if all(a is not None for a in a_nodes):  # a missing A is -inf, absorbing for min
+            for a in a_nodes:
+                a_node = a if a_node is None else ast.And(a_node, a)
+        out.append(Shape(a_node, inner, b_node, lo, hi))
+    return out
 
 
 @dataclass(frozen=True)
@@ -64,6 +89,10 @@ class TailPlan:
     body: ast.Node
     lower: ast.Node
     reach: float
+    back: float = 0.0  # how far behind t_i body reads
+    late: ast.Node | None = None  # G[cut, inf) body, for slices of the trace (_tail_prefix)
+    cut: float = 0.0
+    margin: float = 0.0  # cut - back
 
 
 def _causal(node: ast.Node, arg: ast.Node, lo: float, hi: float, empty: bool) -> ast.Node:
@@ -116,21 +145,27 @@ def tail_plan(body: ast.Node) -> TailPlan | None:
     """The ``TailPlan`` of ``G body``, or None when body is not built from bounded F / G,
     connectives and atoms (or is pointwise: a law shape)."""
     r = _bounds(body)
-    if r is None:
+    ext = _extent(body)
+    if r is None or ext is None:
         return None
-    return TailPlan(body, r[0], r[2])
+    back = ext[0]
+    # a slice's first covered sample is cut after its start: more than body looks back,
+    # by a margin far above the rounding of t_i + lo (checked against the trace's time
+    # stamps before use)
+    margin = 1e-3 * (1.0 + back)
+    cut = back + margin
+    return TailPlan(body, r[0], r[2], back, ast.Always(body, ast.Interval(cut, math.inf)), cut, margin)
 
 
-def _pointwise_signals(parts: list, trace: Any, plans: dict[int, TailPlan] | None = None) -> dict[int, np.ndarray]:
-    """Offline values of every A and B of the law-shaped conjuncts, and of the body and
-    lower bound of every tail plan, from one program (shared atoms are computed once)."""
+def _pointwise_signals(shapes: list[Shape], trace: Any, plans: dict[int, TailPlan] | None = None) -> dict[int, np.ndarray]:
+    """Offline values of every A and B of the law shapes, and of the body and lower bound
+    of every tail plan, from one program (shared atoms are computed once)."""
     from .offline import evaluate_all
     from .program import compile_many
 
     nodes: list[ast.Node] = []
-    for shape, _ in parts:
-        if shape is not None:
-            nodes += [x for x in (shape.a_node, shape.b_node) if x is not None]
+    for shape in shapes:
+        nodes += [x for x in (shape.a_node, shape.b_node) if x is not None]
     for plan in (plans or {}).values():
         nodes += [plan.body, plan.lower]
     if not nodes:
@@ -138,15 +173,82 @@ def _pointwise_signals(parts: list, trace: Any, plans: dict[int, TailPlan] | Non
     key = tuple(id(x) for x in nodes)
     hit = _MANY.get(key)
     if hit is None or any(a is not b for a, b in zip(hit[0], nodes)):
-        hit = (nodes, *compile_many(nodes))
+        ext = [_extent(x) for x in nodes]
+        extent = None if any(x is None for x in ext) else (max(x[0] for x in ext), max(x[1] for x in ext))  # type: ignore[index]
+        hit = (nodes, *compile_many(nodes), extent)
         _MANY.clear()
         _MANY[key] = hit
-    _, prog, rows = hit
-    W = evaluate_all(prog, trace).W[0]
-    return {id(x): W[r, : len(trace)] for x, r in zip(nodes, rows)}
+    _, prog, rows, extent = hit
+    if extent is None or len(trace) <= 2 * _BLOCK:
+        W = evaluate_all(prog, trace).W[0]
+        return {id(x): W[r, : len(trace)] for x, r in zip(nodes, rows)}
+    out = _blocked_offline(prog, rows, trace, *extent)
+    return {id(x): out[j] for j, x in enumerate(nodes)}
 
 
 _MANY: dict[tuple[int, ...], Any] = {}
+
+
+def _extent(node: ast.Node) -> tuple[float, float] | None:
+    """(back, ahead): ``node``'s offline value at sample i reads only the samples with
+    t_i - back <= t_j <= t_i + ahead; None for unbounded windows and operators other than
+    F / G, connectives and atoms."""
+    node = _lower(node)
+    if isinstance(node, (ast.Compare, ast.BoolConst)):
+        return 0.0, 0.0
+    if isinstance(node, ast.Not):
+        return _extent(node.arg)
+    if isinstance(node, (ast.And, ast.Or)):
+        r1, r2 = _extent(node.left), _extent(node.right)
+        if r1 is None or r2 is None:
+            return None
+        return max(r1[0], r2[0]), max(r1[1], r2[1])
+    if isinstance(node, (ast.Eventually, ast.Always)):
+        iv = node.interval
+        if iv is None or not (math.isfinite(iv.lo) and math.isfinite(iv.hi)):
+            return None
+        r = _extent(node.arg)
+        if r is None:
+            return None
+        return max(0.0, r[0] - float(iv.lo)), max(0.0, float(iv.hi) + r[1])
+    return None
+
+
+# samples per block of a blocked offline pass (200 rows x 1,024 floats: under 2 MiB)
+_BLOCK = 1024
+
+
+def _blocked_offline(prog: Any, rows: list[int], trace: Any, back: float, ahead: float) -> np.ndarray:
+    """The offline values of ``rows`` ((len(rows), n) array), one block of samples at a time.
+
+    The value at sample i reads only samples within [t_i - back, t_i + ahead] (``_extent``),
+    so a block evaluated on the slice of the trace widened by that much (plus a margin far
+    above float rounding) gets the values of the whole trace. Only the rows asked for are
+    kept for the whole trace: a one-pass evaluation would fill every row of the program
+    (tens of MiB of fresh memory on a long trace, which costs more than the arithmetic)."""
+    from .offline import EngineState
+    from .program import NEED_ALL
+
+    n = len(trace)
+    t = trace.time
+    sig = signal_matrix(prog, trace)
+    out = np.empty((len(rows), n))
+    margin = 1e-6 * (1.0 + abs(float(t[0])) + abs(float(t[-1])) + back + ahead)
+    starts = np.arange(0, n, _BLOCK)
+    ends = np.minimum(starts + _BLOCK, n)
+    los = np.searchsorted(t, t[starts] - back - margin, side="left")
+    his = np.searchsorted(t, t[ends - 1] + ahead + margin, side="right")
+    st = EngineState.allocate(prog, int((his - los).max()), root_need=NEED_ALL, mode=0)
+    row_idx = np.asarray(rows, dtype=np.int64)
+    done = np.empty((1, 1))
+    for s, e, lo, hi in zip(starts.tolist(), ends.tolist(), los.tolist(), his.tolist()):
+        # a fresh evaluation per block (the state is what run() advances)
+        st.fin[:] = 0
+        st.auxfin[:] = 0
+        st.foldpos[:] = 0
+        st.run(np.ascontiguousarray(sig[:, lo:hi]), np.ascontiguousarray(t[lo:hi]), hi - lo - 1, hi - lo, done)
+        out[:, s:e] = st.W[0][row_idx, s - lo : e - lo]
+    return out
 
 
 def _shape_prefix(shape: Shape, trace: Any, mode: int, vals: dict[int, np.ndarray], work: dict | None = None) -> np.ndarray:
@@ -198,7 +300,11 @@ def _shape_prefix(shape: Shape, trace: Any, mode: int, vals: dict[int, np.ndarra
 
 # adjacent prefixes that need the evaluator are run as one chunk when fewer than this many
 # prefixes lie between them (a call costs about as much as a few steps)
-_MERGE_GAP = 16
+_MERGE_GAP = 32
+# a chunk further than this many prefixes beyond the previous one of the evaluation from
+# sample 0 runs on a slice of the trace (stepping the evaluation over the gap would cost
+# more than a fresh evaluation)
+_SLICE_GAP = 1024
 
 
 def _tail_prefix(plan: TailPlan, conjunct: ast.Node, trace: Any, vals: dict[int, np.ndarray]) -> np.ndarray:
@@ -224,11 +330,39 @@ def _tail_prefix(plan: TailPlan, conjunct: ast.Node, trace: Any, vals: dict[int,
     ends = np.concatenate([ks[cuts - 1], [ks[-1]]]) + 1
     prog = program_of(conjunct, fused=True)
     sig = signal_matrix(prog, trace)
-    st = EngineState.allocate(prog, n, root_need=NEED_FIRST, mode=0)
-    buf = np.empty((n, 1))
+    # A chunk far from the start runs on a slice [s, k1) of the trace with the conjunct
+    # G[c, inf) body (plan.late): it covers the slice samples at or after t_s + c, whose
+    # backward windows (c >= plan.back) lie inside the slice, so their values are those of
+    # the whole trace cut at k; s is early enough that they include the non-final tail of
+    # every prefix of the chunk (u <= the first non-final sample). The other samples it
+    # covers are final, >= D[k]: ρ_k = min(D[k], the slice's value). Chunks near the start
+    # share one evaluation of the trace from sample 0 (its steps may skip prefixes: each
+    # step recomputes every non-final sample for its own prefix end).
+    pad = 1e-6 * (1.0 + abs(float(t[0])) + abs(float(t[-1])) + plan.reach + plan.back)
+    sliced = plan.late is not None and 16.0 * float(np.spacing(abs(t).max() + plan.reach + plan.back)) < plan.margin
+    head: list[tuple[int, int]] = []
     for k0, k1 in zip(starts.tolist(), ends.tolist()):
-        st.run(sig, t, k0, k1, buf[k0:k1])
-    out[need] = buf[need]
+        u = int(np.searchsorted(t, t[k0] - plan.reach - pad, side="left"))
+        start = int(np.searchsorted(t, t[u] - plan.cut - pad, side="right")) - 1 if sliced else -1
+        if start <= 0 or k0 - (head[-1][1] if head else 0) <= _SLICE_GAP:
+            head.append((k0, k1))
+            continue
+        late = program_of(plan.late, fused=True)
+        lsig = np.ascontiguousarray(signal_matrix(late, trace)[:, start:k1])
+        st = EngineState.allocate(late, k1 - start, root_need=NEED_FIRST, mode=0)
+        buf = np.empty((k1 - k0, 1))
+        st.run(lsig, np.ascontiguousarray(t[start:k1]), k0 - start, k1 - start, buf)
+        sel = need[k0:k1]
+        out[k0:k1][sel] = np.minimum(out[k0:k1], buf)[sel]
+    if head:
+        cap = head[-1][1]
+        st = EngineState.allocate(prog, cap, root_need=NEED_FIRST, mode=0)
+        buf = np.empty((cap, 1))
+        hsig = np.ascontiguousarray(sig[:, :cap])
+        for k0, k1 in head:
+            st.run(hsig, t, k0, k1, buf[k0:k1])
+            sel = need[k0:k1]
+            out[k0:k1][sel] = buf[k0:k1][sel]
     return out
 
 
@@ -239,24 +373,35 @@ def prefix_by_shape(spec: Any, trace: Any, mode: int) -> np.ndarray | None:
     from .prefix import _generic
 
     formula = getattr(spec, "kernel", spec)
-    parts, plans = _analysis(formula)
+    parts, plans, merged = _analysis(formula)
     if parts is None or all(shape is None for shape, _ in parts) and not (plans and mode == 0):
         return None
-    signal_matrix(program_of(formula), trace)  # the usual errors for missing signals, once
+    whole = program_of(formula)  # the usual errors for ill-formed intervals
+    if not isinstance(trace, Trace):
+        raise TraceError(f"expected a stlrobust.Trace, got {type(trace).__name__}")
+    trace.require(whole.signals)  # the usual errors for missing signals, once
     if mode != 0:
         plans = {}
-    vals = _pointwise_signals(parts, trace, plans)
+    vals = _pointwise_signals(merged, trace, plans)
     acc: np.ndarray | None = None
     work: dict = {}
+    for shape in merged:
+        part = _shape_prefix(shape, trace, mode, vals, work)
+        acc = _meet(acc, part)
     for pos, (shape, conjunct) in enumerate(parts):
         if shape is not None:
-            part = _shape_prefix(shape, trace, mode, vals, work)
-        elif pos in plans:
+            continue
+        if pos in plans:
             part = _tail_prefix(plans[pos], conjunct, trace, vals)
         else:
             part = _generic(program_of(conjunct, fused=mode == 0), trace, mode)
-        if acc is None:
-            acc = part
-        else:
-            np.minimum(acc, part, out=acc)
+        acc = _meet(acc, part)
+    return acc
+
+
+def _meet(acc: np.ndarray | None, part: np.ndarray) -> np.ndarray:
+    """The conjunction of two every-prefix arrays (eq. 6); ``part`` is a fresh array."""
+    if acc is None:
+        return part
+    np.minimum(acc, part, out=acc)
     return acc

@@ -146,12 +146,43 @@ def test_tail_skip_conjuncts_equal_reference_on_every_prefix(phi, trace):
     signals = {n: trace[n] for n in trace.names}
     expected = reference.prefix_values(phi, trace.time, signals, "truncated")
     np.testing.assert_array_equal(prefix_robustness(phi, trace), expected)
-    # the evaluator's steps skip the prefixes between chunks: every chunk a single prefix
+    # the same with every chunk a single prefix, every chunk after the first on a slice of
+    # the trace and the offline values computed in blocks of two samples (the defaults
+    # only do so on long traces)
     from stlrobust import lawshape
 
-    gap = lawshape._MERGE_GAP
+    saved = lawshape._MERGE_GAP, lawshape._SLICE_GAP, lawshape._BLOCK
     try:
-        lawshape._MERGE_GAP = 0
+        lawshape._MERGE_GAP, lawshape._SLICE_GAP, lawshape._BLOCK = 0, 0, 2
         np.testing.assert_array_equal(prefix_robustness(phi, trace), expected)
     finally:
-        lawshape._MERGE_GAP = gap
+        lawshape._MERGE_GAP, lawshape._SLICE_GAP, lawshape._BLOCK = saved
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "always (x > 0 or eventually[-3,0] (y > 0) or eventually[0,3] (x > 1))",
+        "always (not (eventually[-2,1] (y > 0)) or eventually[0,2] (x > 0))",
+        "always ((x > 0) -> eventually[-2, 2] (y > 0) and always[0, 1] (x > -1))",
+    ],
+)
+def test_tail_skip_slices_equal_reference_on_longer_traces(text):
+    # windows reaching behind the current sample, on traces long enough that chunks of
+    # prefixes lie far apart: every chunk after the first runs on a slice of the trace
+    from stlrobust import lawshape
+
+    spec = stl.compile(text)
+    rng = np.random.default_rng(7)
+    saved = lawshape._MERGE_GAP, lawshape._SLICE_GAP
+    try:
+        lawshape._MERGE_GAP, lawshape._SLICE_GAP = 0, 0
+        for _ in range(60):
+            n = 40
+            time = np.cumsum(rng.choice([0.5, 1.0, 1.5], n))
+            signals = {"x": rng.choice([-2.0, -1.0, 0.5, 1.0, 2.0, 3.0], n), "y": rng.choice([-2.0, -1.0, 0.5, 1.0, 2.0], n)}
+            trace = stl.Trace(time, signals)
+            expected = reference.prefix_values(spec.kernel, time, signals)
+            np.testing.assert_array_equal(spec.prefix_robustness(trace), expected)
+    finally:
+        lawshape._MERGE_GAP, lawshape._SLICE_GAP = saved
