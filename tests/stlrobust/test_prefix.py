@@ -186,3 +186,20 @@ def test_tail_skip_slices_equal_reference_on_longer_traces(text):
             np.testing.assert_array_equal(spec.prefix_robustness(trace), expected)
     finally:
         lawshape._MERGE_GAP, lawshape._SLICE_GAP = saved
+
+
+@settings(max_examples=60)
+@given(sts.traces(("x", "y"), max_size=25, values=st.sampled_from([-2.0, -1.0, 0.0, 0.5, 1.0, 2.0, math.inf])),
+       st.sampled_from(["truncated", "interval"]))
+def test_law_conjuncts_sharing_b_are_merged_and_equal_reference(trace, mode):
+    from stlrobust.lawshape import _analysis
+
+    text = ("always ((x > 0) -> eventually[0, 2] (y > 0)) and always ((x < 1) -> eventually[0, 2] (y > 0)) "
+            "and always (x > -1) and always (y < 3) and always ((y > 1) -> always[0, 1] (x > 0)) "
+            "and always (eventually[0, 2] (y > 0) or x > 2)")
+    spec = stl.compile(text)
+    parts, _, merged = _analysis(spec.kernel)
+    assert len(merged) < len([s for s, _ in parts if s is not None])
+    signals = {n: trace[n] for n in trace.names}
+    expected = reference.prefix_values(spec.kernel, trace.time, signals, mode)
+    np.testing.assert_array_equal(spec.prefix_robustness(trace, mode=mode), expected)
