@@ -39,6 +39,11 @@ JUNCTION_FRONT_HALF_ANGLE_DEG = 90.0
 
 _COLORS = {LightColor.RED: "red", LightColor.YELLOW: "yellow", LightColor.GREEN: "green"}
 _TURNS = {PlannedTurn.LEFT: "left", PlannedTurn.RIGHT: "right"}
+_KEYS = {
+    (side, kind): (f"{side}_{kind}_distance_m", f"{side}_{kind}_speed_kmh")
+    for side in ("front", "back", "left", "right")
+    for kind in ("vehicle", "pedestrian", "static_obstacle")
+}
 
 
 def _or_inf(value: float | None) -> float:
@@ -86,28 +91,36 @@ def sensed_state(scene: Scene) -> SensedState:
         values["traffic_light_color"] = _COLORS.get(light.color, "black")
         values["junction_has_traffic_light"] = True
     if scene.agents:
-        ego_poly = box_corners(ego.box)
+        ego_box = ego.box
+        ego_poly = None  # only for agents without the producer's distance
+        ex, ey, eh = ego_box.x_m, ego_box.y_m, ego_box.heading_rad
+        front_deg = JUNCTION_FRONT_HALF_ANGLE_DEG if in_junction else FRONT_HALF_ANGLE_DEG
+        back_deg = 180.0 - BACK_HALF_ANGLE_DEG
+        get = values.get
         for agent in scene.agents:
-            side = _sector(scene, agent.box.x_m, agent.box.y_m, in_junction)
+            box = agent.box
+            # _sector, inlined: this runs for every agent on every tick of a program-driven run
+            bearing = (math.degrees(math.atan2(box.y_m - ey, box.x_m - ex) - eh) + 180.0) % 360.0 - 180.0
+            side = "front" if abs(bearing) <= front_deg else ("back" if abs(bearing) >= back_deg else ("left" if bearing > 0 else "right"))
             if agent.distance_to_ego_m is not None:
                 gap = float(agent.distance_to_ego_m)
             else:
-                gap = float(polygon_distance(ego_poly, box_corners(agent.box)))
+                if ego_poly is None:
+                    ego_poly = box_corners(ego_box)
+                gap = float(polygon_distance(ego_poly, box_corners(box)))
             # OLP: v_* are vehicles (moving or not), r_* pedestrians and bicycles, o_* every
             # obstacle whose speed is 0, of any type
-            kinds = []
-            if agent.type is AgentType.VEHICLE:
-                kinds.append("vehicle")
-            elif agent.type in (AgentType.PEDESTRIAN, AgentType.CYCLIST):
-                kinds.append("pedestrian")
-            if agent.is_static or agent.speed_mps == 0.0:
-                kinds.append("static_obstacle")
-            for kind in kinds:
-                key = f"{side}_{kind}_distance_m"
-                if gap < values.get(key, math.inf):  # type: ignore[operator]
+            t = agent.type
+            kind = "vehicle" if t is AgentType.VEHICLE else ("pedestrian" if t is AgentType.PEDESTRIAN or t is AgentType.CYCLIST else None)
+            if kind is not None:
+                key, speed_key = _KEYS[side, kind]
+                if gap < get(key, math.inf):  # type: ignore[operator]
                     values[key] = gap
-                    if kind != "static_obstacle":
-                        values[f"{side}_{kind}_speed_kmh"] = agent.speed_mps * KMH_PER_MPS
+                    values[speed_key] = agent.speed_mps * KMH_PER_MPS
+            if agent.is_static or agent.speed_mps == 0.0:
+                key = _KEYS[side, "static_obstacle"][0]
+                if gap < get(key, math.inf):  # type: ignore[operator]
+                    values[key] = gap
     return SensedState(**values)  # type: ignore[arg-type]
 
 

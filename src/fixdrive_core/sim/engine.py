@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import scene as sc
+from . import scenebuild as sb
 from ..scenarios import schema as S
 from .agents import AgentState
 from .controller import Controller, DefaultController
@@ -37,6 +38,7 @@ PREDICTION_S = 5.0
 WHEELBASE_M = 2.8
 _AGENT_TYPES = {0: sc.AgentType.VEHICLE, 1: sc.AgentType.PEDESTRIAN, 2: sc.AgentType.CYCLIST, 3: sc.AgentType.UNKNOWN}
 _NO = math.inf
+_PLANNED_TURNS = tuple(sc.PlannedTurn)  # indexed by the route's turn code
 
 
 @dataclass(frozen=True)
@@ -109,6 +111,9 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     lengths, widths = world.lengths_m, world.widths_m
     vehicle = world.type_codes == 0
     lane_ids = route.lane_ids
+    length_l, width_l = [float(x) for x in lengths], [float(x) for x in widths]
+    static_l = [bool(x) for x in static_beh]
+    box_, agent_ = sb.box, sb.agent
     scenes: list[sc.Scene] = []
     speeds, accels, dists = [], [], []
     stopped_for = 0.0
@@ -193,7 +198,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         dest_dist = max(0.0, abs(world.destination_s_m - s) - 0.5 * L)
         # ---------------------------------------------------------------- the scene (before the controller runs,
         # so a program sees this tick's world; planner flags are those of the last plan)
-        ego_box = sc.Box(ex, ey, heading, L, W)
+        ego_box = box_(ex, ey, heading, L, W)
         agent_objs = ()
         if n:
             vx = agents.v * np.cos(ah)
@@ -201,27 +206,26 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
             axl, ayl, ahl, avl = ax.tolist(), ay.tolist(), ah.tolist(), agents.v.tolist()
             px, py = (ax + vx * PREDICTION_S).tolist(), (ay + vy * PREDICTION_S).tolist()
             dl = dist.tolist()
-            agent_objs = tuple(
-                sc.Agent(
-                    agent_ids[i], agent_types[i], sc.Box(axl[i], ayl[i], ahl[i], float(lengths[i]), float(widths[i])), avl[i],
-                    ((axl[i], ayl[i]), (px[i], py[i])), bool(static_beh[i] or avl[i] == 0.0), dl[i],
-                )
-                for i in range(n)
-            )
-        road = sc.RoadContext(
-            junction_ahead_m=junction_ahead,
-            stop_line_ahead_m=stop_line_ahead,
-            crosswalk_ahead_m=crosswalk_ahead,
-            stop_sign_ahead_m=stop_sign_ahead,
-            in_junction=in_junction,
-            lane_number=n_lanes,
-            is_fast_lane=n_lanes >= 2 and lane_idx == n_lanes - 1,
-            speed_limit_kmh=float(route.speed_limit_mps[ridx]) * 3.6,
-            is_traffic_jam=jam,
-            lane_turn=0,
-            min_speed_limit_kmh=route.min_speed_mps * 3.6 if route.min_speed_zone_m is None or route.min_speed_zone_m[0] <= s <= route.min_speed_zone_m[1] else 0.0,
-            honking_allowed=True,
-            street_lights_on=night,
+            objs = []
+            for i in range(n):
+                x_i, y_i, v_i = axl[i], ayl[i], avl[i]
+                b_i = box_(x_i, y_i, ahl[i], length_l[i], width_l[i])
+                objs.append(agent_(agent_ids[i], agent_types[i], b_i, v_i, ((x_i, y_i), (px[i], py[i])), static_l[i] or v_i == 0.0, dl[i]))
+            agent_objs = tuple(objs)
+        road = sb.road_context(
+            junction_ahead,
+            stop_line_ahead,
+            crosswalk_ahead,
+            stop_sign_ahead,
+            in_junction,
+            n_lanes,
+            n_lanes >= 2 and lane_idx == n_lanes - 1,
+            float(route.speed_limit_mps[ridx]) * 3.6,
+            jam,
+            0,
+            route.min_speed_mps * 3.6 if route.min_speed_zone_m is None or route.min_speed_zone_m[0] <= s <= route.min_speed_zone_m[1] else 0.0,
+            True,
+            night,
         )
         near = n and min_dist < 30.0  # LawBreaker's priority tests look 30 m at most
         prio_npc, prio_ped = _priority(last_plan, turn, ex, ey, heading, agents, ax if near else None, ay if near else None, ah if near else None, world)
@@ -231,16 +235,17 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         elif turn == int(sc.PlannedTurn.RIGHT) or planner.lane_change_dir < 0 or (planner.borrow_active and planner.d_target < d - 0.3):
             signal = sc.TurnSignal.RIGHT
         steer = math.degrees(math.atan(kappa * WHEELBASE_M)) * 16.0  # steering-wheel angle, ratio 16
-        ego_obj = sc.Ego(
+        ego_obj = sb.ego(
             ego_box, v, abs(acc), steer, 1, min(100.0, max(0.0, -acc) / 6.0 * 100.0), min(100.0, max(0.0, acc) / 2.0 * 100.0),
-            low_beam, False, False, False, False, True, signal, sc.PlannedTurn(turn), lane_ids[int(route.lane_ref[ridx])] if n_lanes == 0 else _lane_name(lane_ids, route, ridx, lane_idx),
+            low_beam, False, False, False, False, True, signal, _PLANNED_TURNS[turn], lane_ids[int(route.lane_ref[ridx])] if n_lanes == 0 else _lane_name(lane_ids, route, ridx, lane_idx),
             False,
         )
         lane_changing = abs(planner.d_target - d) > 0.05 and not planner.borrow_active
-        scene = sc.Scene(
+        scene = sb.scene(
             t, ego_obj, agent_objs, lights_state, road, weather, scen.time_of_day_h, dest_dist,
             (("isLaneChanging", 1.0 if lane_changing else 0.0), ("isOverTaking", 1.0 if (last_plan is not None and last_plan.overtaking) else 0.0),
              ("PriorityNPCAhead", 1.0 if prio_npc else 0.0), ("PriorityPedsAhead", 1.0 if prio_ped else 0.0)),
+            None,
         )
         scenes.append(scene)
         speeds.append(v)

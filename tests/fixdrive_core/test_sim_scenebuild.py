@@ -1,0 +1,38 @@
+"""The tick loop's cheap scene builders make exactly what the scene model's constructors make."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from fixdrive_core import scene as sc
+from fixdrive_core.records.format import dumps_record
+from fixdrive_core.sim import scenebuild as sb
+
+
+@pytest.mark.parametrize("cls", list(sb.FIELDS))
+def test_builders_set_every_field_in_order(cls):
+    # a field added to the scene model must be added to the builder too
+    assert sb.FIELDS[cls] == tuple(f.name for f in dataclasses.fields(cls))
+
+
+def test_built_objects_equal_constructed_ones():
+    box = sb.box(1.5, -2.0, 0.25, 4.7, 2.06)
+    ref_box = sc.Box(1.5, -2.0, 0.25, 4.7, 2.06)
+    assert box == ref_box and hash(box) == hash(ref_box) and repr(box) == repr(ref_box)
+    agent_args = ("car", sc.AgentType.VEHICLE, box, 3.0, ((1.5, -2.0), (16.5, -2.0)), False, 7.25)
+    assert sb.agent(*agent_args) == sc.Agent(*agent_args)
+    ego_args = (box, 5.0, 0.5, -3.0, 1, 0.0, 25.0, True, False, False, False, False, True, sc.TurnSignal.LEFT,
+                sc.PlannedTurn.LEFT, "lane_1", False)
+    ego = sb.ego(*ego_args)
+    assert ego == sc.Ego(*ego_args)
+    road_args = (12.0, 11.0, float("inf"), float("inf"), False, 2, True, 60.0, False, 0, 0.0, True, False)
+    road = sb.road_context(*road_args)
+    assert road == sc.RoadContext(*road_args)
+    scene_args = (0.1, ego, (sb.agent(*agent_args),), (), road, sc.Weather(fog=0.5), 12.0, 100.0, (("isLaneChanging", 0.0),), None)
+    built, ref = sb.scene(*scene_args), sc.Scene(*scene_args)
+    assert built == ref and repr(built) == repr(ref)
+    assert dumps_record(sc.Record((built,))) == dumps_record(sc.Record((ref,)))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        built.time_s = 1.0  # type: ignore[misc]
