@@ -40,6 +40,7 @@ from ..scene import (
     TurnSignal,
     Weather,
 )
+from . import _fastjson
 from ._gc import gc_paused
 from .errors import RecordError
 
@@ -103,7 +104,13 @@ class _Ctx:
 
     def code(self, obj: Any, key: str, path: str, allowed: range) -> int:
         value = self.get(obj, key, path)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value) or int(value) not in allowed:
+        # the range test comes before int(): int() of NaN or inf raises
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not allowed.start <= value < allowed.stop
+            or value != int(value)
+        ):
             raise self.fail(
                 f"{path}.{key}", f"expected an integer code in {allowed.start}..{allowed.stop - 1}, got {_show(value)}"
             )
@@ -127,10 +134,33 @@ def read_lawbreaker_json(path: str | Path, *, reorder: bool = False) -> Record:
 
 
 def parse_lawbreaker_json(text: str, *, source: str = "<string>", reorder: bool = False) -> Record:
-    """Parse the text of a LawBreaker JSON record."""
+    """Parse the text of a LawBreaker JSON record.
+
+    With the ``fast`` extra (``msgspec``) only the fields the reader uses are decoded;
+    whatever that parse does not vouch for, and every error, goes through ``json.loads``,
+    so the record and the error messages are the same either way (``_fastjson``)."""
+    # One pause of the cyclic collector over parse, build and release of the parsed
+    # document: resumed in between, its first young collection would rescan the millions
+    # of parsed objects still alive.
+    with gc_paused():
+        data = _fastjson.decode(text)
+        if data is not None:
+            try:
+                record = from_lawbreaker_dict(data, source=source, reorder=reorder)
+            except RecordError:
+                record = None  # named below on the standard library's full document
+            del data
+            if record is not None:
+                return record
+        data = _loads(text, source)
+        record = from_lawbreaker_dict(data, source=source, reorder=reorder)
+        del data
+    return record
+
+
+def _loads(text: str, source: str) -> Any:
     try:
-        with gc_paused():
-            data = json.loads(text)
+        return json.loads(text)
     except json.JSONDecodeError as exc:
         truncated = exc.pos >= len(text.rstrip())
         raise RecordError(
@@ -141,7 +171,6 @@ def parse_lawbreaker_json(text: str, *, source: str = "<string>", reorder: bool 
         ) from None
     except RecursionError:
         raise RecordError("malformed JSON: nested too deeply", source=source) from None
-    return from_lawbreaker_dict(data, source=source, reorder=reorder)
 
 
 def from_lawbreaker_dict(data: Any, *, source: str = "<string>", reorder: bool = False) -> Record:
@@ -158,7 +187,11 @@ def from_lawbreaker_dict(data: Any, *, source: str = "<string>", reorder: bool =
 
     clock = ctx.obj(data, "time", "$")
     # monitor.py: Time = int(hour) + int(minute)/60, constant over the record
-    time_of_day_h = int(ctx.num(clock, "hour", "time")) + int(ctx.num(clock, "minute", "time")) / 60
+    hour, minute = ctx.num(clock, "hour", "time"), ctx.num(clock, "minute", "time")
+    for key, value in (("hour", hour), ("minute", minute)):
+        if math.isinf(value):  # int() below would raise
+            raise ctx.fail(f"time.{key}", f"expected a finite number, got {value}")
+    time_of_day_h = int(hour) + int(minute) / 60
     weather = _weather(ctx, ctx.obj(data, "weather", "$"))
 
     stamps: list[int] = []
@@ -238,7 +271,7 @@ def _flag(value: Any) -> bool:
 
 
 def _code(value: Any, stop: int) -> int:
-    if type(value) not in _NUMBER or value != int(value) or not 0 <= value < stop:
+    if type(value) not in _NUMBER or not 0 <= value < stop or value != int(value):  # NaN, inf fail before int()
         raise _Slow
     return int(value)
 
@@ -281,7 +314,7 @@ def _scene_fast(state: dict, time_s: float, seq: int, weather: Weather, time_of_
         manual_intervention=error_code == 3 or error_code == "3",
     )
     number = _n(lane["number"])
-    if number != int(number):
+    if not number.is_integer():  # also refuses inf (int(inf) raises)
         raise _Slow
     lane_turn = lane.get("turn")
 
@@ -455,7 +488,7 @@ def _conforms(value: Any, kind: str) -> bool:
         elif kind == _FLAG:
             _flag(value)
         elif kind == _WHOLE:
-            if _n(value) != int(value):
+            if not _n(value).is_integer():
                 return False
         elif kind.startswith("an integer code"):
             _code(value, int(kind.rsplit(".", 1)[1]) + 1)
