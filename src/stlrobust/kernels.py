@@ -778,3 +778,61 @@ def tail_skip(body, lb, t, reach, D, need):
             head += 1
         D[k] = run_min
         need[k] = head < tail and lb[dq[head]] < run_min
+
+
+# ------------------------------------------------------------ packed engine state
+# The online monitor calls ``run`` once per sample. Unboxing its 30-odd array arguments
+# costs numba about 0.1 µs each, far more than the step; ``run_packed`` takes the whole
+# state as two flat buffers (``offline.EngineState.pack``) and slices them back into the
+# arrays of ``run`` inside compiled code, where views are free.
+# Header of the int64 buffer: sizes, then the offsets of the int arrays, then those of the
+# float arrays (in the order of offline.PACK_INT / offline.PACK_FLOAT).
+PH_NN, PH_NPLANES, PH_CAP, PH_MODE, PH_NAUX, PH_NLAW, PH_LCAP, PH_NTC, PH_NSTACK = range(9)
+PH_SIZES = 9
+PACK_NINT = 16
+PACK_NFLOAT = 10
+PH_SIZE = PH_SIZES + PACK_NINT + PACK_NFLOAT
+
+
+@_jit
+def run_packed(I, F, sig, t, k0, k1, out):
+    """``run`` over a packed state: I (int64) and F (float64) as laid out by
+    ``offline.EngineState.pack``."""
+    nn = I[PH_NN]
+    npl = I[PH_NPLANES]
+    cap = I[PH_CAP]
+    naux = I[PH_NAUX]
+    nlaw = I[PH_NLAW]
+    lcap = I[PH_LCAP]
+    ntc = I[PH_NTC]
+    nst = I[PH_NSTACK]
+    o = PH_SIZES
+    op = I[I[o]: I[o] + nn]
+    c1 = I[I[o + 1]: I[o + 1] + nn]
+    c2 = I[I[o + 2]: I[o + 2] + nn]
+    flag = I[I[o + 3]: I[o + 3] + nn]
+    need = I[I[o + 4]: I[o + 4] + nn]
+    tstart = I[I[o + 5]: I[o + 5] + nn]
+    tend = I[I[o + 6]: I[o + 6] + nn]
+    tcode = I[I[o + 7]: I[o + 7] + ntc]
+    auxrow = I[I[o + 8]: I[o + 8] + nn]
+    lawrow = I[I[o + 9]: I[o + 9] + nn]
+    fin = I[I[o + 10]: I[o + 10] + nn]
+    auxfin = I[I[o + 11]: I[o + 11] + nn]
+    foldpos = I[I[o + 12]: I[o + 12] + nn]
+    dq = I[I[o + 13]: I[o + 13] + cap + 1]
+    LI = I[I[o + 14]: I[o + 14] + nlaw * 4 * lcap].reshape((nlaw, 4, lcap))
+    LS = I[I[o + 15]: I[o + 15] + nlaw * LS_SIZE].reshape((nlaw, LS_SIZE))
+    o = PH_SIZES + PACK_NINT
+    blo = F[I[o]: I[o] + nn]
+    bhi = F[I[o + 1]: I[o + 1] + nn]
+    targ = F[I[o + 2]: I[o + 2] + ntc]
+    W = F[I[o + 3]: I[o + 3] + npl * nn * cap].reshape((npl, nn, cap))
+    aux = F[I[o + 4]: I[o + 4] + npl * naux * cap].reshape((npl, naux, cap))
+    fold = F[I[o + 5]: I[o + 5] + npl * nn * 2].reshape((npl, nn, 2))
+    tmp = F[I[o + 6]: I[o + 6] + cap + 2]
+    stack = F[I[o + 7]: I[o + 7] + nst]
+    LF = F[I[o + 8]: I[o + 8] + nlaw * 5 * lcap].reshape((nlaw, 5, lcap))
+    LFS = F[I[o + 9]: I[o + 9] + nlaw].reshape((nlaw, 1))
+    run(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow, lawrow,
+        sig, t, W, aux, fin, auxfin, fold, foldpos, I[PH_MODE], dq, tmp, stack, LI, LF, LS, LFS, k0, k1, out)

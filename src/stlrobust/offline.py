@@ -65,7 +65,12 @@ def signal_matrix(prog: Program, trace: Trace) -> np.ndarray:
 
 @dataclass
 class EngineState:
-    """The buffers of one incremental evaluation (capacity ``cap`` samples)."""
+    """The buffers of one incremental evaluation (capacity ``cap`` samples).
+
+    Every array lives in one of two flat buffers, ``packed_int`` (int64) and
+    ``packed_float`` (float64), laid out by ``pack_layout``; the attributes are views into
+    them. ``kernels.run_packed`` takes the two buffers instead of 30-odd arrays, which is
+    what a per-sample call costs (numba unboxes every array argument)."""
 
     prog: Program
     need: np.ndarray
@@ -84,61 +89,40 @@ class EngineState:
     LF: np.ndarray
     LS: np.ndarray
     LFS: np.ndarray
+    packed_int: np.ndarray | None = None
+    packed_float: np.ndarray | None = None
 
     @classmethod
     def allocate(cls, prog: Program, cap: int, *, root_need: int, mode: int) -> "EngineState":
-        from .kernels import LS_SIZE, law_state_init
+        from .kernels import law_state_init
 
         nn = len(prog)
         nplanes = 2 if mode == 1 else 1
-        fold = np.empty((nplanes, nn, 2))
-        fold[:, :, 0] = np.where(prog.op == OP_G, np.inf, -np.inf)[None, :]
-        fold[:, :, 1] = np.inf
-        nlaw = max(prog.nlaw, 1)
-        LS = np.empty((nlaw, LS_SIZE), dtype=np.int64)
-        LFS = np.empty((nlaw, 1))
-        law_state_init(LS, LFS)
-        lcap = cap + 1 if prog.nlaw else 1
-        return cls(
-            prog=prog,
-            # offline: every row at every sample (a program may hold several formulas)
-            need=prog.need(root_need) if root_need != NEED_ALL else np.full(nn, NEED_ALL, dtype=np.int64),
-            mode=mode,
-            nplanes=nplanes,
-            W=np.empty((nplanes, nn, cap)),
-            aux=np.empty((nplanes, max(prog.naux, 1), cap)),
-            fin=np.zeros(nn, dtype=np.int64),
-            auxfin=np.zeros(nn, dtype=np.int64),
-            fold=fold,
-            foldpos=np.zeros(nn, dtype=np.int64),
-            dq=np.empty(cap + 1, dtype=np.int64),
-            tmp=np.empty(cap + 2),
-            stack=np.empty(len(prog.tcode) + 2),
-            LI=np.empty((nlaw, 4, lcap), dtype=np.int64),
-            LF=np.empty((nlaw, 5, lcap)),
-            LS=LS,
-            LFS=LFS,
-        )
+        # offline: every row at every sample (a program may hold several formulas)
+        need = prog.need(root_need) if root_need != NEED_ALL else np.full(nn, NEED_ALL, dtype=np.int64)
+        st = _packed(prog, cap, nplanes, mode)
+        st.need[:] = need
+        st.fold[:, :, 0] = np.where(prog.op == OP_G, np.inf, -np.inf)[None, :]
+        st.fold[:, :, 1] = np.inf
+        st.fin[:] = 0
+        st.auxfin[:] = 0
+        st.foldpos[:] = 0
+        law_state_init(st.LS, st.LFS)
+        return st
 
     def grow(self, cap: int) -> None:
         """Enlarge the per-sample buffers to ``cap`` samples, keeping their contents."""
-
-        def bigger(arr: np.ndarray, size: int) -> np.ndarray:
-            out = np.empty(arr.shape[:-1] + (size,), dtype=arr.dtype)
-            out[..., : arr.shape[-1]] = arr
-            return out
-
-        self.W = bigger(self.W, cap)
-        self.aux = bigger(self.aux, cap)
-        if self.prog.nlaw:
-            self.LI = bigger(self.LI, cap + 1)
-            self.LF = bigger(self.LF, cap + 1)
-        self.dq = np.empty(cap + 1, dtype=np.int64)
-        self.tmp = np.empty(cap + 2)
+        new = _packed(self.prog, cap, self.nplanes, self.mode)
+        for name in ("need", "fin", "auxfin", "foldpos", "fold", "LS", "LFS"):
+            getattr(new, name)[...] = getattr(self, name)
+        for name in ("W", "aux", "LI", "LF"):
+            old = getattr(self, name)
+            getattr(new, name)[..., : old.shape[-1]] = old
+        for name in _STATE_FIELDS:
+            setattr(self, name, getattr(new, name))
 
     def bind(self, sig: np.ndarray, time: np.ndarray) -> tuple:
-        """The arguments of ``kernels.run`` before (k0, k1, out), gathered once (the online
-        monitor calls ``run`` per sample; rebind after ``grow``)."""
+        """The arguments of ``kernels.run`` before (k0, k1, out) (rebind after ``grow``)."""
         p = self.prog
         return (p.op, p.c1, p.c2, p.lo, p.hi, p.flag, self.need, p.tstart, p.tend, p.tcode, p.targ, p.auxrow,
                 p.lawrow, sig, time, self.W, self.aux, self.fin, self.auxfin, self.fold, self.foldpos, self.mode,
@@ -146,9 +130,69 @@ class EngineState:
 
     def run(self, sig: np.ndarray, time: np.ndarray, k0: int, k1: int, out: np.ndarray) -> None:
         """Steps k0 .. k1 - 1 (kernels.run); out[k - k0] = the root at the first sample."""
-        from .kernels import run
+        from .kernels import run_packed
 
-        run(*self.bind(sig, time), k0, k1, out)
+        run_packed(self.packed_int, self.packed_float, sig, time, k0, k1, out)
+
+
+# the arrays of the packed layout, in the order kernels.run_packed reads their offsets
+PACK_INT = ("op", "c1", "c2", "flag", "need", "tstart", "tend", "tcode", "auxrow", "lawrow",
+            "fin", "auxfin", "foldpos", "dq", "LI", "LS")
+PACK_FLOAT = ("lo", "hi", "targ", "W", "aux", "fold", "tmp", "stack", "LF", "LFS")
+_STATE_FIELDS = ("need", "W", "aux", "fin", "auxfin", "fold", "foldpos", "dq", "tmp", "stack", "LI", "LF", "LS",
+                 "LFS", "packed_int", "packed_float")
+
+
+def _packed(prog: Program, cap: int, nplanes: int, mode: int) -> EngineState:
+    """A state with uninitialised buffers, packed (``kernels.run_packed``), the program's
+    arrays copied in."""
+    from . import kernels as K
+
+    nn = len(prog)
+    naux = max(prog.naux, 1)
+    nlaw = max(prog.nlaw, 1)
+    lcap = cap + 1 if prog.nlaw else 1
+    ntc = len(prog.tcode)
+    nstack = ntc + 2
+    shapes_int = {
+        "op": (nn,), "c1": (nn,), "c2": (nn,), "flag": (nn,), "need": (nn,), "tstart": (nn,), "tend": (nn,),
+        "tcode": (ntc,), "auxrow": (nn,), "lawrow": (nn,), "fin": (nn,), "auxfin": (nn,), "foldpos": (nn,),
+        "dq": (cap + 1,), "LI": (nlaw, 4, lcap), "LS": (nlaw, K.LS_SIZE),
+    }
+    shapes_float = {
+        "lo": (nn,), "hi": (nn,), "targ": (ntc,), "W": (nplanes, nn, cap), "aux": (nplanes, naux, cap),
+        "fold": (nplanes, nn, 2), "tmp": (cap + 2,), "stack": (nstack,), "LF": (nlaw, 5, lcap), "LFS": (nlaw, 1),
+    }
+    head = np.zeros(K.PH_SIZE, dtype=np.int64)
+    head[[K.PH_NN, K.PH_NPLANES, K.PH_CAP, K.PH_MODE, K.PH_NAUX, K.PH_NLAW, K.PH_LCAP, K.PH_NTC, K.PH_NSTACK]] = (
+        nn, nplanes, cap, mode, naux, nlaw, lcap, ntc, nstack)
+    pos = K.PH_SIZE
+    for j, name in enumerate(PACK_INT):
+        head[K.PH_SIZES + j] = pos
+        pos += int(np.prod(shapes_int[name]))
+    I = np.empty(pos, dtype=np.int64)
+    I[: K.PH_SIZE] = head
+    pos = 0
+    for j, name in enumerate(PACK_FLOAT):
+        head[K.PH_SIZES + K.PACK_NINT + j] = pos
+        pos += int(np.prod(shapes_float[name]))
+    I[K.PH_SIZES + K.PACK_NINT : K.PH_SIZE] = head[K.PH_SIZES + K.PACK_NINT :]
+    Fb = np.empty(max(pos, 1))
+    views: dict[str, np.ndarray] = {}
+    for j, name in enumerate(PACK_INT):
+        at = int(I[K.PH_SIZES + j])
+        views[name] = I[at : at + int(np.prod(shapes_int[name]))].reshape(shapes_int[name])
+    for j, name in enumerate(PACK_FLOAT):
+        at = int(I[K.PH_SIZES + K.PACK_NINT + j])
+        views[name] = Fb[at : at + int(np.prod(shapes_float[name]))].reshape(shapes_float[name])
+    for name in ("op", "c1", "c2", "flag", "tstart", "tend", "tcode", "auxrow", "lawrow", "lo", "hi", "targ"):
+        views[name][...] = getattr(prog, name)
+    return EngineState(
+        prog=prog, need=views["need"], mode=mode, nplanes=nplanes, W=views["W"], aux=views["aux"],
+        fin=views["fin"], auxfin=views["auxfin"], fold=views["fold"], foldpos=views["foldpos"], dq=views["dq"],
+        tmp=views["tmp"], stack=views["stack"], LI=views["LI"], LF=views["LF"], LS=views["LS"], LFS=views["LFS"],
+        packed_int=I, packed_float=Fb,
+    )
 
 
 def evaluate_all(prog: Program, trace: Trace, mode: int = 0) -> EngineState:

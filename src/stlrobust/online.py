@@ -54,10 +54,9 @@ class OnlineMonitor:
         self._sig = np.zeros((max(len(self.signals), 1), cap))
         self._k = 0
         self._out = np.empty((1, self._st.nplanes))
-        self._args = self._st.bind(self._sig, self._t)
-        from .kernels import run
+        from .kernels import run_packed
 
-        self._run = run  # looked up once: update() is called per sample
+        self._run = run_packed  # looked up once: update() is called per sample
 
     def __len__(self) -> int:
         return self._k
@@ -75,7 +74,6 @@ class OnlineMonitor:
         sig = np.zeros((self._sig.shape[0], cap))
         sig[:, : self._k] = self._sig[:, : self._k]
         self._t, self._sig = t, sig
-        self._args = self._st.bind(sig, t)
 
     def _check_time(self, first: float, index: int) -> None:
         if not math.isfinite(first):
@@ -112,7 +110,8 @@ class OnlineMonitor:
             sig[j, k] = v
         self._t[k] = time
         out = self._out
-        self._run(*self._args, k, k + 1, out)
+        st = self._st
+        self._run(st.packed_int, st.packed_float, sig, self._t, k, k + 1, out)
         self._k = k + 1
         return float(out[0, 0]) if self._code == 0 else (float(out[0, 0]), float(out[0, 1]))
 
@@ -148,9 +147,7 @@ class OnlineMonitor:
         self._t[k0 : k0 + m] = t
         for j, col in enumerate(cols):
             self._sig[j, k0 : k0 + m] = col
-        from .kernels import run
-
         out = np.empty((m, self._st.nplanes))
-        run(*self._args, k0, k0 + m, out)
+        self._st.run(self._sig, self._t, k0, k0 + m, out)
         self._k = k0 + m
         return out[:, 0].copy() if self._code == 0 else out
