@@ -1,10 +1,13 @@
-"""The tick loop's cheap scene builders make exactly what the scene model's constructors make."""
+"""The tick loop's fast paths make exactly what their plain formulations make: scene builders, priority kernel."""
 
 from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from fixdrive_core import scene as sc
 from fixdrive_core.records.format import dumps_record
@@ -36,3 +39,20 @@ def test_built_objects_equal_constructed_ones():
     assert dumps_record(sc.Record((built,))) == dumps_record(sc.Record((ref,)))
     with pytest.raises(dataclasses.FrozenInstanceError):
         built.time_s = 1.0  # type: ignore[misc]
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.floats(-50, 50), st.floats(-50, 50), st.floats(-7, 7), st.booleans(),
+    st.lists(st.tuples(st.floats(-60, 60), st.floats(-60, 60), st.floats(-7, 7), st.floats(0, 15), st.integers(0, 3)), min_size=1, max_size=10),
+)
+def test_the_priority_kernel_matches_its_array_formulation(ex, ey, heading, turning, agents_data):
+    from types import SimpleNamespace
+
+    from fixdrive_core.sim.engine import _priority, _priority_numpy
+
+    ax, ay, ah, v = (np.array(c, dtype=float) for c in list(zip(*agents_data))[:4])
+    types = np.array([a[4] for a in agents_data], dtype=np.int64)
+    world, agents = SimpleNamespace(type_codes=types), SimpleNamespace(v=v)
+    for plan in (None, SimpleNamespace(priority_npc=False, priority_ped=True)):
+        assert _priority(plan, int(turning), ex, ey, heading, agents, ax, ay, ah, world) == _priority_numpy(plan, int(turning), ex, ey, heading, agents, ax, ay, ah, world)

@@ -24,7 +24,7 @@ from . import scenebuild as sb
 from ..scenarios import schema as S
 from .agents import AgentState
 from .controller import Controller, DefaultController
-from .kernels import agent_poses, ego_distances
+from .kernels import agent_poses, ego_distances, priority_scan
 from .metrics import Metrics, compute_metrics
 from .planner import STOPPED_MPS, AgentView, PlanOutput, Planner
 from .world import World, build_world
@@ -325,6 +325,16 @@ def _priority(plan, turn, ex, ey, heading, agents, ax, ay, ah, world) -> tuple[b
     crossing (heading difference in (π/4, 3π/4)) within 30 m ahead; pedestrians likewise
     within 3 m ahead, or within 10 m while turning, or waited for at a crosswalk.
     """
+    npc = plan is not None and plan.priority_npc
+    ped = plan is not None and plan.priority_ped
+    if ax is None:
+        return npc, ped
+    near_npc, near_ped = priority_scan(ex, ey, heading, math.cos(heading), math.sin(heading), bool(turn), ax, ay, ah, agents.v, world.type_codes)
+    return npc or near_npc, ped or near_ped
+
+
+def _priority_numpy(plan, turn, ex, ey, heading, agents, ax, ay, ah, world) -> tuple[bool, bool]:
+    """The array formulation of ``_priority`` (the kernel ``priority_scan`` is tested against it)."""
     npc = plan is not None and plan.priority_npc
     ped = plan is not None and plan.priority_ped
     if ax is None:

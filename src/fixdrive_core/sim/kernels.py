@@ -13,7 +13,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["agent_poses", "ego_distances", "leaders", "path_scan", "warm_up"]
+__all__ = ["agent_poses", "ego_distances", "leaders", "path_scan", "priority_scan", "warm_up"]
 
 
 @numba.njit
@@ -175,6 +175,39 @@ def path_scan(s, d, d_target, rate, ego_len, ego_wid, lat_buffer, static_speed, 
     return anything
 
 
+@numba.njit
+def priority_scan(ex, ey, heading, c, s_, turning, ax, ay, ah, v, types):
+    """The array tests of ``engine._priority`` (the twin of ``engine._priority_numpy``): (npc, ped).
+
+    While turning, a moving vehicle crossing (heading difference in (π/4, 3π/4)) within 30 m
+    ahead, or a pedestrian within 10 m not behind; always, a vehicle or pedestrian within
+    5.5 m ahead and 2 m laterally. ``math.hypot`` and ``%`` here are the same operations as
+    ``numpy.hypot`` and ``numpy.remainder`` (libm's hypot; Python's floor modulo).
+    """
+    npc = False
+    ped = False
+    two_pi = 2 * math.pi
+    for i in range(len(ax)):
+        dx = ax[i] - ex
+        dy = ay[i] - ey
+        lon = dx * c + dy * s_
+        latd = -dx * s_ + dy * c
+        rng = math.hypot(dx, dy)
+        t = types[i]
+        if turning:
+            diff = abs((ah[i] - heading + math.pi) % two_pi - math.pi)
+            if diff > math.pi / 4 and diff < 3 * math.pi / 4 and lon > 0 and rng < 30.0 and t == 0 and v[i] > 0.5:
+                npc = True
+            if t == 1 and rng < 10.0 and lon > -2.0:
+                ped = True
+        if lon > 0 and abs(latd) < 2.0 and rng < 3.0 + 2.5:
+            if t == 0:
+                npc = True
+            elif t == 1:
+                ped = True
+    return npc, ped
+
+
 def warm_up() -> None:
     """Compile the kernels now (a forked worker pool then inherits them instead of compiling each)."""
     one = np.zeros(1)
@@ -185,3 +218,5 @@ def warm_up() -> None:
     leaders(one, one, one, one, flag, flag, one, 1e9, np.empty(1), np.empty(1))
     b = np.zeros(1, dtype=np.bool_)
     path_scan(0.0, 0.0, 0.0, 0.4, 4.7, 2.06, 0.4, 0.5, 1.0, one, one, one, one, one, one, b, b.copy(), np.zeros(1, dtype=np.int64))
+    col = np.zeros((1, 6))[:, 0]  # the loop passes columns of the pose array
+    priority_scan(0.0, 0.0, 0.0, 1.0, 0.0, True, col, col, col, one, np.zeros(1, dtype=np.int64))
