@@ -186,19 +186,36 @@ def convex_overlap_pairs(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
     """For convex polygons P[i], Q[i] ((n, k, 2) and (n, m, 2)): do they share a point?
     (the separating-axis test; touching counts as overlap, as shapely's distance 0)."""
     edges = np.concatenate([np.roll(P, -1, axis=1) - P, np.roll(Q, -1, axis=1) - Q], axis=1)
-    axes = np.stack([-edges[..., 1], edges[..., 0]], axis=-1)
-    proj_p = np.einsum("nai,nvi->nav", axes, P)
-    proj_q = np.einsum("nai,nvi->nav", axes, Q)
-    separated = (proj_p.max(axis=2) < proj_q.min(axis=2)) | (proj_q.max(axis=2) < proj_p.min(axis=2))
+    # axis (-e_y, e_x) . vertex, written out: the same products and sum as an einsum over
+    # the 2 coordinates, several times faster for such short sums
+    ax, ay = -edges[..., 1, None], edges[..., 0, None]
+    proj_p = ax * P[:, None, :, 0] + ay * P[:, None, :, 1]
+    proj_q = ax * Q[:, None, :, 0] + ay * Q[:, None, :, 1]
+    separated = (_last_max(proj_p) < _last_min(proj_q)) | (_last_max(proj_q) < _last_min(proj_p))
     return ~np.any(separated, axis=1)
+
+
+def _last_max(a: np.ndarray) -> np.ndarray:
+    # a.max(axis=-1) column by column: the same values, far faster over 4 or 5 vertices
+    out = a[..., 0]
+    for j in range(1, a.shape[-1]):
+        out = np.maximum(out, a[..., j])
+    return out
+
+
+def _last_min(a: np.ndarray) -> np.ndarray:
+    out = a[..., 0]
+    for j in range(1, a.shape[-1]):
+        out = np.minimum(out, a[..., j])
+    return out
 
 
 def convex_distance_pairs(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
     """Distances between convex polygons P[i] and Q[i] (0 on overlap), for n pairs at once."""
     if len(P) == 0:
         return np.zeros(0)
-    d1 = _seg_dist(P, Q, np.roll(Q, -1, axis=1)).reshape(len(P), -1).min(axis=1)
-    d2 = _seg_dist(Q, P, np.roll(P, -1, axis=1)).reshape(len(P), -1).min(axis=1)
+    d1 = _last_min(_seg_dist(P, Q, np.roll(Q, -1, axis=1)).reshape(len(P), -1))
+    d2 = _last_min(_seg_dist(Q, P, np.roll(P, -1, axis=1)).reshape(len(P), -1))
     dist = np.minimum(d1, d2)
     dist[convex_overlap_pairs(P, Q)] = 0.0
     return dist

@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from operator import attrgetter
 from typing import Any
 
 import numpy as np
@@ -324,35 +325,48 @@ def _light_ahead(scene: Scene, lb: bool):
 
 def _agent_roles(scenes: Sequence[Scene], which: list[int], lb: bool) -> dict[tuple[int, str], tuple[float, float]]:
     """NPCAhead / NearestNPC / NPCOpposite (distance m, speed m/s) of the scenes ``which``,
-    from agent geometry, all (scene, agent) pairs at once: {(scene index, role): value}."""
-    rows = [(i, a) for i in which for a in scenes[i].agents]
+    from agent geometry, all (scene, agent) pairs at once: {(scene index, role): value}.
+
+    Each role is the nearest agent meeting its test, the first one on ties; geometry is
+    only measured for the pairs a role can use (vehicles for the rectangles, and under
+    ``lawbreaker`` for ``NearestNPC``), row by row, so a subset gives the same numbers."""
+    agents = [a for i in which for a in scenes[i].agents]
     out: dict[tuple[int, str], tuple[float, float]] = {}
-    if not rows:
+    if not agents:
         return out
-    eb = np.array([[b.x_m, b.y_m, b.heading_rad, b.length_m, b.width_m] for b in (scenes[i].ego.box for i, _ in rows)])
-    ab = np.array([[a.box.x_m, a.box.y_m, a.box.heading_rad, a.box.length_m, a.box.width_m] for _, a in rows])
-    given = np.array([np.nan if a.distance_to_ego_m is None else a.distance_to_ego_m for _, a in rows])
+    scene_of = np.repeat(np.asarray(which, dtype=np.intp), [len(scenes[i].agents) for i in which])
+    fields = attrgetter("x_m", "y_m", "heading_rad", "length_m", "width_m")
+    ego_rows = np.repeat(np.arange(len(which)), [len(scenes[i].agents) for i in which])
+    eb = np.array([fields(scenes[i].ego.box) for i in which], dtype=np.float64)[ego_rows]
+    ab = np.array([fields(a.box) for a in agents], dtype=np.float64)
+    dist = np.array([np.nan if a.distance_to_ego_m is None else a.distance_to_ego_m for a in agents], dtype=np.float64)
+    vehicle = np.array([a.type == AgentType.VEHICLE for a in agents], dtype=bool)
+    nearest = np.ones(len(agents), dtype=bool) if not lb else vehicle
     agent_poly = boxes_corners(*ab.T)
-    dist = given.copy()
-    missing = np.isnan(given)
+    missing = np.isnan(dist) & nearest  # (vehicle rows are a subset of nearest's)
     if missing.any():
-        ego_poly = boxes_corners(*eb[missing].T)
-        dist[missing] = convex_distance_pairs(ego_poly, agent_poly[missing])
+        dist[missing] = convex_distance_pairs(boxes_corners(*eb[missing].T), agent_poly[missing])
     ex, ey, eh, el, ew = eb.T
-    ahead = convex_overlap_pairs(boxes_corners(ex, ey, eh, np.full_like(ex, _AHEAD_M), ew, start=el / 2), agent_poly)
-    near = convex_overlap_pairs(boxes_corners(ex, ey, eh, np.full_like(ex, _OPPOSITE_M), ew, start=el / 2), agent_poly)
     turned = np.abs(np.remainder(ab[:, 2] - eh + np.pi, 2 * np.pi) - np.pi) > 3 * np.pi / 4
-    for k, (i, agent) in enumerate(rows):
-        d = float(dist[k])
-        vehicle = agent.type == AgentType.VEHICLE
-        candidates = []
-        if vehicle or not lb:
-            candidates.append("NearestNPC")
-        if vehicle and ahead[k]:
-            candidates.append("NPCAhead")
-        if vehicle and near[k] and turned[k]:
-            candidates.append("NPCOpposite")
-        for role in candidates:
-            if d < out.get((i, role), (math.inf, 0.0))[0]:
-                out[(i, role)] = (d, agent.speed_mps)
+
+    def meets(rows: np.ndarray, reach_m: float) -> np.ndarray:
+        hit = np.zeros(len(agents), dtype=bool)
+        if rows.any():
+            r = rows
+            rect = boxes_corners(ex[r], ey[r], eh[r], np.full(int(r.sum()), reach_m), ew[r], start=el[r] / 2)
+            hit[r] = convex_overlap_pairs(rect, agent_poly[r])
+        return hit
+
+    ahead = meets(vehicle, _AHEAD_M)
+    opposite = meets(vehicle & turned, _OPPOSITE_M)
+    finite = dist < math.inf  # a role starts at (inf, 0): inf (or NaN) never replaces it
+    for role, mask in (("NearestNPC", nearest), ("NPCAhead", ahead), ("NPCOpposite", opposite)):
+        rows = np.flatnonzero(mask & finite)
+        if not rows.size:
+            continue
+        order = np.lexsort((rows, dist[rows], scene_of[rows]))  # by scene, distance, then first
+        ranked = rows[order]
+        firsts = ranked[np.r_[True, scene_of[ranked[1:]] != scene_of[ranked[:-1]]]]
+        for k in firsts.tolist():
+            out[(int(scene_of[k]), role)] = (float(dist[k]), agents[k].speed_mps)
     return out
