@@ -56,3 +56,30 @@ def test_the_priority_kernel_matches_its_array_formulation(ex, ey, heading, turn
     world, agents = SimpleNamespace(type_codes=types), SimpleNamespace(v=v)
     for plan in (None, SimpleNamespace(priority_npc=False, priority_ped=True)):
         assert _priority(plan, int(turning), ex, ey, heading, agents, ax, ay, ah, world) == _priority_numpy(plan, int(turning), ex, ey, heading, agents, ax, ay, ah, world)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from(["straight_60kmh_3lane", "lane_change_left_traffic2", "through_lights_traffic"]))
+def test_the_integrate_and_ego_gap_kernels_give_the_same_bits_as_the_arrays(seed, name):
+    from fixdrive_core.scenarios import load
+    from fixdrive_core.sim.agents import AgentState
+    from fixdrive_core.sim.engine import _ego_gaps, _ego_gaps_numpy
+    from fixdrive_core.sim.world import build_world
+
+    rng = np.random.default_rng(seed)
+    world = build_world(load(name), 0)
+    fast, plain = AgentState(world), AgentState(world)
+    n = fast.n
+    for state in (fast, plain):
+        state.s = rng.uniform(0, world.path_length_m) if state is fast else fast.s.copy()
+        state.v = rng.uniform(0, 15, n) if state is fast else fast.v.copy()
+        state.a = rng.uniform(-6, 2, n) if state is fast else fast.a.copy()
+        state.lat_target = rng.choice([0.0, 3.5, -3.5], n) if state is fast else fast.lat_target.copy()
+    fast.integrate(0.1)
+    plain._integrate_numpy(0.1)
+    for got, want in ((fast.s, plain.s), (fast.v, plain.v), (fast.lat, plain.lat)):
+        assert got.tobytes() == want.tobytes()
+    es, el, al = rng.uniform(-20, 200, n), rng.uniform(-6, 6, n), rng.uniform(-1, 1, n)
+    ego_s, d = float(rng.uniform(0, 150)), float(rng.uniform(-2, 2))
+    got = _ego_gaps(ego_s, d, 4.7, es, el, al, world.lengths_m, 3.5, fast)
+    assert got.tobytes() == _ego_gaps_numpy(ego_s, d, 4.7, es, el, al, world.lengths_m, 3.5, fast).tobytes()

@@ -254,6 +254,13 @@ class AgentState:
                 self.lat_target[i] = self.lat[i] + best * self.lane_width[i]
 
     def integrate(self, dt_s: float) -> None:
+        """Move every agent by one step, in place (numba kernel)."""
+        from .kernels import integrate_agents
+
+        integrate_agents(self.s, self.v, self.a, self.lat, self.lat_target, self.path_len, dt_s, LATERAL_SPEED_MPS * dt_s)
+
+    def _integrate_numpy(self, dt_s: float) -> None:
+        """The array formulation of ``integrate`` (the kernel is tested against it)."""
         v_new = np.maximum(self.v + self.a * dt_s, 0.0)
         self.s = np.minimum(self.s + 0.5 * (self.v + v_new) * dt_s, self.path_len)
         self.v = np.where(self.s >= self.path_len, 0.0, v_new)

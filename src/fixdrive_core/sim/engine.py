@@ -24,7 +24,7 @@ from . import scenebuild as sb
 from ..scenarios import schema as S
 from .agents import AgentState
 from .controller import Controller, DefaultController
-from .kernels import agent_poses, ego_distances, priority_scan
+from .kernels import agent_poses, ego_distances, ego_gaps, priority_scan
 from .metrics import Metrics, compute_metrics
 from .planner import STOPPED_MPS, AgentView, PlanOutput, Planner
 from .world import World, build_world
@@ -313,6 +313,13 @@ def _lane_name(lane_ids, route, ridx: int, lane_idx: int) -> str:
 
 def _ego_gaps(s, d, L, aes, ael, al, lengths, lane_w, agents) -> np.ndarray:
     """Gap from each agent to the ego when the ego drives ahead of it in its lane (IDM leader), else inf."""
+    out = np.empty(len(aes))
+    ego_gaps(s, d, L, aes, ael, al, lengths, lane_w, out)
+    return out
+
+
+def _ego_gaps_numpy(s, d, L, aes, ael, al, lengths, lane_w, agents) -> np.ndarray:
+    """The array formulation of ``_ego_gaps`` (the kernel ``ego_gaps`` is tested against it)."""
     same = (al > 0.7) & (np.abs(ael - d) < 0.5 * lane_w + 0.5) & (aes < s)
     gap = s - aes - 0.5 * (L + lengths)
     return np.where(same, np.maximum(gap, 0.01), math.inf)

@@ -13,7 +13,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["agent_poses", "ego_distances", "leaders", "path_scan", "priority_scan", "warm_up"]
+__all__ = ["agent_poses", "ego_distances", "leaders", "path_scan", "priority_scan", "integrate_agents", "ego_gaps", "warm_up"]
 
 
 @numba.njit
@@ -208,6 +208,43 @@ def priority_scan(ex, ey, heading, c, s_, turning, ax, ay, ah, v, types):
     return npc, ped
 
 
+@numba.njit
+def integrate_agents(s, v, a, lat, lat_target, path_len, dt, lat_step):
+    """One trapezoidal step of every agent, in place (the twin of ``AgentState._integrate_numpy``).
+
+    Speeds never go below 0 and stop at the end of the path; the lateral offset moves
+    towards its target by at most ``lat_step``. The same operations in the same order as
+    the array formulation (no fused multiply-adds without ``fastmath``), so the same bits.
+    """
+    for i in range(len(s)):
+        vn = v[i] + a[i] * dt
+        if vn < 0.0:
+            vn = 0.0
+        si = s[i] + 0.5 * (v[i] + vn) * dt
+        if si > path_len[i]:
+            si = path_len[i]
+        s[i] = si
+        v[i] = 0.0 if si >= path_len[i] else vn
+        dl = lat_target[i] - lat[i]
+        dl = min(max(dl, -lat_step), lat_step)
+        lat[i] = lat[i] + dl
+
+
+@numba.njit
+def ego_gaps(s, d, ego_len, es, el, al, length, lane_w, out):
+    """Gap from each agent to the ego when the ego drives ahead of it in its lane (IDM leader), else inf.
+
+    The twin of ``engine._ego_gaps_numpy``.
+    """
+    half_lane = 0.5 * lane_w + 0.5
+    for i in range(len(es)):
+        if al[i] > 0.7 and abs(el[i] - d) < half_lane and es[i] < s:
+            g = s - es[i] - 0.5 * (ego_len + length[i])
+            out[i] = g if g > 0.01 else 0.01
+        else:
+            out[i] = math.inf
+
+
 def warm_up() -> None:
     """Compile the kernels now (a forked worker pool then inherits them instead of compiling each)."""
     one = np.zeros(1)
@@ -218,5 +255,7 @@ def warm_up() -> None:
     leaders(one, one, one, one, flag, flag, one, 1e9, np.empty(1), np.empty(1))
     b = np.zeros(1, dtype=np.bool_)
     path_scan(0.0, 0.0, 0.0, 0.4, 4.7, 2.06, 0.4, 0.5, 1.0, one, one, one, one, one, one, b, b.copy(), np.zeros(1, dtype=np.int64))
+    integrate_agents(one.copy(), one.copy(), one, one.copy(), one, tab, 0.1, 0.1)
+    ego_gaps(0.0, 0.0, 4.7, np.zeros((1, 6))[:, 3], np.zeros((1, 6))[:, 4], np.zeros((1, 6))[:, 5], one, 3.5, np.empty(1))
     col = np.zeros((1, 6))[:, 0]  # the loop passes columns of the pose array
     priority_scan(0.0, 0.0, 0.0, 1.0, 0.0, True, col, col, col, one, np.zeros(1, dtype=np.int64))
