@@ -28,7 +28,8 @@ class OnlineMonitor:
     """Online prefix robustness of one spec.
 
     ``update(time, sample)`` takes the sample's time stamp (strictly increasing, the
-    trace's time unit) and a mapping from every signal the spec reads to a float; it
+    trace's time unit) and a mapping from every signal the spec reads to a float (or the
+    floats as a sequence in the order of ``signals``, the faster form); it
     returns ρ of the prefix seen so far (a float in ``truncated`` mode, a ``(lo, hi)`` tuple
     in ``interval`` mode). ``update_many(times, columns)`` takes a chunk and returns the
     values after each of its samples. ``reset()`` forgets every sample.
@@ -89,31 +90,60 @@ class OnlineMonitor:
         return float(row[0]) if self._code == 0 else (float(row[0]), float(row[1]))
 
     # ---------------------------------------------------------------- updates
-    def update(self, time: float, sample: Mapping[str, float]) -> Any:
-        """Add one sample; return ρ of the prefix so far."""
+    def update(self, time: float, sample: Mapping[str, float] | Sequence[float] | np.ndarray) -> Any:
+        """Add one sample; return ρ of the prefix so far.
+
+        ``sample`` maps every signal name to a float, or is a sequence (tuple, list, 1-D
+        array) of floats in the order of ``self.signals`` — the faster form for a caller
+        that builds its samples once in that order (no name look-ups)."""
         k = self._k
         time = float(time)
-        if not (k == 0 or time > self._t[k - 1]) or time != time or time in (_INF, -_INF):
+        tt = self._t
+        if not (k == 0 or time > tt[k - 1]) or time != time or time in (_INF, -_INF):
             self._check_time(time, k)
-        if k >= self._t.shape[0]:
+        if k >= tt.shape[0]:
             self._ensure(1)
+            tt = self._t
         sig = self._sig
-        for j, name in enumerate(self.signals):
-            try:
-                v = float(sample[name])
-            except KeyError:
-                raise TraceError(f"update {k} has no value for signal {name!r}", signal=name, index=k) from None
-            except (TypeError, ValueError):
-                raise TraceError(f"update {k}: signal {name!r} is {sample[name]!r}, not a number", signal=name, index=k) from None
-            if v != v:
-                raise TraceError(f"update {k}: signal {name!r} is NaN", signal=name, index=k)
-            sig[j, k] = v
-        self._t[k] = time
+        if isinstance(sample, Mapping):
+            for j, name in enumerate(self.signals):
+                try:
+                    v = float(sample[name])
+                except KeyError:
+                    raise TraceError(f"update {k} has no value for signal {name!r}", signal=name, index=k) from None
+                except (TypeError, ValueError):
+                    raise TraceError(f"update {k}: signal {name!r} is {sample[name]!r}, not a number", signal=name, index=k) from None
+                if v != v:
+                    raise TraceError(f"update {k}: signal {name!r} is NaN", signal=name, index=k)
+                sig[j, k] = v
+        else:
+            self._store_sequence(sample, k)
+        tt[k] = time
         out = self._out
         st = self._st
-        self._run(st.packed_int, st.packed_float, sig, self._t, k, k + 1, out)
+        self._run(st.packed_int, st.packed_float, sig, tt, k, k + 1, out)
         self._k = k + 1
         return float(out[0, 0]) if self._code == 0 else (float(out[0, 0]), float(out[0, 1]))
+
+    def _store_sequence(self, sample: Any, k: int) -> None:
+        names = self.signals
+        try:
+            m = len(sample)
+        except TypeError:
+            raise TraceError(f"update {k}: the sample must be a mapping or a sequence of {len(names)} floats, "
+                             f"got {type(sample).__name__}", index=k) from None
+        if m != len(names):
+            raise TraceError(f"update {k}: the sample has {m} values, expected {len(names)} (in the order of "
+                             f"monitor.signals: {', '.join(names)})", index=k)
+        sig = self._sig
+        for j in range(m):
+            try:
+                v = float(sample[j])
+            except (TypeError, ValueError):
+                raise TraceError(f"update {k}: signal {names[j]!r} is {sample[j]!r}, not a number", signal=names[j], index=k) from None
+            if v != v:
+                raise TraceError(f"update {k}: signal {names[j]!r} is NaN", signal=names[j], index=k)
+            sig[j, k] = v
 
     def update_many(self, times: Sequence[float] | np.ndarray, columns: Mapping[str, Any]) -> np.ndarray:
         """Add a chunk of samples; return ρ after each one ((m,) or (m, 2) array)."""

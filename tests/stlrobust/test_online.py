@@ -92,3 +92,33 @@ def test_bad_samples_are_trace_errors():
 def test_unknown_mode_is_an_evaluation_error():
     with pytest.raises(stl.StlEvaluationError):
         stl.compile(PHI1).monitor(mode="dense")
+
+
+def test_a_sample_as_a_sequence_in_signal_order_equals_the_mapping(drive):
+    spec, trace = stl.compile(PHI1), drive
+    by_name, by_position = spec.monitor(), spec.monitor(capacity=16)
+    names = by_position.signals
+    for i in range(len(trace)):
+        sample = {n: float(trace[n][i]) for n in names}
+        ordered = [sample[n] for n in names]
+        form = (tuple(ordered), ordered, np.array(ordered))[i % 3]
+        assert by_position.update(trace.time[i], form) == by_name.update(trace.time[i], sample)
+    np.testing.assert_array_equal(
+        [by_name.update(trace.time[-1] + 1.0, {n: 0.0 for n in names})],
+        [by_position.update(trace.time[-1] + 1.0, [0.0] * len(names))],
+    )
+
+
+def test_bad_sequence_samples_are_trace_errors():
+    mon = stl.compile("always (x > 0 and y < 1)").monitor()
+    assert mon.signals == ("x", "y")
+    with pytest.raises(stl.TraceError, match="has 1 values, expected 2"):
+        mon.update(0.0, [1.0])
+    with pytest.raises(stl.TraceError, match="'y' is NaN"):
+        mon.update(0.0, (1.0, math.nan))
+    with pytest.raises(stl.TraceError, match="not a number"):
+        mon.update(0.0, [1.0, "fast"])
+    with pytest.raises(stl.TraceError, match="mapping or a sequence"):
+        mon.update(0.0, 3.0)
+    # nothing was stored by the failed updates
+    assert len(mon) == 0 and mon.update(0.0, [2.0, 0.5]) == 0.5
