@@ -83,3 +83,24 @@ def test_the_integrate_and_ego_gap_kernels_give_the_same_bits_as_the_arrays(seed
     ego_s, d = float(rng.uniform(0, 150)), float(rng.uniform(-2, 2))
     got = _ego_gaps(ego_s, d, 4.7, es, el, al, world.lengths_m, 3.5, fast)
     assert got.tobytes() == _ego_gaps_numpy(ego_s, d, 4.7, es, el, al, world.lengths_m, 3.5, fast).tobytes()
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 12))
+def test_the_idm_kernels_give_the_same_bits_as_the_array_formulation(seed, n):
+    import math
+
+    from fixdrive_core.sim.agents import IDM_A_MPS2, IDM_B_MPS2, IDM_S0_M, IDM_T_S, AgentState
+    from fixdrive_core.sim.kernels import idm_accel, idm_ratio
+
+    rng = np.random.default_rng(seed)
+    v, v0 = rng.uniform(0, 20, n), rng.uniform(0, 20, n)
+    env = np.where(rng.random(n) < 0.5, np.inf, rng.uniform(0, 20, n))
+    gap, v_lead = rng.uniform(-1, 200, n), rng.uniform(0, 20, n)
+    idx = np.flatnonzero(rng.random(n) < 0.7)
+    q = np.empty(len(idx))
+    idm_ratio(v, v0, env, idx, q)
+    out = np.zeros(n)
+    idm_accel(v, gap[idx], v_lead[idx], q**4, idx, IDM_S0_M, IDM_T_S, 2 * math.sqrt(IDM_A_MPS2 * IDM_B_MPS2), IDM_A_MPS2, out)
+    want = AgentState._idm(v[idx], gap[idx], v_lead[idx], np.minimum(v0[idx], env[idx]))
+    assert out[idx].tobytes() == want.tobytes()

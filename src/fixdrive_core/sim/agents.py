@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from .kernels import idm_accel, idm_ratio
 from .world import BEHAVIOUR_IDM, BEHAVIOUR_SCRIPTED, BEHAVIOUR_STATIC, World
 
 __all__ = ["AgentState", "IDM_T_S", "IDM_S0_M", "IDM_A_MPS2", "IDM_B_MPS2"]
@@ -96,6 +97,9 @@ class AgentState:
         # curve-speed envelopes of all agent paths, on the world's concatenated table
         self._env_table = world.agent_envelope_mps
         self._env_now = np.full(n, np.inf)
+        self._static = self.behaviour == BEHAVIOUR_STATIC
+        # (position among the IDM agents, agent index, its static data) of the IDM agents with a stop line
+        self._idm_stop_lines = [(k, int(i), world.agents[i]) for k, i in enumerate(self.idm_idx) if world.agents[i].stop_line_s_m is not None]
         self._step = 0
 
     # ------------------------------------------------------------------ helpers
@@ -168,10 +172,7 @@ class AgentState:
             idx = self.idm_idx
             g, vl = gap[idx], v_lead[idx]
             # stop lines: red/yellow lights and unserved stop signs are virtual stopped leaders
-            for k, i in enumerate(idx):
-                ag = w.agents[i]
-                if ag.stop_line_s_m is None:
-                    continue
+            for k, i, ag in self._idm_stop_lines:
                 front = self.s[i] + 0.5 * self.length[i]
                 d = ag.stop_line_s_m - front
                 if d < -0.5:
@@ -189,11 +190,13 @@ class AgentState:
                 if stop and d + 0.5 < g[k]:
                     g[k] = max(d + 0.5, 0.01)
                     vl[k] = 0.0
-            a[idx] = self._idm(self.v[idx], g, vl, self._v0_eff(idx))
+            q = np.empty(len(idx))
+            idm_ratio(self.v, self.v0, self._env_now, idx, q)
+            idm_accel(self.v, g, vl, q**4, idx, IDM_S0_M, IDM_T_S, 2 * math.sqrt(IDM_A_MPS2 * IDM_B_MPS2), IDM_A_MPS2, a)
             self._step += 1
             if self._step % MOBIL_PERIOD_STEPS == 0 and self._mobil.any():
                 self._mobil_step(lane, gap, v_lead, ego_gap)
-        a[self.behaviour == BEHAVIOUR_STATIC] = 0.0
+        a[self._static] = 0.0
         self.a = a
 
     def _v0_eff(self, idx: np.ndarray) -> np.ndarray:

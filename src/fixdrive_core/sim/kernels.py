@@ -13,7 +13,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["agent_poses", "ego_distances", "leaders", "path_scan", "priority_scan", "integrate_agents", "ego_gaps", "warm_up"]
+__all__ = ["agent_poses", "ego_distances", "leaders", "path_scan", "priority_scan", "integrate_agents", "ego_gaps", "idm_ratio", "idm_accel", "warm_up"]
 
 
 @numba.njit
@@ -245,6 +245,34 @@ def ego_gaps(s, d, ego_len, es, el, al, length, lane_w, out):
             out[i] = math.inf
 
 
+@numba.njit
+def idm_ratio(v, v0, env, idx, out):
+    """v / max(min(v0, curve envelope), 0.1) for the IDM agents ``idx``: the base of IDM's free-road term.
+
+    The 4th power stays with numpy (``AgentState.accelerations``): numpy's vectorised ``pow``
+    and libm's differ in the last bit for a few per cent of arguments.
+    """
+    for k in range(len(idx)):
+        i = idx[k]
+        v0_eff = min(v0[i], env[i])
+        out[k] = v[i] / max(v0_eff, 0.1)
+
+
+@numba.njit
+def idm_accel(v, gap, v_lead, free_pow, idx, s0, t_gap, comfort, a_max, out):
+    """IDM's acceleration ``a_max [1 − (v/v0)^4 − (s*/gap)^2]`` clipped to [−6, a_max], into ``out[idx]``.
+
+    ``free_pow`` is (v/v0)^4 per IDM agent; the twin of ``AgentState._idm``.
+    """
+    for k in range(len(idx)):
+        i = idx[k]
+        vi = v[i]
+        s_star = s0 + max(0.0, vi * t_gap + vi * (vi - v_lead[k]) / comfort)
+        r = s_star / max(gap[k], 0.1)
+        acc = a_max * ((1.0 - free_pow[k]) - r * r)
+        out[i] = min(max(acc, -6.0), a_max)
+
+
 def warm_up() -> None:
     """Compile the kernels now (a forked worker pool then inherits them instead of compiling each)."""
     one = np.zeros(1)
@@ -257,5 +285,8 @@ def warm_up() -> None:
     path_scan(0.0, 0.0, 0.0, 0.4, 4.7, 2.06, 0.4, 0.5, 1.0, one, one, one, one, one, one, b, b.copy(), np.zeros(1, dtype=np.int64))
     integrate_agents(one.copy(), one.copy(), one, one.copy(), one, tab, 0.1, 0.1)
     ego_gaps(0.0, 0.0, 4.7, np.zeros((1, 6))[:, 3], np.zeros((1, 6))[:, 4], np.zeros((1, 6))[:, 5], one, 3.5, np.empty(1))
+    i1 = np.zeros(1, dtype=np.int64)
+    idm_ratio(one, one, one, i1, np.empty(1))
+    idm_accel(one, one, one, one, i1, 2.0, 1.5, 3.4, 1.5, np.empty(1))
     col = np.zeros((1, 6))[:, 0]  # the loop passes columns of the pose array
     priority_scan(0.0, 0.0, 0.0, 1.0, 0.0, True, col, col, col, one, np.zeros(1, dtype=np.int64))
