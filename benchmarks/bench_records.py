@@ -4,7 +4,10 @@
 
 * a synthetic 30,000-state LawBreaker JSON record (``make_lawbreaker_record.py``; about
   140 MB, the per-state payload of LawBreaker's example record) -> scenes -> the 50
-  signals, under both profiles (target: <= 3 s);
+  signals, under both profiles (target: <= 3 s), with the ``fast`` extra's msgspec parse
+  and with the standard library's ``json.loads`` alone;
+* 30,000 simulator-like scenes with 6 agents each -> signals, the agent roles derived from
+  the geometry (distances given, and measured polygon to polygon);
 * a 5-minute Apollo cyber record (localisation and chassis at 100 Hz, perception, traffic
   light and planning at 10 Hz; ``tests/fixdrive_core/fixtures/make_apollo_records.py``)
   -> scenes -> signals (target: <= 10 s; needs the ``apollo`` extra);
@@ -19,6 +22,7 @@ of docs/benchmarks.md between the ``records`` markers is rewritten unless ``--no
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.util
 import json
 import sys
@@ -29,6 +33,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from common import ROOT, fmt, machine, write_section  # noqa: E402
 
+from fixdrive_core.records import _fastjson  # noqa: E402
+from fixdrive_core.records._gc import gc_paused  # noqa: E402
 from fixdrive_core.records.lawbreaker_json import read_lawbreaker_json  # noqa: E402
 from fixdrive_core.records.signals import to_trace  # noqa: E402
 from make_lawbreaker_record import write_record as write_lawbreaker_record  # noqa: E402
@@ -72,8 +78,67 @@ def bench_lawbreaker(folder: Path, states: int) -> list[str]:
     wall, cpu, record = timed(lambda: read_lawbreaker_json(path))
     rows.append(f"| ... of which reading the JSON into scenes | | {fmt(cpu)} | {fmt(wall)} | {len(record):,} scenes |")
     text = path.read_text()
-    wall, cpu, _ = timed(lambda: json.loads(text))
-    rows.append(f"| ... of which the standard library's `json.loads` alone | | {fmt(cpu)} | {fmt(wall)} | |")
+    if _fastjson.decode(text) is not None:
+        wall, cpu, _ = timed(lambda: _paused(lambda: _fastjson.decode(text)))
+        rows.append(f"| ... of which the `fast` extra's msgspec parse | | {fmt(cpu)} | {fmt(wall)} | |")
+    with _standard_library_only():
+        wall, cpu, trace = timed(lambda: to_trace(read_lawbreaker_json(path), profile="lawbreaker"))
+    rows.append(
+        f"| LawBreaker JSON, same record, without the `fast` extra (`json.loads`) | lawbreaker | {fmt(cpu)} "
+        f"| {fmt(wall)} | {len(trace):,} x {len(trace.names)} |"
+    )
+    wall, cpu, _ = timed(lambda: _paused(lambda: json.loads(text)))
+    rows.append(f"| ... of which `json.loads` alone (collector paused, as the reader runs it) | | {fmt(cpu)} | {fmt(wall)} | |")
+    return rows
+
+
+def _paused(fn):
+    with gc_paused():
+        return fn()
+
+
+@contextlib.contextmanager
+def _standard_library_only():
+    """Read as an installation without the ``fast`` extra does."""
+    saved = _fastjson._decoder
+    _fastjson._decoder = False
+    try:
+        yield
+    finally:
+        _fastjson._decoder = saved
+
+
+def bench_agent_roles(states: int, agents: int) -> list[str]:
+    """``to_trace`` on simulator-like scenes: ``agents`` agents per scene and no producer
+    extras, so ``NPCAhead`` / ``NearestNPC`` / ``NPCOpposite`` come from the geometry."""
+    import math
+    import random
+
+    from fixdrive_core.scene import Agent, AgentType, Box, Ego, Record, Scene
+
+    rng = random.Random(0)
+    kinds = [AgentType.VEHICLE] * (agents - 2) + [AgentType.PEDESTRIAN, AgentType.CYCLIST]
+    rows = []
+    for given in (True, False):
+        scenes = []
+        for i in range(states):
+            x = 0.8 * i
+            crowd = tuple(
+                Agent(
+                    id=f"a{k}", type=kinds[k % len(kinds)],
+                    box=Box(x + rng.uniform(-20, 100), rng.choice([0.0, 3.5, -3.5]), rng.choice([0.0, math.pi]), 4.5, 2.0),
+                    speed_mps=rng.uniform(0, 12), distance_to_ego_m=rng.uniform(0, 80) if given else None,
+                )
+                for k in range(agents)
+            )
+            scenes.append(Scene(time_s=0.1 * i, ego=Ego(box=Box(x, 0.0, 0.0, 4.7, 2.06), speed_mps=8.0), agents=crowd))
+        record = Record(scenes=tuple(scenes))
+        wall, cpu, trace = timed(lambda: to_trace(record, profile="corrected"))
+        what = "distances given (simulator)" if given else "distances measured polygon to polygon"
+        rows.append(
+            f"| scenes, {states:,} x {agents} agents, {what} | corrected | {fmt(cpu)} | {fmt(wall)} "
+            f"| {len(trace):,} x {len(trace.names)} |"
+        )
     return rows
 
 
@@ -159,6 +224,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         rows = bench_lawbreaker(folder, args.states) + bench_apollo(folder, args.minutes)
+    rows += bench_agent_roles(args.states, 6)
     rows += bench_lawbreaker_profile(args.profile_states)
     body = "\n".join(
         [
