@@ -104,3 +104,19 @@ def test_the_idm_kernels_give_the_same_bits_as_the_array_formulation(seed, n):
     idm_accel(v, gap[idx], v_lead[idx], q**4, idx, IDM_S0_M, IDM_T_S, 2 * math.sqrt(IDM_A_MPS2 * IDM_B_MPS2), IDM_A_MPS2, out)
     want = AgentState._idm(v[idx], gap[idx], v_lead[idx], np.minimum(v0[idx], env[idx]))
     assert out[idx].tobytes() == want.tobytes()
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 40))
+def test_the_scene_rows_kernel_gives_the_same_bits_as_the_array_formulation(seed, n):
+    from fixdrive_core.sim.kernels import scene_rows
+
+    rng = np.random.default_rng(seed)
+    pose = rng.uniform(-500, 500, (n, 6))
+    pose[:, 2] = rng.uniform(-20, 20, n)
+    v, dist = rng.uniform(0, 30, n), rng.uniform(0, 100, n)
+    rows = np.empty((n, 7))
+    scene_rows(pose, v, dist, 5.0, rows)
+    ax, ay, ah = pose[:, 0], pose[:, 1], pose[:, 2]
+    want = np.column_stack([ax, ay, ah, v, ax + v * np.cos(ah) * 5.0, ay + v * np.sin(ah) * 5.0, dist])
+    assert rows.tobytes() == want.tobytes()

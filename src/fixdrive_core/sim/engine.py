@@ -24,7 +24,7 @@ from . import scenebuild as sb
 from ..scenarios import schema as S
 from .agents import AgentState
 from .controller import Controller, DefaultController
-from .kernels import agent_poses, ego_distances, ego_gaps, priority_scan
+from .kernels import agent_poses, ego_distances, ego_gaps, priority_scan, scene_rows
 from .metrics import Metrics, compute_metrics
 from .planner import STOPPED_MPS, AgentView, PlanOutput, Planner
 from .world import World, build_world
@@ -123,6 +123,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     g_tab, x_tab, y_tab, h_tab = world.table_g_m, world.table_x_m, world.table_y_m, world.table_h_rad
     es_tab, el_tab, al_tab = world.table_es_m, world.table_el_m, world.table_align
     pose = np.empty((n, 6))
+    rows = np.empty((n, 7))
     ds_route = float(path.s_m[1] - path.s_m[0])
     last_seg = len(path.s_m) - 1 - 1e-9
     px_l, py_l, ph_l, pk_l = path.x_m.tolist(), path.y_m.tolist(), path.heading_rad.tolist(), path.kappa_per_m.tolist()
@@ -201,16 +202,11 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         ego_box = box_(ex, ey, heading, L, W)
         agent_objs = ()
         if n:
-            vx = agents.v * np.cos(ah)
-            vy = agents.v * np.sin(ah)
-            axl, ayl, ahl, avl = ax.tolist(), ay.tolist(), ah.tolist(), agents.v.tolist()
-            px, py = (ax + vx * PREDICTION_S).tolist(), (ay + vy * PREDICTION_S).tolist()
-            dl = dist.tolist()
+            scene_rows(pose, agents.v, dist, PREDICTION_S, rows)
             objs = []
-            for i in range(n):
-                x_i, y_i, v_i = axl[i], ayl[i], avl[i]
-                b_i = box_(x_i, y_i, ahl[i], length_l[i], width_l[i])
-                objs.append(agent_(agent_ids[i], agent_types[i], b_i, v_i, ((x_i, y_i), (px[i], py[i])), static_l[i] or v_i == 0.0, dl[i]))
+            for i, (x_i, y_i, h_i, v_i, px_i, py_i, d_i) in enumerate(rows.tolist()):
+                b_i = box_(x_i, y_i, h_i, length_l[i], width_l[i])
+                objs.append(agent_(agent_ids[i], agent_types[i], b_i, v_i, ((x_i, y_i), (px_i, py_i)), static_l[i] or v_i == 0.0, d_i))
             agent_objs = tuple(objs)
         road = sb.road_context(
             junction_ahead,

@@ -13,7 +13,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["agent_poses", "ego_distances", "leaders", "path_scan", "priority_scan", "integrate_agents", "ego_gaps", "idm_ratio", "idm_accel", "warm_up"]
+__all__ = ["agent_poses", "ego_distances", "leaders", "path_scan", "priority_scan", "integrate_agents", "ego_gaps", "idm_ratio", "idm_accel", "scene_rows", "warm_up"]
 
 
 @numba.njit
@@ -273,6 +273,25 @@ def idm_accel(v, gap, v_lead, free_pow, idx, s0, t_gap, comfort, a_max, out):
         out[i] = min(max(acc, -6.0), a_max)
 
 
+@numba.njit
+def scene_rows(pose, v, dist, horizon_s, out):
+    """Per agent the numbers its ``Agent`` in the scene needs, as one (n, 7) array for one ``tolist``:
+    x, y, heading, speed, the constant-velocity point ``horizon_s`` ahead (x, y), polygon distance.
+
+    ``x + v cos(h) · horizon`` as the array formulation computes it (libm's cos, no fused
+    multiply-add), so the same bits.
+    """
+    for i in range(len(v)):
+        x, y, h, vi = pose[i, 0], pose[i, 1], pose[i, 2], v[i]
+        out[i, 0] = x
+        out[i, 1] = y
+        out[i, 2] = h
+        out[i, 3] = vi
+        out[i, 4] = x + vi * math.cos(h) * horizon_s
+        out[i, 5] = y + vi * math.sin(h) * horizon_s
+        out[i, 6] = dist[i]
+
+
 def warm_up() -> None:
     """Compile the kernels now (a forked worker pool then inherits them instead of compiling each)."""
     one = np.zeros(1)
@@ -288,5 +307,6 @@ def warm_up() -> None:
     i1 = np.zeros(1, dtype=np.int64)
     idm_ratio(one, one, one, i1, np.empty(1))
     idm_accel(one, one, one, one, i1, 2.0, 1.5, 3.4, 1.5, np.empty(1))
+    scene_rows(np.zeros((1, 6)), one, one, 5.0, np.empty((1, 7)))
     col = np.zeros((1, 6))[:, 0]  # the loop passes columns of the pose array
     priority_scan(0.0, 0.0, 0.0, 1.0, 0.0, True, col, col, col, one, np.zeros(1, dtype=np.int64))
