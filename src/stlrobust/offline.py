@@ -94,25 +94,18 @@ class EngineState:
 
     @classmethod
     def allocate(cls, prog: Program, cap: int, *, root_need: int, mode: int) -> "EngineState":
-        from .kernels import law_state_init
-
-        nn = len(prog)
         nplanes = 2 if mode == 1 else 1
-        # offline: every row at every sample (a program may hold several formulas)
-        need = prog.need(root_need) if root_need != NEED_ALL else np.full(nn, NEED_ALL, dtype=np.int64)
-        st = _packed(prog, cap, nplanes, mode)
-        st.need[:] = need
-        st.fold[:, :, 0] = np.where(prog.op == OP_G, np.inf, -np.inf)[None, :]
-        st.fold[:, :, 1] = np.inf
-        st.fin[:] = 0
-        st.auxfin[:] = 0
-        st.foldpos[:] = 0
-        law_state_init(st.LS, st.LFS)
+        # the template holds the program, the needs and the initial state
+        I, nfloat, fold0 = _template(prog, cap, nplanes, mode, root_need)
+        st, _ = _views(prog, I, np.empty(nfloat), nplanes, mode)
+        st.fold[...] = fold0
+        st.LFS[:, 0] = np.inf
         return st
 
     def grow(self, cap: int) -> None:
         """Enlarge the per-sample buffers to ``cap`` samples, keeping their contents."""
-        new = _packed(self.prog, cap, self.nplanes, self.mode)
+        I, nfloat, _ = _template(self.prog, cap, self.nplanes, self.mode, NEED_ALL)
+        new, _ = _views(self.prog, I, np.empty(nfloat), self.nplanes, self.mode)
         for name in ("need", "fin", "auxfin", "foldpos", "fold", "LS", "LFS"):
             getattr(new, name)[...] = getattr(self, name)
         for name in ("W", "aux", "LI", "LF"):
@@ -143,56 +136,109 @@ _STATE_FIELDS = ("need", "W", "aux", "fin", "auxfin", "fold", "foldpos", "dq", "
                  "LFS", "packed_int", "packed_float")
 
 
-def _packed(prog: Program, cap: int, nplanes: int, mode: int) -> EngineState:
-    """A state with uninitialised buffers, packed (``kernels.run_packed``), the program's
-    arrays copied in."""
-    from . import kernels as K
+def _shapes(prog: Program, cap: int, nplanes: int) -> tuple[dict[str, tuple], dict[str, tuple]]:
+    from .kernels import LS_SIZE
 
     nn = len(prog)
     naux = max(prog.naux, 1)
     nlaw = max(prog.nlaw, 1)
     lcap = cap + 1 if prog.nlaw else 1
     ntc = len(prog.tcode)
-    nstack = ntc + 2
-    shapes_int = {
+    ints = {
         "op": (nn,), "c1": (nn,), "c2": (nn,), "flag": (nn,), "need": (nn,), "tstart": (nn,), "tend": (nn,),
         "tcode": (ntc,), "auxrow": (nn,), "lawrow": (nn,), "fin": (nn,), "auxfin": (nn,), "foldpos": (nn,),
-        "dq": (cap + 1,), "LI": (nlaw, 4, lcap), "LS": (nlaw, K.LS_SIZE),
+        "dq": (cap + 1,), "LI": (nlaw, 4, lcap), "LS": (nlaw, LS_SIZE),
     }
-    shapes_float = {
+    floats = {
         "lo": (nn,), "hi": (nn,), "targ": (ntc,), "W": (nplanes, nn, cap), "aux": (nplanes, naux, cap),
-        "fold": (nplanes, nn, 2), "tmp": (cap + 2,), "stack": (nstack,), "LF": (nlaw, 5, lcap), "LFS": (nlaw, 1),
+        "fold": (nplanes, nn, 2), "tmp": (cap + 2,), "stack": (ntc + 2,), "LF": (nlaw, 5, lcap), "LFS": (nlaw, 1),
     }
-    head = np.zeros(K.PH_SIZE, dtype=np.int64)
-    head[[K.PH_NN, K.PH_NPLANES, K.PH_CAP, K.PH_MODE, K.PH_NAUX, K.PH_NLAW, K.PH_LCAP, K.PH_NTC, K.PH_NSTACK]] = (
-        nn, nplanes, cap, mode, naux, nlaw, lcap, ntc, nstack)
+    return ints, floats
+
+
+def _size(shape: tuple) -> int:
+    out = 1
+    for d in shape:
+        out *= d
+    return out
+
+
+_TEMPLATES: dict[tuple, tuple] = {}
+# int arrays with one entry per sample (left uninitialised: the kernels write before reading)
+_PER_SAMPLE = ("dq", "LI")
+
+
+def _template(prog: Program, cap: int, nplanes: int, mode: int, root_need: int) -> tuple[np.ndarray, int, np.ndarray]:
+    """The packed int64 buffer of a fresh state (header, program arrays, needs, zeroed
+    frontiers, empty law states), the float buffer's size and the initial folds; cached per
+    program, capacity and mode (an online monitor or a prefix pass allocates often)."""
+    key = (id(prog), cap, nplanes, mode, root_need)
+    hit = _TEMPLATES.get(key)
+    if hit is not None and hit[0] is prog:
+        I = np.empty(hit[2], dtype=np.int64)
+        I[: hit[1].shape[0]] = hit[1]
+        return I, hit[3], hit[4]
+    from . import kernels as K
+
+    ints, floats = _shapes(prog, cap, nplanes)
+    nn = len(prog)
+    I = np.zeros(K.PH_SIZE + sum(_size(ints[n]) for n in PACK_INT), dtype=np.int64)
+    naux = max(prog.naux, 1)
+    nlaw = max(prog.nlaw, 1)
+    lcap = cap + 1 if prog.nlaw else 1
+    ntc = len(prog.tcode)
+    I[[K.PH_NN, K.PH_NPLANES, K.PH_CAP, K.PH_MODE, K.PH_NAUX, K.PH_NLAW, K.PH_LCAP, K.PH_NTC, K.PH_NSTACK]] = (
+        nn, nplanes, cap, mode, naux, nlaw, lcap, ntc, ntc + 2)
+    # in memory the per-sample arrays come last: the template keeps only what precedes them
     pos = K.PH_SIZE
-    for j, name in enumerate(PACK_INT):
-        head[K.PH_SIZES + j] = pos
-        pos += int(np.prod(shapes_int[name]))
-    I = np.empty(pos, dtype=np.int64)
-    I[: K.PH_SIZE] = head
+    for name in sorted(PACK_INT, key=lambda name: name in _PER_SAMPLE):
+        I[K.PH_SIZES + PACK_INT.index(name)] = pos
+        pos += _size(ints[name])
+    head = int(I[K.PH_SIZES + PACK_INT.index(_PER_SAMPLE[0])])
     pos = 0
     for j, name in enumerate(PACK_FLOAT):
-        head[K.PH_SIZES + K.PACK_NINT + j] = pos
-        pos += int(np.prod(shapes_float[name]))
-    I[K.PH_SIZES + K.PACK_NINT : K.PH_SIZE] = head[K.PH_SIZES + K.PACK_NINT :]
-    Fb = np.empty(max(pos, 1))
+        I[K.PH_SIZES + K.PACK_NINT + j] = pos
+        pos += _size(floats[name])
+    nfloat = max(pos, 1)
+    st, views = _views(prog, I, np.empty(nfloat), nplanes, mode)
+    for name in ("op", "c1", "c2", "flag", "tstart", "tend", "tcode", "auxrow", "lawrow"):
+        views[name][...] = getattr(prog, name)
+    # offline: every row at every sample (a program may hold several formulas)
+    st.need[:] = prog.need(root_need) if root_need != NEED_ALL else NEED_ALL
+    K.law_state_init(st.LS, np.empty((nlaw, 1)))
+    fold0 = np.empty((nplanes, nn, 2))
+    fold0[:, :, 0] = np.where(prog.op == OP_G, np.inf, -np.inf)[None, :]
+    fold0[:, :, 1] = np.inf
+    small = I[:head].copy()
+    small.setflags(write=False)
+    if len(_TEMPLATES) > 64:
+        _TEMPLATES.clear()
+    _TEMPLATES[key] = (prog, small, I.shape[0], nfloat, fold0)
+    return I, nfloat, fold0
+
+
+def _views(prog: Program, I: np.ndarray, Fb: np.ndarray, nplanes: int, mode: int) -> tuple[EngineState, dict]:
+    """An ``EngineState`` whose arrays are views into the packed buffers I and Fb (the
+    program's float arrays copied into Fb), and every view by name."""
+    from . import kernels as K
+
+    ints, floats = _shapes(prog, int(I[K.PH_CAP]), nplanes)
     views: dict[str, np.ndarray] = {}
     for j, name in enumerate(PACK_INT):
         at = int(I[K.PH_SIZES + j])
-        views[name] = I[at : at + int(np.prod(shapes_int[name]))].reshape(shapes_int[name])
+        views[name] = I[at : at + _size(ints[name])].reshape(ints[name])
     for j, name in enumerate(PACK_FLOAT):
         at = int(I[K.PH_SIZES + K.PACK_NINT + j])
-        views[name] = Fb[at : at + int(np.prod(shapes_float[name]))].reshape(shapes_float[name])
-    for name in ("op", "c1", "c2", "flag", "tstart", "tend", "tcode", "auxrow", "lawrow", "lo", "hi", "targ"):
+        views[name] = Fb[at : at + _size(floats[name])].reshape(floats[name])
+    for name in ("lo", "hi", "targ"):
         views[name][...] = getattr(prog, name)
-    return EngineState(
+    st = EngineState(
         prog=prog, need=views["need"], mode=mode, nplanes=nplanes, W=views["W"], aux=views["aux"],
         fin=views["fin"], auxfin=views["auxfin"], fold=views["fold"], foldpos=views["foldpos"], dq=views["dq"],
         tmp=views["tmp"], stack=views["stack"], LI=views["LI"], LF=views["LF"], LS=views["LS"], LFS=views["LFS"],
         packed_int=I, packed_float=Fb,
     )
+    return st, views
 
 
 def evaluate_all(prog: Program, trace: Trace, mode: int = 0) -> EngineState:
