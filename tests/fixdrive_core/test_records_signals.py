@@ -118,3 +118,46 @@ def test_batched_agent_roles_equal_the_plain_reference(scene_list, lawbreaker):
         for role, value in ref.items():
             expected = (1000.0 if lawbreaker else math.inf) if math.isinf(value) else value
             np.testing.assert_allclose(trace[role][i], expected, rtol=0, atol=1e-9, err_msg=role)
+
+
+@st.composite
+def crowded_scenes(draw):
+    """Agents ahead on the ego's lane or coming the other way, with tied given distances."""
+    ego = Ego(box=Box(0.0, 0.0, 0.0, 4.7, 2.06), speed_mps=10.0)
+    agents = tuple(
+        Agent(
+            id=f"a{k}",
+            type=draw(st.sampled_from(AgentType)),
+            box=Box(draw(st.floats(-10, 60)), draw(st.sampled_from([0.0, 3.5, 20.0])), draw(st.sampled_from([0.0, math.pi])), 4.5, 2.0),
+            speed_mps=float(k),  # tells which agent a role took
+            distance_to_ego_m=draw(st.sampled_from([None, 2.0, 5.0, 5.0, math.inf])),
+        )
+        for k in range(draw(st.integers(0, 6)))
+    )
+    return Scene(time_s=0.0, ego=ego, agents=agents)
+
+
+@given(st.lists(crowded_scenes(), min_size=1, max_size=5), st.booleans())
+def test_each_role_takes_the_first_of_the_nearest_agents_and_its_speed(scene_list, lawbreaker):
+    scene_list = [Scene(float(i), s.ego, s.agents) for i, s in enumerate(scene_list)]
+    profile = "lawbreaker" if lawbreaker else "corrected"
+    trace = to_trace(scene_list, profile=profile)
+    none_m = 1000.0 if lawbreaker else math.inf
+    for i, scene in enumerate(scene_list):
+        ego = box_corners(scene.ego.box)
+        ahead, near = ahead_rectangle(scene.ego.box, 200.0), ahead_rectangle(scene.ego.box, 30.0)
+        best = {role: (math.inf, 0.0) for role in ("NPCAhead", "NearestNPC", "NPCOpposite")}
+        for a in scene.agents:  # in order: a later agent at the same distance does not replace
+            poly = box_corners(a.box)
+            d = polygon_distance(ego, poly) if a.distance_to_ego_m is None else a.distance_to_ego_m
+            vehicle = a.type == AgentType.VEHICLE
+            turned = abs(math.remainder(a.box.heading_rad - scene.ego.box.heading_rad, 2 * math.pi)) > 3 * math.pi / 4
+            tests = {"NearestNPC": vehicle or not lawbreaker, "NPCAhead": vehicle and polygons_overlap(ahead, poly),
+                     "NPCOpposite": vehicle and turned and polygons_overlap(near, poly)}
+            for role, ok in tests.items():
+                if ok and d < best[role][0]:
+                    best[role] = (d, a.speed_mps)
+        for role, (d, speed) in best.items():
+            expected = none_m if math.isinf(d) else d
+            np.testing.assert_allclose(trace[role][i], expected, rtol=0, atol=1e-9, err_msg=role)
+            assert trace[f"{role}.speed"][i] == speed, role
