@@ -39,6 +39,7 @@ def main() -> None:
     out("| formula | update() per call | update_many per sample | rtamt online per update (body only) | ratio | sentil per update | ratio |")
     out("|---|---|---|---|---|---|---|")
     sentil = optional("sentil")
+    positional: list[str] = []
     for label, text, s_text in (
         ("phi1", PHI1, "G((dist > 5) | F[0,200](speed > 0.5))"),
         ("phi2", PHI2, "G((light == 1) -> F[0,300](speed < 0.5))"),
@@ -58,6 +59,16 @@ def main() -> None:
 
         best_one = min(per_update(lambda: (mon.reset(), one_by_one()), n) for _ in range(3))
         assert np.array_equal(got, expected)
+        # the sample as a tuple in the order of mon.signals (no name look-ups)
+        tuples = [tuple(r[k] for k in mon.signals) for r in rows]
+
+        def by_position():
+            for i in range(n):
+                got[i] = mon.update(times[i], tuples[i])
+
+        best_tuple = min(per_update(lambda: (mon.reset(), by_position()), n) for _ in range(3))
+        assert np.array_equal(got, expected)
+        positional.append(f"{label} {fmt(best_tuple)}")
         best_many = min(per_update(lambda: (mon.reset(), mon.update_many(trace.time, cols)), n) for _ in range(5))
         # rtamt: the body only (it cannot pastify the unbounded always)
         rspec = rtamt_spec(spec.kernel.arg, names, online=True)
@@ -72,6 +83,8 @@ def main() -> None:
         else:
             cells += ["not installed", "—"]
         out("| " + " | ".join(cells) + " |")
+    out("")
+    out("update(t, values) with the sample as a tuple in the order of `monitor.signals`: " + ", ".join(positional) + " per call.")
     laws = stl.compile(lawbreaker_spec_path())
     lt = lawbreaker_trace()
     names = sorted(laws.signals)

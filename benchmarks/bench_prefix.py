@@ -29,7 +29,7 @@ from common import (
 
 import stlrobust as stl
 from stlrobust import offline, prefix
-from stlrobust.program import decompose
+from stlrobust.lawshape import _analysis
 
 
 def runs(fn, repeat):
@@ -99,7 +99,8 @@ def main() -> None:
     lt = lawbreaker_trace()
     laws.prefix_robustness(lt)
     best, med, values = runs(lambda: laws.prefix_robustness(lt), 5)
-    parts = decompose(laws.kernel) or []
+    parts, plans, merged = _analysis(laws.kernel)
+    parts = parts or []
     fast = sum(1 for shape, _ in parts if shape is not None)
     moments = laws.first_below(lt, [0.0, 15.0])
     law38 = laws.laws["law38"]
@@ -107,8 +108,10 @@ def main() -> None:
     out("")
     out(
         f"The {len(laws.laws)}-law LawBreaker file ({path.name}), every prefix of a synthetic {len(lt):,}-state trace: "
-        f"{fmt(best)} best / {fmt(med)} median ({fast} of {len(parts)} conjuncts run the law kernel, the other "
-        f"{len(parts) - fast} the generic incremental path); moments {moments}. law38 alone: {fmt(b38)} best / {fmt(m38)} median."
+        f"{fmt(best)} best / {fmt(med)} median ({fast} of {len(parts)} conjuncts are law shapes, merged into {len(merged)} "
+        f"law-kernel runs; {len(plans)} with temporal operators in the premise run the tail-skip kernel, "
+        f"{len(parts) - fast - len(plans)} the generic incremental path); moments {moments}. "
+        f"law38 alone: {fmt(b38)} best / {fmt(m38)} median."
     )
     try:
         k38 = law38.first_below(lt, 0.0) or len(lt) - 1

@@ -179,7 +179,7 @@ def _pointwise_signals(shapes: list[Shape], trace: Any, plans: dict[int, TailPla
         _MANY.clear()
         _MANY[key] = hit
     _, prog, rows, extent = hit
-    if extent is None or len(trace) <= 2 * _BLOCK:
+    if extent is None or len(trace) <= 2 * _BLOCK or len(prog) < _BLOCK_MIN_ROWS:
         W = evaluate_all(prog, trace).W[0]
         return {id(x): W[r, : len(trace)] for x, r in zip(nodes, rows)}
     out = _blocked_offline(prog, rows, trace, *extent)
@@ -216,6 +216,8 @@ def _extent(node: ast.Node) -> tuple[float, float] | None:
 
 # samples per block of a blocked offline pass (200 rows x 1,024 floats: under 2 MiB)
 _BLOCK = 1024
+# below this many rows one pass stays in the cache and a block's call costs more than it saves
+_BLOCK_MIN_ROWS = 48
 
 
 def _blocked_offline(prog: Any, rows: list[int], trace: Any, back: float, ahead: float) -> np.ndarray:

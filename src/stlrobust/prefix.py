@@ -9,7 +9,10 @@ over every continuation. See docs/engine.md for the algorithms and their cost:
   always / eventually / until;
 * the law shapes ``G (A | F[a,b] B)``, ``G (A | G[a,b] B)`` (``->`` included), and
   conjunctions of them, with A, B pointwise, run ``kernels.law_chunk`` per conjunct
-  (``lawshape``): O(n) amortised in total, independent of the window.
+  (``lawshape``): O(n) amortised in total, independent of the window;
+* a conjunct ``G ψ`` with bounded F / G inside ψ (temporal operators in the premise) runs
+  ``kernels.tail_skip``: O(n) plus the evaluator on the prefixes whose non-final tail can
+  undercut the minimum over the final samples.
 """
 
 from __future__ import annotations

@@ -151,12 +151,12 @@ def test_tail_skip_conjuncts_equal_reference_on_every_prefix(phi, trace):
     # only do so on long traces)
     from stlrobust import lawshape
 
-    saved = lawshape._MERGE_GAP, lawshape._SLICE_GAP, lawshape._BLOCK
+    saved = lawshape._MERGE_GAP, lawshape._SLICE_GAP, lawshape._BLOCK, lawshape._BLOCK_MIN_ROWS
     try:
-        lawshape._MERGE_GAP, lawshape._SLICE_GAP, lawshape._BLOCK = 0, 0, 2
+        lawshape._MERGE_GAP, lawshape._SLICE_GAP, lawshape._BLOCK, lawshape._BLOCK_MIN_ROWS = 0, 0, 2, 0
         np.testing.assert_array_equal(prefix_robustness(phi, trace), expected)
     finally:
-        lawshape._MERGE_GAP, lawshape._SLICE_GAP, lawshape._BLOCK = saved
+        lawshape._MERGE_GAP, lawshape._SLICE_GAP, lawshape._BLOCK, lawshape._BLOCK_MIN_ROWS = saved
 
 
 @pytest.mark.parametrize(
