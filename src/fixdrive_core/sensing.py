@@ -23,6 +23,7 @@ fixdrive_core). The derivation follows PlanGuard's ``OnLanePlanning::envrionment
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 from mudrive.parameters import KMH_PER_MPS
 from mudrive.state import SensedState
@@ -63,8 +64,13 @@ def _sector(scene: Scene, x: float, y: float, in_junction: bool) -> str:
     return "left" if bearing > 0 else "right"
 
 
-def sensed_state(scene: Scene) -> SensedState:
-    """The μDrive sensed state of one scene (see the module docstring)."""
+def sensed_state(scene: Scene, agent_values: Mapping[str, float] | None = None) -> SensedState:
+    """The μDrive sensed state of one scene (see the module docstring).
+
+    ``agent_values``: the per-sector agent entries (``front_vehicle_distance_m``,
+    ``front_vehicle_speed_kmh``, ...) when the producer has already derived them from its own
+    arrays by the rules above (the simulator does, every tick); ``scene.agents`` is then not read.
+    """
     road = scene.road
     ego = scene.ego
     in_junction = bool(road.in_junction)
@@ -90,7 +96,9 @@ def sensed_state(scene: Scene) -> SensedState:
         values["traffic_light_distance_m"] = float(light.stop_line_distance_m)  # type: ignore[arg-type]
         values["traffic_light_color"] = _COLORS.get(light.color, "black")
         values["junction_has_traffic_light"] = True
-    if scene.agents:
+    if agent_values is not None:
+        values.update(agent_values)
+    elif scene.agents:
         ego_box = ego.box
         ego_poly = None  # only for agents without the producer's distance
         ex, ey, eh = ego_box.x_m, ego_box.y_m, ego_box.heading_rad

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -120,3 +121,23 @@ def test_the_scene_rows_kernel_gives_the_same_bits_as_the_array_formulation(seed
     ax, ay, ah = pose[:, 0], pose[:, 1], pose[:, 2]
     want = np.column_stack([ax, ay, ah, v, ax + v * np.cos(ah) * 5.0, ay + v * np.sin(ah) * 5.0, dist])
     assert rows.tobytes() == want.tobytes()
+
+
+@pytest.mark.parametrize("name", ["s1_left_turn_fails_to_yield", "through_lights_crosswalk_pedestrian", "s7_enters_jammed_junction"])
+def test_a_program_senses_from_the_arrays_exactly_what_the_scene_says(name):
+    from fixdrive_core.scenarios import load
+    from fixdrive_core.sensing import sensed_state
+    from fixdrive_core.sim import ProgramController, simulate
+
+    class Recording(ProgramController):
+        def step_state(self, state, time_s):
+            self.states.append(state)
+            return super().step_state(state, time_s)
+
+    ctrl = Recording('rule "near" trigger always condition front_vehicle_closer_than(30) then cruise_speed(25) end')
+    ctrl.states = []
+    out = simulate(load(name), 1, ctrl)
+    assert len(ctrl.states) == out.ticks - 1  # every tick but the last, which ends the run
+    assert ctrl.states == [sensed_state(scene) for scene in out.record.scenes[: len(ctrl.states)]]
+    sectors = [f"{side}_{kind}_distance_m" for side in ("front", "back", "left", "right") for kind in ("vehicle", "pedestrian")]
+    assert any(math.isfinite(getattr(st, key)) for st in ctrl.states for key in sectors)  # the agents were sensed

@@ -124,6 +124,15 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     es_tab, el_tab, al_tab = world.table_es_m, world.table_el_m, world.table_align
     pose = np.empty((n, 6))
     rows = np.empty((n, 7))
+    # a controller that takes a sensed state (ProgramController) gets it without a pass over the scene's agents
+    step_state = getattr(ctrl, "step_state", None)
+    if step_state is not None:
+        from ..sensing import BACK_HALF_ANGLE_DEG, FRONT_HALF_ANGLE_DEG, JUNCTION_FRONT_HALF_ANGLE_DEG, sensed_state
+        from .kernels import sector_scan
+
+        front_deg, front_deg_j, back_deg = FRONT_HALF_ANGLE_DEG, JUNCTION_FRONT_HALF_ANGLE_DEG, 180.0 - BACK_HALF_ANGLE_DEG
+        type_codes = world.type_codes
+        sec_gaps, sec_speeds = np.empty((4, 3)), np.empty((4, 3))
     ds_route = float(path.s_m[1] - path.s_m[0])
     last_seg = len(path.s_m) - 1 - 1e-9
     px_l, py_l, ph_l, pk_l = path.x_m.tolist(), path.y_m.tolist(), path.heading_rad.tolist(), path.kappa_per_m.tolist()
@@ -261,7 +270,15 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         if k == steps:
             break
         # ---------------------------------------------------------------- control and plan
-        params, requests = ctrl.step(scene, t)
+        if step_state is not None:
+            # a μDrive program: its sensed state with the agent sectors from the arrays (the same values)
+            agent_values = None
+            if n:
+                sector_scan(ex, ey, heading, front_deg_j if in_junction else front_deg, back_deg, rows, type_codes, static_beh, sec_gaps, sec_speeds)
+                agent_values = _sector_values(sec_gaps.tolist(), sec_speeds.tolist())
+            params, requests = step_state(sensed_state(scene, agent_values), t)
+        else:
+            params, requests = ctrl.step(scene, t)
         plan = planner.step(t, s, v, d, params, tuple(requests), view, colors, dt_s)
         last_plan = plan
         decisions.append(plan.reason)
@@ -296,6 +313,29 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     )
     metrics = compute_metrics(np.array(speeds), np.array(accels), np.array(dists), dt_s, outcome)
     return RunOutput(record, outcome, metrics, len(scenes), tuple(decisions))
+
+
+_SECTOR_KEYS = tuple(
+    (f"{side}_{kind}_distance_m", f"{side}_{kind}_speed_kmh" if kind != "static_obstacle" else None)
+    for side in ("front", "back", "left", "right")
+    for kind in ("vehicle", "pedestrian", "static_obstacle")
+)
+
+
+def _sector_values(gaps: list[list[float]], speeds: list[list[float]]) -> dict[str, float]:
+    """``kernels.sector_scan``'s nearest agent per sector and kind as ``SensedState`` entries (absent when none)."""
+    from mudrive.parameters import KMH_PER_MPS
+
+    out: dict[str, float] = {}
+    keys = iter(_SECTOR_KEYS)
+    for g_row, v_row in zip(gaps, speeds):
+        for gap, speed in zip(g_row, v_row):
+            key, speed_key = next(keys)
+            if gap < math.inf:
+                out[key] = gap
+                if speed_key is not None:
+                    out[speed_key] = speed * KMH_PER_MPS
+    return out
 
 
 def _lane_name(lane_ids, route, ridx: int, lane_idx: int) -> str:

@@ -13,7 +13,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["agent_poses", "ego_distances", "leaders", "path_scan", "priority_scan", "integrate_agents", "ego_gaps", "idm_ratio", "idm_accel", "scene_rows", "warm_up"]
+__all__ = ["agent_poses", "ego_distances", "leaders", "path_scan", "priority_scan", "integrate_agents", "ego_gaps", "idm_ratio", "idm_accel", "scene_rows", "sector_scan", "warm_up"]
 
 
 @numba.njit
@@ -292,6 +292,33 @@ def scene_rows(pose, v, dist, horizon_s, out):
         out[i, 6] = dist[i]
 
 
+@numba.njit
+def sector_scan(ex, ey, eh, front_deg, back_deg, rows, types, static, gaps, speeds):
+    """The agent part of ``fixdrive_core.sensing.sensed_state`` from the scene rows (``scene_rows``).
+
+    Sides 0 front, 1 back, 2 left, 3 right by the bearing of the agent's centre; kinds
+    0 vehicle, 1 pedestrian or cyclist, 2 static obstacle (static or at speed 0, any type).
+    ``gaps[side, kind]`` gets the smallest polygon distance (the first agent on a tie, as the
+    scene loop), ``speeds[side, kind]`` that agent's speed in m/s; both start at inf / 0.
+    The bearing is computed as sensing computes it (libm's atan2; Python's degrees and floor modulo).
+    """
+    gaps[:] = math.inf
+    speeds[:] = 0.0
+    for i in range(rows.shape[0]):
+        bearing = ((math.atan2(rows[i, 1] - ey, rows[i, 0] - ex) - eh) * (180.0 / math.pi) + 180.0) % 360.0 - 180.0
+        b = abs(bearing)
+        side = 0 if b <= front_deg else (1 if b >= back_deg else (2 if bearing > 0 else 3))
+        gap = rows[i, 6]
+        v = rows[i, 3]
+        t = types[i]
+        kind = 0 if t == 0 else (1 if t == 1 or t == 2 else -1)
+        if kind >= 0 and gap < gaps[side, kind]:
+            gaps[side, kind] = gap
+            speeds[side, kind] = v
+        if (static[i] or v == 0.0) and gap < gaps[side, 2]:
+            gaps[side, 2] = gap
+
+
 def warm_up() -> None:
     """Compile the kernels now (a forked worker pool then inherits them instead of compiling each)."""
     one = np.zeros(1)
@@ -308,5 +335,6 @@ def warm_up() -> None:
     idm_ratio(one, one, one, i1, np.empty(1))
     idm_accel(one, one, one, one, i1, 2.0, 1.5, 3.4, 1.5, np.empty(1))
     scene_rows(np.zeros((1, 6)), one, one, 5.0, np.empty((1, 7)))
+    sector_scan(0.0, 0.0, 0.0, 15.0, 135.0, np.zeros((1, 7)), np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.bool_), np.empty((4, 3)), np.empty((4, 3)))
     col = np.zeros((1, 6))[:, 0]  # the loop passes columns of the pose array
     priority_scan(0.0, 0.0, 0.0, 1.0, 0.0, True, col, col, col, one, np.zeros(1, dtype=np.int64))

@@ -46,5 +46,9 @@ class ProgramController:
         self._interp.reset()
 
     def step(self, scene: Scene, time_s: float) -> tuple[PlannerParameters, tuple[ManoeuvreRequest, ...]]:
-        decision = self._interp.step(self._sense(scene), time_s)
+        return self.step_state(self._sense(scene), time_s)
+
+    def step_state(self, state: Any, time_s: float) -> tuple[PlannerParameters, tuple[ManoeuvreRequest, ...]]:
+        """``step`` for a scene's ``mudrive.SensedState`` already derived (the simulator derives it from its arrays)."""
+        decision = self._interp.step(state, time_s)
         return decision.parameters, decision.manoeuvres
