@@ -134,6 +134,10 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         type_codes = world.type_codes
         sec_gaps, sec_speeds = np.empty((4, 3)), np.empty((4, 3))
     ds_route = float(path.s_m[1] - path.s_m[0])
+    # the route's per-sample facts as Python lists: one list index a tick instead of numpy scalars
+    last_idx = len(path.s_m) - 1
+    turn_l, limit_l = [int(x) for x in route.turn], route.speed_limit_mps.astype(float).tolist()
+    lane_ref_l, lane_index_l = [int(x) for x in route.lane_ref], [int(x) for x in route.lane_index]
     last_seg = len(path.s_m) - 1 - 1e-9
     px_l, py_l, ph_l, pk_l = path.x_m.tolist(), path.y_m.tolist(), path.heading_rad.tolist(), path.kappa_per_m.tolist()
     for k in range(steps + 1):
@@ -200,8 +204,8 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         if n and junction_poly is not None and rear <= j_exit:
             inside = (np.abs(ax) <= jh) & (np.abs(ay) <= jh) & vehicle & (agents.v < 1.0)
             jam = int(inside.sum()) >= 3
-        ridx = min(int(s / (path.s_m[1] - path.s_m[0]) + 0.5), len(path.s_m) - 1)
-        turn = int(route.turn[ridx])
+        ridx = min(int(s / ds_route + 0.5), last_idx)
+        turn = turn_l[ridx]
         lights_state: tuple[sc.TrafficLightState, ...] = ()
         if ego_light is not None and rear <= max(j_exit, ego_light.s_m):
             lights_state = (sc.TrafficLightState(ego_light.light_id, sc.LightColor(colors[ego_light.light_id]), False, max(0.0, ego_light.s_m - front)),)
@@ -225,7 +229,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
             in_junction,
             n_lanes,
             n_lanes >= 2 and lane_idx == n_lanes - 1,
-            float(route.speed_limit_mps[ridx]) * 3.6,
+            limit_l[ridx] * 3.6,
             jam,
             0,
             route.min_speed_mps * 3.6 if route.min_speed_zone_m is None or route.min_speed_zone_m[0] <= s <= route.min_speed_zone_m[1] else 0.0,
@@ -242,7 +246,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         steer = math.degrees(math.atan(kappa * WHEELBASE_M)) * 16.0  # steering-wheel angle, ratio 16
         ego_obj = sb.ego(
             ego_box, v, abs(acc), steer, 1, min(100.0, max(0.0, -acc) / 6.0 * 100.0), min(100.0, max(0.0, acc) / 2.0 * 100.0),
-            low_beam, False, False, False, False, True, signal, _PLANNED_TURNS[turn], lane_ids[int(route.lane_ref[ridx])] if n_lanes == 0 else _lane_name(lane_ids, route, ridx, lane_idx),
+            low_beam, False, False, False, False, True, signal, _PLANNED_TURNS[turn], lane_ids[lane_ref_l[ridx]] if n_lanes == 0 else _lane_name(lane_ids, lane_ref_l, lane_index_l, ridx, lane_idx),
             False,
         )
         lane_changing = abs(planner.d_target - d) > 0.05 and not planner.borrow_active
@@ -338,9 +342,9 @@ def _sector_values(gaps: list[list[float]], speeds: list[list[float]]) -> dict[s
     return out
 
 
-def _lane_name(lane_ids, route, ridx: int, lane_idx: int) -> str:
-    base = lane_ids[int(route.lane_ref[ridx])]
-    own = int(route.lane_index[ridx])
+def _lane_name(lane_ids, lane_ref: list[int], lane_index: list[int], ridx: int, lane_idx: int) -> str:
+    base = lane_ids[lane_ref[ridx]]
+    own = lane_index[ridx]
     if lane_idx == own:
         return base
     head, _, _ = base.rpartition("_")

@@ -136,6 +136,11 @@ class Planner:
         self._left = route.left
         self._right = route.right
         self._lane_w = route.lane_width_m
+        # per-sample look-ups as Python values (lane_facts runs twice a tick)
+        self._last = len(self._s) - 1
+        self._ds = float(self._s[1] - self._s[0]) if self._last > 0 else 1.0
+        self._lane_count_l = [int(x) for x in self._lane_count]
+        self._lane_index_l = [int(x) for x in self._lane_index]
         self._boundary = route.boundary_code
         self._center = route.center_code
         f = world.features
@@ -173,15 +178,15 @@ class Planner:
         return float(np.interp(s, self._s, self._env))
 
     def _idx(self, s: float) -> int:
-        return min(int(s / (self._s[1] - self._s[0]) + 0.5), len(self._s) - 1) if len(self._s) > 1 else 0
+        return min(int(s / self._ds + 0.5), self._last) if self._last > 0 else 0
 
     def lane_facts(self, s: float, d: float) -> tuple[int, int, int, int]:
         """(lanes on the road, effective lane index, left code, right code) at ``s`` with lateral offset ``d``."""
         k = self._idx(s)
-        n = int(self._lane_count[k])
+        n = self._lane_count_l[k]
         if n == 0:
             return 0, 0, NEIGHBOUR_NONE, NEIGHBOUR_NONE
-        idx = min(max(int(self._lane_index[k]) + int(round(d / self._lane_w)), 0), n - 1)
+        idx = min(max(self._lane_index_l[k] + int(round(d / self._lane_w)), 0), n - 1)
         left = self._boundary if idx + 1 < n else self._center
         right = self._boundary if idx > 0 else NEIGHBOUR_NONE
         return n, idx, left, right
