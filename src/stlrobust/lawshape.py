@@ -25,7 +25,7 @@ import numpy as np
 from . import ast
 from .errors import TraceError
 from .offline import program_of, signal_matrix
-from .program import Shape, _lower, decompose
+from .program import Shape, _lower, decompose, merge_shapes
 from .trace import Trace
 
 __all__ = ["prefix_by_shape", "Shape", "decompose"]
@@ -57,27 +57,6 @@ def _analysis(formula: ast.Node) -> tuple[Any, dict[int, "TailPlan"], list[Shape
         _DECOMP.clear()
     _DECOMP[id(formula)] = (formula, parts, plans, merged)
     return parts, plans, merged
-
-
-def merge_shapes(shapes: list[Shape]) -> list[Shape]:
-    """Law conjuncts with the same inner operator, interval and B merged into one:
-    G (A1 | F B) & G (A2 | F B) = G ((A1 & A2) | F B), because
-    min(max(A1, M), max(A2, M)) = max(min(A1, A2), M) for every M (min distributes over
-    max; exact in float64, ±inf included), likewise for an inner G and for G A (no inner
-    operator). The prefix value of the conjunction is unchanged in both modes: the closed
-    windows of interval mode depend on the interval alone. The 13-law LawBreaker file has
-    24 law conjuncts in 4 groups."""
-    groups: dict[tuple, list[ast.Node | None]] = {}
-    for shape in shapes:
-        groups.setdefault((shape.inner, shape.lo, shape.hi, shape.b_node), []).append(shape.a_node)
-    out = []
-    for (inner, lo, hi, b_node), a_nodes in groups.items():
-        a_node: ast.Node | None = None
-        if all(a is not None for a in a_nodes):  # a missing A is -inf, absorbing for min
-            for a in a_nodes:
-                a_node = a if a_node is None else ast.And(a_node, a)
-        out.append(Shape(a_node, inner, b_node, lo, hi))
-    return out
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ import numpy as np
 from . import ast
 from .errors import StlEvaluationError
 
-__all__ = ["OpSpec", "OPS", "Program", "compile_program", "NEED_ALL", "NEED_FIRST", "Shape", "decompose"]
+__all__ = ["OpSpec", "OPS", "Program", "compile_program", "NEED_ALL", "NEED_FIRST", "Shape", "decompose", "merge_shapes"]
 
 # opcodes (kernels.py switches on these; keep the two lists in step)
 OP_BOOL, OP_CMP, OP_NOT, OP_AND, OP_OR, OP_F, OP_G, OP_X, OP_U, OP_O, OP_H, OP_Y, OP_S = range(13)
@@ -254,10 +254,30 @@ class _Builder:
         parts = decompose(formula)
         if parts is None or all(shape is None or shape.inner is None for shape, _ in parts):
             return self.formula(formula)
+        # law conjuncts sharing inner operator, interval and B run as one (merge_shapes)
+        groups: dict[tuple, list[tuple[Shape, ast.Node]]] = {}
+        items: list[tuple[Shape | None, ast.Node]] = []
+        for shape, conj in parts:
+            if shape is not None and shape.inner is not None:
+                key = (shape.inner, shape.lo, shape.hi, shape.b_node)
+                if key not in groups:
+                    groups[key] = []
+                    items.append((shape, conj))  # a placeholder, replaced below
+                groups[key].append((shape, conj))
+            else:
+                items.append((None, conj))
         root = -1
         root_node: ast.Node | None = None
-        for shape, conj in parts:
-            row = self.law(shape, conj) if shape is not None and shape.inner is not None else self.formula(conj)
+        for shape, conj in items:
+            if shape is not None:
+                members = groups[(shape.inner, shape.lo, shape.hi, shape.b_node)]
+                label = members[0][1]
+                for _, other in members[1:]:
+                    label = ast.And(label, other)
+                row = self.law(merge_shapes([m for m, _ in members])[0], label)
+                conj = label
+            else:
+                row = self.formula(conj)
             if root < 0:
                 root, root_node = row, conj
             else:
@@ -400,4 +420,25 @@ def decompose(formula: ast.Node) -> list[tuple[Shape | None, ast.Node]] | None:
         for body in _flatten(c.arg, ast.And):
             shape = _body_shape(body)
             out.append((shape, ast.Always(body)))
+    return out
+
+
+def merge_shapes(shapes: list[Shape]) -> list[Shape]:
+    """Law conjuncts with the same inner operator, interval and B merged into one:
+    G (A1 | F B) & G (A2 | F B) = G ((A1 & A2) | F B), because
+    min(max(A1, M), max(A2, M)) = max(min(A1, A2), M) for every M (min distributes over
+    max; exact in float64, ±inf included), likewise for an inner G and for G A (no inner
+    operator). The prefix value of the conjunction is unchanged in both modes: the closed
+    windows of interval mode depend on the interval alone. The 13-law LawBreaker file has
+    24 law conjuncts in 4 groups (docs/engine.md §3)."""
+    groups: dict[tuple, list[ast.Node | None]] = {}
+    for shape in shapes:
+        groups.setdefault((shape.inner, shape.lo, shape.hi, shape.b_node), []).append(shape.a_node)
+    out = []
+    for (inner, lo, hi, b_node), a_nodes in groups.items():
+        a_node: ast.Node | None = None
+        if all(a is not None for a in a_nodes):  # a missing A is -inf, absorbing for min
+            for a in a_nodes:
+                a_node = a if a_node is None else ast.And(a_node, a)
+        out.append(Shape(a_node, inner, b_node, lo, hi))
     return out

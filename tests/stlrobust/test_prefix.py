@@ -203,3 +203,6 @@ def test_law_conjuncts_sharing_b_are_merged_and_equal_reference(trace, mode):
     signals = {n: trace[n] for n in trace.names}
     expected = reference.prefix_values(spec.kernel, trace.time, signals, mode)
     np.testing.assert_array_equal(spec.prefix_robustness(trace, mode=mode), expected)
+    # the online monitor fuses the merged groups (truncated mode)
+    if mode == "truncated":
+        np.testing.assert_array_equal(spec.monitor(capacity=16).update_many(trace.time, signals), expected)
