@@ -172,17 +172,21 @@ class AgentState:
             idx = self.idm_idx
             g, vl = gap[idx], v_lead[idx]
             # stop lines: red/yellow lights and unserved stop signs are virtual stopped leaders
+            # Python floats here: the same IEEE arithmetic as numpy's scalars (``**`` is libm's pow
+            # in both) without a numpy scalar per operation
+            s_l, v_l, len_l = (self.s.tolist(), self.v.tolist(), self.length.tolist()) if self._idm_stop_lines else ((), (), ())
             for k, i, ag in self._idm_stop_lines:
-                front = self.s[i] + 0.5 * self.length[i]
+                front = s_l[i] + 0.5 * len_l[i]
                 d = ag.stop_line_s_m - front
                 if d < -0.5:
                     continue
                 stop = False
+                v_i = v_l[i]
                 if ag.light_id is not None and colors.get(ag.light_id, 3) in (1, 2, 0):
-                    stop = self.v[i] ** 2 / (2 * max(d, 0.05)) <= 3.0 or self.v[i] < 0.1
+                    stop = v_i**2 / (2 * max(d, 0.05)) <= 3.0 or v_i < 0.1
                 elif ag.stop_sign and not self.sign_served[i]:
                     stop = True
-                    if d < 2.0 and self.v[i] < 0.1:
+                    if d < 2.0 and v_i < 0.1:
                         self.stopped_s[i] += dt_s
                         if self.stopped_s[i] >= STOP_SIGN_WAIT_S:
                             self.sign_served[i] = True

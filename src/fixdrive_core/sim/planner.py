@@ -50,6 +50,7 @@ deceleration it needs once that reaches 2 m/s²; accelerations are bounded to
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass
 
 import numpy as np
@@ -140,6 +141,7 @@ class Planner:
         self._last = len(self._s) - 1
         self._ds = float(self._s[1] - self._s[0]) if self._last > 0 else 1.0
         self._lane_count_l = [int(x) for x in self._lane_count]
+        self._s_l, self._env_l = self._s.astype(float).tolist(), np.asarray(self._env, dtype=float).tolist()
         self._lane_index_l = [int(x) for x in self._lane_index]
         self._boundary = route.boundary_code
         self._center = route.center_code
@@ -175,7 +177,27 @@ class Planner:
 
     # ------------------------------------------------------------------ helpers
     def speed_envelope(self, s: float) -> float:
-        return float(np.interp(s, self._s, self._env))
+        """The ego's speed envelope (m/s) at arc length ``s`` (m), linear between samples.
+
+        The arithmetic of ``numpy.interp`` (numpy/_core/src/multiarray/compiled_base.c,
+        ``arr_interp``) on one scalar, in Python floats: the same bits without the cost of a
+        numpy call on a scalar (it ran twice a tick).
+        """
+        xp, fp = self._s_l, self._env_l
+        if s != s:
+            return s
+        j = bisect_right(xp, s) - 1
+        if j < 0:
+            return fp[0]
+        if j >= len(xp) - 1 or xp[j] == s:
+            return fp[j]
+        slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+        out = slope * (s - xp[j]) + fp[j]
+        if out != out:  # numpy's fallback from the other end of the segment
+            out = slope * (s - xp[j + 1]) + fp[j + 1]
+            if out != out and fp[j] == fp[j + 1]:
+                out = fp[j]
+        return out
 
     def _idx(self, s: float) -> int:
         return min(int(s / self._ds + 0.5), self._last) if self._last > 0 else 0
