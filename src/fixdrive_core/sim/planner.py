@@ -61,6 +61,8 @@ from .roads import NEIGHBOUR_FORWARD, NEIGHBOUR_NONE, NEIGHBOUR_REVERSE
 from .kernels import path_scan
 from .world import World
 
+_F64 = np.float64
+
 __all__ = ["Planner", "PlanOutput", "MAX_ACCEL_MPS2", "MAX_DECEL_MPS2"]
 
 MAX_ACCEL_MPS2 = 2.0  # vehicle_param max_acceleration
@@ -255,26 +257,29 @@ class Planner:
                 s, d, self.d_target, rate, L, W, params.lat_buffer_m, STATIC_SPEED_MPS, COLLISION_SAFETY_RANGE_M,
                 es, agents.el, al, av, agents.length, agents.width, in_path, ahead, beside,
             )
-            static = av < STATIC_SPEED_MPS
             # nudge slow-down (§1.2 term 3)
-            nudge = int(beside.max()) if n else 0
-            if nudge:
-                ratio = params.static_nudge_speed_ratio if (beside == 1).any() else params.dynamic_nudge_speed_ratio
+            beside_l = beside.tolist()
+            if max(beside_l):
+                ratio = params.static_nudge_speed_ratio if 1 in beside_l else params.dynamic_nudge_speed_ratio
                 v_target = min(v_target, ratio * cap)
-            ds = es - s
-            half_l = 0.5 * (L + agents.length)
             if any_ahead:
-                idx = np.flatnonzero(ahead)
-                gaps = ds[idx] - half_l[idx]
-                for j, g in zip(idx, gaps):
-                    if static[j]:
-                        fences.append((es[j] - 0.5 * agents.length[j] - params.obstacle_stop_distance_m - 0.5 * L, "stop-obstacle"))
-                    elif al[j] < 0:
+                # Python floats, the same operations in the same order as the arrays' (es - s) - 0.5 (L + length);
+                # the values that leave the loop are numpy scalars as before (they reach the record's fields)
+                es_l, len_l, av_l, al_l = es.tolist(), agents.length.tolist(), av.tolist(), al.tolist()
+                for j, is_ahead in enumerate(ahead.tolist()):
+                    if not is_ahead:
+                        continue
+                    g = (es_l[j] - s) - 0.5 * (L + len_l[j])
+                    if av_l[j] < STATIC_SPEED_MPS:
+                        fences.append((_F64(es_l[j] - 0.5 * len_l[j] - params.obstacle_stop_distance_m - 0.5 * L), "stop-obstacle"))
+                    elif al_l[j] < 0:
                         # moving towards the ego in its path: blocking (§2.3 follow-able needs "not moving towards")
-                        fences.append((s + max(g - params.obstacle_stop_distance_m, 0.0), "stop-oncoming"))
+                        # (max(x, 0.0) keeps x, a numpy scalar, unless 0.0 > x)
+                        x = g - params.obstacle_stop_distance_m
+                        fences.append((s + (0.0 if 0.0 > x else _F64(x)), "stop-oncoming"))
                     else:
                         if follow is None or g < follow[0]:
-                            follow = (g, float(av[j]))
+                            follow = (_F64(g), av_l[j])
                 if follow is not None and follow[0] < 3.0:
                     priority_npc = True
             # 3. crossing conflicts (§2.3, §2.4)
