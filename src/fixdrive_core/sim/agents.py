@@ -98,13 +98,15 @@ class AgentState:
         self._env_table = world.agent_envelope_mps
         self._env_now = np.full(n, np.inf)
         self._static = self.behaviour == BEHAVIOUR_STATIC
+        self._lane_width_div = np.maximum(self.lane_width, 1e-6)
         # (position among the IDM agents, agent index, its static data) of the IDM agents with a stop line
         self._idm_stop_lines = [(k, int(i), world.agents[i]) for k, i in enumerate(self.idm_idx) if world.agents[i].stop_line_s_m is not None]
         self._step = 0
 
     # ------------------------------------------------------------------ helpers
     def effective_lane(self) -> np.ndarray:
-        return self._route_lane + np.round(self.lat / np.maximum(self.lane_width, 1e-6))
+        # numpy.round with no decimals is numpy.rint (half to even); the divisor is fixed per run
+        return self._route_lane + np.rint(self.lat / self._lane_width_div)
 
     def _leaders(self, lane: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Gap (m) and speed of the nearest agent ahead in the same lane, for every agent (numba kernel)."""
