@@ -134,8 +134,14 @@ class AgentState:
         return g, np.where(g < _FAR, self.v[j], 0.0)
 
     # ------------------------------------------------------------------ step
-    def accelerations(self, time_s: float, ego_s: float, ego_gap: np.ndarray, ego_speed: float, colors: dict[str, int], dt_s: float) -> None:
-        """Set ``self.a`` (and lateral targets) for this tick. ``ego_gap``: gap to the ego per agent, or ``inf``."""
+    def accelerations(
+        self, time_s: float, ego_s: float, ego_gap: np.ndarray, ego_speed: float, colors: dict[str, int], dt_s: float, path_g_m: np.ndarray | None = None
+    ) -> None:
+        """Set ``self.a`` (and lateral targets) for this tick. ``ego_gap``: gap to the ego per agent, or ``inf``.
+
+        ``path_g_m``: the agents' positions on the world's concatenated path table (m), when the
+        caller has them for this tick already (the engine does, for the poses).
+        """
         w = self.world
         n = self.n
         if n == 0:
@@ -164,7 +170,7 @@ class AgentState:
             need = self.v[idx] ** 2 / (2 * np.maximum(rem, 0.05))
             a[idx] = np.where(rem < self.v[idx] ** 2 / (2 * 3.0) + 1.0, np.minimum(a[idx], -need), a[idx])
         if len(self.idm_idx):
-            g = w.path_offset_m + np.minimum(self.s, self.path_len)
+            g = w.path_offset_m + np.minimum(self.s, self.path_len) if path_g_m is None else path_g_m
             self._env_now = np.interp(g, w.table_g_m, self._env_table)
             lane = self.effective_lane()
             gap, v_lead = self._leaders(lane)

@@ -289,7 +289,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         # ---------------------------------------------------------------- agents
         if n:
             ego_gap = _ego_gaps(s, d, L, aes, ael, al, lengths, route.lane_width_m, agents)
-            agents.accelerations(t, s, ego_gap, v, colors, dt_s)
+            agents.accelerations(t, s, ego_gap, v, colors, dt_s, g)
             agents.integrate(dt_s)
         # ---------------------------------------------------------------- ego integration
         acc = plan.accel_mps2
