@@ -114,3 +114,23 @@ def test_the_path_scan_kernel_matches_its_array_formulation(s, d, d_target, agen
     np.testing.assert_array_equal(ahead, want[1])
     np.testing.assert_array_equal(beside, want[2])
     assert any_ahead == bool(want[1].any())
+
+
+@given(st.data())
+def test_the_ego_speed_envelope_is_numpy_interp_to_the_bit(data):
+    # speed_envelope redoes numpy.interp's scalar arithmetic in Python floats; a curved
+    # route (left turn through a junction) has a non-constant envelope to interpolate
+    from fixdrive_core.scenarios import load
+    from fixdrive_core.sim.planner import Planner
+    from fixdrive_core.sim.world import build_world
+
+    planner = Planner(build_world(load("t_junction_south_left"), 0), 4.7, 2.06)
+    xp, fp = planner._s, planner._env
+    assert len(np.unique(fp)) > 2
+    on_grid = st.sampled_from(xp.tolist())
+    anywhere = st.floats(float(xp[0]) - 20.0, float(xp[-1]) + 20.0, allow_nan=False)
+    for s in data.draw(st.lists(st.one_of(on_grid, anywhere), min_size=1, max_size=30)):
+        got = planner.speed_envelope(s)
+        want = float(np.interp(s, xp, fp))
+        assert got == want and math.copysign(1.0, got) == math.copysign(1.0, want), (s, got, want)
+    assert math.isnan(planner.speed_envelope(math.nan))
