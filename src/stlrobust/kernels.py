@@ -437,6 +437,24 @@ def run(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow, law
 
 
 @_inline
+def _fold_span(o, ca, cb, p, ta, t, W, j0, j1, best, m1):
+    """Fold samples j0 .. j1 - 1 into (best, m1), the running state of ``_fold_first``: F is
+    a max and G a min over the samples at or after ``ta``; U keeps the running min ``m1`` of
+    its left operand and maxes min(right, m1) (eq. 13 at the first sample)."""
+    for j in range(j0, j1):
+        if o == OP_U:
+            m1 = min(m1, W[p, ca, j])
+            if t[j] >= ta:
+                best = max(best, min(W[p, cb, j], m1))
+        elif t[j] >= ta:
+            if o == OP_F:
+                best = max(best, W[p, ca, j])
+            else:
+                best = min(best, W[p, ca, j])
+    return best, m1
+
+
+@_inline
 def _fold_first(o, ca, cb, nd, a, t, k, W, fin, fold, foldpos, mode, nplanes):
     """Value at the first sample of an unbounded F / G / U whose parent reads only that
     sample (the top-level ``always`` of a law): a running fold over the operands' final
@@ -450,29 +468,11 @@ def _fold_first(o, ca, cb, nd, a, t, k, W, fin, fold, foldpos, mode, nplanes):
         best = fold[p, nd, 0]
         m1 = fold[p, nd, 1]
         # commit the operands' newly final samples
-        for j in range(foldpos[nd], limit):
-            if o == OP_U:
-                m1 = min(m1, W[p, ca, j])
-                if t[j] >= ta:
-                    best = max(best, min(W[p, cb, j], m1))
-            elif t[j] >= ta:
-                if o == OP_F:
-                    best = max(best, W[p, ca, j])
-                else:
-                    best = min(best, W[p, ca, j])
+        best, m1 = _fold_span(o, ca, cb, p, ta, t, W, foldpos[nd], limit, best, m1)
         fold[p, nd, 0] = best
         fold[p, nd, 1] = m1
         # the non-final tail, not committed
-        for j in range(limit, k + 1):
-            if o == OP_U:
-                m1 = min(m1, W[p, ca, j])
-                if t[j] >= ta:
-                    best = max(best, min(W[p, cb, j], m1))
-            elif t[j] >= ta:
-                if o == OP_F:
-                    best = max(best, W[p, ca, j])
-                else:
-                    best = min(best, W[p, ca, j])
+        best, m1 = _fold_span(o, ca, cb, p, ta, t, W, limit, k + 1, best, m1)
         if mode == MODE_INTERVAL:
             # the window [t0 + a, inf) is always open (eq. 20)
             if o == OP_F and p == 1:
