@@ -135,14 +135,20 @@ def test_executors_report_a_raising_call_for_its_item_only():
         assert out == [10, "failed 2: boom", 30]
 
 
-def test_ray_local_mode_gives_the_same_results():
-    pytest.importorskip("ray")
+def test_ray_gives_the_same_results_as_serial():
+    pytest.importorskip("ray", reason="the `ray` extra is not installed")
     from fixdrive_core.sim import RayExecutor
 
-    ray_results = BuiltinSimulator().run_many(_requests()[:2], RayExecutor(local_mode=True))
-    serial = BuiltinSimulator().run_many(_requests()[:2], SerialExecutor())
+    # a run that fails inside a worker is reported for its item only
+    requests = [SimulationRequest(scenario="no_such_scenario"), *_requests()[:3]]
+    with RayExecutor(num_cpus=2) as ray_executor:
+        assert ray_executor.workers == 2
+        ray_results = BuiltinSimulator().run_many(requests, ray_executor)
+    serial = BuiltinSimulator().run_many(requests, SerialExecutor())
+    assert ray_results[0].outcome == "error" and "unknown scenario" in ray_results[0].error
     assert [r.outcome for r in ray_results] == [r.outcome for r in serial]
-    assert [dict(r.metrics) for r in ray_results] == [dict(r.metrics) for r in serial]
+    assert [dict(r.metrics) for r in ray_results[1:]] == [dict(r.metrics) for r in serial[1:]]
+    assert [r.record.scenes for r in ray_results[1:]] == [r.record.scenes for r in serial[1:]]
 
 
 # ------------------------------------------------------------------ command line

@@ -118,7 +118,11 @@ def simulate_cmd(
     console = Console()
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task(f"simulating {scen.name}", total=len(requests))
-        results = BuiltinSimulator().run_many(requests, executor, progress=lambda done, total: bar.update(task, completed=done))
+        try:
+            results = BuiltinSimulator().run_many(requests, executor, progress=lambda done, total: bar.update(task, completed=done))
+        finally:
+            if ray:
+                executor.shutdown()
     if output is not None:
         output.mkdir(parents=True, exist_ok=True)
     table = Table(title=f"{scen.name}" + (f" with {program.name}" if program else " at Apollo 9.0 defaults"))

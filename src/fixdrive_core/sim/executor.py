@@ -118,17 +118,42 @@ class LocalExecutor:
 
 
 class RayExecutor:
-    """Ray tasks (extra ``ray``); ``local_mode=True`` runs them in this process, for tests."""
+    """Ray tasks (extra ``ray``): a cluster at ``address``, or a local one started here.
 
-    def __init__(self, address: str | None = None, *, local_mode: bool = False, num_cpus: int | None = None) -> None:
+    Without ``address`` (and with no Ray session already open in this process) ``ray.init``
+    starts a local cluster of ``num_cpus`` worker processes, and ``shutdown()`` (or leaving a
+    ``with`` block) stops it again. Ray 2.x's ``local_mode`` (tasks in the calling process)
+    was removed from Ray, so a local cluster is how the tests run Ray too.
+    """
+
+    def __init__(self, address: str | None = None, *, num_cpus: int | None = None) -> None:
         try:
             import ray
         except ImportError as exc:
             raise FixdriveInputError("Ray is not installed", hint='pip install "fixdrive[ray]"') from exc
         self._ray = ray
-        if not ray.is_initialized():
-            ray.init(address=address, local_mode=local_mode, num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
+        self._owns_session = not ray.is_initialized()
+        if self._owns_session:
+            try:
+                ray.init(address=address, num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
+            except Exception as exc:  # noqa: BLE001 - e.g. no cluster at that address
+                raise FixdriveInputError(
+                    f"cannot start or reach a Ray cluster{f' at {address!r}' if address else ''}: {exc}",
+                    hint="check the address (ray://host:10001 or host:6379), or leave it out for a local cluster",
+                ) from exc
         self.workers = int(ray.cluster_resources().get("CPU", 1))
+
+    def shutdown(self) -> None:
+        """Stop the Ray session this executor started (a session it found open is left alone)."""
+        if self._owns_session and self._ray.is_initialized():
+            self._ray.shutdown()
+        self._owns_session = False
+
+    def __enter__(self) -> "RayExecutor":
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.shutdown()
 
     def map(self, fn: Callable[[Any], Any], items: Iterable[Any], *, on_error=None, progress=None) -> list[Any]:
         ray = self._ray
