@@ -28,6 +28,7 @@ _EXPORTS = {
     "Spec": "stlrobust.spec",
     "Trace": "stlrobust.trace",
     "OnlineMonitor": "stlrobust.online",
+    "PastMonitor": "stlrobust.past",
     "LawReport": "stlrobust.results",
     "evaluate_laws": "stlrobust.results",
     "SourceSpan": "stlrobust.span",
@@ -49,6 +50,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .compiler import compile
     from .errors import Diagnostic, StlCheckError, StlError, StlEvaluationError, StlSyntaxError, TraceError
     from .online import OnlineMonitor
+    from .past import PastMonitor
     from .results import LawReport, evaluate_laws
     from .parser import parse
     from .signals import LAWBREAKER_SIGNALS, SignalInfo, SignalTable
