@@ -319,99 +319,71 @@ def encoder_for(catalogue: Catalogue, signal: str) -> Callable[[Any], float]:
 
 
 class ProgramMonitor:
-    """One online monitor for a whole compiled program.
+    """One online monitor for a whole compiled program: every rule's value at each tick.
 
-    It runs stlrobust's incremental evaluator (``stlrobust.offline.EngineState.run``, the
-    engine of ``stlrobust.OnlineMonitor``) over the program formula with every node needed
-    at every sample, and reads the value of every rule's formula at the current tick
-    (``OnlineMonitor`` returns only the root's value at the first sample, which is not what
-    a rule needs). Past-time formulas only: a value at tick k is final when k is seen, so
-    ``update`` and ``evaluate`` agree tick by tick.
+    It runs ``stlrobust.PastMonitor`` over the rules' formulas (one output per rule; equal
+    sub-formulas of different rules are evaluated once). The formulas are past-time only,
+    so a rule's value at tick k is final when k is seen, and ``update`` and ``evaluate``
+    agree tick by tick. Each node keeps a bounded state (the previous value for
+    ``previous``, the running value of ``since``), so a tick costs the same at the start
+    of a run and an hour into it, and memory does not grow with the run.
 
-    Memory grows with the run (8 bytes per formula node per tick), like ``OnlineMonitor``.
+    ``signals`` fixes the order of the values ``update`` takes (default: first
+    appearance in the formulas); the interpreter passes the order in which it reads the
+    state, so that no reordering happens per tick.
     """
 
-    def __init__(self, compiled: CompiledProgram, *, capacity: int = 1024) -> None:
-        from stlrobust.program import compile_program as stl_program
+    def __init__(self, compiled: CompiledProgram, *, signals: Sequence[str] | None = None) -> None:
+        from stlrobust import PastMonitor
 
         self.compiled = compiled
-        self._prog = stl_program(compiled.formula)
-        # the row of each rule's formula; equal sub-formulas may share one row (the engine
-        # builds a DAG), so look rows up by equality, the first row of an equal node
-        row_of: dict[stl.Node, int] = {}
-        for i, node in enumerate(self._prog.nodes):
-            row_of.setdefault(node, i)
-        self._rows = np.array([row_of[r.active] for r in compiled.rules], dtype=np.int64)
-        # the engine's signal order (first appearance in the formula)
-        self.signals: tuple[str, ...] = self._prog.signals
-        self._cap0 = max(int(capacity), 16)
-        self.reset()
+        self._mon = PastMonitor([r.active for r in compiled.rules], signals=signals)
+        self.past = self._mon  # the stlrobust monitor itself (its update_holds is the per-tick call)
+        self.signals: tuple[str, ...] = self._mon.signals
+        self._update_holds = self._mon.update_holds
 
     def __len__(self) -> int:
-        return self._k
+        return len(self._mon)
 
     @property
     def nodes(self) -> int:
-        """Formula nodes the monitor evaluates per tick."""
-        return len(self._prog)
+        """Formula nodes the monitor evaluates per tick (equal sub-formulas counted once)."""
+        return self._mon.nodes
 
     def reset(self) -> None:
-        from stlrobust.offline import EngineState
-        from stlrobust.program import NEED_ALL
+        self._mon.reset()
 
-        cap = self._cap0
-        self._st = EngineState.allocate(self._prog, cap, root_need=NEED_ALL, mode=0)
-        self._t = np.empty(cap)
-        self._sig = np.zeros((max(len(self.signals), 1), cap))
-        self._out = np.empty((1, self._st.nplanes))
-        self._k = 0
+    def error(self, exc: Exception, time_s: float) -> MudriveRuntimeError:
+        """The interpreter's error for an input ``update`` refused (``exc``, stlrobust's)."""
+        from stlrobust import TraceError
 
-    def _grow(self) -> None:
-        cap = 2 * self._t.shape[0]
-        self._st.grow(cap)
-        t = np.empty(cap)
-        t[: self._k] = self._t[: self._k]
-        sig = np.zeros((self._sig.shape[0], cap))
-        sig[:, : self._k] = self._sig[:, : self._k]
-        self._t, self._sig = t, sig
+        k = len(self._mon)
+        if isinstance(exc, TraceError) and exc.signal == "time" and "not after" in exc.message:
+            return MudriveRuntimeError(
+                f"tick {k}: time {time_s!r} s is not after the previous tick ({self._mon.last_time!r} s)",
+                hint="call reset() to start a new run",
+            )
+        return MudriveRuntimeError(f"tick {k}: {getattr(exc, 'message', exc)}")
+
+    def update_holds(self, time_s: float, values: Sequence[float]) -> bytes:
+        """Add one tick (``values`` in ``self.signals`` order); one byte per rule, 1 where
+        the rule's formula holds (robustness > 0) at this tick."""
+        try:
+            key = self._update_holds(time_s, values)
+        except ValueError as exc:
+            raise self.error(exc, time_s) from None
+        return key
 
     def update(self, time_s: float, values: Sequence[float]) -> np.ndarray:
         """Add one tick (``values`` in ``self.signals`` order); the robustness of every rule."""
-        k = self._k
-        if k and not time_s > self._t[k - 1]:
-            raise MudriveRuntimeError(
-                f"tick {k}: time {time_s!r} s is not after the previous tick ({self._t[k - 1]!r} s)",
-                hint="call reset() to start a new run",
-            )
-        if k == self._t.shape[0]:
-            self._grow()
-        self._t[k] = time_s
-        if values:
-            self._sig[: len(values), k] = values
-        self._st.run(self._sig, self._t, k, k + 1, self._out)
-        self._k = k + 1
-        return self._st.W[0, self._rows, k]
+        self.update_holds(time_s, values)
+        return self._mon.latest.copy()
 
     def evaluate(self, times: np.ndarray, columns: np.ndarray) -> np.ndarray:
         """A whole run at once (``columns``: (len(signals), n)); an (n, n_rules) array.
 
-        Independent of the online state: the batch form of ``update`` for replays (one
-        engine step over all ticks, as stlrobust's offline evaluation).
-        """
-        from stlrobust.offline import EngineState
-        from stlrobust.program import NEED_ALL
-
-        n = times.shape[0]
-        st = EngineState.allocate(self._prog, n, root_need=NEED_ALL, mode=0)
-        sig = columns if len(self.signals) else np.zeros((1, n))
-        # fresh writable copies: the same array types as ``update`` passes, so the engine
-        # compiles once per process (numba specialises on read-only arrays separately)
-        st.run(
-            np.array(sig, dtype=np.float64, order="C"),
-            np.array(times, dtype=np.float64, order="C"),
-            n - 1,
-            n,
-            np.empty((1, st.nplanes)),
-        )
-        return st.W[0, self._rows, :n].T.copy()
-
+        Independent of the online state: the batch form of ``update`` for replays."""
+        try:
+            return self._mon.evaluate(times, columns)
+        except ValueError as exc:
+            raise MudriveRuntimeError(str(getattr(exc, "message", exc))) from None

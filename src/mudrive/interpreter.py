@@ -68,6 +68,7 @@ Policy = Literal["last_writer", "most_conservative"]
 POLICIES: tuple[str, ...] = ("last_writer", "most_conservative")
 
 _FIELDS: tuple[str, ...] = tuple(PARAMETER_UNITS)
+_new_tuple = tuple.__new__
 
 
 def _enum_codes(cat: Catalogue, name: str) -> dict[str, float]:
@@ -301,22 +302,27 @@ class Interpreter:
         self._effects = tuple(_rule_effects(cat, r) for r in program.rules)
         self._defaults_tuple = tuple(getattr(defaults, f) for f in _FIELDS)
         self._field_index = {f: i for i, f in enumerate(_FIELDS)}
-        self._monitor = ProgramMonitor(self.compiled)
-        self.signals = self._monitor.signals
+        # the monitor takes the values in the order the state is read: the sensed variables
+        # (one C-level attrgetter for all of them; flags go in as Python bools, which numpy
+        # stores as 1.0 / 0.0), then the command signals (0 unless injected this tick)
+        read = self.compiled.signals
         self._commands = {command_signal(c): c for c in self.compiled.commands}
-        # how the monitor's signals are read from the state, in the engine's signal order:
-        # one C-level attrgetter for all of them (flags go in as Python bools, which numpy
-        # stores as 1.0 / 0.0), then the enum words become their codes; a command signal
-        # reads 0 here and the commands of the tick set their slots to 1
-        state_names = [name for name in self.signals if name not in self._commands]
-        self._state_slots = tuple(i for i, name in enumerate(self.signals) if name not in self._commands)
+        state_names = [name for name in read if name not in self._commands]
+        command_names = [name for name in read if name in self._commands]
+        self._monitor = ProgramMonitor(self.compiled, signals=state_names + command_names)
+        self.signals = self._monitor.signals
         self._getter = operator.attrgetter(*state_names) if state_names else None
+        self._single = len(state_names) == 1
+        # the enum words become their codes (the index in the catalogue's value list)
         self._enum_slots = tuple(
             (j, _enum_codes(cat, name))
             for j, name in enumerate(state_names)
             if (spec := cat.sensed_variable(name)) is not None and spec.type == "enum"
         )
-        self._command_slots = {self._commands[name]: i for i, name in enumerate(self.signals) if name in self._commands}
+        self._no_commands = [0.0] * len(command_names)
+        self._command_slots = {self._commands[name]: len(state_names) + i for i, name in enumerate(command_names)}
+        self._plain = len(state_names) > 1 and not self._enum_slots and not command_names
+        self._holds = self._monitor.past.update_holds
         # active rules by the bytes of the monitor's "rho > 0" vector: (active tuple, resolved)
         self._by_key: dict[bytes, tuple[tuple[int, ...], _Resolved]] = {}
         self._cache: dict[tuple[int, ...], _Resolved] = {}
@@ -348,58 +354,74 @@ class Interpreter:
         """
         if type(state) is not SensedState:
             state = self._coerce_state(state)
-        try:
-            time_s = float(time_s)
-        except (TypeError, ValueError):
-            raise MudriveRuntimeError(f"tick {self._tick}: time_s must be a number, got {time_s!r}") from None
-        if not math.isfinite(time_s):
-            raise MudriveRuntimeError(f"tick {self._tick}: time_s is {time_s!r}; time stamps must be finite")
-        values = self._read(state)
+        if type(time_s) is not float:
+            time_s = self._time(time_s)
+        # the state in the monitor's signal order: a tuple straight from the attrgetter
+        # when there is nothing to encode (no enum word, no command slot)
+        values = self._getter(state) if self._plain else self._read(state)
         if commands:
-            self._set_commands(values, commands)
-        rho = self._monitor.update(time_s, values)
-        key = (rho > 0.0).tobytes()
+            values = self._set_commands(values, commands)
+        try:
+            key = self._holds(time_s, values)
+        except ValueError as exc:  # stlrobust's TraceError: the time stamp (states hold no NaN)
+            raise self._time_error(exc, time_s) from None
         hit = self._by_key.get(key)
         if hit is None:
-            active = tuple(np.flatnonzero(rho > 0.0).tolist())
-            hit = (active, self.resolve(active))
-            if len(self._by_key) >= 4096:
-                self._by_key.clear()
-            self._by_key[key] = hit
-        active, res = hit
+            hit = self._resolve_key(key)
+        active, parameters, manoeuvres, conflicts, set_by = hit
         prev = self._active
         if active is prev or active == prev:
             on = off = ()
         else:
             on = tuple(i for i in active if i not in prev)
             off = tuple(i for i in prev if i not in active)
-        d = Decision(
-            self._tick, time_s, res.parameters, res.manoeuvres, active, on, off, res.conflicts, res.set_by, self.rule_names
-        )
+        tick = self._tick
         self._active = active
-        self._tick += 1
-        return d
+        self._tick = tick + 1
+        # tuple.__new__ directly: the named tuple's generated __new__ costs a Python call
+        return _new_tuple(
+            Decision, (tick, time_s, parameters, manoeuvres, active, on, off, conflicts, set_by, self.rule_names)
+        )
+
+    def _time(self, time_s: Any) -> float:
+        try:
+            return float(time_s)
+        except (TypeError, ValueError):
+            raise MudriveRuntimeError(f"tick {self._tick}: time_s must be a number, got {time_s!r}") from None
+
+    def _time_error(self, exc: Exception, time_s: float) -> MudriveRuntimeError:
+        if not math.isfinite(time_s):
+            return MudriveRuntimeError(f"tick {self._tick}: time_s is {time_s!r}; time stamps must be finite")
+        return self._monitor.error(exc, time_s)
+
+    def _resolve_key(self, key: bytes) -> tuple[tuple[int, ...], Any, Any, Any, Any]:
+        """The decision parts of a new truth vector of the rules (memoised by its bytes)."""
+        active = tuple(i for i, b in enumerate(key) if b)
+        res = self.resolve(active)
+        hit = (active, res.parameters, res.manoeuvres, res.conflicts, res.set_by)
+        if len(self._by_key) >= 4096:
+            self._by_key.clear()
+        self._by_key[key] = hit
+        return hit
 
     def _read(self, state: SensedState) -> list[Any]:
         getter = self._getter
         if getter is None:
             values: list[Any] = []
-        elif len(self._state_slots) == 1:
+        elif self._single:
             values = [getter(state)]
         else:
             values = list(getter(state))
         for j, codes in self._enum_slots:
             values[j] = codes[values[j]]
-        if self._command_slots:
-            out: list[Any] = [0.0] * len(self.signals)
-            for slot, v in zip(self._state_slots, values):
-                out[slot] = v
-            return out
+        if self._no_commands:
+            values += self._no_commands
         return values
 
-    def _set_commands(self, values: list[float], commands: Iterable[str]) -> None:
+    def _set_commands(self, values: Any, commands: Iterable[str]) -> Any:
         if isinstance(commands, str):
             commands = (commands,)
+        out = values
         for name in commands:
             canonical = self._command_names.get(name) if isinstance(name, str) else None
             if canonical is None:
@@ -409,7 +431,10 @@ class Interpreter:
                 )
             slot = self._command_slots.get(canonical)
             if slot is not None:
-                values[slot] = 1.0
+                if out is values:
+                    out = list(values)  # the attrgetter's tuple, or a list read for this tick
+                out[slot] = 1.0
+        return out
 
     def _coerce_state(self, state: Any) -> SensedState:
         if isinstance(state, SensedState):
@@ -453,7 +478,7 @@ class Interpreter:
                     f"unknown command event {name!r}", hint="expected one of " + ", ".join(sorted(self._command_names))
                 )
             given[canonical] = np.asarray(values, dtype=bool)
-        matrix = np.zeros((max(len(self.signals), 1), n))
+        matrix = np.zeros((len(self.signals), n))
         for j, name in enumerate(self.signals):
             if name in self._commands:
                 col = given.get(self._commands[name])
