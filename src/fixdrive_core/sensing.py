@@ -22,16 +22,28 @@ fixdrive_core). The derivation follows PlanGuard's ``OnLanePlanning::envrionment
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Mapping
+import operator
+from collections import deque
+from collections.abc import Mapping, Sequence
+from itertools import repeat
 
 from mudrive.parameters import KMH_PER_MPS
-from mudrive.state import SensedState
+from mudrive.state import FIELD_NAMES, TRAFFIC_LIGHT_COLORS, TURN_TYPES, SensedState
 
 from .records.geometry import box_corners, polygon_distance
 from .scene import AgentType, LightColor, PlannedTurn, Scene
 
-__all__ = ["sensed_state", "sensed_states", "STOPPED_KMH", "FRONT_HALF_ANGLE_DEG", "BACK_HALF_ANGLE_DEG"]
+__all__ = [
+    "sensed_state",
+    "sensed_states",
+    "SensedStateBuilder",
+    "SECTOR_FIELDS",
+    "STOPPED_KMH",
+    "FRONT_HALF_ANGLE_DEG",
+    "BACK_HALF_ANGLE_DEG",
+]
 
 STOPPED_KMH = 0.5
 FRONT_HALF_ANGLE_DEG = 15.0  # OLP: front = within 15° of the heading
@@ -45,6 +57,17 @@ _KEYS = {
     for side in ("front", "back", "left", "right")
     for kind in ("vehicle", "pedestrian", "static_obstacle")
 }
+
+
+# The per-sector agent fields in one fixed order (vehicles, then pedestrians and cyclists, each
+# front / back / left / right as distance and speed; then the static obstacles' distances): the
+# order of ``SensedState``'s fields and of the simulator's ``kernels.sector_scan`` output.
+SECTOR_FIELDS: tuple[str, ...] = tuple(
+    name
+    for kind in ("vehicle", "pedestrian")
+    for side in ("front", "back", "left", "right")
+    for name in (f"{side}_{kind}_distance_m", f"{side}_{kind}_speed_kmh")
+) + tuple(f"{side}_static_obstacle_distance_m" for side in ("front", "back", "left", "right"))
 
 
 def _or_inf(value: float | None) -> float:
@@ -135,3 +158,105 @@ def sensed_state(scene: Scene, agent_values: Mapping[str, float] | None = None) 
 def sensed_states(scenes) -> tuple[SensedState, ...]:  # type: ignore[no-untyped-def]
     """``sensed_state`` of every scene (a ``Record`` or a sequence of scenes)."""
     return tuple(sensed_state(s) for s in getattr(scenes, "scenes", scenes))
+
+
+_new = object.__new__
+_call = operator.call
+_SETTERS = tuple(SensedState.__dict__[name].__set__ for name in FIELD_NAMES)
+_INDEX = {name: k for k, name in enumerate(FIELD_NAMES)}
+_LIGHT_NAMES = {int(c): _COLORS.get(c, "black") for c in LightColor}
+_TURN_NAMES = {int(t): _TURNS.get(t, "none") for t in PlannedTurn}
+
+
+class SensedStateBuilder:
+    """``sensed_state`` for a producer that has the scene's numbers at hand rather than a ``Scene``.
+
+    A program-driven simulator run senses every tick. ``SensedState(**values)`` goes through a
+    frozen dataclass's ``__init__`` (one ``object.__setattr__`` per field) and a validation
+    pass, which was most of the sensing cost. This builder fills a fresh instance's slots from a
+    per-run template instead, and gives exactly the state ``sensed_state`` derives from the scene
+    with the same numbers (the simulator's tests compare them on every tick). Numbers that could
+    be NaN, and the two enums, are checked first; a state that fails goes through the
+    constructor, so it raises ``SensedStateError`` as ``sensed_state`` does.
+    """
+
+    __slots__ = ("_template", "_sectors")
+
+    def __init__(self, rain: float = 0.0, snow: float = 0.0, fog: float = 0.0) -> None:
+        defaults = {f.name: f.default for f in dataclasses.fields(SensedState)}
+        defaults.update(raining=rain > 0.0, snowing=snow > 0.0, foggy=fog > 0.0)
+        self._template = [defaults[name] for name in FIELD_NAMES]
+        first = _INDEX[SECTOR_FIELDS[0]]
+        # the sector fields are contiguous in SensedState: one slice assignment
+        contiguous = [_INDEX[name] for name in SECTOR_FIELDS] == list(range(first, first + len(SECTOR_FIELDS)))
+        self._sectors = slice(first, first + len(SECTOR_FIELDS)) if contiguous else None
+
+    def __call__(
+        self,
+        ego_speed_mps: float,
+        ego_accel_mps2: float,
+        in_junction: bool,
+        lane_number: int,
+        lane_id: str | None,
+        is_fast_lane: bool,
+        junction_ahead_m: float | None,
+        stop_sign_ahead_m: float | None,
+        crosswalk_ahead_m: float | None,
+        is_traffic_jam: bool,
+        planned_turn: int,
+        light: tuple[float, int] | None,
+        sectors: Sequence[float] | None,
+    ) -> SensedState:
+        """The state of one tick: the ego's and the road context's fields as ``Scene`` carries them
+        (``light`` is the nearest light's (stop-line distance, ``LightColor`` code) or None),
+        ``sectors`` the values of ``SECTOR_FIELDS`` in that order (None: no agents)."""
+        vals = self._template.copy()
+        kmh = ego_speed_mps * KMH_PER_MPS
+        in_junction = bool(in_junction)
+        junction_m = 0.0 if in_junction else _or_inf(junction_ahead_m)
+        stop_m, cross_m = _or_inf(stop_sign_ahead_m), _or_inf(crosswalk_ahead_m)
+        vals[_I_SPEED] = kmh
+        vals[_I_ACCEL] = ego_accel_mps2
+        vals[_I_IN_LANE] = bool(lane_number) or lane_id is not None
+        vals[_I_FAST_LANE] = bool(is_fast_lane)
+        vals[_I_IN_JUNCTION] = in_junction
+        vals[_I_JUNCTION_M] = junction_m
+        check = kmh + ego_accel_mps2 + junction_m + stop_m + cross_m
+        if light is not None:
+            vals[_I_LIGHT_M] = light_m = float(light[0])
+            vals[_I_LIGHT_COLOR] = color = _LIGHT_NAMES.get(int(light[1]), "black")
+            vals[_I_HAS_LIGHT] = True
+            check += light_m
+        else:
+            color = vals[_I_LIGHT_COLOR]
+        vals[_I_STOP_SIGN_M] = stop_m
+        vals[_I_CROSSWALK_M] = cross_m
+        vals[_I_TURN] = turn = _TURN_NAMES.get(planned_turn, "none")
+        if sectors is not None:
+            if self._sectors is not None:
+                vals[self._sectors] = sectors
+            else:  # pragma: no cover - the field order of SensedState keeps them together
+                for name, value in zip(SECTOR_FIELDS, sectors):
+                    vals[_INDEX[name]] = value
+            check = sum(sectors, check)
+        vals[_JAMMED] = bool(is_traffic_jam)
+        vals[_STOPPED] = kmh < STOPPED_KMH
+        # a sum with a NaN in it is NaN (so is inf - inf, which the simulator's numbers, all >= 0,
+        # never make; it would only cost the slower path): then, and for an enum the constructor
+        # rejects, the constructor runs and raises SensedStateError as ``sensed_state`` does
+        if check != check or color not in TRAFFIC_LIGHT_COLORS or turn not in TURN_TYPES:
+            return SensedState(**dict(zip(FIELD_NAMES, vals)))
+        state = _new(SensedState)
+        deque(map(_call, _SETTERS, repeat(state), vals), 0)
+        return state
+
+
+(_I_SPEED, _I_ACCEL, _I_IN_LANE, _I_FAST_LANE, _I_IN_JUNCTION, _I_JUNCTION_M, _I_LIGHT_M, _I_LIGHT_COLOR, _I_HAS_LIGHT,
+ _I_STOP_SIGN_M, _I_CROSSWALK_M, _I_TURN, _JAMMED, _STOPPED) = (
+    _INDEX[name]
+    for name in (
+        "ego_speed_kmh", "ego_acceleration_mps2", "in_lane", "in_fast_lane", "in_junction", "junction_distance_m",
+        "traffic_light_distance_m", "traffic_light_color", "junction_has_traffic_light", "stop_sign_distance_m",
+        "crosswalk_distance_m", "turn_type", "junction_jammed", "ego_stopped",
+    )
+)

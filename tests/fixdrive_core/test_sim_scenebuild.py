@@ -141,3 +141,165 @@ def test_a_program_senses_from_the_arrays_exactly_what_the_scene_says(name):
     assert ctrl.states == [sensed_state(scene) for scene in out.record.scenes[: len(ctrl.states)]]
     sectors = [f"{side}_{kind}_distance_m" for side in ("front", "back", "left", "right") for kind in ("vehicle", "pedestrian")]
     assert any(math.isfinite(getattr(st, key)) for st in ctrl.states for key in sectors)  # the agents were sensed
+
+
+_distance = st.one_of(st.floats(0, 500), st.just(math.inf))
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    speed=st.floats(0, 40), accel=st.floats(0, 8), in_junction=st.booleans(), lanes=st.integers(0, 3), fast=st.booleans(),
+    lane_id=st.one_of(st.none(), st.just("lane_1")), junction=_distance, stop_sign=_distance, crosswalk=_distance, jam=st.booleans(),
+    turn=st.sampled_from(list(sc.PlannedTurn)), light=st.one_of(st.none(), st.tuples(st.floats(0, 200), st.sampled_from(list(sc.LightColor)))),
+    weather=st.tuples(st.sampled_from([0.0, 0.5]), st.sampled_from([0.0, 1.0]), st.sampled_from([0.0, 0.2])),
+    sectors=st.one_of(st.none(), st.lists(st.one_of(st.floats(0, 80), st.just(math.inf)), min_size=20, max_size=20)),
+)
+def test_the_sensed_state_builder_gives_the_state_sensing_derives_from_the_scene(
+    speed, accel, in_junction, lanes, fast, lane_id, junction, stop_sign, crosswalk, jam, turn, light, weather, sectors
+):
+    from fixdrive_core.sensing import SECTOR_FIELDS, SensedStateBuilder, sensed_state
+
+    box = sb.box(0.0, 0.0, 0.0, 4.7, 2.06)
+    ego = sb.ego(box, speed, accel, 0.0, 1, 0.0, 0.0, False, False, False, False, False, True, sc.TurnSignal.NONE, turn, lane_id, False)
+    road = sb.road_context(junction, math.inf, crosswalk, stop_sign, in_junction, lanes, fast, 50.0, jam, 0, 0.0, True, False)
+    lights = () if light is None else (sc.TrafficLightState("tl", light[1], False, light[0]),)
+    rain, snow, fog = weather
+    scene = sb.scene(0.0, ego, (), lights, road, sc.Weather(rain=rain, snow=snow, fog=fog), 12.0, 100.0, (), None)
+    values = None if sectors is None else dict(zip(SECTOR_FIELDS, sectors))
+    want = sensed_state(scene, values)
+    got = SensedStateBuilder(rain, snow, fog)(
+        speed, accel, in_junction, lanes, lane_id, fast, junction, stop_sign, crosswalk, jam, int(turn),
+        None if light is None else (light[0], int(light[1])), sectors,
+    )
+    assert got == want and repr(got) == repr(want)
+
+
+def test_the_sensed_state_builder_rejects_a_nan_as_the_constructor_does():
+    from mudrive.state import SensedStateError
+
+    from fixdrive_core.sensing import SensedStateBuilder
+
+    build = SensedStateBuilder()
+    args = [10.0, 0.5, False, 2, "lane_1", False, 30.0, math.inf, math.inf, False, 0, None, None]
+    assert build(*args).ego_speed_kmh == 36.0
+    for at in (0, 1, 6):
+        bad = list(args)
+        bad[at] = math.nan
+        with pytest.raises(SensedStateError):
+            build(*bad)
+    with pytest.raises(SensedStateError, match="front_vehicle_distance_m"):
+        build(*args[:-1], [math.nan] + [math.inf] * 19)
+
+
+def _scenario(name):
+    """A shipped scenario, or "stop_sign_idm": IDM traffic at an all-way stop (no shipped scenario has it)."""
+    from fixdrive_core.scenarios import load
+    from fixdrive_core.scenarios.schema import Scenario
+
+    if name != "stop_sign_idm":
+        return load(name)
+    data = load("s2_stop_sign_left_turn").model_dump(exclude_defaults=True)
+    data.update(name=name, paper_id=None)
+    data["agents"] = [
+        {"id": "w1", "behaviour": "idm", "route": {"arm": "west"}, "start_s_m": 70, "speed_kmh": 20},
+        {"id": "w2", "behaviour": "idm", "route": {"arm": "west"}, "start_s_m": 50, "speed_kmh": 25},
+        {"id": "s1", "behaviour": "idm", "route": {"arm": "south", "movement": "right"}, "start_s_m": 60, "speed_kmh": 20},
+    ]
+    return Scenario.model_validate(data)
+
+
+_AGENT_SCENARIOS = ["lane_change_left_traffic2", "lane_change_right_traffic2", "s7_enters_jammed_junction", "stop_sign_idm", "s1_left_turn_fails_to_yield"]
+
+
+def _assert_same_agent_step(fast, plain, t, ego_gap, ego_speed, colors):
+    fast.accelerations(t, 0.0, ego_gap, ego_speed, colors, 0.1)
+    plain._accelerations_numpy(t, 0.0, ego_gap, ego_speed, colors, 0.1)
+    for key in ("a", "lat_target", "sign_served", "stopped_s", "_env_now"):
+        assert getattr(fast, key).tobytes() == getattr(plain, key).tobytes(), (t, key)
+    fast.integrate(0.1)
+    plain.integrate(0.1)
+
+
+@pytest.mark.parametrize("name", _AGENT_SCENARIOS)
+def test_the_agent_step_kernels_follow_the_array_formulation_through_a_run(name):
+    # from the scenario's own start, 40 s in lockstep: stop lines, stop signs served, MOBIL's changes
+    from fixdrive_core.sim.agents import AgentState
+    from fixdrive_core.sim.world import build_world
+
+    world = build_world(_scenario(name), 1)
+    fast, plain = AgentState(world), AgentState(world)
+    served = changed = 0
+    for tick in range(400):
+        t = 0.1 * tick
+        before = fast.lat_target.copy()
+        _assert_same_agent_step(fast, plain, t, np.full(fast.n, np.inf), 8.0, {lid: light.color(t) for lid, light in world.lights.items()})
+        changed += int((fast.lat_target != before).sum())
+        served = int(fast.sign_served.sum())
+    if name == "stop_sign_idm":
+        assert served >= 2
+    if name.startswith("lane_change"):
+        assert changed >= 1
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from(_AGENT_SCENARIOS))
+def test_the_agent_step_kernels_give_the_same_bits_as_the_array_formulation(seed, name):
+    # idm_prepare / idm_step (envelope, effective lane, leaders, stop lines, IDM, MOBIL) against
+    # the numpy formulation, from random states and then 30 ticks in lockstep
+    from fixdrive_core.sim.agents import AgentState
+    from fixdrive_core.sim.world import build_world
+
+    rng = np.random.default_rng(seed)
+    world = build_world(_scenario(name), int(rng.integers(0, 4)))
+    fast, plain = AgentState(world), AgentState(world)
+    n = fast.n
+    lane_w = fast.lane_width
+    # bunched up (MOBIL's held vehicles), and some at their stop lines (lights, stop signs)
+    fast.s = np.minimum(rng.uniform(0, 0.3) * world.path_length_m + rng.uniform(0, 60, n), world.path_length_m)
+    line = np.array([np.nan if a.stop_line_s_m is None else a.stop_line_s_m - 0.5 * a.length_m for a in world.agents])
+    at_line = ~np.isnan(line) & (rng.random(n) < 0.6)
+    fast.s = np.where(at_line, np.nan_to_num(line) - rng.uniform(-0.6, 3.0, n), fast.s)
+    fast.v = np.where(rng.random(n) < 0.3, 0.0, rng.uniform(0, 15, n))
+    fast.lat = rng.choice([0.0, 1.0, -1.0], n) * lane_w + np.where(rng.random(n) < 0.3, rng.uniform(-0.6, 0.6, n), 0.0)
+    fast.lat_target = fast.lat + np.where(rng.random(n) < 0.2, rng.choice([1.0, -1.0], n) * lane_w, 0.0)
+    fast.a = rng.uniform(-6, 2, n)
+    fast.sign_served = rng.random(n) < 0.3
+    fast.stopped_s = rng.uniform(0, 2, n)
+    fast._step = int(rng.integers(0, 10))
+    for key in ("s", "v", "lat", "lat_target", "a", "sign_served", "stopped_s"):
+        setattr(plain, key, getattr(fast, key).copy())
+    plain._step = fast._step
+    for tick in range(30):
+        t = 0.1 * tick
+        ego_gap = np.where(rng.random(n) < 0.7, np.inf, rng.uniform(0.01, 60, n))
+        colors = {lid: int(rng.integers(0, 4)) for lid in world.lights if rng.random() < 0.9}
+        _assert_same_agent_step(fast, plain, t, ego_gap, float(rng.uniform(0, 15)), colors)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(0, 40), st.floats(-5, 300), st.floats(0, 40), st.floats(0, 40))
+def test_the_idm_kernel_of_one_vehicle_gives_the_bits_of_python_floats(v, gap, v_lead, v0):
+    # Python's float ** int is libm's pow, which numba's kernels call as libm_pow
+    from fixdrive_core.sim.agents import IDM_A_MPS2, IDM_B_MPS2, IDM_S0_M, IDM_T_S, AgentState
+    from fixdrive_core.sim.kernels import _idm_one
+
+    got = _idm_one(v, gap, v_lead, v0, IDM_S0_M, IDM_T_S, 2 * math.sqrt(IDM_A_MPS2 * IDM_B_MPS2), IDM_A_MPS2)
+    assert np.float64(got).tobytes() == np.float64(AgentState._idm_one(v, gap, v_lead, v0)).tobytes()
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.floats(-100, 100), min_size=2, max_size=30),
+    st.lists(st.one_of(st.floats(-50, 50), st.just(math.inf)), min_size=30, max_size=30),
+    st.lists(st.floats(-120, 120), min_size=1, max_size=20),
+    st.integers(0, 29),
+)
+def test_the_interpolation_kernel_is_numpy_interp_bit_for_bit(xp, fp, xs, node):
+    from fixdrive_core.sim.kernels import interp_one
+
+    xp_a = np.sort(np.array(xp))  # repeated nodes included
+    fp_a = np.array(fp[: len(xp_a)])
+    xs_a = np.array(xs + [float(xp_a[node % len(xp_a)])])  # exactly on a node, too
+    want = np.interp(xs_a, xp_a, fp_a)
+    got = np.array([interp_one(x, xp_a, fp_a) for x in xs_a])
+    assert got.tobytes() == want.tobytes()

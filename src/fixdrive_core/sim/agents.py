@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from .kernels import idm_accel, idm_ratio
+from .kernels import idm_accel, idm_prepare, idm_ratio, idm_step
 from .world import BEHAVIOUR_IDM, BEHAVIOUR_SCRIPTED, BEHAVIOUR_STATIC, World
 
 __all__ = ["AgentState", "IDM_T_S", "IDM_S0_M", "IDM_A_MPS2", "IDM_B_MPS2"]
@@ -102,6 +102,19 @@ class AgentState:
         # (position among the IDM agents, agent index, its static data) of the IDM agents with a stop line
         self._idm_stop_lines = [(k, int(i), world.agents[i]) for k, i in enumerate(self.idm_idx) if world.agents[i].stop_line_s_m is not None]
         self._step = 0
+        # the kernels' view of the same (``accelerations``): stop lines as arrays, per-tick buffers
+        sl = self._idm_stop_lines
+        self._sl_pos = np.array([k for k, _, _ in sl], dtype=np.int64)
+        self._sl_agent = np.array([i for _, i, _ in sl], dtype=np.int64)
+        self._sl_line_s = np.array([ag.stop_line_s_m for _, _, ag in sl], dtype=float)
+        self._sl_light = [ag.light_id for _, _, ag in sl]
+        self._sl_sign = np.array([bool(ag.stop_sign) for _, _, ag in sl], dtype=np.bool_)
+        self._sl_color = np.full(len(sl), -1, dtype=np.int64)
+        self._mobil_any = bool(self._mobil.any())
+        k = len(self.idm_idx)
+        self._lane_now, self._gap, self._v_lead = np.empty(n), np.empty(n), np.empty(n)
+        self._env_buf, self._g_idm, self._vl_idm, self._q = np.empty(n), np.empty(k), np.empty(k), np.empty(k)
+        self._comfort = 2 * math.sqrt(IDM_A_MPS2 * IDM_B_MPS2)
 
     # ------------------------------------------------------------------ helpers
     def effective_lane(self) -> np.ndarray:
@@ -141,7 +154,73 @@ class AgentState:
 
         ``path_g_m``: the agents' positions on the world's concatenated path table (m), when the
         caller has them for this tick already (the engine does, for the poses).
+
+        Two kernels (``kernels.idm_prepare``, ``kernels.idm_step``) around numpy's 4th power;
+        ``_accelerations_numpy`` is the array formulation they are tested against, bit for bit.
         """
+        n = self.n
+        if n == 0:
+            return
+        a = self._scripted_accelerations(time_s, ego_s, dt_s)
+        idx = self.idm_idx
+        if len(idx):
+            w = self.world
+            g = w.path_offset_m + np.minimum(self.s, self.path_len) if path_g_m is None else path_g_m
+            sl_color = self._sl_color
+            for m, light_id in enumerate(self._sl_light):
+                if light_id is not None:
+                    sl_color[m] = colors.get(light_id, 3)
+            lane, gap, v_lead, q = self._lane_now, self._gap, self._v_lead, self._q
+            idm_prepare(
+                self.s, self.v, self.lat, self._route_lane, self._lane_width_div, g, w.table_g_m, self._env_table, self.length,
+                self._same_group, self._same_movement, self._approach_end, _FAR, ego_gap, ego_speed, self.v0, idx,
+                self._sl_pos, self._sl_agent, self._sl_line_s, sl_color, self._sl_sign, self.sign_served, self.stopped_s, dt_s,
+                STOP_SIGN_WAIT_S, lane, gap, v_lead, self._env_buf, self._g_idm, self._vl_idm, q,
+            )
+            self._env_now = self._env_buf
+            self._step += 1
+            idm_step(
+                self.v, self._g_idm, self._vl_idm, q**4, idx, IDM_S0_M, IDM_T_S, self._comfort, IDM_A_MPS2, self._static, a,
+                self._step % MOBIL_PERIOD_STEPS == 0 and self._mobil_any, self.s, self.length, self.lat, self.lat_target, lane,
+                gap, v_lead, self.v0, self._env_now, self.lane_width, self._lane_count, self._same_group, self._mobil, self.idm,
+                self.a, MOBIL_LOOKAHEAD_M, MOBIL_THRESHOLD_MPS2, MOBIL_POLITENESS, MOBIL_B_SAFE_MPS2, _FAR,
+            )
+        else:
+            a[self._static] = 0.0
+        self.a = a
+
+    def _scripted_accelerations(self, time_s: float, ego_s: float, dt_s: float) -> np.ndarray:
+        """A fresh acceleration array with the scripted agents' entries set (the rest 0)."""
+        w = self.world
+        n = self.n
+        a = np.zeros(n)
+        for i in self.scripted:
+            steps = w.agents[i].script
+            pos = self.script_pos[i]
+            while pos < len(steps):
+                t_trig, s_trig, v_t, acc = steps[pos]
+                if (t_trig is not None and time_s >= t_trig) or (s_trig is not None and ego_s >= s_trig):
+                    self.target_v[i] = v_t
+                    self.accel_rate[i] = acc
+                    pos += 1
+                else:
+                    break
+            self.script_pos[i] = pos
+        if len(self.scripted):
+            idx = self.scripted
+            dv = self.target_v[idx] - self.v[idx]
+            rate = self.accel_rate[idx]
+            a[idx] = np.clip(dv / dt_s, -rate, rate)
+            # stop at the end of the path
+            rem = self.path_len[idx] - self.s[idx]
+            need = self.v[idx] ** 2 / (2 * np.maximum(rem, 0.05))
+            a[idx] = np.where(rem < self.v[idx] ** 2 / (2 * 3.0) + 1.0, np.minimum(a[idx], -need), a[idx])
+        return a
+
+    def _accelerations_numpy(
+        self, time_s: float, ego_s: float, ego_gap: np.ndarray, ego_speed: float, colors: dict[str, int], dt_s: float, path_g_m: np.ndarray | None = None
+    ) -> None:
+        """The array formulation of ``accelerations`` (the kernels are tested against it)."""
         w = self.world
         n = self.n
         if n == 0:

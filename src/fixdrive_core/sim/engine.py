@@ -127,12 +127,16 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     # a controller that takes a sensed state (ProgramController) gets it without a pass over the scene's agents
     step_state = getattr(ctrl, "step_state", None)
     if step_state is not None:
-        from ..sensing import BACK_HALF_ANGLE_DEG, FRONT_HALF_ANGLE_DEG, JUNCTION_FRONT_HALF_ANGLE_DEG, sensed_state
+        from mudrive.parameters import KMH_PER_MPS
+
+        from ..sensing import BACK_HALF_ANGLE_DEG, FRONT_HALF_ANGLE_DEG, JUNCTION_FRONT_HALF_ANGLE_DEG, SECTOR_FIELDS, SensedStateBuilder
         from .kernels import sector_scan
 
         front_deg, front_deg_j, back_deg = FRONT_HALF_ANGLE_DEG, JUNCTION_FRONT_HALF_ANGLE_DEG, 180.0 - BACK_HALF_ANGLE_DEG
         type_codes = world.type_codes
-        sec_gaps, sec_speeds = np.empty((4, 3)), np.empty((4, 3))
+        sectors_out = np.empty(len(SECTOR_FIELDS))
+        # the scene's numbers straight into a SensedState (sensing.sensed_state of this tick's scene, the same state)
+        sense = SensedStateBuilder(weather.rain, weather.snow, weather.fog)
     ds_route = float(path.s_m[1] - path.s_m[0])
     # the route's per-sample facts as Python lists: one list index a tick instead of numpy scalars
     last_idx = len(path.s_m) - 1
@@ -207,9 +211,12 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         ridx = min(int(s / ds_route + 0.5), last_idx)
         turn = turn_l[ridx]
         lights_state: tuple[sc.TrafficLightState, ...] = ()
+        light = None
         if ego_light is not None and rear <= max(j_exit, ego_light.s_m):
-            lights_state = (sc.TrafficLightState(ego_light.light_id, sc.LightColor(colors[ego_light.light_id]), False, max(0.0, ego_light.s_m - front)),)
+            light = (max(0.0, ego_light.s_m - front), colors[ego_light.light_id])
+            lights_state = (sc.TrafficLightState(ego_light.light_id, sc.LightColor(light[1]), False, light[0]),)
         dest_dist = max(0.0, abs(world.destination_s_m - s) - 0.5 * L)
+        fast_lane = n_lanes >= 2 and lane_idx == n_lanes - 1
         # ---------------------------------------------------------------- the scene (before the controller runs,
         # so a program sees this tick's world; planner flags are those of the last plan)
         ego_box = box_(ex, ey, heading, L, W)
@@ -228,7 +235,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
             stop_sign_ahead,
             in_junction,
             n_lanes,
-            n_lanes >= 2 and lane_idx == n_lanes - 1,
+            fast_lane,
             limit_l[ridx] * 3.6,
             jam,
             0,
@@ -244,10 +251,11 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         elif turn == int(sc.PlannedTurn.RIGHT) or planner.lane_change_dir < 0 or (planner.borrow_active and planner.d_target < d - 0.3):
             signal = sc.TurnSignal.RIGHT
         steer = math.degrees(math.atan(kappa * WHEELBASE_M)) * 16.0  # steering-wheel angle, ratio 16
+        abs_acc = abs(acc)
+        lane_id = lane_ids[lane_ref_l[ridx]] if n_lanes == 0 else _lane_name(lane_ids, lane_ref_l, lane_index_l, ridx, lane_idx)
         ego_obj = sb.ego(
-            ego_box, v, abs(acc), steer, 1, min(100.0, max(0.0, -acc) / 6.0 * 100.0), min(100.0, max(0.0, acc) / 2.0 * 100.0),
-            low_beam, False, False, False, False, True, signal, _PLANNED_TURNS[turn], lane_ids[lane_ref_l[ridx]] if n_lanes == 0 else _lane_name(lane_ids, lane_ref_l, lane_index_l, ridx, lane_idx),
-            False,
+            ego_box, v, abs_acc, steer, 1, min(100.0, max(0.0, -acc) / 6.0 * 100.0), min(100.0, max(0.0, acc) / 2.0 * 100.0),
+            low_beam, False, False, False, False, True, signal, _PLANNED_TURNS[turn], lane_id, False,
         )
         lane_changing = abs(planner.d_target - d) > 0.05 and not planner.borrow_active
         scene = sb.scene(
@@ -275,12 +283,15 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
             break
         # ---------------------------------------------------------------- control and plan
         if step_state is not None:
-            # a μDrive program: its sensed state with the agent sectors from the arrays (the same values)
-            agent_values = None
+            # a μDrive program: the sensed state of this scene from the tick's numbers and arrays (the same state)
+            sectors = None
             if n:
-                sector_scan(ex, ey, heading, front_deg_j if in_junction else front_deg, back_deg, rows, type_codes, static_beh, sec_gaps, sec_speeds)
-                agent_values = _sector_values(sec_gaps.tolist(), sec_speeds.tolist())
-            params, requests = step_state(sensed_state(scene, agent_values), t)
+                sector_scan(ex, ey, heading, front_deg_j if in_junction else front_deg, back_deg, rows, type_codes, static_beh, KMH_PER_MPS, sectors_out)
+                sectors = sectors_out.tolist()
+            state = sense(
+                v, abs_acc, in_junction, n_lanes, lane_id, fast_lane, junction_ahead, stop_sign_ahead, crosswalk_ahead, jam, turn, light, sectors
+            )
+            params, requests = step_state(state, t)
         else:
             params, requests = ctrl.step(scene, t)
         plan = planner.step(t, s, v, d, params, tuple(requests), view, colors, dt_s)
@@ -317,29 +328,6 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     )
     metrics = compute_metrics(np.array(speeds), np.array(accels), np.array(dists), dt_s, outcome)
     return RunOutput(record, outcome, metrics, len(scenes), tuple(decisions))
-
-
-_SECTOR_KEYS = tuple(
-    (f"{side}_{kind}_distance_m", f"{side}_{kind}_speed_kmh" if kind != "static_obstacle" else None)
-    for side in ("front", "back", "left", "right")
-    for kind in ("vehicle", "pedestrian", "static_obstacle")
-)
-
-
-def _sector_values(gaps: list[list[float]], speeds: list[list[float]]) -> dict[str, float]:
-    """``kernels.sector_scan``'s nearest agent per sector and kind as ``SensedState`` entries (absent when none)."""
-    from mudrive.parameters import KMH_PER_MPS
-
-    out: dict[str, float] = {}
-    keys = iter(_SECTOR_KEYS)
-    for g_row, v_row in zip(gaps, speeds):
-        for gap, speed in zip(g_row, v_row):
-            key, speed_key = next(keys)
-            if gap < math.inf:
-                out[key] = gap
-                if speed_key is not None:
-                    out[speed_key] = speed * KMH_PER_MPS
-    return out
 
 
 def _lane_name(lane_ids, lane_ref: list[int], lane_index: list[int], ridx: int, lane_idx: int) -> str:

@@ -8,12 +8,25 @@ call (no ``cache=True``, see the style notes), never at import.
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import math
 
 import numba
 import numpy as np
 
-__all__ = ["agent_poses", "ego_distances", "leaders", "path_scan", "priority_scan", "integrate_agents", "ego_gaps", "idm_ratio", "idm_accel", "scene_rows", "sector_scan", "warm_up"]
+__all__ = [
+    "agent_poses", "ego_distances", "leaders", "path_scan", "priority_scan", "integrate_agents", "ego_gaps", "idm_ratio",
+    "idm_accel", "idm_prepare", "idm_step", "interp_one", "libm_pow", "scene_rows", "sector_scan", "warm_up",
+]
+
+# libm's pow, called as a function: Python's ``float ** int`` is libm's pow(x, float(n)), which
+# differs from x * x in the last bit for about 0.1 % of arguments (glibc's pow is not correctly
+# rounded), and numba's own ``**`` may be rewritten into multiplications for a constant exponent.
+_libm = ctypes.CDLL(ctypes.util.find_library("m") or "libm.so.6")
+libm_pow = _libm.pow
+libm_pow.argtypes = [ctypes.c_double, ctypes.c_double]
+libm_pow.restype = ctypes.c_double
 
 
 @numba.njit
@@ -274,6 +287,175 @@ def idm_accel(v, gap, v_lead, free_pow, idx, s0, t_gap, comfort, a_max, out):
 
 
 @numba.njit
+def interp_one(x, xp, fp):
+    """``numpy.interp(x, xp, fp)`` for one x (numpy/_core/src/multiarray/compiled_base.c, ``arr_interp``):
+    the same search (the last j with xp[j] <= x), the same end values and the same slope-times-offset
+    arithmetic, with its fallback from the other end of the segment when that gives NaN."""
+    n = len(xp)
+    if x != x:
+        return x
+    if x > xp[n - 1]:
+        return fp[n - 1]
+    if x < xp[0]:
+        return fp[0]
+    lo, hi = 0, n
+    while lo < hi:
+        mid = lo + ((hi - lo) >> 1)
+        if x >= xp[mid]:
+            lo = mid + 1
+        else:
+            hi = mid
+    j = lo - 1
+    if j == n - 1 or xp[j] == x:
+        return fp[j]
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    r = slope * (x - xp[j]) + fp[j]
+    if r != r:
+        r = slope * (x - xp[j + 1]) + fp[j + 1]
+        if r != r and fp[j] == fp[j + 1]:
+            r = fp[j]
+    return r
+
+
+@numba.njit
+def idm_prepare(
+    s, v, lat, route_lane, lane_width_div, g, table_g, env_table, length, same_group, same_movement, approach_end, far,
+    ego_gap, ego_speed, v0, idm_idx, sl_pos, sl_agent, sl_line_s, sl_color, sl_sign, sign_served, stopped_s, dt, wait_s,
+    lane, gap, v_lead, env_now, g_idm, vl_idm, q,
+):
+    """The IDM agents' inputs for one tick, the twin of the first half of ``AgentState._accelerations_numpy``.
+
+    Fills the curve-speed envelope at each agent's position (``numpy.interp``), the effective
+    lane (route lane + ``numpy.rint`` of lat / lane width), the leader gap and speed
+    (``leaders``, then the ego where it is nearer), per IDM agent the gap and leader speed with
+    the stop lines as virtual stopped leaders (lights red, yellow or unknown when stopping
+    needs at most 3 m/s², ``v**2`` as libm's pow; unserved stop signs, served after
+    ``wait_s`` stopped within 2 m), and into ``q`` the base of IDM's free-road term,
+    v / max(min(v0, envelope), 0.1) (``idm_ratio``; its 4th power stays with numpy).
+
+    ``sl_*``: per IDM agent with a stop line, its position among the IDM agents, its agent
+    index, the line's arc length, its light's colour code this tick (-1: no light) and
+    whether it has a stop sign. ``sign_served`` and ``stopped_s`` are updated in place.
+    """
+    n = len(s)
+    for i in range(n):
+        env_now[i] = interp_one(g[i], table_g, env_table)
+        lane[i] = route_lane[i] + np.rint(lat[i] / lane_width_div[i])
+    leaders(s, v, lane, length, same_group, same_movement, approach_end, far, gap, v_lead)
+    for i in range(n):
+        if ego_gap[i] < gap[i]:
+            gap[i] = ego_gap[i]
+            v_lead[i] = ego_speed
+    for k in range(len(idm_idx)):
+        g_idm[k] = gap[idm_idx[k]]
+        vl_idm[k] = v_lead[idm_idx[k]]
+    for m in range(len(sl_pos)):
+        k, i = sl_pos[m], sl_agent[m]
+        front = s[i] + 0.5 * length[i]
+        d = sl_line_s[m] - front
+        if d < -0.5:
+            continue
+        stop = False
+        v_i = v[i]
+        c = sl_color[m]
+        if c >= 0 and (c == 1 or c == 2 or c == 0):
+            stop = libm_pow(v_i, 2.0) / (2 * max(d, 0.05)) <= 3.0 or v_i < 0.1
+        elif sl_sign[m] and not sign_served[i]:
+            stop = True
+            if d < 2.0 and v_i < 0.1:
+                stopped_s[i] += dt
+                if stopped_s[i] >= wait_s:
+                    sign_served[i] = True
+                    stop = False
+        if stop and d + 0.5 < g_idm[k]:
+            g_idm[k] = max(d + 0.5, 0.01)
+            vl_idm[k] = 0.0
+    idm_ratio(v, v0, env_now, idm_idx, q)
+
+
+@numba.njit
+def _idm_one(v, gap, v_lead, v0, s0, t_gap, comfort, a_max):
+    """``AgentState._idm_one``: Python's ``**`` is libm's pow."""
+    s_star = s0 + max(0.0, v * t_gap + v * (v - v_lead) / comfort)
+    acc = a_max * (1.0 - libm_pow(v / max(v0, 0.1), 4.0) - libm_pow(s_star / max(gap, 0.1), 2.0))
+    return min(max(acc, -6.0), a_max)
+
+
+@numba.njit
+def idm_step(
+    v, gap_idm, vl_idm, free_pow, idx, s0, t_gap, comfort, a_max, static, a,
+    mobil_now, s, length, lat, lat_target, lane, gap, v_lead, v0, env_now, lane_width, lane_count, same_group, mobil, idm,
+    a_prev, lookahead, threshold, politeness, b_safe, far,
+):
+    """IDM's accelerations into ``a`` (``idm_accel``), MOBIL's lane choice on the ticks it runs, static agents at 0.
+
+    MOBIL is the twin of ``AgentState._mobil_step``: a vehicle held up by its leader (gap
+    below ``lookahead``, leader slower than v0 − 0.5) that is not changing already looks at
+    the lane below, then the lane above. A lane with a vehicle within half the two lengths
+    + 1 m of it is out; the incentive is its IDM acceleration there minus here (``gap`` and
+    ``v_lead``: the leaders without the stop lines), plus ``politeness`` × the new
+    follower's change (``a_prev``: last tick's accelerations), and a new follower braking
+    harder than ``b_safe`` vetoes the lane. The best gain above ``threshold`` (the first
+    lane on a tie) moves ``lat_target`` one lane width.
+    """
+    idm_accel(v, gap_idm, vl_idm, free_pow, idx, s0, t_gap, comfort, a_max, a)
+    if mobil_now:
+        n = len(s)
+        for i in range(n):
+            if not (mobil[i] and idm[i] and gap[i] < lookahead and v_lead[i] < v0[i] - 0.5):
+                continue
+            if abs(lat[i] - lat_target[i]) > 0.05:
+                continue  # already changing
+            a_cur = _idm_one(v[i], gap[i], v_lead[i], min(v0[i], env_now[i]), s0, t_gap, comfort, a_max)
+            best = 0
+            best_gain = threshold
+            for step in (-1, 1):
+                new_lane = lane[i] + step
+                if not (0 <= new_lane and new_lane < lane_count[i]):
+                    continue
+                blocked = False
+                any_ahead = False
+                g_new = far
+                vl_new = 0.0
+                f = -1
+                ds_f = 0.0
+                for j in range(n):
+                    if j == i or not same_group[i, j] or lane[j] != new_lane:
+                        continue
+                    ds = s[j] - s[i]
+                    half = 0.5 * (length[j] + length[i])
+                    if abs(ds) < half + 1.0:
+                        blocked = True
+                        break
+                    if ds > 0:
+                        gj = ds - half
+                        if not any_ahead or gj < g_new:  # the first of the nearest, as argmin
+                            g_new = gj
+                            vl_new = v[j]
+                            any_ahead = True
+                    elif f < 0 or ds > ds_f:  # the first of the nearest behind, as argmax
+                        f = j
+                        ds_f = ds
+                if blocked:
+                    continue
+                gain = _idm_one(v[i], g_new, vl_new, min(v0[i], env_now[i]), s0, t_gap, comfort, a_max) - a_cur
+                if f >= 0:
+                    g_f = -ds_f - 0.5 * (length[f] + length[i])
+                    a_f_new = _idm_one(v[f], g_f, v[i], min(v0[f], env_now[f]), s0, t_gap, comfort, a_max)
+                    if a_f_new < -b_safe:
+                        continue
+                    gain += politeness * (a_f_new - a_prev[f])
+                if gain > best_gain:
+                    best = step
+                    best_gain = gain
+            if best != 0:
+                lat_target[i] = lat[i] + best * lane_width[i]
+    for i in range(len(a)):
+        if static[i]:
+            a[i] = 0.0
+
+
+@numba.njit
 def scene_rows(pose, v, dist, horizon_s, out):
     """Per agent the numbers its ``Agent`` in the scene needs, as one (n, 7) array for one ``tolist``:
     x, y, heading, speed, the constant-velocity point ``horizon_s`` ahead (x, y), polygon distance.
@@ -293,17 +475,21 @@ def scene_rows(pose, v, dist, horizon_s, out):
 
 
 @numba.njit
-def sector_scan(ex, ey, eh, front_deg, back_deg, rows, types, static, gaps, speeds):
+def sector_scan(ex, ey, eh, front_deg, back_deg, rows, types, static, kmh_per_mps, out):
     """The agent part of ``fixdrive_core.sensing.sensed_state`` from the scene rows (``scene_rows``).
 
     Sides 0 front, 1 back, 2 left, 3 right by the bearing of the agent's centre; kinds
-    0 vehicle, 1 pedestrian or cyclist, 2 static obstacle (static or at speed 0, any type).
-    ``gaps[side, kind]`` gets the smallest polygon distance (the first agent on a tie, as the
-    scene loop), ``speeds[side, kind]`` that agent's speed in m/s; both start at inf / 0.
-    The bearing is computed as sensing computes it (libm's atan2; Python's degrees and floor modulo).
+    vehicle, pedestrian or cyclist, and static obstacle (static or at speed 0, any type).
+    ``out`` gets the values of ``sensing.SECTOR_FIELDS`` in that order: per side the smallest
+    polygon distance of a vehicle (the first agent on a tie, as the scene loop) and its speed
+    in km/h, the same for pedestrians and cyclists, then the static obstacles' distances;
+    inf and 0 where there is none. The bearing is computed as sensing computes it (libm's
+    atan2; Python's degrees and floor modulo), the speed as ``speed_mps * KMH_PER_MPS``.
     """
-    gaps[:] = math.inf
-    speeds[:] = 0.0
+    for k in range(16):
+        out[k] = math.inf if k % 2 == 0 else 0.0
+    for k in range(16, 20):
+        out[k] = math.inf
     for i in range(rows.shape[0]):
         bearing = ((math.atan2(rows[i, 1] - ey, rows[i, 0] - ex) - eh) * (180.0 / math.pi) + 180.0) % 360.0 - 180.0
         b = abs(bearing)
@@ -311,12 +497,12 @@ def sector_scan(ex, ey, eh, front_deg, back_deg, rows, types, static, gaps, spee
         gap = rows[i, 6]
         v = rows[i, 3]
         t = types[i]
-        kind = 0 if t == 0 else (1 if t == 1 or t == 2 else -1)
-        if kind >= 0 and gap < gaps[side, kind]:
-            gaps[side, kind] = gap
-            speeds[side, kind] = v
-        if (static[i] or v == 0.0) and gap < gaps[side, 2]:
-            gaps[side, 2] = gap
+        at = 2 * side if t == 0 else (8 + 2 * side if t == 1 or t == 2 else -1)
+        if at >= 0 and gap < out[at]:
+            out[at] = gap
+            out[at + 1] = v * kmh_per_mps
+        if (static[i] or v == 0.0) and gap < out[16 + side]:
+            out[16 + side] = gap
 
 
 def warm_up() -> None:
@@ -335,6 +521,6 @@ def warm_up() -> None:
     idm_ratio(one, one, one, i1, np.empty(1))
     idm_accel(one, one, one, one, i1, 2.0, 1.5, 3.4, 1.5, np.empty(1))
     scene_rows(np.zeros((1, 6)), one, one, 5.0, np.empty((1, 7)))
-    sector_scan(0.0, 0.0, 0.0, 15.0, 135.0, np.zeros((1, 7)), np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.bool_), np.empty((4, 3)), np.empty((4, 3)))
+    sector_scan(0.0, 0.0, 0.0, 15.0, 135.0, np.zeros((1, 7)), np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.bool_), 3.6, np.empty(20))
     col = np.zeros((1, 6))[:, 0]  # the loop passes columns of the pose array
     priority_scan(0.0, 0.0, 0.0, 1.0, 0.0, True, col, col, col, one, np.zeros(1, dtype=np.int64))
