@@ -160,13 +160,16 @@ def main() -> None:
     interp = Interpreter(program)
     monitor = interp._monitor  # the engine alone: one update per tick, no Decision
     nodes = monitor.nodes
-    zeros = [0.0] * len(monitor.signals)
+    # the values step() hands the monitor at each tick (the state read in signal order)
+    values = [interp._read(states[k]) for k in range(n_states)]
+    stamps = times.tolist()
 
     def monitor_run() -> float:
         monitor.reset()
+        update = monitor.past.update_holds  # the call step() makes
         t1 = time.perf_counter()
         for k in range(n_states):
-            monitor.update(times[k], zeros)
+            update(stamps[k], values[k])
         return time.perf_counter() - t1
 
     update_s = min(monitor_run() for _ in range(7)) / n_states
@@ -191,22 +194,22 @@ def main() -> None:
     rows = [
         ("program", f"20 rules (3 latched, 1 command-pair), {nodes} formula nodes in one monitor"),
         ("`step()` per tick (3,000 ticks, commands every 500)", f"{fmt(step_s)} (target ≤ 10 µs)"),
-        ("of which the engine's update (`ProgramMonitor.update`)", fmt(update_s)),
+        ("of which the monitor's update (`stlrobust.PastMonitor.update_holds`, the values already read)", fmt(update_s)),
         ("the plain-Python reference interpreter, same ticks", f"{fmt(reference_s)} ({reference_s / step_s:.1f}x `step()`)"),
         ("replay, 30,000 ticks from columns, commands as flag columns (an `Interpreter` built beforehand)", f"{fmt(replay_s)} (target ≤ 50 ms); {switches} switches"),
         ("of which the engine's batch evaluation (`ProgramMonitor.evaluate`)", fmt(evaluate_s)),
         ("replay from the program text (parse, check, compile included)", fmt(from_text_s)),
         ("replay + every parameter column", fmt(params_s)),
         ("replay, 30,000 `SensedState` objects", fmt(objects_s)),
-        ("first call (numba compile of the engine)", fmt(jit_s)),
+        ("first call (numba compile of the monitor's kernel, shared by `step()` and the replay)", fmt(jit_s)),
     ]
     body = "\n".join(
         [
             "## mudrive interpreter (`benchmarks/bench_interpreter.py`)",
             "",
             f"Machine: {machine()}; the fastest of 5-7 runs. The engine is "
-            "stlrobust's incremental evaluator; `step()` times include reading the state and "
-            "building the `Decision`.",
+            "`stlrobust.PastMonitor` (docs/past.md), one output per rule; `step()` times include "
+            "reading the state and building the `Decision`.",
             "",
             "| measurement | figure |",
             "|---|---|",

@@ -58,6 +58,8 @@ NF = 3
 S_OK, S_NAN, S_TIME_BACK, S_TIME_NONFINITE, S_GROW = range(5)
 
 _inline = njit(error_model="numpy", nogil=True, inline="always")
+# _step is compiled once and called by both update and run (one call per sample costs a
+# few ns; inlining it into both would compile the largest function twice)
 _jit = njit(error_model="numpy", nogil=True)
 
 
@@ -104,7 +106,7 @@ def _atom(I, F, xs, xbase, xstride, ts, te, stack, cmp):
     return abs(d)
 
 
-@_inline
+@_jit
 def _step(I, F, xs, xbase, xstride, tk):
     """Evaluate every node at the new sample k = I[H_K] (time tk, signal s at
     xs[xbase + s * xstride]); returns 1 when the rings must grow before the next sample."""
@@ -326,7 +328,7 @@ def update(I, F, tk):
         if F[xb + s] != F[xb + s]:
             I[H_ERR] = s
             return S_NAN
-    grow = _step(I, F, F, xb, 1, tk)
+    grow = _step(I, F, F, xb, np.int64(1), tk)  # not a literal 1: run shares this compiled _step
     # the newest values of the outputs, and whether each holds (one byte per output)
     nn = I[H_NN]
     cur = I[H_V] + (k & (I[H_C] - 1)) * nn
