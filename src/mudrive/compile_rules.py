@@ -2,9 +2,9 @@
 
 This is the only module of mudrive that depends on the stlrobust engine. Each rule of a
 program becomes one past-time STL formula whose value at tick k says whether the rule is
-active at k (docs/interpreter.md §2); the rules of a program are joined into one formula and
-evaluated by one incremental monitor (``ProgramMonitor``), which reads every rule's value
-at the current tick.
+active at k (docs/interpreter.md §2); the rules of a program are evaluated by one
+monitor (``ProgramMonitor``, ``stlrobust.PastMonitor`` with one output per rule), which
+gives every rule's value at the current tick.
 
 Truth values (docs/interpreter.md §2.1). A formula holds at tick k when its robustness
 there is > 0. The formulas are built in negation normal form: ``not`` never appears, every
