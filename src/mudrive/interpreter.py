@@ -11,11 +11,11 @@
 
 Semantics (docs/interpreter.md; notes/mudrive-language.md §7.3):
 
-1. Rule activity comes from one online monitor over the program's stlrobust formula
-   (``mudrive.compile_rules``): level rules (no ``until``) are active while their trigger's
-   state and every condition hold; latched rules (``until``) switch on when the trigger
-   fires with the conditions true and stay on until the exit event fires (the tick it fires
-   they are off).
+1. Rule activity comes from one online monitor over the program's stlrobust formulas
+   (``mudrive.compile_rules``: ``stlrobust.PastMonitor``, one output per rule): level
+   rules (no ``until``) are active while their trigger's state and every condition hold;
+   latched rules (``until``) switch on when the trigger fires with the conditions true
+   and stay on until the exit event fires (the tick it fires they are off).
 2. Parameters are rebuilt from ``defaults`` on every tick, then the actions of the active
    rules are overlaid in program order. Under ``policy="last_writer"`` (the default, the
    backend's sequential ``Update_real``) the later rule wins; under
