@@ -250,6 +250,11 @@ class PastMonitor:
         return self._nodes
 
     @property
+    def nbytes(self) -> int:
+        """Bytes of state the monitor holds now (it follows the windows, not the run's length)."""
+        return int(self._I.nbytes + self._F.nbytes)
+
+    @property
     def last_time(self) -> float | None:
         """The time stamp of the newest sample (``None`` before the first)."""
         k = len(self)

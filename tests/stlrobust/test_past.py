@@ -95,6 +95,16 @@ def test_the_rings_grow_under_dense_stamps():
     _check([stl.compile(f).kernel for f in formulas], trace)
 
 
+def test_memory_follows_the_windows_not_the_run():
+    mon = stl.PastMonitor(["(x > 0) since (y < 1)", "previous (x > 1)", "once[0, 1] (y > 0)"])
+    for k in range(50):
+        mon.update(0.1 * k, [float(k % 3), float(k % 5)])
+    early = mon.nbytes
+    for k in range(50, 20_000):
+        mon.update(0.1 * k, [float(k % 3), float(k % 5)])
+    assert mon.nbytes == early
+
+
 def test_equal_sub_formulas_are_evaluated_once():
     phi = stl.parse("(x > 0) since[1, 2] (once[0, 1] (y < 1))")
     one = stl.PastMonitor([phi])
