@@ -303,3 +303,44 @@ def test_the_interpolation_kernel_is_numpy_interp_bit_for_bit(xp, fp, xs, node):
     want = np.interp(xs_a, xp_a, fp_a)
     got = np.array([interp_one(x, xp_a, fp_a) for x in xs_a])
     assert got.tobytes() == want.tobytes()
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from(["s7_enters_jammed_junction", "straight_50kmh_1lane_lead_oncoming", "through_lights_crosswalk_pedestrian", "lane_change_left_traffic2"]), st.booleans())
+def test_the_fused_observation_kernel_gives_what_the_separate_steps_give(seed, name, turning):
+    from types import SimpleNamespace
+
+    from fixdrive_core.scenarios import load
+    from fixdrive_core.sim.engine import _ego_gaps_numpy, _priority_numpy
+    from fixdrive_core.sim.kernels import agent_poses, ego_distances, observe, scene_rows
+    from fixdrive_core.sim.world import build_world
+
+    rng = np.random.default_rng(seed)
+    world = build_world(load(name), 0)
+    n = world.n_agents
+    s_a = rng.uniform(-0.05, 1.1, n) * world.path_length_m
+    lat, v = rng.uniform(-2, 2, n), np.where(rng.random(n) < 0.3, 0.0, rng.uniform(0, 15, n))
+    route = world.ego_route
+    ego_s, d = float(rng.uniform(0, route.path.length_m)), float(rng.uniform(-2, 2))
+    ex, ey, eh = (float(x) for x in route.path.pose(ego_s)[:3])
+    ex, ey = ex + float(rng.uniform(-3, 3)), ey + float(rng.uniform(-3, 3))
+    jh = world.road.junction_half_m
+    tables = (world.table_g_m, world.table_x_m, world.table_y_m, world.table_h_rad, world.table_es_m, world.table_el_m, world.table_align)
+    g, pose, dist, rows, gap = np.empty(n), np.empty((n, 6)), np.empty(n), np.empty((n, 7)), np.empty(n)
+    got = observe(
+        s_a, world.path_offset_m, world.path_length_m, *tables, lat, ex, ey, eh, math.cos(eh), math.sin(eh), 4.7, 2.06,
+        world.lengths_m, world.widths_m, v, 5.0, ego_s, d, route.lane_width_m, turning, world.type_codes, jh, g, pose, dist, rows, gap,
+    )
+    want_g = world.path_offset_m + np.minimum(s_a, world.path_length_m)
+    want_pose, want_dist, want_rows = np.empty((n, 6)), np.empty(n), np.empty((n, 7))
+    agent_poses(want_g, *tables, lat, want_pose)
+    ax, ay, ah = want_pose[:, 0], want_pose[:, 1], want_pose[:, 2]
+    ego_distances(ex, ey, eh, 4.7, 2.06, ax, ay, ah, world.lengths_m, world.widths_m, want_dist)
+    scene_rows(want_pose, v, want_dist, 5.0, want_rows)
+    want_gap = _ego_gaps_numpy(ego_s, d, 4.7, want_pose[:, 3], want_pose[:, 4], want_pose[:, 5], world.lengths_m, route.lane_width_m, None)
+    for a, b in ((g, want_g), (pose, want_pose), (dist, want_dist), (rows, want_rows), (gap, want_gap)):
+        assert a.tobytes() == b.tobytes()
+    min_dist = float(want_dist.min())
+    near = _priority_numpy(None, int(turning), ex, ey, eh, SimpleNamespace(v=v), ax, ay, ah, SimpleNamespace(type_codes=world.type_codes))
+    jam = int(((np.abs(ax) <= jh) & (np.abs(ay) <= jh) & (world.type_codes == 0) & (v < 1.0)).sum())
+    assert got == (min_dist, *(near if min_dist < 30.0 else (False, False)), jam)

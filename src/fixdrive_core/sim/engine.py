@@ -24,7 +24,7 @@ from . import scenebuild as sb
 from ..scenarios import schema as S
 from .agents import AgentState
 from .controller import Controller, DefaultController
-from .kernels import agent_poses, ego_distances, ego_gaps, priority_scan, scene_rows
+from .kernels import ego_gaps, observe, priority_scan
 from .metrics import Metrics, compute_metrics
 from .planner import STOPPED_MPS, AgentView, PlanOutput, Planner
 from .world import World, build_world
@@ -104,12 +104,10 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     light_ids = list(world.lights)
     ego_light = world.features.stop_lines[0] if world.features.stop_lines and world.features.stop_lines[0].light_id else None
     junction_poly = world.road.junction_polygon
-    jh = world.road.junction_half_m
     agent_types = [_AGENT_TYPES[int(c)] for c in world.type_codes]
     agent_ids = [a.id for a in world.agents]
     static_beh = world.behaviours == 2
     lengths, widths = world.lengths_m, world.widths_m
-    vehicle = world.type_codes == 0
     lane_ids = route.lane_ids
     length_l, width_l = [float(x) for x in lengths], [float(x) for x in widths]
     static_l = [bool(x) for x in static_beh]
@@ -122,8 +120,13 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     decisions: list[str] = []
     g_tab, x_tab, y_tab, h_tab = world.table_g_m, world.table_x_m, world.table_y_m, world.table_h_rad
     es_tab, el_tab, al_tab = world.table_es_m, world.table_el_m, world.table_align
-    pose = np.empty((n, 6))
-    rows = np.empty((n, 7))
+    # the observation's arrays, written in place every tick (the planner's view holds the pose columns)
+    pose, rows = np.empty((n, 6)), np.empty((n, 7))
+    g, dist, ego_gap = np.empty(n), np.empty(n), np.empty(n)
+    al = pose[:, 5]
+    view.es, view.el, view.align = pose[:, 3], pose[:, 4], al
+    path_offset, path_len, type_codes, lane_w = world.path_offset_m, world.path_length_m, world.type_codes, route.lane_width_m
+    jh = world.road.junction_half_m if junction_poly is not None else 0.0  # is_jam's square around the centre
     # a controller that takes a sensed state (ProgramController) gets it without a pass over the scene's agents
     step_state = getattr(ctrl, "step_state", None)
     if step_state is not None:
@@ -133,7 +136,6 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         from .kernels import sector_scan
 
         front_deg, front_deg_j, back_deg = FRONT_HALF_ANGLE_DEG, JUNCTION_FRONT_HALF_ANGLE_DEG, 180.0 - BACK_HALF_ANGLE_DEG
-        type_codes = world.type_codes
         sectors_out = np.empty(len(SECTOR_FIELDS))
         # the scene's numbers straight into a SensedState (sensing.sensed_state of this tick's scene, the same state)
         sense = SensedStateBuilder(weather.rain, weather.snow, weather.fog)
@@ -163,18 +165,19 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         ey += d * math.cos(eh)
         heading = eh + math.atan2(d_dot, max(v, 0.5))
         colors = {lid: world.lights[lid].color(t) for lid in light_ids}
+        ridx = min(int(s / ds_route + 0.5), last_idx)
+        turn = turn_l[ridx]
         if n:
-            g = world.path_offset_m + np.minimum(agents.s, world.path_length_m)
-            agent_poses(g, g_tab, x_tab, y_tab, h_tab, es_tab, el_tab, al_tab, agents.lat, pose)
-            ax, ay, ah, aes, ael, al = pose[:, 0], pose[:, 1], pose[:, 2], pose[:, 3], pose[:, 4], pose[:, 5]
-            dist = np.empty(n)
-            ego_distances(ex, ey, heading, L, W, ax, ay, ah, lengths, widths, dist)
-            min_dist = float(dist.min())
-            view.s, view.v, view.es, view.el, view.align = agents.s, agents.v, aes, ael, al
+            # poses, distances, scene rows, the agents' gaps to the ego, priority and jam counts in one kernel
+            min_dist, near_npc, near_ped, jam_count = observe(
+                agents.s, path_offset, path_len, g_tab, x_tab, y_tab, h_tab, es_tab, el_tab, al_tab, agents.lat,
+                ex, ey, heading, math.cos(heading), math.sin(heading), L, W, lengths, widths, agents.v, PREDICTION_S,
+                s, d, lane_w, bool(turn), type_codes, jh, g, pose, dist, rows, ego_gap,
+            )
+            view.s, view.v = agents.s, agents.v
             view.align_conf = al[conf_agent] if len(conf_agent) else view.align_conf
         else:
-            dist = np.empty(0)
-            min_dist = _NO
+            min_dist, near_npc, near_ped, jam_count = _NO, False, False, 0
         # ---------------------------------------------------------------- map context
         front, rear = s + 0.5 * L, s - 0.5 * L
         junction_ahead = _NO
@@ -206,10 +209,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         n_lanes, lane_idx, _left, _right = planner.lane_facts(s, d)
         jam = False
         if n and junction_poly is not None and rear <= j_exit:
-            inside = (np.abs(ax) <= jh) & (np.abs(ay) <= jh) & vehicle & (agents.v < 1.0)
-            jam = int(inside.sum()) >= 3
-        ridx = min(int(s / ds_route + 0.5), last_idx)
-        turn = turn_l[ridx]
+            jam = jam_count >= 3  # a Python bool, as the record has always carried
         lights_state: tuple[sc.TrafficLightState, ...] = ()
         light = None
         if ego_light is not None and rear <= max(j_exit, ego_light.s_m):
@@ -222,7 +222,6 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         ego_box = box_(ex, ey, heading, L, W)
         agent_objs = ()
         if n:
-            scene_rows(pose, agents.v, dist, PREDICTION_S, rows)
             objs = []
             for i, (x_i, y_i, h_i, v_i, px_i, py_i, d_i) in enumerate(rows.tolist()):
                 b_i = box_(x_i, y_i, h_i, length_l[i], width_l[i])
@@ -243,8 +242,9 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
             True,
             night,
         )
-        near = n and min_dist < 30.0  # LawBreaker's priority tests look 30 m at most
-        prio_npc, prio_ped = _priority(last_plan, turn, ex, ey, heading, agents, ax if near else None, ay if near else None, ah if near else None, world)
+        # LawBreaker's priority tests (``_priority``; the kernel's part came with the observation)
+        prio_npc = (last_plan is not None and last_plan.priority_npc) or near_npc
+        prio_ped = (last_plan is not None and last_plan.priority_ped) or near_ped
         signal = sc.TurnSignal.NONE
         if turn == int(sc.PlannedTurn.LEFT) or planner.lane_change_dir > 0 or (planner.borrow_active and planner.d_target > d + 0.3):
             signal = sc.TurnSignal.LEFT
@@ -299,7 +299,6 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         decisions.append(plan.reason)
         # ---------------------------------------------------------------- agents
         if n:
-            ego_gap = _ego_gaps(s, d, L, aes, ael, al, lengths, route.lane_width_m, agents)
             agents.accelerations(t, s, ego_gap, v, colors, dt_s, g)
             agents.integrate(dt_s)
         # ---------------------------------------------------------------- ego integration

@@ -17,7 +17,7 @@ import numpy as np
 
 __all__ = [
     "agent_poses", "ego_distances", "leaders", "path_scan", "priority_scan", "integrate_agents", "ego_gaps", "idm_ratio",
-    "idm_accel", "idm_prepare", "idm_step", "interp_one", "libm_pow", "scene_rows", "sector_scan", "warm_up",
+    "idm_accel", "idm_prepare", "idm_step", "interp_one", "libm_pow", "observe", "scene_rows", "sector_scan", "warm_up",
 ]
 
 # libm's pow, called as a function: Python's ``float ** int`` is libm's pow(x, float(n)), which
@@ -505,6 +505,45 @@ def sector_scan(ex, ey, eh, front_deg, back_deg, rows, types, static, kmh_per_mp
             out[16 + side] = gap
 
 
+@numba.njit
+def observe(
+    agent_s, path_offset, path_len, table_g, table_x, table_y, table_h, table_es, table_el, table_al, lat,
+    ex, ey, heading, cos_h, sin_h, ego_len, ego_wid, lengths, widths, v, horizon_s, ego_s, ego_d, lane_w, turning, types,
+    jam_half_m, g, pose, dist, rows, ego_gap,
+):
+    """One tick's observation of the agents in one call: the engine's sequence of kernels, fused.
+
+    Into ``g`` the agents' positions on the concatenated path table (offset + min(s, path
+    length)), ``pose`` (``agent_poses``), ``dist`` (``ego_distances``), ``rows``
+    (``scene_rows``) and ``ego_gap`` (``ego_gaps``, the IDM agents' gap to the ego). Returns
+    the smallest distance, LawBreaker's priority flags of the agents (``priority_scan``,
+    only when that distance is below 30 m, else False) and how many slow vehicles (< 1 m/s)
+    stand within ``jam_half_m`` of the junction centre in both coordinates (``is_jam``).
+    Each part is the kernel named, in the same order, so the same bits.
+    """
+    n = len(agent_s)
+    for i in range(n):
+        g[i] = path_offset[i] + min(agent_s[i], path_len[i])
+    agent_poses(g, table_g, table_x, table_y, table_h, table_es, table_el, table_al, lat, pose)
+    ax, ay, ah = pose[:, 0], pose[:, 1], pose[:, 2]
+    ego_distances(ex, ey, heading, ego_len, ego_wid, ax, ay, ah, lengths, widths, dist)
+    min_dist = math.inf
+    for i in range(n):
+        if dist[i] < min_dist:
+            min_dist = dist[i]
+    scene_rows(pose, v, dist, horizon_s, rows)
+    ego_gaps(ego_s, ego_d, ego_len, pose[:, 3], pose[:, 4], pose[:, 5], lengths, lane_w, ego_gap)
+    npc = False
+    ped = False
+    if min_dist < 30.0:  # LawBreaker's priority tests look 30 m at most
+        npc, ped = priority_scan(ex, ey, heading, cos_h, sin_h, turning, ax, ay, ah, v, types)
+    jam = 0
+    for i in range(n):
+        if abs(ax[i]) <= jam_half_m and abs(ay[i]) <= jam_half_m and types[i] == 0 and v[i] < 1.0:
+            jam += 1
+    return min_dist, npc, ped, jam
+
+
 def warm_up() -> None:
     """Compile the kernels now (a forked worker pool then inherits them instead of compiling each)."""
     one = np.zeros(1)
@@ -524,3 +563,17 @@ def warm_up() -> None:
     sector_scan(0.0, 0.0, 0.0, 15.0, 135.0, np.zeros((1, 7)), np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.bool_), 3.6, np.empty(20))
     col = np.zeros((1, 6))[:, 0]  # the loop passes columns of the pose array
     priority_scan(0.0, 0.0, 0.0, 1.0, 0.0, True, col, col, col, one, np.zeros(1, dtype=np.int64))
+    i0 = np.zeros(0, dtype=np.int64)
+    observe(
+        one, one, tab, tab, tab, tab, tab, tab, tab, tab, one, 0.0, 0.0, 0.0, 1.0, 0.0, 4.7, 2.06, one, one, one, 5.0, 0.0, 0.0,
+        3.5, True, i1, 0.0, np.empty(1), np.empty((1, 6)), np.empty(1), np.empty((1, 7)), np.empty(1),
+    )
+    idm_prepare(
+        one, one, one, i1, np.ones(1), one, tab, tab, one, flag, flag, one, 1e9, one, 0.0, one, i1, i0, i0, np.zeros(0), i0,
+        np.zeros(0, dtype=np.bool_), b.copy(), one.copy(), 0.1, 1.5, np.empty(1), np.empty(1), np.empty(1), np.empty(1),
+        np.empty(1), np.empty(1), np.empty(1),
+    )
+    idm_step(
+        one, one, one, one, i1, 2.0, 1.5, 3.4, 1.5, b, np.zeros(1), True, one, one, one, one.copy(), one, one, one, one, one,
+        one, i1, flag, b, b, one, 80.0, 0.2, 0.3, 4.0, 1e9,
+    )
