@@ -140,7 +140,7 @@ def main() -> None:
             step(states[k], times[k], commands[k])
         return time.perf_counter() - t1
 
-    step_s = min(step_run() for _ in range(7)) / n_states
+    step_s = min(step_run() for _ in range(21)) / n_states
     # side by side: the plain-Python reference interpreter of the tests (docs/interpreter.md
     # written out literally), the only other implementation of these semantics
     import sys
@@ -172,7 +172,7 @@ def main() -> None:
             update(stamps[k], values[k])
         return time.perf_counter() - t1
 
-    update_s = min(monitor_run() for _ in range(7)) / n_states
+    update_s = min(monitor_run() for _ in range(21)) / n_states
     matrix = np.zeros((len(monitor.signals), N))
     evaluate_s, _ = best(lambda: monitor.evaluate(times, matrix), repeat=7)
 
@@ -207,7 +207,7 @@ def main() -> None:
         [
             "## mudrive interpreter (`benchmarks/bench_interpreter.py`)",
             "",
-            f"Machine: {machine()}; the fastest of 5-7 runs. The engine is "
+            f"Machine: {machine()}; the fastest of 5-7 runs (21 for the per-tick figures: a run of 3,000 ticks lasts about 10 ms, short enough to be preempted on a loaded machine). The engine is "
             "`stlrobust.PastMonitor` (docs/past.md), one output per rule; `step()` times include "
             "reading the state and building the `Decision`.",
             "",
