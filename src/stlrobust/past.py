@@ -50,6 +50,13 @@ def _formula(item: Any, index: int) -> ast.Node:
     raise TypeError(f"PastMonitor: formula {index} is a {type(item).__name__}; expected an stlrobust formula, Spec or text")
 
 
+def _in_place(arr: np.ndarray) -> np.ndarray:
+    """``arr`` itself when the kernels can read it as is (C order, writable), else a copy."""
+    if arr.flags.c_contiguous and arr.flags.writeable:
+        return arr
+    return np.array(arr, dtype=np.float64, order="C")
+
+
 def _reject_future(node: ast.Node, index: int, top: ast.Node) -> None:
     stack = [node]
     while stack:
@@ -403,8 +410,8 @@ class PastMonitor:
             i = int(back[0]) + 1
             raise TraceError(f"time stamp {t[i]!r} of sample {i} is not after the previous one ({t[i - 1]!r})", signal="time", index=i)
         nsig = len(self.signals)
-        xs = np.empty((nsig + 1) * n)
         if isinstance(columns, Mapping):
+            xs = np.empty(max(nsig * n, 1))
             for j, name in enumerate(self.signals):
                 if name not in columns:
                     raise TraceError(f"no column for signal {name!r}", signal=name)
@@ -414,16 +421,17 @@ class PastMonitor:
                 xs[j * n : (j + 1) * n] = col
         else:
             arr = np.asarray(columns, dtype=np.float64)
-            if arr.shape != (nsig, n) and not (nsig == 0 and arr.size == 0):
+            if arr.shape != (nsig, n):
                 raise TraceError(f"columns have shape {arr.shape}, expected ({nsig}, {n}) (signals {', '.join(self.signals)})")
-            xs[: nsig * n] = arr.reshape(-1)
+            # a writable C-ordered float64 array is read in place (the kernel never writes
+            # it); numba compiles read-only arrays separately, so those are copied
+            xs = _in_place(arr).reshape(-1) if nsig else np.empty(1)
         nan = np.flatnonzero(np.isnan(xs[: nsig * n]))
         if nan.size:
             j, i = divmod(int(nan[0]), n)
             raise TraceError(f"signal {self.signals[j]!r} is NaN at sample {i}", signal=self.signals[j], index=i)
-        xs[nsig * n :] = t
         out = np.empty((n, len(self.formulas)))
         I, F = self._fresh(_MIN_RING)
-        while pk.run(I, F, xs, n, n, out) < n:
+        while pk.run(I, F, xs, _in_place(t), n, n, out) < n:
             I, F = self._grown(I, F)
         return out

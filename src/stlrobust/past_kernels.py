@@ -345,17 +345,16 @@ def update(I, F, tk):
 
 
 @_jit
-def run(I, F, xs, n, k1, out):
-    """Samples I[H_K] .. k1 - 1 of a batch (signal s of sample k at xs[s * n + k], times
-    at xs[nsig * n + k]; checked by the caller); out[k, j] = output j at sample k. Returns
-    the next sample to evaluate: k1, or earlier when the rings must grow first."""
+def run(I, F, xs, ts, n, k1, out):
+    """Samples I[H_K] .. k1 - 1 of a batch (signal s of sample k at xs[s * n + k], its time
+    ts[k]; checked by the caller); out[k, j] = output j at sample k. Returns the next
+    sample to evaluate: k1, or earlier when the rings must grow first."""
     nn = I[H_NN]
     ro = I[H_ROWS]
     m = I[H_M]
-    tb = I[H_NSIG] * n
     while I[H_K] < k1:
         k = I[H_K]
-        grow = _step(I, F, xs, k, n, xs[tb + k])
+        grow = _step(I, F, xs, k, n, ts[k])
         cur = I[H_V] + (k & (I[H_C] - 1)) * nn
         for j in range(m):
             out[k, j] = F[cur + I[ro + j]]

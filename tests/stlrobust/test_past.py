@@ -163,6 +163,21 @@ def test_bad_samples_raise_and_leave_the_state_alone():
     np.testing.assert_array_equal(mon.update(1.0, [-1.0, 0.0]), other.update(1.0, [-1.0, 0.0]))
 
 
+def test_evaluate_takes_arrays_as_they_come():
+    rng = np.random.default_rng(5)
+    times = np.cumsum(rng.choice([0.5, 1.0], 50))
+    cols = rng.normal(size=(50, 2)).T  # a transposed (Fortran-ordered) view
+    frozen = np.array(times)
+    frozen.flags.writeable = False
+    mon = stl.PastMonitor(["(x > 0) since[1, 3] (y < 0.5)", "once[0, 2] (y > x)"])
+    expected = mon.evaluate(times, {"x": cols[0], "y": cols[1]})
+    np.testing.assert_array_equal(mon.evaluate(frozen, cols), expected)
+    inplace = np.ascontiguousarray(cols)
+    before = inplace.copy()
+    np.testing.assert_array_equal(mon.evaluate(times, inplace), expected)
+    np.testing.assert_array_equal(inplace, before)  # read, never written
+
+
 def test_evaluate_rejects_bad_batches():
     mon = stl.PastMonitor(["once (x > 0)"])
     with pytest.raises(stl.TraceError, match="not after the previous one"):
