@@ -42,6 +42,22 @@ def test_built_objects_equal_constructed_ones():
         built.time_s = 1.0  # type: ignore[misc]
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.lists(st.floats(-100, 100), min_size=7, max_size=7), st.booleans(), st.sampled_from(list(sc.AgentType))), max_size=8))
+def test_the_agents_builder_equals_the_per_agent_builders(data):
+    rows = [r for r, _, _ in data]
+    for row in rows[::2]:
+        row[3] = 0.0  # a stopped agent reads static
+    ids, types = [f"a{k}" for k in range(len(data))], [t for _, _, t in data]
+    static, lengths, widths = [s for _, s, _ in data], [4.5 + k for k in range(len(data))], [2.0] * len(data)
+    got = sb.agents(rows, ids, types, lengths, widths, static)
+    want = tuple(
+        sc.Agent(ids[k], types[k], sc.Box(x, y, h, lengths[k], widths[k]), v, ((x, y), (px, py)), static[k] or v == 0.0, d)
+        for k, (x, y, h, v, px, py, d) in enumerate(rows)
+    )
+    assert got == want and repr(got) == repr(want)
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     st.floats(-50, 50), st.floats(-50, 50), st.floats(-7, 7), st.booleans(),

@@ -111,7 +111,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     lane_ids = route.lane_ids
     length_l, width_l = [float(x) for x in lengths], [float(x) for x in widths]
     static_l = [bool(x) for x in static_beh]
-    box_, agent_ = sb.box, sb.agent
+    box_, agents_ = sb.box, sb.agents
     scenes: list[sc.Scene] = []
     speeds, accels, dists = [], [], []
     stopped_for = 0.0
@@ -222,11 +222,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         ego_box = box_(ex, ey, heading, L, W)
         agent_objs = ()
         if n:
-            objs = []
-            for i, (x_i, y_i, h_i, v_i, px_i, py_i, d_i) in enumerate(rows.tolist()):
-                b_i = box_(x_i, y_i, h_i, length_l[i], width_l[i])
-                objs.append(agent_(agent_ids[i], agent_types[i], b_i, v_i, ((x_i, y_i), (px_i, py_i)), static_l[i] or v_i == 0.0, d_i))
-            agent_objs = tuple(objs)
+            agent_objs = agents_(rows.tolist(), agent_ids, agent_types, length_l, width_l, static_l)
         road = sb.road_context(
             junction_ahead,
             stop_line_ahead,

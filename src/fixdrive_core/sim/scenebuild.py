@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from .. import scene as sc
 
-__all__ = ["FIELDS", "box", "agent", "ego", "road_context", "scene"]
+__all__ = ["FIELDS", "box", "agent", "agents", "ego", "road_context", "scene"]
 
 FIELDS: dict[type, tuple[str, ...]] = {
     sc.Box: ("x_m", "y_m", "heading_rad", "length_m", "width_m"),
@@ -69,6 +69,35 @@ def agent(id_, type_, box_, speed_mps, predicted_path, is_static, distance_to_eg
     _a5(o, is_static)
     _a6(o, distance_to_ego_m)
     return o
+
+
+def agents(rows, ids, types, lengths, widths, static) -> tuple[sc.Agent, ...]:  # type: ignore[no-untyped-def]
+    """One tick's agents from ``kernels.scene_rows``' rows as lists (x, y, heading, speed, predicted
+    x, y, distance): ``agent(id, type, box(x, y, heading, length, width), speed, ((x, y), (px, py)),
+    static or speed == 0, distance)`` for each, with the two builders inlined (a run makes one
+    per agent and tick, and the two calls were a third of the cost)."""
+    out = []
+    append = out.append
+    new, Box, Agent = _new, _Box, _Agent
+    b0, b1, b2, b3, b4 = _b0, _b1, _b2, _b3, _b4
+    a0, a1, a2, a3, a4, a5, a6 = _a0, _a1, _a2, _a3, _a4, _a5, _a6
+    for (x, y, h, v, px, py, d), id_, type_, length, width, is_static in zip(rows, ids, types, lengths, widths, static):
+        b = new(Box)
+        b0(b, x)
+        b1(b, y)
+        b2(b, h)
+        b3(b, length)
+        b4(b, width)
+        o = new(Agent)
+        a0(o, id_)
+        a1(o, type_)
+        a2(o, b)
+        a3(o, v)
+        a4(o, ((x, y), (px, py)))
+        a5(o, is_static or v == 0.0)
+        a6(o, d)
+        append(o)
+    return tuple(out)
 
 
 def ego(box_, speed_mps, accel_mps2, steering_deg, gear, brake_pct, throttle_pct, low_beam, high_beam, fog_light, horn, hazard_lights, engine_on, turn_signal, planned_turn, lane_id, manual_intervention) -> sc.Ego:  # type: ignore[no-untyped-def]
