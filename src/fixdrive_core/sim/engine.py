@@ -39,6 +39,8 @@ WHEELBASE_M = 2.8
 _AGENT_TYPES = {0: sc.AgentType.VEHICLE, 1: sc.AgentType.PEDESTRIAN, 2: sc.AgentType.CYCLIST, 3: sc.AgentType.UNKNOWN}
 _NO = math.inf
 _PLANNED_TURNS = tuple(sc.PlannedTurn)  # indexed by the route's turn code
+_TURN_LEFT, _TURN_RIGHT = int(sc.PlannedTurn.LEFT), int(sc.PlannedTurn.RIGHT)
+_SIGNAL_NONE, _SIGNAL_LEFT, _SIGNAL_RIGHT = sc.TurnSignal.NONE, sc.TurnSignal.LEFT, sc.TurnSignal.RIGHT
 
 
 @dataclass(frozen=True)
@@ -111,7 +113,11 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     lane_ids = route.lane_ids
     length_l, width_l = [float(x) for x in lengths], [float(x) for x in widths]
     static_l = [bool(x) for x in static_beh]
-    box_, agents_ = sb.box, sb.agents
+    box_, agents_, road_, ego_, scene_ = sb.box, sb.agents, sb.road_context, sb.ego, sb.scene
+    # per-run constants out of the loop
+    junctions, stop_lines, crosswalks = world.features.junctions, world.features.stop_lines, world.features.crosswalks
+    dest_s, route_len, time_of_day_h, stuck_after_s = world.destination_s_m, path.length_m, scen.time_of_day_h, scen.stuck_after_s
+    min_speed_kmh, min_zone = route.min_speed_mps * 3.6, route.min_speed_zone_m
     scenes: list[sc.Scene] = []
     speeds, accels, dists = [], [], []
     stopped_for = 0.0
@@ -183,7 +189,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         junction_ahead = _NO
         in_junction = False
         j_exit = -_NO
-        for j0, j1, _ in world.features.junctions:
+        for j0, j1, _ in junctions:
             if rear > j1:
                 continue
             if front >= j0:
@@ -193,7 +199,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
             j_exit = j1
             break
         stop_line_ahead = stop_sign_ahead = _NO
-        for line in world.features.stop_lines:
+        for line in stop_lines:
             if line.s_m < rear:
                 continue
             dl = max(0.0, line.s_m - front)
@@ -201,7 +207,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
             if line.stop_sign_id is not None:
                 stop_sign_ahead = min(stop_sign_ahead, dl)
         crosswalk_ahead = _NO
-        for c0, c1, _ in world.features.crosswalks:
+        for c0, c1, _ in crosswalks:
             if rear > c1:
                 continue
             crosswalk_ahead = 0.0 if front >= c0 else c0 - front
@@ -215,7 +221,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         if ego_light is not None and rear <= max(j_exit, ego_light.s_m):
             light = (max(0.0, ego_light.s_m - front), colors[ego_light.light_id])
             lights_state = (sc.TrafficLightState(ego_light.light_id, sc.LightColor(light[1]), False, light[0]),)
-        dest_dist = max(0.0, abs(world.destination_s_m - s) - 0.5 * L)
+        dest_dist = max(0.0, abs(dest_s - s) - 0.5 * L)
         fast_lane = n_lanes >= 2 and lane_idx == n_lanes - 1
         # ---------------------------------------------------------------- the scene (before the controller runs,
         # so a program sees this tick's world; planner flags are those of the last plan)
@@ -223,7 +229,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         agent_objs = ()
         if n:
             agent_objs = agents_(rows.tolist(), agent_ids, agent_types, length_l, width_l, static_l)
-        road = sb.road_context(
+        road = road_(
             junction_ahead,
             stop_line_ahead,
             crosswalk_ahead,
@@ -234,28 +240,28 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
             limit_l[ridx] * 3.6,
             jam,
             0,
-            route.min_speed_mps * 3.6 if route.min_speed_zone_m is None or route.min_speed_zone_m[0] <= s <= route.min_speed_zone_m[1] else 0.0,
+            min_speed_kmh if min_zone is None or min_zone[0] <= s <= min_zone[1] else 0.0,
             True,
             night,
         )
         # LawBreaker's priority tests (``_priority``; the kernel's part came with the observation)
         prio_npc = (last_plan is not None and last_plan.priority_npc) or near_npc
         prio_ped = (last_plan is not None and last_plan.priority_ped) or near_ped
-        signal = sc.TurnSignal.NONE
-        if turn == int(sc.PlannedTurn.LEFT) or planner.lane_change_dir > 0 or (planner.borrow_active and planner.d_target > d + 0.3):
-            signal = sc.TurnSignal.LEFT
-        elif turn == int(sc.PlannedTurn.RIGHT) or planner.lane_change_dir < 0 or (planner.borrow_active and planner.d_target < d - 0.3):
-            signal = sc.TurnSignal.RIGHT
+        signal = _SIGNAL_NONE
+        if turn == _TURN_LEFT or planner.lane_change_dir > 0 or (planner.borrow_active and planner.d_target > d + 0.3):
+            signal = _SIGNAL_LEFT
+        elif turn == _TURN_RIGHT or planner.lane_change_dir < 0 or (planner.borrow_active and planner.d_target < d - 0.3):
+            signal = _SIGNAL_RIGHT
         steer = math.degrees(math.atan(kappa * WHEELBASE_M)) * 16.0  # steering-wheel angle, ratio 16
         abs_acc = abs(acc)
         lane_id = lane_ids[lane_ref_l[ridx]] if n_lanes == 0 else _lane_name(lane_ids, lane_ref_l, lane_index_l, ridx, lane_idx)
-        ego_obj = sb.ego(
+        ego_obj = ego_(
             ego_box, v, abs_acc, steer, 1, min(100.0, max(0.0, -acc) / 6.0 * 100.0), min(100.0, max(0.0, acc) / 2.0 * 100.0),
             low_beam, False, False, False, False, True, signal, _PLANNED_TURNS[turn], lane_id, False,
         )
         lane_changing = abs(planner.d_target - d) > 0.05 and not planner.borrow_active
-        scene = sb.scene(
-            t, ego_obj, agent_objs, lights_state, road, weather, scen.time_of_day_h, dest_dist,
+        scene = scene_(
+            t, ego_obj, agent_objs, lights_state, road, weather, time_of_day_h, dest_dist,
             (("isLaneChanging", 1.0 if lane_changing else 0.0), ("isOverTaking", 1.0 if (last_plan is not None and last_plan.overtaking) else 0.0),
              ("PriorityNPCAhead", 1.0 if prio_npc else 0.0), ("PriorityPedsAhead", 1.0 if prio_ped else 0.0)),
             None,
@@ -268,11 +274,11 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         if n and min_dist <= 0.0:
             outcome = "collision"
             break
-        if (abs(world.destination_s_m - s) <= ARRIVAL_DISTANCE_M and v < ARRIVAL_SPEED_MPS) or s >= world.destination_s_m:
+        if (abs(dest_s - s) <= ARRIVAL_DISTANCE_M and v < ARRIVAL_SPEED_MPS) or s >= dest_s:
             outcome = "arrived"
             break
         stopped_for = stopped_for + dt_s if v < STOPPED_MPS else 0.0
-        if stopped_for >= scen.stuck_after_s:
+        if stopped_for >= stuck_after_s:
             outcome = "stuck"
             break
         if k == steps:
@@ -303,7 +309,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         ds = 0.5 * (v + v_new) * dt_s
         if v_new == 0.0 and v > 0.0:
             acc = -v / dt_s
-        s = min(s + ds, path.length_m)
+        s = min(s + ds, route_len)
         v = v_new
         lat_step = min(abs(plan.lateral_target_m - d), plan.lateral_rate_limit * ds)
         d_new = d + math.copysign(lat_step, plan.lateral_target_m - d)

@@ -51,7 +51,7 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_right
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -108,10 +108,12 @@ LANE_CHANGE_SAFE_TIME_S = 3.0
 COLLISION_SAFETY_RANGE_M = 1.0
 STOPPED_MPS = 0.1
 _FAR = 1e9
+_NO_KINDS: frozenset = frozenset()
 
 
-@dataclass(frozen=True, slots=True)
-class PlanOutput:
+class PlanOutput(NamedTuple):
+    """One tick's plan (a named tuple: immutable and built once a tick at a fraction of a frozen dataclass's cost)."""
+
     accel_mps2: float
     lateral_target_m: float
     lateral_rate_limit: float  # |dd/ds| allowed, i.e. lateral metres per metre driven
@@ -152,6 +154,7 @@ class Planner:
         self.stop_lines = f.stop_lines
         self.crosswalks = f.crosswalks
         self._ped_mask = np.array([a.type in ("pedestrian", "cyclist") for a in world.agents], dtype=bool).reshape(world.n_agents)
+        self._any_ped = bool(self._ped_mask.any())
         self._vehicle_mask = np.array([a.type == "vehicle" for a in world.agents], dtype=bool).reshape(world.n_agents)
         self._parked = np.array([a.parked for a in world.agents], dtype=bool).reshape(world.n_agents)
         self._stop_sign_agents = [i for i, a in enumerate(world.agents) if a.stop_sign and a.type == "vehicle"]
@@ -230,7 +233,7 @@ class Planner:
     ) -> PlanOutput:
         L, W = self.length_m, self.width_m
         front = s + 0.5 * L
-        kinds = {r.kind for r in requests}
+        kinds = {r.kind for r in requests} if requests else _NO_KINDS
         reason = "cruise"
 
         # 1. speed limit (§1.2)
@@ -322,7 +325,7 @@ class Planner:
             break  # only the next stop line on the route matters
 
         # 6. crosswalks (§5)
-        if n and self._ped_mask.any():
+        if n and self._any_ped:
             for c0, c1, _cid in self.crosswalks:
                 if front > c0 + 1.0:
                     continue
@@ -543,7 +546,6 @@ class Planner:
 
     def _lane_change(self, time_s, s, v, d, params, requests, agents) -> bool:
         """Route-needed or requested lane changes (§7.1); returns whether one is in progress."""
-        n_lanes, idx, left, right = self.lane_facts(s, d)
         changing = abs(self.d_target - d) > 0.05 and not self.borrow_active
         if changing:
             return True
@@ -551,7 +553,7 @@ class Planner:
             self.lane_change_dir = 0
             self.freeze_until_s = time_s + LANE_CHANGE_FREEZE_S
         want = 0
-        req = [r for r in requests if r.kind == Manoeuvre.CHANGE_LANE]
+        req = [r for r in requests if r.kind == Manoeuvre.CHANGE_LANE] if requests else ()
         if req:
             if not self._change_request_seen:
                 r = req[-1]
@@ -559,12 +561,14 @@ class Planner:
             self._change_request_seen = True
         else:
             self._change_request_seen = False
+        target_lane = self.world.scenario.ego.target_lane
+        if not self.lane_change_pending and target_lane is None:
+            return False  # nothing wants a change (the lane facts below have no side effects)
+        n_lanes, idx, left, right = self.lane_facts(s, d)
         if self.lane_change_pending:
             want = 1 if self.lane_change_pending > 0 else -1
-        else:
-            target_lane = self.world.scenario.ego.target_lane
-            if target_lane is not None and n_lanes and idx != target_lane:
-                want = 1 if target_lane > idx else -1
+        elif target_lane is not None and n_lanes and idx != target_lane:
+            want = 1 if target_lane > idx else -1
         if not want or self.borrow_active or time_s < self.freeze_until_s or n_lanes == 0:
             return False
         if want > 0 and (not params.allow_lane_change_left or left != NEIGHBOUR_FORWARD):
