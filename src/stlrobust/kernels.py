@@ -60,10 +60,52 @@ MODE_INTERVAL = 1
 # samples per block of the pointwise rows (run): 2,048 float64 = 16 KiB per row
 BULK_BLOCK = 2048
 
-_jit = njit(error_model="numpy", nogil=True)
-# small helpers called per row and sample: inlined into run, because passing array
-# arguments to a separate function costs reference counting on every call
-_inline = njit(error_model="numpy", nogil=True, inline="always")
+# ------------------------------------------------------------ packed engine state
+# The whole state of an evaluation lives in two flat buffers, I (int64) and F (float64),
+# laid out by ``offline.EngineState``: numba unboxes every array argument of a call from
+# Python (about 0.1 µs each) and every view built in compiled code costs reference
+# counting, so the program and the per-node state are grouped into two node tables and the
+# kernels index the buffers directly where they can.
+# The header of I: sizes, the stream position and status, then the regions' offsets.
+(PH_NN, PH_NPLANES, PH_CAP, PH_MODE, PH_NAUX, PH_NLAW, PH_LAWS, PH_LCAP, PH_NTC, PH_NSIG, PH_K, PH_STATUS,
+ PH_STATUS_ARG) = range(13)
+PH_SIZES = 13
+# offsets of the regions (offline.PACK_INT, then offline.PACK_FLOAT, in this order)
+PO_T, PO_TCODE, PO_DQ, PO_LI = range(PH_SIZES, PH_SIZES + 4)
+PO_FB, PO_TARG, PO_STACK, PO_OUT, PO_W, PO_AUX, PO_TMP, PO_LF, PO_TIME, PO_SIG = range(PH_SIZES + 4, PH_SIZES + 14)
+PH_SIZE = PH_SIZES + 14
+# the int node table T (one row per node): program, needs, the bulk flag (a pointwise row
+# read at every sample), frontiers, and the scalars of a fused law row (law_chunk)
+(TC_OP, TC_C1, TC_C2, TC_FLAG, TC_NEED, TC_TS, TC_TE, TC_AUX, TC_LAW, TC_BULK, TC_FIN, TC_AUXFIN, TC_FOLDPOS,
+ LS_FIRST, LS_LAST, LS_SPLIT, LS_DLH, LS_DLT, LS_DLUPTO, LS_DPH, LS_DPT, LS_PLO, LS_PHI, LS_C) = range(24)
+T_COLS = 24
+# the float node table FB: interval bounds, a law row's minimum over its final samples,
+# the first-sample fold of plane p at FC_FOLD + 2p (best) and FC_FOLD + 2p + 1 (U's m1)
+FC_LO, FC_HI, FC_FINALS, FC_FOLD = 0, 1, 2, 3
+FB_COLS = 7
+
+# The engine's kernels allocate nothing: every array they touch is a view of the packed
+# buffers or an argument, owned by the Python caller for the whole call. So they are
+# compiled without numba's reference counting (``_nrt=False``, the option numba's own
+# tests use): with it, every view and every array argument of an inner call costs a call
+# to NRT_incref / NRT_decref, about half of an online step (docs/engine.md §4).
+_jit = njit(error_model="numpy", nogil=True, _nrt=False)
+# small helpers called per row and sample: inlined into run_packed
+_inline = njit(error_model="numpy", nogil=True, inline="always", _nrt=False)
+# kernels that allocate their own scratch arrays
+_jit_alloc = njit(error_model="numpy", nogil=True)
+
+
+@_inline
+def _table(buf, at, n0, n1):
+    """buf[at : at + n0 * n1] as an (n0, n1) array."""
+    return buf[at: at + n0 * n1].reshape((n0, n1))
+
+
+@_inline
+def _cube(buf, at, n0, n1, n2):
+    """buf[at : at + n0 * n1 * n2] as an (n0, n1, n2) array."""
+    return buf[at: at + n0 * n1 * n2].reshape((n0, n1, n2))
 
 
 @_jit
@@ -95,12 +137,14 @@ def upper_bound(t, x, lo, hi):
 
 
 @_jit
-def atom_range(tcode, targ, ts, te, sig, lo_i, hi_i, stack, cmp, W, nd):
-    """W[:, nd, i] = robustness of the atom ``left cmp right`` at samples lo_i..hi_i."""
-    if te - ts == 3 and tcode[ts] == T_SIG and tcode[ts + 1] == T_CONST and tcode[ts + 2] == T_SUB:
+def atom_range(I, F, ts, te, dta, st0, sig, lo_i, hi_i, cmp, W, nd):
+    """W[:, nd, i] = robustness of the atom ``left cmp right`` at samples lo_i..hi_i. Its
+    postfix code is I[ts:te], the code's arguments F[ts + dta : te + dta], the interpreter's
+    stack F[st0:] (the packed buffers: no views per call)."""
+    if te - ts == 3 and I[ts] == T_SIG and I[ts + 1] == T_CONST and I[ts + 2] == T_SUB:
         # the common atom "signal cmp constant": no interpreter
-        s = np.int64(targ[ts])
-        c = targ[ts + 1]
+        s = np.int64(F[ts + dta])
+        c = F[ts + 1 + dta]
         for i in range(lo_i, hi_i + 1):
             d = sig[s, i] - c
             if d != d:
@@ -117,32 +161,32 @@ def atom_range(tcode, targ, ts, te, sig, lo_i, hi_i, stack, cmp, W, nd):
                 W[p, nd, i] = v
         return
     for i in range(lo_i, hi_i + 1):
-        v = atom_value(tcode, targ, ts, te, sig, i, stack, cmp)
+        v = atom_value(I, F, ts, te, dta, st0, sig, i, cmp)
         for p in range(W.shape[0]):
             W[p, nd, i] = v
 
 
-@njit(error_model="numpy", nogil=True, inline="always")
-def atom_value(tcode, targ, ts, te, sig, i, stack, cmp):
+@_inline
+def atom_value(I, F, ts, te, dta, st0, sig, i, cmp):
     """Robustness of the atom ``left cmp right`` at sample i (eqs. 2-4); the postfix code
     computes d = left - right. A NaN difference (inf - inf, 0 * inf) scores 0 (eq. 4).
     Inlined into ``atom_range`` (no per-sample call)."""
-    sp = 0
+    sp = st0
     for p in range(ts, te):
-        c = tcode[p]
+        c = I[p]
         if c == T_CONST:
-            stack[sp] = targ[p]
+            F[sp] = F[p + dta]
             sp += 1
         elif c == T_SIG:
-            stack[sp] = sig[np.int64(targ[p]), i]
+            F[sp] = sig[np.int64(F[p + dta]), i]
             sp += 1
         elif c == T_NEG:
-            stack[sp - 1] = -stack[sp - 1]
+            F[sp - 1] = -F[sp - 1]
         elif c == T_ABS:
-            stack[sp - 1] = abs(stack[sp - 1])
+            F[sp - 1] = abs(F[sp - 1])
         else:
-            y = stack[sp - 1]
-            x = stack[sp - 2]
+            y = F[sp - 1]
+            x = F[sp - 2]
             sp -= 1
             if c == T_ADD:
                 r = x + y
@@ -152,8 +196,8 @@ def atom_value(tcode, targ, ts, te, sig, i, stack, cmp):
                 r = x * y
             else:  # T_DIV
                 r = x / y
-            stack[sp - 1] = r
-    d = stack[0]
+            F[sp - 1] = r
+    d = F[st0]
     if d != d:
         return 0.0
     if cmp == C_LT:
@@ -166,7 +210,7 @@ def atom_value(tcode, targ, ts, te, sig, i, stack, cmp):
 
 
 @_inline
-def _pointwise_rows(o, nd, ca, cb, a, lo_i, hi_i, W, tcode, targ, ts, te, cmp, sig, stack):
+def _pointwise_rows(o, nd, ca, cb, a, lo_i, hi_i, W, I, F, ts, te, dta, st0, cmp, sig):
     """Rows of the pointwise operators (eqs. 1-6) at samples lo_i .. hi_i, every plane."""
     nplanes = W.shape[0]
     if o == OP_BOOL:
@@ -174,7 +218,7 @@ def _pointwise_rows(o, nd, ca, cb, a, lo_i, hi_i, W, tcode, targ, ts, te, cmp, s
             for i in range(lo_i, hi_i + 1):
                 W[p, nd, i] = a
     elif o == OP_CMP:
-        atom_range(tcode, targ, ts, te, sig, lo_i, hi_i, stack, cmp, W, nd)
+        atom_range(I, F, ts, te, dta, st0, sig, lo_i, hi_i, cmp, W, nd)
     elif o == OP_NOT:
         for i in range(lo_i, hi_i + 1):
             if nplanes == 1:
@@ -229,19 +273,21 @@ def slide(W, p, cs, nd, t, k, lo_i, hi_i, a, b, is_max, dq):
 
 
 @_jit
-def _closed(op, c1, c2, blo, bhi, fin, t, nd, i, k):
+def _closed(T, FB, t, nd, i, k):
     """Is node nd's value at sample i final once samples 0..k are known? (docs/engine.md)"""
-    o = op[nd]
+    o = T[nd, TC_OP]
     if o == OP_BOOL or o == OP_CMP:
         return True
     if o == OP_LAW:
         return False
+    c1 = T[nd, TC_C1]
+    c2 = T[nd, TC_C2]
     if o == OP_NOT:
-        return i < fin[c1[nd]]
+        return i < T[c1, TC_FIN]
     if o == OP_AND or o == OP_OR:
-        return i < fin[c1[nd]] and i < fin[c2[nd]]
+        return i < T[c1, TC_FIN] and i < T[c2, TC_FIN]
     if o == OP_F or o == OP_G or o == OP_U:
-        b = bhi[nd]
+        b = FB[nd, FC_HI]
         if b == INF:
             return False
         tb = t[i] + b
@@ -249,112 +295,114 @@ def _closed(op, c1, c2, blo, bhi, fin, t, nd, i, k):
             return False  # a later sample may still enter the window
         # the last sample of the window, en <= k, must be final: no sample from fin on
         # lies in the window (t is increasing)
-        f1 = fin[c1[nd]]
+        f1 = T[c1, TC_FIN]
         if f1 <= k and t[f1] <= tb:
             return False
         if o == OP_U:
-            f2 = fin[c2[nd]]
+            f2 = T[c2, TC_FIN]
             if f2 <= k and t[f2] <= tb:
                 return False
         return True
     if o == OP_X:
-        return i + 1 <= k and i + 1 < fin[c1[nd]]
+        return i + 1 <= k and i + 1 < T[c1, TC_FIN]
     if o == OP_Y:
-        return i - 1 < fin[c1[nd]]
+        return i - 1 < T[c1, TC_FIN]
     # past windows lie inside 0..i: their last sample must be final
-    tb = t[i] - blo[nd]
-    f1 = fin[c1[nd]]
+    tb = t[i] - FB[nd, FC_LO]
+    f1 = T[c1, TC_FIN]
     if o == OP_S:
         if i >= f1:
             return False
-        f2 = fin[c2[nd]]
+        f2 = T[c2, TC_FIN]
         return not (f2 <= k and t[f2] <= tb)
     return not (f1 <= k and t[f1] <= tb)
 
 
 @_jit
-def run(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow, lawrow,
-        sig, t, W, aux, fin, auxfin, fold, foldpos, mode, dq, tmp, stack, LI, LF, LS, LFS, k0, k1, out):
+def run_packed(I, F, sig, t, k0, k1, out):
     """For k = k0 .. k1 - 1, bring every node up to date for the prefix ending at sample k
-    (see the module doc) and record out[k - k0, p] = plane p of the root at sample 0."""
-    nplanes = W.shape[0]
-    nn = op.shape[0]
+    (see the module doc) and record out[k - k0, p] = plane p of the root at sample 0.
+
+    The state is the two packed buffers I (int64) and F (float64) laid out by
+    ``offline.EngineState`` (see "packed engine state" below): the per-node program and
+    frontiers are one (nodes, T_COLS) int table, the bounds, folds and law minima one
+    (nodes, FB_COLS) float table, so a call builds three views (a view costs reference
+    counting); the scratch arrays are sliced only in the branches that use them."""
+    nn = I[PH_NN]
+    nplanes = I[PH_NPLANES]
+    cap = I[PH_CAP]
+    mode = I[PH_MODE]
+    T = _table(I, I[PO_T], nn, T_COLS)
+    FB = _table(F, I[PO_FB], nn, FB_COLS)
+    W = _cube(F, I[PO_W], nplanes, nn, cap)
+    dta = I[PO_TARG] - I[PO_TCODE]  # an atom's code arguments sit at its code's position + dta
+    st0 = I[PO_STACK]
     root = nn - 1
-    # rows whose value at a sample depends on that sample alone, read at every sample:
-    # computed for the whole chunk at once, before the per-sample loop (their values never
-    # change, and nothing reads a sample beyond the prefix end)
-    bulk = np.zeros(nn, dtype=np.bool_)
-    for nd in range(nn):
-        o = op[nd]
-        if o == OP_BOOL or o == OP_CMP:
-            bulk[nd] = True
-        elif o == OP_NOT or o == OP_AND or o == OP_OR:
-            bulk[nd] = bulk[c1[nd]] and (o == OP_NOT or bulk[c2[nd]])
-    # in blocks of samples, so that the rows of a block stay in the cache (an offline pass
-    # over a long trace is otherwise bound by memory traffic: 3 rows of n floats per row)
+    # rows whose value at a sample depends on that sample alone, read at every sample
+    # (TC_BULK, set with the needs): computed for the whole chunk at once, before the
+    # per-sample loop (their values never change, and nothing reads a sample beyond the
+    # prefix end), in blocks of samples, so that the rows of a block stay in the cache (an
+    # offline pass over a long trace is otherwise bound by memory traffic)
     b0 = k1
     for nd in range(nn):
-        if bulk[nd] and need[nd] != NEED_FIRST:
-            b0 = min(b0, fin[nd])
+        if T[nd, TC_BULK]:
+            b0 = min(b0, T[nd, TC_FIN])
     while b0 < k1:
         b1 = min(b0 + BULK_BLOCK, k1)
         for nd in range(nn):
-            if bulk[nd] and need[nd] != NEED_FIRST:
-                lo_b = max(fin[nd], b0)
+            if T[nd, TC_BULK]:
+                lo_b = max(T[nd, TC_FIN], b0)
                 if lo_b < b1:
-                    _pointwise_rows(op[nd], nd, c1[nd], c2[nd], blo[nd], lo_b, b1 - 1, W, tcode, targ,
-                                    tstart[nd], tend[nd], flag[nd], sig, stack)
+                    _pointwise_rows(T[nd, TC_OP], nd, T[nd, TC_C1], T[nd, TC_C2], FB[nd, FC_LO], lo_b, b1 - 1, W,
+                                    I, F, T[nd, TC_TS], T[nd, TC_TE], dta, st0, T[nd, TC_FLAG], sig)
         b0 = b1
     for nd in range(nn):
-        if bulk[nd] and need[nd] != NEED_FIRST:
-            fin[nd] = k1
-    # fused law rows read only pointwise rows: a whole chunk per row
-    nlaw = LS.shape[0]
-    lawout = np.empty((nlaw, k1 - k0))
-    for nd in range(nn):
-        if op[nd] == OP_LAW:
-            r = lawrow[nd]
-            law_chunk(W[0, c1[nd]], W[0, c2[nd]], t, k0, k1, blo[nd], bhi[nd], flag[nd] == 1,
-                      LI[r], LF[r], LS[r], LFS[r], lawout[r])
+        if T[nd, TC_BULK]:
+            T[nd, TC_FIN] = k1
+    # fused law rows read only pointwise rows: a whole chunk per row, written into the
+    # law row's own samples k0 .. k1 - 1 (read back by the per-sample loop)
+    if I[PH_LAWS] > 0:
+        _law_rows(I, F, T, FB, W[0], t, k0, k1)
     for k in range(k0, k1):
         for nd in range(nn):
-            if bulk[nd] and need[nd] != NEED_FIRST:
+            if T[nd, TC_BULK]:
                 continue
-            o = op[nd]
-            first = need[nd] == NEED_FIRST
-            f0 = fin[nd]
+            o = T[nd, TC_OP]
+            first = T[nd, TC_NEED] == NEED_FIRST
+            f0 = T[nd, TC_FIN]
             lo_i = f0
             hi_i = k
             if first:
                 lo_i = 0
                 hi_i = 0 if f0 == 0 else -1
-            a = blo[nd]
-            b = bhi[nd]
-            ca = c1[nd]
-            cb = c2[nd]
+            a = FB[nd, FC_LO]
+            b = FB[nd, FC_HI]
+            ca = T[nd, TC_C1]
+            cb = T[nd, TC_C2]
             if hi_i >= lo_i:
                 if o == OP_BOOL or o == OP_CMP or o == OP_NOT or o == OP_AND or o == OP_OR:
-                    _pointwise_rows(o, nd, ca, cb, a, lo_i, hi_i, W, tcode, targ, tstart[nd], tend[nd],
-                                    flag[nd], sig, stack)
+                    _pointwise_rows(o, nd, ca, cb, a, lo_i, hi_i, W, I, F, T[nd, TC_TS], T[nd, TC_TE], dta, st0,
+                                    T[nd, TC_FLAG], sig)
                 elif o == OP_X:
                     for p in range(nplanes):
                         if mode == MODE_INTERVAL:
                             pad = -INF if p == 0 else INF
                         else:
-                            pad = -INF if flag[nd] == 1 else INF
+                            pad = -INF if T[nd, TC_FLAG] == 1 else INF
                         for i in range(lo_i, hi_i + 1):
                             W[p, nd, i] = W[p, ca, i + 1] if i + 1 <= k else pad
                 elif o == OP_Y:
-                    pad = -INF if flag[nd] == 1 else INF
+                    pad = -INF if T[nd, TC_FLAG] == 1 else INF
                     for p in range(nplanes):
                         for i in range(lo_i, hi_i + 1):
                             W[p, nd, i] = W[p, ca, i - 1] if i >= 1 else pad
                 elif o == OP_LAW:
-                    W[0, nd, 0] = lawout[lawrow[nd], k - k0]
+                    W[0, nd, 0] = W[0, nd, k]
                 elif (o == OP_F or o == OP_G or o == OP_U) and first and b == INF:
-                    _fold_first(o, ca, cb, nd, a, t, k, W, fin, fold, foldpos, mode, nplanes)
+                    _fold_first(o, ca, cb, nd, a, t, k, W, T, FB, mode, nplanes)
                 elif o == OP_F or o == OP_G:
                     is_max = o == OP_F
+                    dq = I[I[PO_DQ]: I[PO_DQ] + cap + 1]
                     for p in range(nplanes):
                         slide(W, p, ca, nd, t, k, lo_i, hi_i, a, b, is_max, dq)
                         # eq. 20: an open window may still receive any value
@@ -367,63 +415,67 @@ def run(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow, law
                     for p in range(nplanes):
                         open_pad = mode == MODE_INTERVAL and p == 1
                         if b == INF:
+                            tmp = F[I[PO_TMP]: I[PO_TMP] + cap + 2]
                             _until_unbounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, open_pad, tmp)
                         else:
                             _until_bounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, b, open_pad)
                 elif o == OP_O or o == OP_H:
                     is_max = o == OP_O
                     if b == INF:
-                        r = auxrow[nd]
+                        r = T[nd, TC_AUX]
+                        aux = _aux_view(I, F)
                         for p in range(nplanes):
-                            _prefix_agg(W[p, ca], auxfin[nd], k, is_max, aux[p, r])
+                            _prefix_agg(W[p, ca], T[nd, TC_AUXFIN], k, is_max, aux[p, r])
                             ident = -INF if is_max else INF
                             for i in range(lo_i, hi_i + 1):
                                 pe = upper_bound(t, t[i] - a, 0, k) - 1
                                 W[p, nd, i] = aux[p, r, pe] if pe >= 0 else ident
-                        auxfin[nd] = min(fin[ca], k + 1)
+                        T[nd, TC_AUXFIN] = min(T[ca, TC_FIN], k + 1)
                     else:
+                        dq = I[I[PO_DQ]: I[PO_DQ] + cap + 1]
                         for p in range(nplanes):
                             slide(W, p, ca, nd, t, k, lo_i, hi_i, -b, -a, is_max, dq)
                 else:  # OP_S
                     if b == INF:
-                        r = auxrow[nd]
+                        r = T[nd, TC_AUX]
+                        aux = _aux_view(I, F)
                         for p in range(nplanes):
-                            _since_unbounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, auxfin[nd], aux[p, r])
-                        auxfin[nd] = min(fin[ca], fin[cb], k + 1)
+                            _since_unbounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, T[nd, TC_AUXFIN], aux[p, r])
+                        T[nd, TC_AUXFIN] = min(T[ca, TC_FIN], T[cb, TC_FIN], k + 1)
                     else:
                         for p in range(nplanes):
                             _since_bounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, b)
             # advance the finality frontier
             if o == OP_BOOL or o == OP_CMP:
-                fin[nd] = k + 1 if not first else 1
+                T[nd, TC_FIN] = k + 1 if not first else 1
             elif o == OP_NOT:
-                fin[nd] = fin[ca] if not first else min(fin[ca], 1)
+                T[nd, TC_FIN] = T[ca, TC_FIN] if not first else min(T[ca, TC_FIN], 1)
             elif o == OP_AND or o == OP_OR:
-                fin[nd] = min(fin[ca], fin[cb]) if not first else min(fin[ca], fin[cb], 1)
+                T[nd, TC_FIN] = min(T[ca, TC_FIN], T[cb, TC_FIN]) if not first else min(T[ca, TC_FIN], T[cb, TC_FIN], 1)
             elif first:
                 # an unbounded future window (and a fused law) never closes
                 never = o == OP_LAW or ((o == OP_F or o == OP_G or o == OP_U) and b == INF)
-                if f0 == 0 and not never and _closed(op, c1, c2, blo, bhi, fin, t, nd, 0, k):
-                    fin[nd] = 1
+                if f0 == 0 and not never and _closed(T, FB, t, nd, 0, k):
+                    T[nd, TC_FIN] = 1
             else:
                 # the loops of _closed, specialised per operator (no call per sample)
                 f = f0
                 tk = t[k]
-                f1 = fin[ca]
+                f1 = T[ca, TC_FIN]
                 if o == OP_X:
                     f = max(f0, min(k, f1 - 1))
                 elif o == OP_Y:
                     f = max(f0, min(k + 1, f1 + 1))
                 elif o == OP_F or o == OP_G or o == OP_U:
                     if b != INF:
-                        f2 = fin[cb] if o == OP_U else k + 1
+                        f2 = T[cb, TC_FIN] if o == OP_U else k + 1
                         while f <= k:
                             tb = t[f] + b
                             if tb > tk or (f1 <= k and t[f1] <= tb) or (f2 <= k and t[f2] <= tb):
                                 break
                             f += 1
                 else:  # past operators
-                    f2 = fin[cb] if o == OP_S else k + 1
+                    f2 = T[cb, TC_FIN] if o == OP_S else k + 1
                     g1 = f2 if o == OP_S else f1  # the operand read over the window
                     while f <= k:
                         if o == OP_S and f >= f1:
@@ -431,9 +483,31 @@ def run(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow, law
                         if g1 <= k and t[g1] <= t[f] - a:
                             break
                         f += 1
-                fin[nd] = f
+                T[nd, TC_FIN] = f
         for p in range(nplanes):
             out[k - k0, p] = W[p, root, 0]
+
+
+@_inline
+def _aux_view(I, F):
+    """The prefix aggregates of the unbounded past operators, (planes, rows, cap)."""
+    nplanes = I[PH_NPLANES]
+    naux = I[PH_NAUX]
+    cap = I[PH_CAP]
+    return _cube(F, I[PO_AUX], nplanes, naux, cap)
+
+
+@_jit
+def _law_rows(I, F, T, FB, W0, t, k0, k1):
+    """Steps k0 .. k1 - 1 of every fused law row: W0[nd, k] = its value on the prefix k."""
+    nlaw = I[PH_NLAW]
+    lcap = I[PH_LCAP]
+    LI = _cube(I, I[PO_LI], nlaw, 4, lcap)
+    LF = _cube(F, I[PO_LF], nlaw, 5, lcap)
+    for nd in range(I[PH_NN]):
+        if T[nd, TC_OP] == OP_LAW:
+            law_chunk(W0, T[nd, TC_C1], W0, T[nd, TC_C2], t, k0, k1, FB[nd, FC_LO], FB[nd, FC_HI],
+                      T[nd, TC_FLAG] == 1, LI, LF, T[nd, TC_LAW], T, nd, FB, nd, W0, nd)
 
 
 @_inline
@@ -455,22 +529,24 @@ def _fold_span(o, ca, cb, p, ta, t, W, j0, j1, best, m1):
 
 
 @_inline
-def _fold_first(o, ca, cb, nd, a, t, k, W, fin, fold, foldpos, mode, nplanes):
+def _fold_first(o, ca, cb, nd, a, t, k, W, T, FB, mode, nplanes):
     """Value at the first sample of an unbounded F / G / U whose parent reads only that
     sample (the top-level ``always`` of a law): a running fold over the operands' final
-    values plus a scan of their non-final tail, O(tail) per step (docs/engine.md)."""
+    values plus a scan of their non-final tail, O(tail) per step (docs/engine.md). The fold
+    of plane p is FB[nd, FC_FOLD + 2p] (best) and FB[nd, FC_FOLD + 2p + 1] (U's running
+    minimum of its left operand); T[nd, TC_FOLDPOS] the samples folded in so far."""
     ta = t[0] + a
-    limit = fin[ca]
+    limit = T[ca, TC_FIN]
     if o == OP_U:
-        limit = min(limit, fin[cb])
+        limit = min(limit, T[cb, TC_FIN])
     limit = min(limit, k + 1)
     for p in range(nplanes):
-        best = fold[p, nd, 0]
-        m1 = fold[p, nd, 1]
+        best = FB[nd, FC_FOLD + 2 * p]
+        m1 = FB[nd, FC_FOLD + 2 * p + 1]
         # commit the operands' newly final samples
-        best, m1 = _fold_span(o, ca, cb, p, ta, t, W, foldpos[nd], limit, best, m1)
-        fold[p, nd, 0] = best
-        fold[p, nd, 1] = m1
+        best, m1 = _fold_span(o, ca, cb, p, ta, t, W, T[nd, TC_FOLDPOS], limit, best, m1)
+        FB[nd, FC_FOLD + 2 * p] = best
+        FB[nd, FC_FOLD + 2 * p + 1] = m1
         # the non-final tail, not committed
         best, m1 = _fold_span(o, ca, cb, p, ta, t, W, limit, k + 1, best, m1)
         if mode == MODE_INTERVAL:
@@ -482,7 +558,7 @@ def _fold_first(o, ca, cb, nd, a, t, k, W, fin, fold, foldpos, mode, nplanes):
             elif o == OP_U and p == 1:
                 best = max(best, m1)
         W[p, nd, 0] = best
-    foldpos[nd] = max(foldpos[nd], limit)
+    T[nd, TC_FOLDPOS] = max(T[nd, TC_FOLDPOS], limit)
 
 
 @_jit
@@ -568,37 +644,41 @@ def _since_unbounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, start, acc):
         W[p, nd, i] = min(m1, acc[pe]) if pe >= 0 else -INF
 
 
-# state of a fused law conjunct (row r of LI / LF / LS / LFS; docs/engine.md §3)
+# state of a fused law conjunct (docs/engine.md §3): per block, LI[r, LI_*, g] and
+# LF[r, LF_*, g] (r = the conjunct's law row); its scalars in the columns LS_* of its row
+# of the int node table and the minimum over its final samples in FB[row, FC_FINALS]
 LI_LO, LI_HI, LI_DL, LI_DP = 0, 1, 2, 3  # per block: sample range; the two deques
 LF_VAL, LF_MINA, LF_V, LF_CUMF, LF_CUMB = 0, 1, 2, 3, 4  # per block
-(LS_FIRST, LS_LAST, LS_SPLIT, LS_DLH, LS_DLT, LS_DLUPTO, LS_DPH, LS_DPT, LS_PLO, LS_PHI, LS_C) = range(11)
-LS_SIZE = 11
 
 
-def law_state_init(LS, LFS):
-    """Empty law states (plain numpy; called once per evaluation)."""
-    LS[:, :] = 0
-    LS[:, LS_LAST] = -1
-    LS[:, LS_DLUPTO] = -1
-    LS[:, LS_PHI] = -1
-    LFS[:, 0] = np.inf
+def law_state_init(S, FS):
+    """Empty law states in every row of the tables S (int, T_COLS columns) and FS (float,
+    FB_COLS columns); plain numpy, called once per evaluation."""
+    S[:, LS_FIRST:LS_C + 1] = 0
+    S[:, LS_LAST] = -1
+    S[:, LS_DLUPTO] = -1
+    S[:, LS_PHI] = -1
+    FS[:, FC_FINALS] = np.inf
 
 
 @_jit
-def _rebalance(V, cumF, cumB, g_first, g_last, split):
+def _rebalance(LF, r, g_first, g_last, split):
     """Two-stack min-deque over block ids [g_first, g_last]: cumF[g] = min V[g..split-1],
     cumB[g] = min V[split..g]. Rebuilding around a new split point costs O(blocks) and
     happens O(1) times per block amortised (the classic two-stack deque)."""
     for g in range(split - 1, g_first - 1, -1):
-        cumF[g] = V[g] if g == split - 1 else min(V[g], cumF[g + 1])
+        LF[r, LF_CUMF, g] = LF[r, LF_V, g] if g == split - 1 else min(LF[r, LF_V, g], LF[r, LF_CUMF, g + 1])
     for g in range(split, g_last + 1):
-        cumB[g] = V[g] if g == split else min(V[g], cumB[g - 1])
+        LF[r, LF_CUMB, g] = LF[r, LF_V, g] if g == split else min(LF[r, LF_V, g], LF[r, LF_CUMB, g - 1])
 
 
 @_jit
-def law_chunk(A, B, t, k0, k1, a, b, is_max, LI, LF, S, FS, out):
+def law_chunk(A, ia, B, ib, t, k0, k1, a, b, is_max, LI, LF, r, S, srow, FS, frow, out, io):
     """Every-prefix robustness of G (A | F[a,b] B) (is_max) or G (A | G[a,b] B), truncated
-    mode (eq. 18), for pointwise A, B and a >= 0: out[k] = ρ(φ, π^k).
+    mode (eq. 18), for pointwise A = A[ia], B = B[ib] and a >= 0: out[io, k] = ρ(φ, π^k)
+    for k = k0 .. k1 - 1. The state: blocks LI[r], LF[r]; scalars S[srow, LS_*] and
+    FS[frow, FC_FINALS] (2-D arrays and row indices, not views: a view costs reference
+    counting on every call, and the online monitor calls this once per sample).
 
     ρ(φ, π^k) = min over i <= k of max(A_i, M_k(i)), M_k(i) the max (min) of B over the
     window of i cut at k. A sample i is *final* once a sample beyond t_i + b arrived; the
@@ -610,65 +690,63 @@ def law_chunk(A, B, t, k0, k1, a, b, is_max, LI, LF, S, FS, out):
     window has not started. Every sample and block enters and leaves each structure once:
     O(n) amortised in total, independent of the window length (docs/engine.md §3).
     """
-    g_lo, g_hi, dl, dp = LI[LI_LO], LI[LI_HI], LI[LI_DL], LI[LI_DP]
-    g_val, g_minA, V, cumF, cumB = LF[LF_VAL], LF[LF_MINA], LF[LF_V], LF[LF_CUMF], LF[LF_CUMB]
-    g_first = S[LS_FIRST]
-    g_last = S[LS_LAST]
-    split = S[LS_SPLIT]
-    dl_h = S[LS_DLH]
-    dl_t = S[LS_DLT]
-    dl_upto = S[LS_DLUPTO]
-    dp_h = S[LS_DPH]
-    dp_t = S[LS_DPT]
-    p_lo = S[LS_PLO]
-    p_hi = S[LS_PHI]
-    c = S[LS_C]
-    finals = FS[0]
+    g_first = S[srow, LS_FIRST]
+    g_last = S[srow, LS_LAST]
+    split = S[srow, LS_SPLIT]
+    dl_h = S[srow, LS_DLH]
+    dl_t = S[srow, LS_DLT]
+    dl_upto = S[srow, LS_DLUPTO]
+    dp_h = S[srow, LS_DPH]
+    dp_t = S[srow, LS_DPT]
+    p_lo = S[srow, LS_PLO]
+    p_hi = S[srow, LS_PHI]
+    c = S[srow, LS_C]
+    finals = FS[frow, FC_FINALS]
     for k in range(k0, k1):
         tk = t[k]
         # 1. samples whose window ended before t_k are final
         while c < k and t[c] + b < tk:
             if g_first <= g_last:
                 g = g_first
-                e = max(A[c], g_val[g])
-                g_lo[g] += 1
-                if g_lo[g] > g_hi[g]:
+                e = max(A[ia, c], LF[r, LF_VAL, g])
+                LI[r, LI_LO, g] += 1
+                if LI[r, LI_LO, g] > LI[r, LI_HI, g]:
                     g_first += 1
                     if g >= split and g_first <= g_last:
                         # it was the bottom of the back stack: rebuild around a new split
                         split = max(g_first + 1, (g_first + g_last + 1) // 2)
-                        _rebalance(V, cumF, cumB, g_first, g_last, split)
+                        _rebalance(LF, r, g_first, g_last, split)
                     elif split < g_first:
                         split = g_first
                     dl_h = 0
                     dl_t = 0
                     dl_upto = -1
                 else:
-                    if dl_upto < g_lo[g] - 1:
+                    if dl_upto < LI[r, LI_LO, g] - 1:
                         dl_h = 0
                         dl_t = 0
-                        dl_upto = g_lo[g] - 1
-                    while dl_upto < g_hi[g]:
+                        dl_upto = LI[r, LI_LO, g] - 1
+                    while dl_upto < LI[r, LI_HI, g]:
                         dl_upto += 1
-                        v = A[dl_upto]
-                        while dl_t > dl_h and A[dl[dl_t - 1]] >= v:
+                        v = A[ia, dl_upto]
+                        while dl_t > dl_h and A[ia, LI[r, LI_DL, dl_t - 1]] >= v:
                             dl_t -= 1
-                        dl[dl_t] = dl_upto
+                        LI[r, LI_DL, dl_t] = dl_upto
                         dl_t += 1
-                    while dl_h < dl_t and dl[dl_h] < g_lo[g]:
+                    while dl_h < dl_t and LI[r, LI_DL, dl_h] < LI[r, LI_LO, g]:
                         dl_h += 1
-                    g_minA[g] = A[dl[dl_h]]
-                    V[g] = max(g_minA[g], g_val[g])
+                    LF[r, LF_MINA, g] = A[ia, LI[r, LI_DL, dl_h]]
+                    LF[r, LF_V, g] = max(LF[r, LF_MINA, g], LF[r, LF_VAL, g])
                     if split <= g:
                         # the left-most block sits in the back stack: move the split
                         split = max(g_first + 1, (g_first + g_last + 1) // 2)
-                        _rebalance(V, cumF, cumB, g_first, g_last, split)
+                        _rebalance(LF, r, g_first, g_last, split)
                     else:
-                        cumF[g] = V[g] if g == split - 1 else min(V[g], cumF[g + 1])
+                        LF[r, LF_CUMF, g] = LF[r, LF_V, g] if g == split - 1 else min(LF[r, LF_V, g], LF[r, LF_CUMF, g + 1])
             else:
-                e = A[c] if is_max else INF
+                e = A[ia, c] if is_max else INF
                 p_lo += 1
-                while dp_h < dp_t and dp[dp_h] < p_lo:
+                while dp_h < dp_t and LI[r, LI_DP, dp_h] < p_lo:
                     dp_h += 1
             finals = min(finals, e)
             c += 1
@@ -678,72 +756,72 @@ def law_chunk(A, B, t, k0, k1, a, b, is_max, LI, LF, S, FS, out):
             dp_h = 0
             dp_t = 0
         p_hi = k
-        v = A[k]
-        while dp_t > dp_h and A[dp[dp_t - 1]] >= v:
+        v = A[ia, k]
+        while dp_t > dp_h and A[ia, LI[r, LI_DP, dp_t - 1]] >= v:
             dp_t -= 1
-        dp[dp_t] = k
+        LI[r, LI_DP, dp_t] = k
         dp_t += 1
         # 3. pending samples whose window starts at t_k
         q = p_lo
         mina_new = INF
         while q <= p_hi and t[q] + a <= tk:
-            mina_new = min(mina_new, A[q])
+            mina_new = min(mina_new, A[ia, q])
             q += 1
-        bk = B[k]
+        bk = B[ib, k]
         new_lo = p_lo
         new_hi = q - 1
         merged = q > p_lo
         # 4. B_k dominates the right-most blocks: merge them
-        while g_last >= g_first and ((g_val[g_last] <= bk) if is_max else (g_val[g_last] >= bk)):
-            new_lo = g_lo[g_last]
+        while g_last >= g_first and ((LF[r, LF_VAL, g_last] <= bk) if is_max else (LF[r, LF_VAL, g_last] >= bk)):
+            new_lo = LI[r, LI_LO, g_last]
             if not merged:
-                new_hi = g_hi[g_last]
+                new_hi = LI[r, LI_HI, g_last]
             merged = True
-            mina_new = min(mina_new, g_minA[g_last])
+            mina_new = min(mina_new, LF[r, LF_MINA, g_last])
             if g_last < split:
                 # the back stack is empty: rebuild so that it holds the right half
                 split = (g_first + g_last + 1) // 2
-                _rebalance(V, cumF, cumB, g_first, g_last, split)
+                _rebalance(LF, r, g_first, g_last, split)
             g_last -= 1
         if merged:
             g_last += 1
-            g_lo[g_last] = new_lo
-            g_hi[g_last] = new_hi
-            g_val[g_last] = bk
-            g_minA[g_last] = mina_new
-            V[g_last] = max(mina_new, bk)
+            LI[r, LI_LO, g_last] = new_lo
+            LI[r, LI_HI, g_last] = new_hi
+            LF[r, LF_VAL, g_last] = bk
+            LF[r, LF_MINA, g_last] = mina_new
+            LF[r, LF_V, g_last] = max(mina_new, bk)
             if g_last == split:
-                cumB[g_last] = V[g_last]
+                LF[r, LF_CUMB, g_last] = LF[r, LF_V, g_last]
             else:
-                cumB[g_last] = min(V[g_last], cumB[g_last - 1])
+                LF[r, LF_CUMB, g_last] = min(LF[r, LF_V, g_last], LF[r, LF_CUMB, g_last - 1])
         if q > p_lo:
             p_lo = q
-            while dp_h < dp_t and dp[dp_h] < p_lo:
+            while dp_h < dp_t and LI[r, LI_DP, dp_h] < p_lo:
                 dp_h += 1
         # 5. the prefix value
-        r = finals
+        res = finals
         if g_first < split:
-            r = min(r, cumF[g_first])
+            res = min(res, LF[r, LF_CUMF, g_first])
         if g_last >= split:
-            r = min(r, cumB[g_last])
+            res = min(res, LF[r, LF_CUMB, g_last])
         if is_max and p_lo <= p_hi:
-            r = min(r, A[dp[dp_h]])
-        out[k - k0] = r
-    S[LS_FIRST] = g_first
-    S[LS_LAST] = g_last
-    S[LS_SPLIT] = split
-    S[LS_DLH] = dl_h
-    S[LS_DLT] = dl_t
-    S[LS_DLUPTO] = dl_upto
-    S[LS_DPH] = dp_h
-    S[LS_DPT] = dp_t
-    S[LS_PLO] = p_lo
-    S[LS_PHI] = p_hi
-    S[LS_C] = c
-    FS[0] = finals
+            res = min(res, A[ia, LI[r, LI_DP, dp_h]])
+        out[io, k] = res
+    S[srow, LS_FIRST] = g_first
+    S[srow, LS_LAST] = g_last
+    S[srow, LS_SPLIT] = split
+    S[srow, LS_DLH] = dl_h
+    S[srow, LS_DLT] = dl_t
+    S[srow, LS_DLUPTO] = dl_upto
+    S[srow, LS_DPH] = dp_h
+    S[srow, LS_DPT] = dp_t
+    S[srow, LS_PLO] = p_lo
+    S[srow, LS_PHI] = p_hi
+    S[srow, LS_C] = c
+    FS[frow, FC_FINALS] = finals
 
 
-@_jit
+@_jit_alloc
 def tail_skip(body, lb, t, reach, D, need):
     """The every-prefix value of G ψ for a bounded ψ, where it does not depend on the tail
     (docs/engine.md §3b). ``body`` is ψ offline (the whole trace), ``lb`` a lower bound of
@@ -780,59 +858,50 @@ def tail_skip(body, lb, t, reach, D, need):
         need[k] = head < tail and lb[dq[head]] < run_min
 
 
-# ------------------------------------------------------------ packed engine state
-# The online monitor calls ``run`` once per sample. Unboxing its 30-odd array arguments
-# costs numba about 0.1 µs each, far more than the step; ``run_packed`` takes the whole
-# state as two flat buffers (``offline.EngineState.pack``) and slices them back into the
-# arrays of ``run`` inside compiled code, where views are free.
-# Header of the int64 buffer: sizes, then the offsets of the int arrays, then those of the
-# float arrays (in the order of offline.PACK_INT / offline.PACK_FLOAT).
-PH_NN, PH_NPLANES, PH_CAP, PH_MODE, PH_NAUX, PH_NLAW, PH_LCAP, PH_NTC, PH_NSTACK = range(9)
-PH_SIZES = 9
-PACK_NINT = 16
-PACK_NFLOAT = 10
-PH_SIZE = PH_SIZES + PACK_NINT + PACK_NFLOAT
+# ------------------------------------------------------------ online step
+# status codes of ``step`` (the monitor raises the matching TraceError)
+ST_OK, ST_TIME_NOT_FINITE, ST_TIME_ORDER, ST_FULL, ST_NAN, ST_ARITY = range(6)
 
 
 @_jit
-def run_packed(I, F, sig, t, k0, k1, out):
-    """``run`` over a packed state: I (int64) and F (float64) as laid out by
-    ``offline.EngineState.pack``."""
-    nn = I[PH_NN]
-    npl = I[PH_NPLANES]
+def step(I, F, time, vals):
+    """One online update on a packed streaming state: append the sample (``time``, the
+    floats ``vals`` in the order of the program's signals) at position I[PH_K] of the
+    state's own time and signal buffers, run the evaluator for it and return the root's
+    value (plane 0; every plane is in the ``out`` region).
+
+    The sample is checked here, not in Python: a non-finite or non-increasing time stamp,
+    a NaN value, a wrong count or a full buffer leaves the state unchanged, stores a status
+    code (ST_*) in I[PH_STATUS] (and the signal's position in I[PH_STATUS_ARG]) and returns
+    NaN, which no robustness value is (eq. 4 scores a NaN difference 0). One call, two
+    array arguments: numba's dispatch costs about 0.1 µs per array argument."""
+    k = I[PH_K]
     cap = I[PH_CAP]
-    naux = I[PH_NAUX]
-    nlaw = I[PH_NLAW]
-    lcap = I[PH_LCAP]
-    ntc = I[PH_NTC]
-    nst = I[PH_NSTACK]
-    o = PH_SIZES
-    op = I[I[o]: I[o] + nn]
-    c1 = I[I[o + 1]: I[o + 1] + nn]
-    c2 = I[I[o + 2]: I[o + 2] + nn]
-    flag = I[I[o + 3]: I[o + 3] + nn]
-    need = I[I[o + 4]: I[o + 4] + nn]
-    tstart = I[I[o + 5]: I[o + 5] + nn]
-    tend = I[I[o + 6]: I[o + 6] + nn]
-    tcode = I[I[o + 7]: I[o + 7] + ntc]
-    auxrow = I[I[o + 8]: I[o + 8] + nn]
-    lawrow = I[I[o + 9]: I[o + 9] + nn]
-    fin = I[I[o + 10]: I[o + 10] + nn]
-    auxfin = I[I[o + 11]: I[o + 11] + nn]
-    foldpos = I[I[o + 12]: I[o + 12] + nn]
-    dq = I[I[o + 13]: I[o + 13] + cap + 1]
-    LI = I[I[o + 14]: I[o + 14] + nlaw * 4 * lcap].reshape((nlaw, 4, lcap))
-    LS = I[I[o + 15]: I[o + 15] + nlaw * LS_SIZE].reshape((nlaw, LS_SIZE))
-    o = PH_SIZES + PACK_NINT
-    blo = F[I[o]: I[o] + nn]
-    bhi = F[I[o + 1]: I[o + 1] + nn]
-    targ = F[I[o + 2]: I[o + 2] + ntc]
-    W = F[I[o + 3]: I[o + 3] + npl * nn * cap].reshape((npl, nn, cap))
-    aux = F[I[o + 4]: I[o + 4] + npl * naux * cap].reshape((npl, naux, cap))
-    fold = F[I[o + 5]: I[o + 5] + npl * nn * 2].reshape((npl, nn, 2))
-    tmp = F[I[o + 6]: I[o + 6] + cap + 2]
-    stack = F[I[o + 7]: I[o + 7] + nst]
-    LF = F[I[o + 8]: I[o + 8] + nlaw * 5 * lcap].reshape((nlaw, 5, lcap))
-    LFS = F[I[o + 9]: I[o + 9] + nlaw].reshape((nlaw, 1))
-    run(op, c1, c2, blo, bhi, flag, need, tstart, tend, tcode, targ, auxrow, lawrow,
-        sig, t, W, aux, fin, auxfin, fold, foldpos, I[PH_MODE], dq, tmp, stack, LI, LF, LS, LFS, k0, k1, out)
+    t0 = I[PO_TIME]
+    if not time - time == 0.0:  # inf - inf and NaN - NaN are NaN
+        I[PH_STATUS] = ST_TIME_NOT_FINITE
+        return np.nan
+    if k > 0 and not time > F[t0 + k - 1]:
+        I[PH_STATUS] = ST_TIME_ORDER
+        return np.nan
+    if k >= cap:
+        I[PH_STATUS] = ST_FULL
+        return np.nan
+    ns = I[PH_NSIG]
+    if len(vals) != ns:
+        I[PH_STATUS] = ST_ARITY
+        return np.nan
+    s0 = I[PO_SIG]
+    for j in range(len(vals)):
+        v = float(vals[j])
+        if v != v:
+            I[PH_STATUS] = ST_NAN
+            I[PH_STATUS_ARG] = j
+            return np.nan
+        F[s0 + j * cap + k] = v
+    F[t0 + k] = time
+    nplanes = I[PH_NPLANES]
+    run_packed(I, F, _table(F, s0, ns, cap), F[t0: t0 + cap], k, k + 1, _table(F, I[PO_OUT], 1, nplanes))
+    I[PH_K] = k + 1
+    I[PH_STATUS] = ST_OK
+    return F[I[PO_OUT]]

@@ -236,7 +236,7 @@ def _shape_prefix(shape: Shape, trace: Any, mode: int, vals: dict[int, np.ndarra
     """Every-prefix values ((n, planes) array) of one law conjunct G (A | op[a,b] B).
     ``work``: scratch buffers shared by the conjuncts of one evaluation (fresh pages cost
     more than the kernel on a long trace)."""
-    from .kernels import LS_SIZE, law_chunk, law_state_init, slide
+    from .kernels import FB_COLS, T_COLS, law_chunk, law_state_init, slide
 
     n = len(trace)
     t = trace.time
@@ -265,17 +265,18 @@ def _shape_prefix(shape: Shape, trace: Any, mode: int, vals: dict[int, np.ndarra
         return out
     # truncated mode; and for G (A | G B) in interval mode the upper bound of the inner G
     # is the minimum over the samples seen, so hi_k is the truncated value
-    res = np.empty(n)
-    LS = np.empty((1, LS_SIZE), dtype=np.int64)
-    LFS = np.empty((1, 1))
-    law_state_init(LS, LFS)
+    res = np.empty((1, n))
+    S = np.empty((1, T_COLS), dtype=np.int64)
+    FS = np.empty((1, FB_COLS))
+    law_state_init(S, FS)
     work = {} if work is None else work
     if "LI" not in work:
-        work["LI"] = np.empty((4, n + 1), dtype=np.int64)
-        work["LF"] = np.empty((5, n + 1))
+        work["LI"] = np.empty((1, 4, n + 1), dtype=np.int64)
+        work["LF"] = np.empty((1, 5, n + 1))
     LI, LF = work["LI"], work["LF"]
-    law_chunk(a_vals, b_vals, t, 0, n, shape.lo, shape.hi, shape.inner == "F", LI, LF, LS[0], LFS[0], res)
-    out[:, -1] = res
+    law_chunk(a_vals[None, :], 0, b_vals[None, :], 0, t, 0, n, shape.lo, shape.hi, shape.inner == "F", LI, LF, 0,
+              S, 0, FS, 0, res, 0)
+    out[:, -1] = res[0]
     return out
 
 

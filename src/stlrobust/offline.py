@@ -7,7 +7,6 @@ all samples, children first, in O(n) per node (O(n·window) for a bounded until 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -63,95 +62,123 @@ def signal_matrix(prog: Program, trace: Trace) -> np.ndarray:
     return np.ascontiguousarray(np.stack([trace[name] for name in prog.signals]))
 
 
-@dataclass
 class EngineState:
     """The buffers of one incremental evaluation (capacity ``cap`` samples).
 
-    Every array lives in one of two flat buffers, ``packed_int`` (int64) and
-    ``packed_float`` (float64), laid out by ``pack_layout``; the attributes are views into
-    them. ``kernels.run_packed`` takes the two buffers instead of 30-odd arrays, which is
-    what a per-sample call costs (numba unboxes every array argument)."""
+    Everything lives in two flat buffers, ``packed_int`` (int64) and ``packed_float``
+    (float64), with a header of sizes and offsets (``kernels.PH_*``); the attributes are
+    views into them. ``kernels.run_packed(I, F, sig, t, k0, k1, out)`` takes the two
+    buffers instead of 30-odd arrays (numba unboxes every array argument of a call). The
+    per-node program and state are two node tables, ``T`` (int: opcode, children, needs,
+    frontiers, law scalars; columns ``kernels.TC_*`` / ``LS_*``) and ``FB`` (float: bounds,
+    folds, law minima; ``kernels.FC_*``). A *streaming* state (``stream=True``, the online
+    monitor) also holds the samples themselves (``time``, ``sig``) and an ``out`` row, so
+    that ``kernels.step`` takes a sample and nothing else."""
 
-    prog: Program
-    need: np.ndarray
-    mode: int
-    nplanes: int
-    W: np.ndarray
-    aux: np.ndarray
-    fin: np.ndarray
-    auxfin: np.ndarray
-    fold: np.ndarray
-    foldpos: np.ndarray
-    dq: np.ndarray
-    tmp: np.ndarray
-    stack: np.ndarray
-    LI: np.ndarray
-    LF: np.ndarray
-    LS: np.ndarray
-    LFS: np.ndarray
-    packed_int: np.ndarray | None = None
-    packed_float: np.ndarray | None = None
+    def __init__(self, prog: Program, mode: int, nplanes: int, I: np.ndarray, Fb: np.ndarray) -> None:
+        self.prog = prog
+        self.mode = mode
+        self.nplanes = nplanes
+        self._bind(I, Fb)
+
+    def _bind(self, I: np.ndarray, Fb: np.ndarray) -> None:
+        from . import kernels as K
+
+        self.packed_int = I
+        self.packed_float = Fb
+        ints, floats = _shapes(self.prog, int(I[K.PH_CAP]), self.nplanes, int(I[K.PH_NSIG]))
+        for j, name in enumerate(PACK_INT):
+            at = int(I[K.PO_T + j])
+            setattr(self, name, I[at : at + _size(ints[name])].reshape(ints[name]))
+        for j, name in enumerate(PACK_FLOAT):
+            at = int(I[K.PO_FB + j])
+            setattr(self, name, Fb[at : at + _size(floats[name])].reshape(floats[name]))
+
+    # the node tables' columns, as views (lawshape resets the frontiers of a state)
+    @property
+    def need(self) -> np.ndarray:
+        from .kernels import TC_NEED
+
+        return self.T[:, TC_NEED]
+
+    @property
+    def fin(self) -> np.ndarray:
+        from .kernels import TC_FIN
+
+        return self.T[:, TC_FIN]
+
+    @property
+    def auxfin(self) -> np.ndarray:
+        from .kernels import TC_AUXFIN
+
+        return self.T[:, TC_AUXFIN]
+
+    @property
+    def foldpos(self) -> np.ndarray:
+        from .kernels import TC_FOLDPOS
+
+        return self.T[:, TC_FOLDPOS]
+
+    @property
+    def length(self) -> int:
+        """Samples a streaming state holds (``kernels.step`` advances it)."""
+        from .kernels import PH_K
+
+        return int(self.packed_int[PH_K])
+
+    @length.setter
+    def length(self, k: int) -> None:
+        from .kernels import PH_K
+
+        self.packed_int[PH_K] = k
 
     @classmethod
-    def allocate(cls, prog: Program, cap: int, *, root_need: int, mode: int) -> "EngineState":
+    def allocate(cls, prog: Program, cap: int, *, root_need: int, mode: int, stream: bool = False) -> "EngineState":
         nplanes = 2 if mode == 1 else 1
-        # the template holds the program, the needs and the initial state
-        I, nfloat, fold0 = _template(prog, cap, nplanes, mode, root_need)
-        st, _ = _views(prog, I, np.empty(nfloat), nplanes, mode)
-        st.fold[...] = fold0
-        st.LFS[:, 0] = np.inf
-        return st
+        nsig = max(len(prog.signals), 1) if stream else 0
+        # the templates hold the header, the program, the needs and the initial state
+        I, Fb = _template(prog, cap, nplanes, mode, root_need, nsig)
+        return cls(prog, mode, nplanes, I, Fb)
 
     def grow(self, cap: int) -> None:
         """Enlarge the per-sample buffers to ``cap`` samples, keeping their contents."""
-        I, nfloat, _ = _template(self.prog, cap, self.nplanes, self.mode, NEED_ALL)
-        new, _ = _views(self.prog, I, np.empty(nfloat), self.nplanes, self.mode)
-        for name in ("need", "fin", "auxfin", "foldpos", "fold", "LS", "LFS"):
-            getattr(new, name)[...] = getattr(self, name)
-        for name in ("W", "aux", "LI", "LF"):
-            old = getattr(self, name)
-            getattr(new, name)[..., : old.shape[-1]] = old
-        for name in _STATE_FIELDS:
-            setattr(self, name, getattr(new, name))
+        from . import kernels as K
 
-    def bind(self, sig: np.ndarray, time: np.ndarray) -> tuple:
-        """The arguments of ``kernels.run`` before (k0, k1, out) (rebind after ``grow``)."""
-        p = self.prog
-        return (p.op, p.c1, p.c2, p.lo, p.hi, p.flag, self.need, p.tstart, p.tend, p.tcode, p.targ, p.auxrow,
-                p.lawrow, sig, time, self.W, self.aux, self.fin, self.auxfin, self.fold, self.foldpos, self.mode,
-                self.dq, self.tmp, self.stack, self.LI, self.LF, self.LS, self.LFS)
+        old = {name: getattr(self, name) for name in PACK_INT + PACK_FLOAT}
+        I, Fb = _template(self.prog, cap, self.nplanes, self.mode, NEED_ALL, int(self.packed_int[K.PH_NSIG]))
+        I[K.PH_K : K.PH_STATUS_ARG + 1] = self.packed_int[K.PH_K : K.PH_STATUS_ARG + 1]
+        self._bind(I, Fb)
+        for name in ("T", "FB"):
+            getattr(self, name)[...] = old[name]
+        for name in ("W", "aux", "LI", "LF", "time", "sig"):
+            getattr(self, name)[..., : old[name].shape[-1]] = old[name]
 
     def run(self, sig: np.ndarray, time: np.ndarray, k0: int, k1: int, out: np.ndarray) -> None:
-        """Steps k0 .. k1 - 1 (kernels.run); out[k - k0] = the root at the first sample."""
+        """Steps k0 .. k1 - 1 (kernels.run_packed); out[k - k0] = the root at the first sample."""
         from .kernels import run_packed
 
         run_packed(self.packed_int, self.packed_float, sig, time, k0, k1, out)
 
 
-# the arrays of the packed layout, in the order kernels.run_packed reads their offsets
-PACK_INT = ("op", "c1", "c2", "flag", "need", "tstart", "tend", "tcode", "auxrow", "lawrow",
-            "fin", "auxfin", "foldpos", "dq", "LI", "LS")
-PACK_FLOAT = ("lo", "hi", "targ", "W", "aux", "fold", "tmp", "stack", "LF", "LFS")
-_STATE_FIELDS = ("need", "W", "aux", "fin", "auxfin", "fold", "foldpos", "dq", "tmp", "stack", "LI", "LF", "LS",
-                 "LFS", "packed_int", "packed_float")
+# the regions of the packed layout, in the order of the offsets kernels.PO_* (int ones
+# first); the per-sample ones come last in each buffer (a template keeps only the rest)
+PACK_INT = ("T", "tcode", "dq", "LI")
+PACK_FLOAT = ("FB", "targ", "stack", "out", "W", "aux", "tmp", "LF", "time", "sig")
 
 
-def _shapes(prog: Program, cap: int, nplanes: int) -> tuple[dict[str, tuple], dict[str, tuple]]:
-    from .kernels import LS_SIZE
+def _shapes(prog: Program, cap: int, nplanes: int, nsig: int) -> tuple[dict[str, tuple], dict[str, tuple]]:
+    from . import kernels as K
 
     nn = len(prog)
     naux = max(prog.naux, 1)
     nlaw = max(prog.nlaw, 1)
     lcap = cap + 1 if prog.nlaw else 1
     ntc = len(prog.tcode)
-    ints = {
-        "op": (nn,), "c1": (nn,), "c2": (nn,), "flag": (nn,), "need": (nn,), "tstart": (nn,), "tend": (nn,),
-        "tcode": (ntc,), "auxrow": (nn,), "lawrow": (nn,), "fin": (nn,), "auxfin": (nn,), "foldpos": (nn,),
-        "dq": (cap + 1,), "LI": (nlaw, 4, lcap), "LS": (nlaw, LS_SIZE),
-    }
+    ints = {"T": (nn, K.T_COLS), "tcode": (ntc,), "dq": (cap + 1,), "LI": (nlaw, 4, lcap)}
     floats = {
-        "lo": (nn,), "hi": (nn,), "targ": (ntc,), "W": (nplanes, nn, cap), "aux": (nplanes, naux, cap),
-        "fold": (nplanes, nn, 2), "tmp": (cap + 2,), "stack": (ntc + 2,), "LF": (nlaw, 5, lcap), "LFS": (nlaw, 1),
+        "FB": (nn, K.FB_COLS), "targ": (ntc,), "stack": (ntc + 2,), "out": (1, nplanes), "W": (nplanes, nn, cap),
+        "aux": (nplanes, naux, cap), "tmp": (cap + 2,), "LF": (nlaw, 5, lcap), "time": (cap if nsig else 0,),
+        "sig": (nsig, cap if nsig else 0),
     }
     return ints, floats
 
@@ -164,81 +191,73 @@ def _size(shape: tuple) -> int:
 
 
 _TEMPLATES: dict[tuple, tuple] = {}
-# int arrays with one entry per sample (left uninitialised: the kernels write before reading)
-_PER_SAMPLE = ("dq", "LI")
 
 
-def _template(prog: Program, cap: int, nplanes: int, mode: int, root_need: int) -> tuple[np.ndarray, int, np.ndarray]:
-    """The packed int64 buffer of a fresh state (header, program arrays, needs, zeroed
-    frontiers, empty law states), the float buffer's size and the initial folds; cached per
-    program, capacity and mode (an online monitor or a prefix pass allocates often)."""
-    key = (id(prog), cap, nplanes, mode, root_need)
+def _template(prog: Program, cap: int, nplanes: int, mode: int, root_need: int, nsig: int) -> tuple[np.ndarray, np.ndarray]:
+    """Fresh packed buffers: the header, program, needs, zeroed frontiers, initial folds
+    and empty law states copied from a template cached per program, capacity, mode and
+    need (an online monitor or a prefix pass allocates often); the per-sample regions are
+    left uninitialised (the kernels write before they read)."""
+    key = (id(prog), cap, nplanes, mode, root_need, nsig)
     hit = _TEMPLATES.get(key)
-    if hit is not None and hit[0] is prog:
-        I = np.empty(hit[2], dtype=np.int64)
-        I[: hit[1].shape[0]] = hit[1]
-        return I, hit[3], hit[4]
+    if hit is None or hit[0] is not prog:
+        hit = _build_template(prog, cap, nplanes, mode, root_need, nsig)
+        if len(_TEMPLATES) > 64:
+            _TEMPLATES.clear()
+        _TEMPLATES[key] = hit
+    _, ihead, fhead, nint, nfloat = hit
+    I = np.empty(nint, dtype=np.int64)
+    I[: ihead.shape[0]] = ihead
+    Fb = np.empty(nfloat)
+    Fb[: fhead.shape[0]] = fhead
+    return I, Fb
+
+
+def _build_template(prog: Program, cap: int, nplanes: int, mode: int, root_need: int, nsig: int) -> tuple:
     from . import kernels as K
 
-    ints, floats = _shapes(prog, cap, nplanes)
+    ints, floats = _shapes(prog, cap, nplanes, nsig)
     nn = len(prog)
     I = np.zeros(K.PH_SIZE + sum(_size(ints[n]) for n in PACK_INT), dtype=np.int64)
-    naux = max(prog.naux, 1)
-    nlaw = max(prog.nlaw, 1)
-    lcap = cap + 1 if prog.nlaw else 1
-    ntc = len(prog.tcode)
-    I[[K.PH_NN, K.PH_NPLANES, K.PH_CAP, K.PH_MODE, K.PH_NAUX, K.PH_NLAW, K.PH_LCAP, K.PH_NTC, K.PH_NSTACK]] = (
-        nn, nplanes, cap, mode, naux, nlaw, lcap, ntc, ntc + 2)
-    # in memory the per-sample arrays come last: the template keeps only what precedes them
+    I[[K.PH_NN, K.PH_NPLANES, K.PH_CAP, K.PH_MODE, K.PH_NAUX, K.PH_NLAW, K.PH_LAWS, K.PH_LCAP, K.PH_NTC, K.PH_NSIG]] = (
+        nn, nplanes, cap, mode, max(prog.naux, 1), max(prog.nlaw, 1), prog.nlaw, ints["LI"][2], len(prog.tcode), nsig)
     pos = K.PH_SIZE
-    for name in sorted(PACK_INT, key=lambda name: name in _PER_SAMPLE):
-        I[K.PH_SIZES + PACK_INT.index(name)] = pos
+    for j, name in enumerate(PACK_INT):
+        I[K.PO_T + j] = pos
         pos += _size(ints[name])
-    head = int(I[K.PH_SIZES + PACK_INT.index(_PER_SAMPLE[0])])
     pos = 0
     for j, name in enumerate(PACK_FLOAT):
-        I[K.PH_SIZES + K.PACK_NINT + j] = pos
+        I[K.PO_FB + j] = pos
         pos += _size(floats[name])
-    nfloat = max(pos, 1)
-    st, views = _views(prog, I, np.empty(nfloat), nplanes, mode)
-    for name in ("op", "c1", "c2", "flag", "tstart", "tend", "tcode", "auxrow", "lawrow"):
-        views[name][...] = getattr(prog, name)
+    Fb = np.zeros(max(pos, 1))
+    st = EngineState(prog, mode, nplanes, I, Fb)
+    T, FB = st.T, st.FB
+    T[:, K.TC_OP] = prog.op
+    T[:, K.TC_C1] = prog.c1
+    T[:, K.TC_C2] = prog.c2
+    T[:, K.TC_FLAG] = prog.flag
+    # an atom's code as positions in I; its arguments sit at the same positions + dta in F
+    T[:, K.TC_TS] = prog.tstart + I[K.PO_TCODE]
+    T[:, K.TC_TE] = prog.tend + I[K.PO_TCODE]
+    T[:, K.TC_AUX] = prog.auxrow
+    T[:, K.TC_LAW] = prog.lawrow
+    st.tcode[:] = prog.tcode
+    st.targ[:] = prog.targ
     # offline: every row at every sample (a program may hold several formulas)
-    st.need[:] = prog.need(root_need) if root_need != NEED_ALL else NEED_ALL
-    K.law_state_init(st.LS, np.empty((nlaw, 1)))
-    fold0 = np.empty((nplanes, nn, 2))
-    fold0[:, :, 0] = np.where(prog.op == OP_G, np.inf, -np.inf)[None, :]
-    fold0[:, :, 1] = np.inf
-    small = I[:head].copy()
-    small.setflags(write=False)
-    if len(_TEMPLATES) > 64:
-        _TEMPLATES.clear()
-    _TEMPLATES[key] = (prog, small, I.shape[0], nfloat, fold0)
-    return I, nfloat, fold0
-
-
-def _views(prog: Program, I: np.ndarray, Fb: np.ndarray, nplanes: int, mode: int) -> tuple[EngineState, dict]:
-    """An ``EngineState`` whose arrays are views into the packed buffers I and Fb (the
-    program's float arrays copied into Fb), and every view by name."""
-    from . import kernels as K
-
-    ints, floats = _shapes(prog, int(I[K.PH_CAP]), nplanes)
-    views: dict[str, np.ndarray] = {}
-    for j, name in enumerate(PACK_INT):
-        at = int(I[K.PH_SIZES + j])
-        views[name] = I[at : at + _size(ints[name])].reshape(ints[name])
-    for j, name in enumerate(PACK_FLOAT):
-        at = int(I[K.PH_SIZES + K.PACK_NINT + j])
-        views[name] = Fb[at : at + _size(floats[name])].reshape(floats[name])
-    for name in ("lo", "hi", "targ"):
-        views[name][...] = getattr(prog, name)
-    st = EngineState(
-        prog=prog, need=views["need"], mode=mode, nplanes=nplanes, W=views["W"], aux=views["aux"],
-        fin=views["fin"], auxfin=views["auxfin"], fold=views["fold"], foldpos=views["foldpos"], dq=views["dq"],
-        tmp=views["tmp"], stack=views["stack"], LI=views["LI"], LF=views["LF"], LS=views["LS"], LFS=views["LFS"],
-        packed_int=I, packed_float=Fb,
-    )
-    return st, views
+    need = prog.need(root_need) if root_need != NEED_ALL else np.full(nn, NEED_ALL, dtype=np.int64)
+    T[:, K.TC_NEED] = need
+    T[:, K.TC_BULK] = prog.is_pointwise & (need != NEED_FIRST)
+    FB[:, K.FC_LO] = prog.lo
+    FB[:, K.FC_HI] = prog.hi
+    K.law_state_init(T, FB)
+    for p in range(nplanes):
+        FB[:, K.FC_FOLD + 2 * p] = np.where(prog.op == OP_G, np.inf, -np.inf)
+        FB[:, K.FC_FOLD + 2 * p + 1] = np.inf
+    ihead = I[: int(I[K.PO_DQ])].copy()
+    fhead = Fb[: int(I[K.PO_W])].copy()
+    ihead.setflags(write=False)
+    fhead.setflags(write=False)
+    return (prog, ihead, fhead, I.shape[0], Fb.shape[0])
 
 
 def evaluate_all(prog: Program, trace: Trace, mode: int = 0) -> EngineState:

@@ -10,6 +10,7 @@ over the final values of its operand). The value after the k-th update equals
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -20,8 +21,6 @@ from .offline import EngineState, mode_code, program_of
 from .program import NEED_FIRST
 
 __all__ = ["OnlineMonitor"]
-
-_INF = math.inf
 
 
 class OnlineMonitor:
@@ -43,51 +42,59 @@ class OnlineMonitor:
         # law conjuncts are fused into O(1)-per-sample nodes in truncated mode
         self._prog = program_of(spec, fused=self._code == 0)
         self.signals: tuple[str, ...] = self._prog.signals
+        names = self.signals
+        # the fast path's sample reader: a mapping's values as a tuple in signal order
+        # (operator.itemgetter returns a bare value for one name)
+        if len(names) > 1:
+            self._pick: Any = operator.itemgetter(*names)
+        elif names:
+            name = names[0]
+            self._pick = lambda sample: (sample[name],)
+        else:
+            # no signals (one row of zeros in the engine): every update takes the checked path
+            self._pick = None
+            self.update = self._update_checked  # type: ignore[method-assign]
+        self._step = _step_entry(max(len(names), 1))
         self._cap0 = max(int(capacity), 16)
         self.reset()
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
         """Forget every sample (the next update starts a new trace)."""
-        cap = self._cap0
-        self._st = EngineState.allocate(self._prog, cap, root_need=NEED_FIRST, mode=self._code)
-        self._t = np.empty(cap)
-        self._sig = np.zeros((max(len(self.signals), 1), cap))
-        self._k = 0
-        self._out = np.empty((1, self._st.nplanes))
-        from .kernels import run_packed
+        self._st = EngineState.allocate(self._prog, self._cap0, root_need=NEED_FIRST, mode=self._code, stream=True)
+        self._bind()
 
-        self._run = run_packed  # looked up once: update() is called per sample
+    def _bind(self) -> None:
+        st = self._st
+        self._I = st.packed_int
+        self._F = st.packed_float
+        from .kernels import PO_OUT
+
+        self._hi_at = int(self._I[PO_OUT]) + 1  # the upper bound of an interval (plane 1)
 
     def __len__(self) -> int:
-        return self._k
+        return self._st.length
 
     def _ensure(self, extra: int) -> None:
-        need = self._k + extra
-        cap = self._t.shape[0]
+        need = self._st.length + extra
+        cap = self._st.time.shape[0]
         if need <= cap:
             return
         while cap < need:
             cap *= 2
         self._st.grow(cap)
-        t = np.empty(cap)
-        t[: self._k] = self._t[: self._k]
-        sig = np.zeros((self._sig.shape[0], cap))
-        sig[:, : self._k] = self._sig[:, : self._k]
-        self._t, self._sig = t, sig
+        self._bind()
 
     def _check_time(self, first: float, index: int) -> None:
+        k = self._st.length
         if not math.isfinite(first):
             raise TraceError(f"time stamp {first!r} of update {index} is not finite", signal="time", index=index)
-        if self._k and first <= self._t[self._k - 1]:
+        if k and first <= self._st.time[k - 1]:
             raise TraceError(
-                f"time stamp {first!r} of update {index} is not after the previous one ({self._t[self._k - 1]!r})",
+                f"time stamp {first!r} of update {index} is not after the previous one ({self._st.time[k - 1]!r})",
                 signal="time",
                 index=index,
             )
-
-    def _result(self, row: np.ndarray) -> Any:
-        return float(row[0]) if self._code == 0 else (float(row[0]), float(row[1]))
 
     # ---------------------------------------------------------------- updates
     def update(self, time: float, sample: Mapping[str, float] | Sequence[float] | np.ndarray) -> Any:
@@ -96,17 +103,39 @@ class OnlineMonitor:
         ``sample`` maps every signal name to a float, or is a sequence (tuple, list, 1-D
         array) of floats in the order of ``self.signals`` — the faster form for a caller
         that builds its samples once in that order (no name look-ups)."""
-        k = self._k
+        # the fast path: a dict or a tuple of floats goes straight to kernels.step, which
+        # stores and checks the sample (docs/engine.md §4); anything it does not take, and
+        # every bad sample, goes through the checked path, which raises the TraceError
+        kind = type(sample)
+        if kind is dict:
+            try:
+                vals = self._pick(sample)
+            except KeyError:
+                return self._update_checked(time, sample)
+        elif kind is tuple:
+            vals = sample
+        else:
+            return self._update_checked(time, sample)
+        try:
+            r = self._step(self._I, self._F, time, vals)
+        except (TypeError, ValueError, OverflowError):
+            # a value float() refuses, or a tuple of the wrong length
+            return self._update_checked(time, sample)
+        if r != r:  # NaN: the sample was refused (kernels.step's status)
+            return self._update_checked(time, sample)
+        return r if self._code == 0 else (r, float(self._F[self._hi_at]))
+
+    def _update_checked(self, time: Any, sample: Any) -> Any:
+        """``update`` with every check in Python, in the order of the messages."""
+        from .kernels import PH_STATUS, ST_OK
+
+        k = self._st.length
         time = float(time)
-        tt = self._t
-        if not (k == 0 or time > tt[k - 1]) or time != time or time in (_INF, -_INF):
-            self._check_time(time, k)
-        if k >= tt.shape[0]:
-            self._ensure(1)
-            tt = self._t
-        sig = self._sig
+        self._check_time(time, k)
+        self._ensure(1)
         if isinstance(sample, Mapping):
-            for j, name in enumerate(self.signals):
+            vals = []
+            for name in self.signals:
                 try:
                     v = float(sample[name])
                 except KeyError:
@@ -115,17 +144,18 @@ class OnlineMonitor:
                     raise TraceError(f"update {k}: signal {name!r} is {sample[name]!r}, not a number", signal=name, index=k) from None
                 if v != v:
                     raise TraceError(f"update {k}: signal {name!r} is NaN", signal=name, index=k)
-                sig[j, k] = v
+                vals.append(v)
         else:
-            self._store_sequence(sample, k)
-        tt[k] = time
-        out = self._out
-        st = self._st
-        self._run(st.packed_int, st.packed_float, sig, tt, k, k + 1, out)
-        self._k = k + 1
-        return float(out[0, 0]) if self._code == 0 else (float(out[0, 0]), float(out[0, 1]))
+            vals = self._sequence_values(sample, k)
+        if not vals:
+            vals = [0.0]  # a spec without signals: one row of zeros
+        r = self._step(self._I, self._F, time, tuple(vals))
+        status = int(self._I[PH_STATUS])
+        if status != ST_OK:  # cannot happen: every check above passed
+            raise TraceError(f"update {k}: the sample was refused (status {status})", index=k)
+        return r if self._code == 0 else (r, float(self._F[self._hi_at]))
 
-    def _store_sequence(self, sample: Any, k: int) -> None:
+    def _sequence_values(self, sample: Any, k: int) -> list[float]:
         names = self.signals
         try:
             m = len(sample)
@@ -135,7 +165,7 @@ class OnlineMonitor:
         if m != len(names):
             raise TraceError(f"update {k}: the sample has {m} values, expected {len(names)} (in the order of "
                              f"monitor.signals: {', '.join(names)})", index=k)
-        sig = self._sig
+        vals = []
         for j in range(m):
             try:
                 v = float(sample[j])
@@ -143,7 +173,8 @@ class OnlineMonitor:
                 raise TraceError(f"update {k}: signal {names[j]!r} is {sample[j]!r}, not a number", signal=names[j], index=k) from None
             if v != v:
                 raise TraceError(f"update {k}: signal {names[j]!r} is NaN", signal=names[j], index=k)
-            sig[j, k] = v
+            vals.append(v)
+        return vals
 
     def update_many(self, times: Sequence[float] | np.ndarray, columns: Mapping[str, Any]) -> np.ndarray:
         """Add a chunk of samples; return ρ after each one ((m,) or (m, 2) array)."""
@@ -153,14 +184,15 @@ class OnlineMonitor:
         m = t.shape[0]
         if m == 0:
             return np.empty((0,) if self._code == 0 else (0, 2))
+        k0 = self._st.length
         bad = np.flatnonzero(~np.isfinite(t))
         if bad.size:
-            raise TraceError(f"time stamp {t[bad[0]]!r} of update {self._k + bad[0]} is not finite", signal="time", index=int(self._k + bad[0]))
-        self._check_time(float(t[0]), self._k)
+            raise TraceError(f"time stamp {t[bad[0]]!r} of update {k0 + bad[0]} is not finite", signal="time", index=int(k0 + bad[0]))
+        self._check_time(float(t[0]), k0)
         steps = np.flatnonzero(np.diff(t) <= 0)
         if steps.size:
             i = int(steps[0]) + 1
-            raise TraceError(f"time stamp {t[i]!r} of update {self._k + i} is not after the previous one", signal="time", index=self._k + i)
+            raise TraceError(f"time stamp {t[i]!r} of update {k0 + i} is not after the previous one", signal="time", index=k0 + i)
         cols = []
         for name in self.signals:
             if name not in columns:
@@ -170,14 +202,31 @@ class OnlineMonitor:
                 raise TraceError(f"column {name!r} has shape {col.shape}, expected ({m},)", signal=name)
             nan = np.flatnonzero(np.isnan(col))
             if nan.size:
-                raise TraceError(f"signal {name!r} is NaN at update {self._k + nan[0]}", signal=name, index=int(self._k + nan[0]))
+                raise TraceError(f"signal {name!r} is NaN at update {k0 + nan[0]}", signal=name, index=int(k0 + nan[0]))
             cols.append(col)
-        k0 = self._k
         self._ensure(m)
-        self._t[k0 : k0 + m] = t
+        st = self._st
+        st.time[k0 : k0 + m] = t
         for j, col in enumerate(cols):
-            self._sig[j, k0 : k0 + m] = col
-        out = np.empty((m, self._st.nplanes))
-        self._st.run(self._sig, self._t, k0, k0 + m, out)
-        self._k = k0 + m
+            st.sig[j, k0 : k0 + m] = col
+        out = np.empty((m, st.nplanes))
+        st.run(st.sig, st.time, k0, k0 + m, out)
+        st.length = k0 + m
         return out[:, 0].copy() if self._code == 0 else out
+
+
+def _step_entry(nsig: int) -> Any:
+    """``kernels.step`` compiled for a sample of ``nsig`` floats, as the compiled function's
+    own entry point: calling it skips numba's dispatch by argument types (about 0.1 µs a
+    call). The entry point converts each value as ``float()`` does and raises TypeError /
+    ValueError for a value it cannot convert or a tuple of another length. Without the JIT
+    (NUMBA_DISABLE_JIT=1) it is the plain function."""
+    from .kernels import step
+
+    compile_for = getattr(step, "compile", None)
+    if compile_for is None:
+        return lambda I, F, time, vals: float(step(I, F, time, vals))
+    from numba import types
+
+    arrays = (types.Array(types.int64, 1, "C"), types.Array(types.float64, 1, "C"))
+    return compile_for((*arrays, types.float64, types.UniTuple(types.float64, nsig)))

@@ -122,3 +122,78 @@ def test_bad_sequence_samples_are_trace_errors():
         mon.update(0.0, 3.0)
     # nothing was stored by the failed updates
     assert len(mon) == 0 and mon.update(0.0, [2.0, 0.5]) == 0.5
+
+
+def _error(mon, time, sample):
+    with pytest.raises(stl.TraceError) as info:
+        mon.update(time, sample)
+    return str(info.value), info.value.signal, info.value.index
+
+
+def test_samples_refused_by_the_compiled_step_raise_the_checked_messages():
+    # update() hands a dict or a tuple straight to the compiled step, which checks the
+    # sample itself; every refusal must raise what the checked path raises, and leave the
+    # monitor unchanged
+    spec = stl.compile("always (x > 0 and y < 1)")
+    mon = spec.monitor()
+    assert mon.update(1.0, (2.0, 0.5)) == 0.5
+    prev = repr(np.float64(1.0))  # the message shows the stored time stamp
+    cases = [
+        (2.0, {"x": math.nan, "y": 0.0}, "update 1: signal 'x' is NaN", "x"),
+        (2.0, (1.0, math.nan), "update 1: signal 'y' is NaN", "y"),
+        (math.inf, {"x": 1.0, "y": 0.0}, "time stamp inf of update 1 is not finite", "time"),
+        (math.nan, (1.0, 0.0), "time stamp nan of update 1 is not finite", "time"),
+        (-math.inf, (1.0, 0.0), "time stamp -inf of update 1 is not finite", "time"),
+        (1.0, {"x": 1.0, "y": 0.0}, f"time stamp 1.0 of update 1 is not after the previous one ({prev})", "time"),
+        (0.5, (1.0, 0.0), f"time stamp 0.5 of update 1 is not after the previous one ({prev})", "time"),
+        (2.0, (1.0,), "update 1: the sample has 1 values, expected 2 (in the order of monitor.signals: x, y)", None),
+        (2.0, (1.0, 0.0, 3.0), "update 1: the sample has 3 values, expected 2 (in the order of monitor.signals: x, y)", None),
+        (2.0, (1.0, None), "update 1: signal 'y' is None, not a number", "y"),
+        (2.0, {"x": "fast", "y": 0.0}, "update 1: signal 'x' is 'fast', not a number", "x"),
+        (2.0, {"y": 0.0}, "update 1 has no value for signal 'x'", "x"),
+        # the time is checked before the values
+        (1.0, {"x": math.nan}, f"time stamp 1.0 of update 1 is not after the previous one ({prev})", "time"),
+    ]
+    for time, sample, message, signal in cases:
+        text, sig, index = _error(mon, time, sample)
+        assert (text, sig) == (message, signal), (time, sample)
+        assert index == 1 or index is None
+        assert len(mon) == 1
+    assert mon.update(2.0, {"x": 0.25, "y": 0.0}) == 0.25
+    assert len(mon) == 2
+
+
+def test_values_convert_as_float_does():
+    # the compiled step converts each value as float() does (ints, bools, numpy scalars,
+    # numeric strings); the result equals the monitor fed the converted floats
+    from decimal import Decimal
+
+    spec = stl.compile("always (x > 0 and y < 1)")
+    odd, plain = spec.monitor(capacity=16), spec.monitor(capacity=16)
+    samples = [(3, True), (np.float32(0.1), np.int64(-2)), ("2.5", Decimal("0.75")), (False, 0.0), (7, np.float64(1.5))]
+    for i, (x, y) in enumerate(samples * 5):
+        time = i if i % 2 else float(i)  # int time stamps too
+        as_dict = odd.update(time, {"x": x, "y": y}) if i % 2 else odd.update(time, (x, y))
+        assert as_dict == plain.update(float(time), (float(x), float(y)))
+        assert type(as_dict) is float
+    assert len(odd) == len(plain) == 25
+
+
+def test_one_signal_and_no_signal_specs_online():
+    one = stl.compile("always (speed < 60)").monitor(capacity=16)
+    assert [one.update(float(k), {"speed": float(k)}) for k in range(40)] == [60.0 - k for k in range(40)]
+    assert one.update(40.0, (70.0,)) == -10.0
+    none = stl.compile("always true").monitor()
+    assert none.signals == ()
+    assert [none.update(0.0, {}), none.update(1.0, ()), none.update(2.0, {"unused": 1.0})] == [math.inf] * 3
+    with pytest.raises(stl.TraceError, match="has 1 values, expected 0"):
+        none.update(3.0, (1.0,))
+
+
+def test_interval_mode_updates_one_by_one_equal_the_chunk(drive):
+    spec = stl.compile(PHI1)
+    mon = spec.monitor(mode="interval", capacity=16)
+    names = mon.signals
+    got = [mon.update(t, tuple(float(drive[n][i]) for n in names) if i % 2 else {n: float(drive[n][i]) for n in names})
+           for i, t in enumerate(drive.time.tolist())]
+    np.testing.assert_array_equal(np.array(got), spec.prefix_robustness(drive, mode="interval"))
