@@ -163,6 +163,34 @@ def sensed_states(scenes) -> tuple[SensedState, ...]:  # type: ignore[no-untyped
 _new = object.__new__
 _call = operator.call
 _SETTERS = tuple(SensedState.__dict__[name].__set__ for name in FIELD_NAMES)
+
+
+def _twin_and_fill() -> tuple[type | None, object]:
+    """A plain class with SensedState's slots, and ``fill(o, values)`` storing the values in
+    FIELD_NAMES order with ordinary attribute stores (one generated unpacking assignment).
+
+    A filled twin then takes ``__class__ = SensedState`` (CPython allows it between classes
+    of the same layout), which costs about a third of filling SensedState's own slots through
+    their descriptors (``fixdrive_core.sim.scenebuild`` builds the scene the same way).
+    None when SensedState's layout does not allow it; the builder then uses the descriptors.
+    """
+    slots = getattr(SensedState, "__slots__", None)
+    if SensedState.__mro__ != (SensedState, object) or slots is None or tuple(slots) != FIELD_NAMES:
+        return None, None
+    twin = type("_SensedStateSlots", (), {"__slots__": tuple(slots), "__module__": __name__})
+    targets = ", ".join(f"o.{name}" for name in FIELD_NAMES)
+    namespace: dict[str, object] = {}
+    exec(f"def fill(o, values):\n    {targets}, = values\n", namespace)  # noqa: S102 - field names from the dataclass
+    probe = _new(twin)
+    try:
+        namespace["fill"](probe, [None] * len(FIELD_NAMES))  # type: ignore[operator]
+        probe.__class__ = SensedState
+    except TypeError:  # pragma: no cover
+        return None, None
+    return twin, namespace["fill"]
+
+
+_TState, _fill = _twin_and_fill()
 _INDEX = {name: k for k, name in enumerate(FIELD_NAMES)}
 _LIGHT_NAMES = {int(c): _COLORS.get(c, "black") for c in LightColor}
 _TURN_NAMES = {int(t): _TURNS.get(t, "none") for t in PlannedTurn}
@@ -246,8 +274,13 @@ class SensedStateBuilder:
         # rejects, the constructor runs and raises SensedStateError as ``sensed_state`` does
         if check != check or color not in TRAFFIC_LIGHT_COLORS or turn not in TURN_TYPES:
             return SensedState(**dict(zip(FIELD_NAMES, vals)))
-        state = _new(SensedState)
-        deque(map(_call, _SETTERS, repeat(state), vals), 0)
+        if _TState is None:  # pragma: no cover - a SensedState layout the twin cannot take
+            state = _new(SensedState)
+            deque(map(_call, _SETTERS, repeat(state), vals), 0)
+            return state
+        state = _new(_TState)
+        _fill(state, vals)
+        state.__class__ = SensedState
         return state
 
 
