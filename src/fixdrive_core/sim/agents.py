@@ -73,6 +73,7 @@ class AgentState:
         self.idm = self.behaviour == BEHAVIOUR_IDM
         self.scripted = np.flatnonzero(self.behaviour == BEHAVIOUR_SCRIPTED)
         self.idm_idx = np.flatnonzero(self.idm)
+        self._scripted_l = self.scripted.tolist()
         self.v0 = np.array([a.desired_speed_mps for a in world.agents]).reshape(n)
         self.length = world.lengths_m
         self.path_len = world.path_length_m
@@ -191,10 +192,11 @@ class AgentState:
 
     def _scripted_accelerations(self, time_s: float, ego_s: float, dt_s: float) -> np.ndarray:
         """A fresh acceleration array with the scripted agents' entries set (the rest 0)."""
+        a = np.zeros(self.n)
+        if not self._scripted_l:
+            return a
         w = self.world
-        n = self.n
-        a = np.zeros(n)
-        for i in self.scripted:
+        for i in self._scripted_l:
             steps = w.agents[i].script
             pos = self.script_pos[i]
             while pos < len(steps):
@@ -206,15 +208,14 @@ class AgentState:
                 else:
                     break
             self.script_pos[i] = pos
-        if len(self.scripted):
-            idx = self.scripted
-            dv = self.target_v[idx] - self.v[idx]
-            rate = self.accel_rate[idx]
-            a[idx] = np.clip(dv / dt_s, -rate, rate)
-            # stop at the end of the path
-            rem = self.path_len[idx] - self.s[idx]
-            need = self.v[idx] ** 2 / (2 * np.maximum(rem, 0.05))
-            a[idx] = np.where(rem < self.v[idx] ** 2 / (2 * 3.0) + 1.0, np.minimum(a[idx], -need), a[idx])
+        idx = self.scripted
+        dv = self.target_v[idx] - self.v[idx]
+        rate = self.accel_rate[idx]
+        a[idx] = np.clip(dv / dt_s, -rate, rate)
+        # stop at the end of the path
+        rem = self.path_len[idx] - self.s[idx]
+        need = self.v[idx] ** 2 / (2 * np.maximum(rem, 0.05))
+        a[idx] = np.where(rem < self.v[idx] ** 2 / (2 * 3.0) + 1.0, np.minimum(a[idx], -need), a[idx])
         return a
 
     def _accelerations_numpy(
