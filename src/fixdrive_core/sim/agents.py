@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from .kernels import idm_accel, idm_prepare, idm_ratio, idm_step
+from .kernels import idm_accel, idm_prepare, idm_ratio, idm_step, integrate_agents, leaders
 from .world import BEHAVIOUR_IDM, BEHAVIOUR_SCRIPTED, BEHAVIOUR_STATIC, World
 
 __all__ = ["AgentState", "IDM_T_S", "IDM_S0_M", "IDM_A_MPS2", "IDM_B_MPS2"]
@@ -124,8 +124,6 @@ class AgentState:
 
     def _leaders(self, lane: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Gap (m) and speed of the nearest agent ahead in the same lane, for every agent (numba kernel)."""
-        from .kernels import leaders
-
         gap, v_lead = np.empty(self.n), np.empty(self.n)
         leaders(self.s, self.v, lane.astype(np.float64), self.length, self._same_group, self._same_movement, self._approach_end, _FAR, gap, v_lead)
         return gap, v_lead
@@ -350,8 +348,6 @@ class AgentState:
 
     def integrate(self, dt_s: float) -> None:
         """Move every agent by one step, in place (numba kernel)."""
-        from .kernels import integrate_agents
-
         integrate_agents(self.s, self.v, self.a, self.lat, self.lat_target, self.path_len, dt_s, LATERAL_SPEED_MPS * dt_s)
 
     def _integrate_numpy(self, dt_s: float) -> None:
