@@ -71,9 +71,9 @@ BULK_BLOCK = 2048
  PH_STATUS_ARG) = range(13)
 PH_SIZES = 13
 # offsets of the regions (offline.PACK_INT, then offline.PACK_FLOAT, in this order)
-PO_T, PO_TCODE, PO_DQ, PO_LI = range(PH_SIZES, PH_SIZES + 4)
-PO_FB, PO_TARG, PO_STACK, PO_OUT, PO_W, PO_AUX, PO_TMP, PO_LF, PO_TIME, PO_SIG = range(PH_SIZES + 4, PH_SIZES + 14)
-PH_SIZE = PH_SIZES + 14
+PO_T, PO_TCODE, PO_LI = range(PH_SIZES, PH_SIZES + 3)
+PO_FB, PO_TARG, PO_STACK, PO_OUT, PO_W, PO_AUX, PO_TMP, PO_LF, PO_TIME, PO_SIG = range(PH_SIZES + 3, PH_SIZES + 13)
+PH_SIZE = PH_SIZES + 13
 # the int node table T (one row per node): program, needs, the bulk flag (a pointwise row
 # read at every sample), frontiers, and the scalars of a fused law row (law_chunk)
 (TC_OP, TC_C1, TC_C2, TC_FLAG, TC_NEED, TC_TS, TC_TE, TC_AUX, TC_LAW, TC_BULK, TC_FIN, TC_AUXFIN, TC_FOLDPOS,
@@ -238,38 +238,68 @@ def _pointwise_rows(o, nd, ca, cb, a, lo_i, hi_i, W, I, F, ts, te, dta, st0, cmp
 
 
 @_jit
-def slide(W, p, cs, nd, t, k, lo_i, hi_i, a, b, is_max, dq):
-    """W[p, nd, i] = max (or min) of W[p, cs, j] over the samples j <= k with
+def slide(src, dst, t, k, lo_i, hi_i, a, b, is_max, S):
+    """dst[i] = max (or min) of src[j] over the samples j <= k with
     t[i] + a <= t[j] <= t[i] + b, for i in [lo_i, hi_i] (eqs. 9-11, 14, 15); an empty
-    window gives -inf (max) / +inf (min). Rows are passed by index, not as views: a view
-    per call costs more than a short window.
+    window gives -inf (max) / +inf (min). ``S`` is scratch for k + 1 floats.
 
-    Both window ends move forward with i, so a monotone deque of candidate indices makes
-    the sweep O(hi_i - lo_i + window) (Lemire's streaming min/max)."""
+    Both window ends move forward with i, so the window is a queue: a *back* part
+    [B, R) kept as one running max, and a *front* part [L, B) as suffix maxima S[j] =
+    max src[j .. B-1], rebuilt from the back when the window start passes B (the
+    two-stack queue; van Herk / Gil-Werman with blocks cut where the window needs them).
+    Each sample is combined at most twice and the loops have no data-dependent branches
+    (a monotone deque, Lemire's streaming max, pops a data-dependent number of entries and
+    costs about 2.5x as much offline). Ties go to the later sample (``x if x > y else y``
+    with x the earlier), so the result is the value of the last sample attaining the
+    maximum, as the deque gives it: -0.0 and 0.0 compare equal but differ in bits."""
     ident = -INF if is_max else INF
-    head = 0
-    tail = 0
     # the first sample of the first window: at or after lo_i when a >= 0 (a short search)
-    nxt = lower_bound(t, t[lo_i] + a, lo_i, k) if a >= 0 else lower_bound(t, t[lo_i] + a, 0, lo_i)
+    R = lower_bound(t, t[lo_i] + a, lo_i, k) if a >= 0 else lower_bound(t, t[lo_i] + a, 0, lo_i)
+    L = R
+    B = R
+    back = ident
     for i in range(lo_i, hi_i + 1):
         ta = t[i] + a
         tb = t[i] + b
-        while nxt <= k and t[nxt] < ta:
-            nxt += 1
-        while nxt <= k and t[nxt] <= tb:
-            v = W[p, cs, nxt]
+        while R <= k and t[R] < ta:
+            R += 1  # never in a window: later windows start later
+        if is_max:
+            while R <= k and t[R] <= tb:
+                v = src[R]
+                back = back if back > v else v
+                R += 1
+        else:
+            while R <= k and t[R] <= tb:
+                v = src[R]
+                back = back if back < v else v
+                R += 1
+        while L < R and t[L] < ta:
+            L += 1
+        if L >= B:
+            # the front is used up: the window's samples [L, R) become the front
+            if R > L:
+                acc = src[R - 1]
+                S[R - 1] = acc
+                if is_max:
+                    for j in range(R - 2, L - 1, -1):
+                        v = src[j]
+                        acc = v if v > acc else acc
+                        S[j] = acc
+                else:
+                    for j in range(R - 2, L - 1, -1):
+                        v = src[j]
+                        acc = v if v < acc else acc
+                        S[j] = acc
+            B = R
+            back = ident
+        if L < B:
+            x = S[L]
             if is_max:
-                while tail > head and W[p, cs, dq[tail - 1]] <= v:
-                    tail -= 1
+                dst[i] = x if x > back else back
             else:
-                while tail > head and W[p, cs, dq[tail - 1]] >= v:
-                    tail -= 1
-            dq[tail] = nxt
-            tail += 1
-            nxt += 1
-        while head < tail and t[dq[head]] < ta:
-            head += 1
-        W[p, nd, i] = W[p, cs, dq[head]] if head < tail else ident
+                dst[i] = x if x < back else back
+        else:
+            dst[i] = back
 
 
 @_jit
@@ -402,9 +432,9 @@ def run_packed(I, F, sig, t, k0, k1, out):
                     _fold_first(o, ca, cb, nd, a, t, k, W, T, FB, mode, nplanes)
                 elif o == OP_F or o == OP_G:
                     is_max = o == OP_F
-                    dq = I[I[PO_DQ]: I[PO_DQ] + cap + 1]
+                    scratch = F[I[PO_TMP]: I[PO_TMP] + cap + 2]
                     for p in range(nplanes):
-                        slide(W, p, ca, nd, t, k, lo_i, hi_i, a, b, is_max, dq)
+                        slide(W[p, ca], W[p, nd], t, k, lo_i, hi_i, a, b, is_max, scratch)
                         # eq. 20: an open window may still receive any value
                         if mode == MODE_INTERVAL and ((p == 1) == is_max):
                             pad = INF if is_max else -INF
@@ -432,9 +462,9 @@ def run_packed(I, F, sig, t, k0, k1, out):
                                 W[p, nd, i] = aux[p, r, pe] if pe >= 0 else ident
                         T[nd, TC_AUXFIN] = min(T[ca, TC_FIN], k + 1)
                     else:
-                        dq = I[I[PO_DQ]: I[PO_DQ] + cap + 1]
+                        scratch = F[I[PO_TMP]: I[PO_TMP] + cap + 2]
                         for p in range(nplanes):
-                            slide(W, p, ca, nd, t, k, lo_i, hi_i, -b, -a, is_max, dq)
+                            slide(W[p, ca], W[p, nd], t, k, lo_i, hi_i, -b, -a, is_max, scratch)
                 else:  # OP_S
                     if b == INF:
                         r = T[nd, TC_AUX]

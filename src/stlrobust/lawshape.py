@@ -251,11 +251,8 @@ def _shape_prefix(shape: Shape, trace: Any, mode: int, vals: dict[int, np.ndarra
     if mode and shape.inner == "F":
         # hi_k is the minimum over the samples whose window is closed at k (t_i + b <= t_k)
         # of max(A_i, F B_i): an open window may still be met by a later sample
-        rows = np.empty((1, 2, n))
-        rows[0, 0] = b_vals
-        dq = np.empty(n + 1, dtype=np.int64)
-        slide(rows, 0, 0, 1, t, n - 1, 0, n - 1, shape.lo, shape.hi, True, dq)
-        full = rows[0, 1]
+        full = np.empty(n)
+        slide(b_vals, full, t, n - 1, 0, n - 1, shape.lo, shape.hi, True, np.empty(n + 1))
         e_min = np.minimum.accumulate(np.maximum(a_vals, full))
         if math.isfinite(shape.hi):
             closed = np.searchsorted(t + shape.hi, t, side="right")

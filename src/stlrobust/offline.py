@@ -162,7 +162,7 @@ class EngineState:
 
 # the regions of the packed layout, in the order of the offsets kernels.PO_* (int ones
 # first); the per-sample ones come last in each buffer (a template keeps only the rest)
-PACK_INT = ("T", "tcode", "dq", "LI")
+PACK_INT = ("T", "tcode", "LI")
 PACK_FLOAT = ("FB", "targ", "stack", "out", "W", "aux", "tmp", "LF", "time", "sig")
 
 
@@ -174,7 +174,7 @@ def _shapes(prog: Program, cap: int, nplanes: int, nsig: int) -> tuple[dict[str,
     nlaw = max(prog.nlaw, 1)
     lcap = cap + 1 if prog.nlaw else 1
     ntc = len(prog.tcode)
-    ints = {"T": (nn, K.T_COLS), "tcode": (ntc,), "dq": (cap + 1,), "LI": (nlaw, 4, lcap)}
+    ints = {"T": (nn, K.T_COLS), "tcode": (ntc,), "LI": (nlaw, 4, lcap)}
     floats = {
         "FB": (nn, K.FB_COLS), "targ": (ntc,), "stack": (ntc + 2,), "out": (1, nplanes), "W": (nplanes, nn, cap),
         "aux": (nplanes, naux, cap), "tmp": (cap + 2,), "LF": (nlaw, 5, lcap), "time": (cap if nsig else 0,),
@@ -253,7 +253,7 @@ def _build_template(prog: Program, cap: int, nplanes: int, mode: int, root_need:
     for p in range(nplanes):
         FB[:, K.FC_FOLD + 2 * p] = np.where(prog.op == OP_G, np.inf, -np.inf)
         FB[:, K.FC_FOLD + 2 * p + 1] = np.inf
-    ihead = I[: int(I[K.PO_DQ])].copy()
+    ihead = I[: int(I[K.PO_LI])].copy()
     fhead = Fb[: int(I[K.PO_W])].copy()
     ihead.setflags(write=False)
     fhead.setflags(write=False)

@@ -120,3 +120,47 @@ def test_infinite_values_are_meaningful():
     both = stl.Trace([0.0], {"x": [math.inf]})
     assert stl.compile("x > y").robustness(stl.Trace([0.0], {"x": [math.inf], "y": [math.inf]})) == 0.0
     assert spec.robustness(both) == math.inf
+
+
+# --- the sliding-window kernel against a brute-force scan, bit for bit ----------------
+from hypothesis import given  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+# signed zeros often: they tie in value but not in bits
+_VALUES = st.one_of(st.sampled_from([-0.0, 0.0]), st.sampled_from([-0.0, 0.0, 1.0, -1.0, 2.5, math.inf, -math.inf, 0.5]))
+
+
+def _window_reference(src, t, k, lo_i, hi_i, a, b, is_max):
+    """Eqs. 9-11 literally: the value of the last sample attaining the max (min) over
+    {j <= k : t_i + a <= t_j <= t_i + b}; -inf (+inf) for an empty window."""
+    out = []
+    for i in range(lo_i, hi_i + 1):
+        best = None
+        for j in range(k + 1):
+            if t[i] + a <= t[j] <= t[i] + b:
+                if best is None or (src[j] >= best if is_max else src[j] <= best):
+                    best = src[j]  # ties: the later sample (-0.0 and 0.0 tie)
+        out.append((-math.inf if is_max else math.inf) if best is None else best)
+    return np.array(out)
+
+
+@given(
+    st.lists(st.tuples(st.sampled_from([0.25, 0.5, 1.0, 1.5]), _VALUES), min_size=1, max_size=40),
+    st.sampled_from([-3.0, -1.0, 0.0, 0.5, 2.0]),
+    st.sampled_from([0.0, 0.5, 1.0, 2.5, 8.0, math.inf]),
+    st.booleans(),
+    st.data(),
+)
+def test_sliding_window_kernel_equals_the_brute_force_scan_bit_for_bit(rows, a, width, is_max, data):
+    from stlrobust.kernels import slide
+
+    t = np.cumsum([dt for dt, _ in rows]) - 2.0
+    src = np.array([v for _, v in rows])
+    n = len(rows)
+    k = data.draw(st.integers(0, n - 1))
+    lo_i = data.draw(st.integers(0, k))
+    hi_i = data.draw(st.integers(lo_i, k))
+    dst = np.full(n, 7.0)
+    slide(src, dst, t, k, lo_i, hi_i, a, a + width, is_max, np.empty(n + 1))
+    expected = _window_reference(src, t, k, lo_i, hi_i, a, a + width, is_max)
+    np.testing.assert_array_equal(dst[lo_i : hi_i + 1].view(np.int64), expected.view(np.int64))
