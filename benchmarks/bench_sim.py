@@ -4,8 +4,10 @@ Run: ``python benchmarks/bench_sim.py [--quick]``
 
 1. One 60 s run with 10 agents (a two-lane road with IDM/MOBIL traffic, an oncoming lane
    and a parked car), with and without a μDrive program driving the planner, the record
-   (every scene) included: the median of repeated runs after a warm-up run (which pays the
-   numba compilation). Target: ≤ 50 ms on one core.
+   (every scene) included, the program parsed and compiled in every run: the best and the
+   median of repeated runs after a warm-up run (which pays the numba compilation), wall and
+   CPU time of this process. The best is the figure to compare on a shared machine (other
+   processes only ever add to it); the median shows the spread. Target: ≤ 50 ms on one core.
 2. The eight benchmark scenarios × 20 seeds through a 2-worker local process pool, wall
    time from submitting to the last result, worker start-up included (the parent compiles
    the kernels before forking); and the same batch serially, wall and CPU time, because
@@ -52,8 +54,9 @@ def ten_agent_scenario() -> Scenario:
     )
 
 
-def _cpu_timed(fn, repeat: int) -> tuple[float, float]:
-    """(median wall seconds, median CPU seconds of this process): the cores are shared, so both are given."""
+def _cpu_timed(fn, repeat: int) -> dict[str, float]:
+    """Best and median wall seconds and CPU seconds of this process over ``repeat`` runs
+    (the cores are shared, so both clocks are given)."""
     import statistics
 
     wall, cpu = [], []
@@ -62,7 +65,11 @@ def _cpu_timed(fn, repeat: int) -> tuple[float, float]:
         fn()
         wall.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
-    return statistics.median(wall), statistics.median(cpu)
+    return {"wall": min(wall), "cpu": min(cpu), "wall_median": statistics.median(wall), "cpu_median": statistics.median(cpu)}
+
+
+def _ms(x: dict[str, float], key: str) -> str:
+    return f"{x[key] * 1000:.0f} ms (median {x[key + '_median'] * 1000:.0f})"
 
 
 def main() -> None:
@@ -72,10 +79,11 @@ def main() -> None:
 
     out = simulate(scen, 0)  # warm-up: numba compilation
     ticks = out.ticks
-    repeat = 3 if quick else 7
-    plain, plain_cpu = _cpu_timed(lambda: simulate(scen, 1), repeat)
+    repeat = 5 if quick else 25
+    load_before = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    plain = _cpu_timed(lambda: simulate(scen, 1), repeat)
     simulate(scen, 0, ProgramController(PROGRAM))
-    with_program, with_program_cpu = _cpu_timed(lambda: simulate(scen, 1, ProgramController(PROGRAM)), repeat)
+    with_program = _cpu_timed(lambda: simulate(scen, 1, ProgramController(PROGRAM)), repeat)
 
     names = benchmark_names()
     seeds = 5 if quick else 20
@@ -96,13 +104,14 @@ def main() -> None:
         "## Built-in simulator (`benchmarks/bench_sim.py`)",
         "",
         f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
-        f"load average {load:.1f} when measured (the cores are shared). Medians after a warm-up run.",
+        f"load average {load_before:.1f} before and {load:.1f} after (the cores are shared). "
+        f"Single runs: the best of {repeat} after a warm-up run, with the median in brackets.",
         "",
         "| measurement | wall | CPU | target |",
         "|---|---|---|---|",
-        f"| 60 s run, 10 agents, {ticks} ticks, record included, Apollo defaults | {plain * 1000:.0f} ms | {plain_cpu * 1000:.0f} ms | ≤ 50 ms |",
-        f"| the same with a μDrive program (interpreter every tick) | {with_program * 1000:.0f} ms | {with_program_cpu * 1000:.0f} ms | ≤ 50 ms |",
-        f"| per tick, with the program | {with_program / ticks * 1e6:.0f} µs | {with_program_cpu / ticks * 1e6:.0f} µs | |",
+        f"| 60 s run, 10 agents, {ticks} ticks, record included, Apollo defaults | {_ms(plain, 'wall')} | {_ms(plain, 'cpu')} | ≤ 50 ms |",
+        f"| the same with a μDrive program (interpreter every tick) | {_ms(with_program, 'wall')} | {_ms(with_program, 'cpu')} | ≤ 50 ms |",
+        f"| per tick, with the program (best) | {with_program['wall'] / ticks * 1e6:.0f} µs | {with_program['cpu'] / ticks * 1e6:.0f} µs | |",
         f"| {len(names)} benchmark scenarios × {seeds} seeds, 2-worker pool (start-up included) | {pool_s:.1f} s | | ≤ 15 s |",
         f"| the same batch serially, in this process | {serial_s:.1f} s | {serial_cpu:.1f} s | |",
         "",
