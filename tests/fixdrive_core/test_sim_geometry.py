@@ -116,6 +116,40 @@ def test_the_path_scan_kernel_matches_its_array_formulation(s, d, d_target, agen
     assert any_ahead == bool(want[1].any())
 
 
+@given(
+    st.floats(0, 100), st.floats(-4, 4), st.floats(-4, 4), st.sampled_from([6.0, 2.5, 4]),
+    st.lists(
+        st.tuples(st.floats(-50, 150), st.floats(-4, 4), st.sampled_from([1.0, -1.0, 0.9, 0.2]), st.sampled_from([0.0, 0.3, 5.0, 12.0]), st.floats(0.5, 6), st.floats(0.5, 3)),
+        min_size=1, max_size=8,
+    ),
+)
+def test_the_path_ahead_kernel_gives_the_fences_and_follow_of_the_python_loop(s, d, d_target, stop_m, agents_data):
+    # values and types: the fences and the followed gap are numpy scalars (they reach the record)
+    from types import SimpleNamespace
+
+    from fixdrive_core.sim.kernels import path_ahead
+    from fixdrive_core.sim.planner import COLLISION_SAFETY_RANGE_M, STATIC_SPEED_MPS, Planner
+
+    es, el, al, v, length, width = (np.array(c, dtype=float) for c in zip(*agents_data))
+    n = len(es)
+    in_path, ahead, beside = np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, np.int64)
+    kind, value = np.zeros(n, np.int64), np.zeros(n)
+    any_ahead, nudge, follow_j, follow_g, n_fences = path_ahead(
+        s, d, d_target, 0.3, 4.7, 2.06, 0.4, STATIC_SPEED_MPS, COLLISION_SAFETY_RANGE_M, stop_m, es, el, al, v, length, width,
+        in_path, ahead, beside, kind, value,
+    )
+    view = SimpleNamespace(es=es, el=el, align=al, v=v, length=length, width=width)
+    want_nudge, want_fences, want_follow = Planner._path_ahead_python(s, 4.7, stop_m, ahead, beside, view)
+    assert any_ahead == bool(ahead.any()) and nudge == want_nudge
+    fences = [
+        (np.float64(x), "stop-obstacle") if k == 0 else (s + (0.0 if 0.0 > x else np.float64(x)), "stop-oncoming")
+        for k, x in zip(kind[:n_fences].tolist(), value[:n_fences].tolist())
+    ]
+    assert repr(fences) == repr(want_fences)
+    follow = (np.float64(follow_g), float(v[follow_j])) if follow_j >= 0 else None
+    assert repr(follow) == repr(want_follow)
+
+
 @given(st.data())
 def test_the_ego_speed_envelope_is_numpy_interp_to_the_bit(data):
     # speed_envelope redoes numpy.interp's scalar arithmetic in Python floats; a curved

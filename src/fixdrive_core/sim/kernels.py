@@ -17,7 +17,8 @@ import numpy as np
 
 __all__ = [
     "agent_poses", "ego_distances", "leaders", "path_scan", "priority_scan", "integrate_agents", "ego_gaps", "idm_ratio",
-    "idm_accel", "idm_prepare", "idm_step", "interp_one", "libm_pow", "observe", "scene_rows", "sector_scan", "warm_up",
+    "idm_accel", "idm_prepare", "idm_step", "interp_one", "libm_pow", "observe", "path_ahead", "scene_rows", "sector_scan",
+    "warm_up",
 ]
 
 # libm's pow, called as a function: Python's ``float ** int`` is libm's pow(x, float(n)), which
@@ -186,6 +187,51 @@ def path_scan(s, d, d_target, rate, ego_len, ego_wid, lat_buffer, static_speed, 
         else:
             beside[i] = 0
     return anything
+
+
+@numba.njit
+def path_ahead(
+    s, d, d_target, rate, ego_len, ego_wid, lat_buffer, static_speed, safety_range, stop_distance, es, el, al, v, length, width,
+    in_path, ahead, beside, fence_kind, fence_value,
+):
+    """``path_scan``, then what the planner's step 2 takes from it (planner.py, the twin of its
+    loop over the agents ahead in the path, in agent order):
+
+    returns (any ahead, nudge code: 0 none beside, 1 a static one, 2 only moving ones,
+    the followed agent or -1, its gap, the number of fences). The followed agent is the first
+    of the nearest same-direction moving agents ahead, its gap (es − s) − ½ (L + length);
+    a static agent ahead gives a fence kind 0 at es − ½ length − ``stop_distance`` − ½ L, an
+    oncoming one a fence kind 1 with value gap − ``stop_distance`` (the caller adds it to s,
+    clamped at 0, keeping the types the record has always had).
+    """
+    anything = path_scan(s, d, d_target, rate, ego_len, ego_wid, lat_buffer, static_speed, safety_range, es, el, al, v, length, width, in_path, ahead, beside)
+    nudge = 0
+    for i in range(len(es)):
+        if beside[i] == 1:
+            nudge = 1
+            break
+        if beside[i] == 2:
+            nudge = 2
+    follow = -1
+    follow_g = 0.0
+    n_fences = 0
+    if anything:
+        for j in range(len(es)):
+            if not ahead[j]:
+                continue
+            g = (es[j] - s) - 0.5 * (ego_len + length[j])
+            if v[j] < static_speed:
+                fence_kind[n_fences] = 0
+                fence_value[n_fences] = es[j] - 0.5 * length[j] - stop_distance - 0.5 * ego_len
+                n_fences += 1
+            elif al[j] < 0:
+                fence_kind[n_fences] = 1
+                fence_value[n_fences] = g - stop_distance
+                n_fences += 1
+            elif follow < 0 or g < follow_g:
+                follow = j
+                follow_g = g
+    return anything, nudge, follow, follow_g, n_fences
 
 
 @numba.njit
@@ -554,6 +600,10 @@ def warm_up() -> None:
     leaders(one, one, one, one, flag, flag, one, 1e9, np.empty(1), np.empty(1))
     b = np.zeros(1, dtype=np.bool_)
     path_scan(0.0, 0.0, 0.0, 0.4, 4.7, 2.06, 0.4, 0.5, 1.0, one, one, one, one, one, one, b, b.copy(), np.zeros(1, dtype=np.int64))
+    path_ahead(
+        0.0, 0.0, 0.0, 0.4, 4.7, 2.06, 0.4, 0.5, 1.0, 6.0, one, one, one, one, one, one, b, b.copy(), np.zeros(1, dtype=np.int64),
+        np.zeros(1, dtype=np.int64), np.empty(1),
+    )
     integrate_agents(one.copy(), one.copy(), one, one.copy(), one, tab, 0.1, 0.1)
     ego_gaps(0.0, 0.0, 4.7, np.zeros((1, 6))[:, 3], np.zeros((1, 6))[:, 4], np.zeros((1, 6))[:, 5], one, 3.5, np.empty(1))
     i1 = np.zeros(1, dtype=np.int64)

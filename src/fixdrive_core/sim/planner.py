@@ -58,7 +58,7 @@ import numpy as np
 from mudrive.parameters import Manoeuvre, ManoeuvreRequest, PlannerParameters
 
 from .roads import NEIGHBOUR_FORWARD, NEIGHBOUR_NONE, NEIGHBOUR_REVERSE
-from .kernels import path_scan
+from .kernels import path_ahead
 from .world import World
 
 _F64 = np.float64
@@ -179,6 +179,8 @@ class Planner:
         self._in_path = np.zeros(n, dtype=np.bool_)
         self._ahead = np.zeros(n, dtype=np.bool_)
         self._beside = np.zeros(n, dtype=np.int64)
+        self._fence_kind = np.zeros(n, dtype=np.int64)
+        self._fence_value = np.zeros(n)
 
     # ------------------------------------------------------------------ helpers
     def speed_envelope(self, s: float) -> float:
@@ -255,34 +257,29 @@ class Planner:
         rate = self._lane_w / lc_len  # lateral metres per metre
         if n:
             es, al, av = agents.es, agents.align, agents.v
-            in_path, ahead, beside = self._in_path, self._ahead, self._beside
-            any_ahead = path_scan(
+            in_path, fence_kind, fence_value = self._in_path, self._fence_kind, self._fence_value
+            # the path tests and the agents ahead in the path in one kernel (kernels.path_ahead; the twin of
+            # _path_ahead_python below)
+            any_ahead, nudge, follow_j, follow_g, n_fences = path_ahead(
                 s, d, self.d_target, rate, L, W, params.lat_buffer_m, STATIC_SPEED_MPS, COLLISION_SAFETY_RANGE_M,
-                es, agents.el, al, av, agents.length, agents.width, in_path, ahead, beside,
+                params.obstacle_stop_distance_m, es, agents.el, al, av, agents.length, agents.width, in_path, self._ahead,
+                self._beside, fence_kind, fence_value,
             )
             # nudge slow-down (§1.2 term 3)
-            beside_l = beside.tolist()
-            if max(beside_l):
-                ratio = params.static_nudge_speed_ratio if 1 in beside_l else params.dynamic_nudge_speed_ratio
+            if nudge:
+                ratio = params.static_nudge_speed_ratio if nudge == 1 else params.dynamic_nudge_speed_ratio
                 v_target = min(v_target, ratio * cap)
             if any_ahead:
-                # Python floats, the same operations in the same order as the arrays' (es - s) - 0.5 (L + length);
-                # the values that leave the loop are numpy scalars as before (they reach the record's fields)
-                es_l, len_l, av_l, al_l = es.tolist(), agents.length.tolist(), av.tolist(), al.tolist()
-                for j, is_ahead in enumerate(ahead.tolist()):
-                    if not is_ahead:
-                        continue
-                    g = (es_l[j] - s) - 0.5 * (L + len_l[j])
-                    if av_l[j] < STATIC_SPEED_MPS:
-                        fences.append((_F64(es_l[j] - 0.5 * len_l[j] - params.obstacle_stop_distance_m - 0.5 * L), "stop-obstacle"))
-                    elif al_l[j] < 0:
+                # the values that leave here are numpy scalars as they always were (they reach the record's fields)
+                for kind, value in zip(fence_kind[:n_fences].tolist(), fence_value[:n_fences].tolist()):
+                    if kind == 0:
+                        fences.append((_F64(value), "stop-obstacle"))
+                    else:
                         # moving towards the ego in its path: blocking (§2.3 follow-able needs "not moving towards")
                         # (max(x, 0.0) keeps x, a numpy scalar, unless 0.0 > x)
-                        x = g - params.obstacle_stop_distance_m
-                        fences.append((s + (0.0 if 0.0 > x else _F64(x)), "stop-oncoming"))
-                    else:
-                        if follow is None or g < follow[0]:
-                            follow = (_F64(g), av_l[j])
+                        fences.append((s + (0.0 if 0.0 > value else _F64(value)), "stop-oncoming"))
+                if follow_j >= 0:
+                    follow = (_F64(follow_g), float(av[follow_j]))
                 if follow is not None and follow[0] < 3.0:
                     priority_npc = True
             # 3. crossing conflicts (§2.3, §2.4)
@@ -407,6 +404,27 @@ class Planner:
         if v <= 0.0 and acc < 0:
             acc = 0.0
         return PlanOutput(acc, self.d_target, rate, lane_changing, borrowing, overtaking or borrowing, priority_npc, priority_ped, reason)
+
+    @staticmethod
+    def _path_ahead_python(s, L, stop_distance, ahead, beside, agents):
+        """The planner's step 2 after the path tests as it was written in Python floats, the twin of
+        ``kernels.path_ahead``'s second half: (nudge code, fences, follow)."""
+        beside_l = beside.tolist()
+        nudge = (1 if 1 in beside_l else 2) if max(beside_l, default=0) else 0
+        fences, follow = [], None
+        es_l, len_l, av_l, al_l = agents.es.tolist(), agents.length.tolist(), agents.v.tolist(), agents.align.tolist()
+        for j, is_ahead in enumerate(ahead.tolist()):
+            if not is_ahead:
+                continue
+            g = (es_l[j] - s) - 0.5 * (L + len_l[j])
+            if av_l[j] < STATIC_SPEED_MPS:
+                fences.append((_F64(es_l[j] - 0.5 * len_l[j] - stop_distance - 0.5 * L), "stop-obstacle"))
+            elif al_l[j] < 0:
+                x = g - stop_distance
+                fences.append((s + (0.0 if 0.0 > x else _F64(x)), "stop-oncoming"))
+            elif follow is None or g < follow[0]:
+                follow = (_F64(g), av_l[j])
+        return nudge, fences, follow
 
     def _path_scan_numpy(self, s, d, rate, lat_buffer, agents):
         """The array formulation of ``kernels.path_scan`` (in_path, ahead, beside codes)."""
