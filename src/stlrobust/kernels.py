@@ -67,9 +67,9 @@ BULK_BLOCK = 2048
 # counting, so the program and the per-node state are grouped into two node tables and the
 # kernels index the buffers directly where they can.
 # The header of I: sizes, the stream position and status, then the regions' offsets.
-(PH_NN, PH_NPLANES, PH_CAP, PH_MODE, PH_NAUX, PH_NLAW, PH_LAWS, PH_LCAP, PH_NTC, PH_NSIG, PH_K, PH_STATUS,
- PH_STATUS_ARG) = range(13)
-PH_SIZES = 13
+(PH_NN, PH_NPLANES, PH_CAP, PH_MODE, PH_NAUX, PH_NLAW, PH_LAWS, PH_LAWTREE, PH_LCAP, PH_NTC, PH_NSIG, PH_K,
+ PH_STATUS, PH_STATUS_ARG) = range(14)
+PH_SIZES = 14
 # offsets of the regions (offline.PACK_INT, then offline.PACK_FLOAT, in this order)
 PO_T, PO_TCODE, PO_LI = range(PH_SIZES, PH_SIZES + 3)
 PO_FB, PO_TARG, PO_STACK, PO_OUT, PO_W, PO_AUX, PO_TMP, PO_LF, PO_TIME, PO_SIG = range(PH_SIZES + 3, PH_SIZES + 13)
@@ -393,6 +393,13 @@ def run_packed(I, F, sig, t, k0, k1, out):
     # law row's own samples k0 .. k1 - 1 (read back by the per-sample loop)
     if I[PH_LAWS] > 0:
         _law_rows(I, F, T, FB, W[0], t, k0, k1)
+        if I[PH_LAWTREE]:
+            # every other row is pointwise or a connective over law rows read at the first
+            # sample (a conjunction of laws): a chunk per row, as for the law rows, instead
+            # of the per-sample loop (the same min / max / negation; no row ever becomes
+            # final, so no frontier moves)
+            _law_tree(T, W[0], k0, k1, out)
+            return
     for k in range(k0, k1):
         for nd in range(nn):
             if T[nd, TC_BULK]:
@@ -516,6 +523,35 @@ def run_packed(I, F, sig, t, k0, k1, out):
                 T[nd, TC_FIN] = f
         for p in range(nplanes):
             out[k - k0, p] = W[p, root, 0]
+
+
+@_jit
+def _law_tree(T, W0, k0, k1, out):
+    """The connectives over law rows (docs/engine.md §4): W0[nd, k] = the row's value on
+    prefix k for k = k0 .. k1 - 1, as law_chunk leaves it for a law row; out[k - k0, 0] the
+    root's; W0[nd, 0] ends as the last prefix's value (what the per-sample loop leaves)."""
+    nn = T.shape[0]
+    for nd in range(nn):
+        o = T[nd, TC_OP]
+        if T[nd, TC_BULK] or o == OP_LAW:
+            continue
+        ca = T[nd, TC_C1]
+        cb = T[nd, TC_C2]
+        if o == OP_NOT:
+            for k in range(k0, k1):
+                W0[nd, k] = -W0[ca, k]
+        elif o == OP_AND:
+            for k in range(k0, k1):
+                W0[nd, k] = min(W0[ca, k], W0[cb, k])
+        else:  # OP_OR
+            for k in range(k0, k1):
+                W0[nd, k] = max(W0[ca, k], W0[cb, k])
+    root = nn - 1
+    for k in range(k0, k1):
+        out[k - k0, 0] = W0[root, k]
+    for nd in range(nn):
+        if not T[nd, TC_BULK]:
+            W0[nd, 0] = W0[nd, k1 - 1]
 
 
 @_inline
@@ -889,6 +925,28 @@ def tail_skip(body, lb, t, reach, D, need):
 
 
 # ------------------------------------------------------------ online step
+@_jit
+def check_stored(I, F, k0, k1):
+    """True when the samples k0 .. k1 - 1 written into a streaming state's time and signal
+    buffers are valid: finite, strictly increasing time stamps (after sample k0 - 1), no
+    NaN value. One pass over the chunk (the monitor then runs the chunk; when this is
+    false, it finds and reports the first problem in Python)."""
+    cap = I[PH_CAP]
+    t0 = I[PO_TIME]
+    s0 = I[PO_SIG]
+    prev = F[t0 + k0 - 1] if k0 > 0 else -INF
+    for k in range(k0, k1):
+        x = F[t0 + k]
+        if not x - x == 0.0 or not x > prev:
+            return False
+        prev = x
+    for j in range(I[PH_NSIG]):
+        for k in range(s0 + j * cap + k0, s0 + j * cap + k1):
+            if F[k] != F[k]:
+                return False
+    return True
+
+
 # status codes of ``step`` (the monitor raises the matching TraceError)
 ST_OK, ST_TIME_NOT_FINITE, ST_TIME_ORDER, ST_FULL, ST_NAN, ST_ARITY = range(6)
 

@@ -75,10 +75,11 @@ class EngineState:
     monitor) also holds the samples themselves (``time``, ``sig``) and an ``out`` row, so
     that ``kernels.step`` takes a sample and nothing else."""
 
-    def __init__(self, prog: Program, mode: int, nplanes: int, I: np.ndarray, Fb: np.ndarray) -> None:
+    def __init__(self, prog: Program, mode: int, nplanes: int, I: np.ndarray, Fb: np.ndarray, root_need: int) -> None:
         self.prog = prog
         self.mode = mode
         self.nplanes = nplanes
+        self.root_need = root_need
         self._bind(I, Fb)
 
     def _bind(self, I: np.ndarray, Fb: np.ndarray) -> None:
@@ -138,14 +139,25 @@ class EngineState:
         nsig = max(len(prog.signals), 1) if stream else 0
         # the templates hold the header, the program, the needs and the initial state
         I, Fb = _template(prog, cap, nplanes, mode, root_need, nsig)
-        return cls(prog, mode, nplanes, I, Fb)
+        return cls(prog, mode, nplanes, I, Fb, root_need)
+
+    def clear(self) -> None:
+        """Back to the initial state, keeping the buffers (and their capacity): a monitor
+        restarted for a new trace reuses memory it has already touched."""
+        from . import kernels as K
+
+        I = self.packed_int
+        _, ihead, fhead, _, _ = _template_of(self.prog, int(I[K.PH_CAP]), self.nplanes, self.mode, self.root_need,
+                                             int(I[K.PH_NSIG]))
+        I[: ihead.shape[0]] = ihead
+        self.packed_float[: fhead.shape[0]] = fhead
 
     def grow(self, cap: int) -> None:
         """Enlarge the per-sample buffers to ``cap`` samples, keeping their contents."""
         from . import kernels as K
 
         old = {name: getattr(self, name) for name in PACK_INT + PACK_FLOAT}
-        I, Fb = _template(self.prog, cap, self.nplanes, self.mode, NEED_ALL, int(self.packed_int[K.PH_NSIG]))
+        I, Fb = _template(self.prog, cap, self.nplanes, self.mode, self.root_need, int(self.packed_int[K.PH_NSIG]))
         I[K.PH_K : K.PH_STATUS_ARG + 1] = self.packed_int[K.PH_K : K.PH_STATUS_ARG + 1]
         self._bind(I, Fb)
         for name in ("T", "FB"):
@@ -198,6 +210,36 @@ def _template(prog: Program, cap: int, nplanes: int, mode: int, root_need: int, 
     and empty law states copied from a template cached per program, capacity, mode and
     need (an online monitor or a prefix pass allocates often); the per-sample regions are
     left uninitialised (the kernels write before they read)."""
+    _, ihead, fhead, nint, nfloat = _template_of(prog, cap, nplanes, mode, root_need, nsig)
+    I = np.empty(nint, dtype=np.int64)
+    I[: ihead.shape[0]] = ihead
+    Fb = np.empty(nfloat)
+    Fb[: fhead.shape[0]] = fhead
+    return I, Fb
+
+
+def _is_law_tree(prog: Program, bulk: np.ndarray) -> bool:
+    """Is every row pointwise and read everywhere (``bulk``), a fused law row, or a
+    not / and / or read at the first sample whose operands are law rows or such
+    connectives? Then a step needs no per-sample loop (``kernels._law_tree``)."""
+    from .program import OP_AND, OP_LAW, OP_NOT, OP_OR
+
+    if not prog.nlaw:
+        return False
+    tree = np.zeros(len(prog), dtype=bool)
+    for i, code in enumerate(prog.op):
+        if code == OP_LAW:
+            tree[i] = True
+        elif bulk[i]:
+            continue
+        elif code in (OP_NOT, OP_AND, OP_OR) and all(tree[c] for c in (prog.c1[i], prog.c2[i]) if c >= 0):
+            tree[i] = True
+        else:
+            return False
+    return bool(tree[prog.root])
+
+
+def _template_of(prog: Program, cap: int, nplanes: int, mode: int, root_need: int, nsig: int) -> tuple:
     key = (id(prog), cap, nplanes, mode, root_need, nsig)
     hit = _TEMPLATES.get(key)
     if hit is None or hit[0] is not prog:
@@ -205,12 +247,7 @@ def _template(prog: Program, cap: int, nplanes: int, mode: int, root_need: int, 
         if len(_TEMPLATES) > 64:
             _TEMPLATES.clear()
         _TEMPLATES[key] = hit
-    _, ihead, fhead, nint, nfloat = hit
-    I = np.empty(nint, dtype=np.int64)
-    I[: ihead.shape[0]] = ihead
-    Fb = np.empty(nfloat)
-    Fb[: fhead.shape[0]] = fhead
-    return I, Fb
+    return hit
 
 
 def _build_template(prog: Program, cap: int, nplanes: int, mode: int, root_need: int, nsig: int) -> tuple:
@@ -230,7 +267,7 @@ def _build_template(prog: Program, cap: int, nplanes: int, mode: int, root_need:
         I[K.PO_FB + j] = pos
         pos += _size(floats[name])
     Fb = np.zeros(max(pos, 1))
-    st = EngineState(prog, mode, nplanes, I, Fb)
+    st = EngineState(prog, mode, nplanes, I, Fb, root_need)
     T, FB = st.T, st.FB
     T[:, K.TC_OP] = prog.op
     T[:, K.TC_C1] = prog.c1
@@ -247,6 +284,7 @@ def _build_template(prog: Program, cap: int, nplanes: int, mode: int, root_need:
     need = prog.need(root_need) if root_need != NEED_ALL else np.full(nn, NEED_ALL, dtype=np.int64)
     T[:, K.TC_NEED] = need
     T[:, K.TC_BULK] = prog.is_pointwise & (need != NEED_FIRST)
+    I[K.PH_LAWTREE] = _is_law_tree(prog, T[:, K.TC_BULK])
     FB[:, K.FC_LO] = prog.lo
     FB[:, K.FC_HI] = prog.hi
     K.law_state_init(T, FB)

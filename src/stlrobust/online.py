@@ -60,8 +60,12 @@ class OnlineMonitor:
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
-        """Forget every sample (the next update starts a new trace)."""
-        self._st = EngineState.allocate(self._prog, self._cap0, root_need=NEED_FIRST, mode=self._code, stream=True)
+        """Forget every sample (the next update starts a new trace). The buffers are kept
+        at the capacity they grew to: a new trace of similar length reuses their memory."""
+        if getattr(self, "_st", None) is None:
+            self._st = EngineState.allocate(self._prog, self._cap0, root_need=NEED_FIRST, mode=self._code, stream=True)
+        else:
+            self._st.clear()
         self._bind()
 
     def _bind(self) -> None:
@@ -178,6 +182,37 @@ class OnlineMonitor:
 
     def update_many(self, times: Sequence[float] | np.ndarray, columns: Mapping[str, Any]) -> np.ndarray:
         """Add a chunk of samples; return ρ after each one ((m,) or (m, 2) array)."""
+        from .kernels import check_stored
+
+        t = np.asarray(times, dtype=np.float64)
+        m = t.shape[0] if t.ndim == 1 else 0
+        cols = []
+        for name in self.signals:
+            col = columns.get(name) if isinstance(columns, Mapping) else None
+            col = None if col is None else np.asarray(col, dtype=np.float64)
+            if col is None or col.shape != (m,):
+                cols = None
+                break
+            cols.append(col)
+        if m == 0 or cols is None:
+            return self._update_many_checked(times, columns)
+        # the chunk is stored first and checked in one compiled pass; the state advances
+        # only when it is valid (kernels.check_stored), else the checked path reports it
+        k0 = self._st.length
+        self._ensure(m)
+        st = self._st
+        st.time[k0 : k0 + m] = t
+        for j, col in enumerate(cols):
+            st.sig[j, k0 : k0 + m] = col
+        if not check_stored(st.packed_int, st.packed_float, k0, k0 + m):
+            return self._update_many_checked(times, columns)
+        out = np.empty((m, st.nplanes))
+        st.run(st.sig, st.time, k0, k0 + m, out)
+        st.length = k0 + m
+        return out[:, 0] if self._code == 0 else out
+
+    def _update_many_checked(self, times: Any, columns: Any) -> np.ndarray:
+        """``update_many`` with every check in Python, in the order of the messages."""
         t = np.asarray(times, dtype=np.float64)
         if t.ndim != 1:
             raise TraceError("times must be a one-dimensional sequence", signal="time")
@@ -212,7 +247,7 @@ class OnlineMonitor:
         out = np.empty((m, st.nplanes))
         st.run(st.sig, st.time, k0, k0 + m, out)
         st.length = k0 + m
-        return out[:, 0].copy() if self._code == 0 else out
+        return out[:, 0] if self._code == 0 else out
 
 
 def _step_entry(nsig: int) -> Any:

@@ -197,3 +197,33 @@ def test_interval_mode_updates_one_by_one_equal_the_chunk(drive):
     got = [mon.update(t, tuple(float(drive[n][i]) for n in names) if i % 2 else {n: float(drive[n][i]) for n in names})
            for i, t in enumerate(drive.time.tolist())]
     np.testing.assert_array_equal(np.array(got), spec.prefix_robustness(drive, mode="interval"))
+
+
+def test_bad_chunks_raise_the_checked_messages_and_change_nothing():
+    # update_many stores a chunk and checks it in one compiled pass; a refused chunk is
+    # reported by the checked path and leaves the monitor as it was
+    spec = stl.compile("always (x > 0 and y < 1)")
+    mon = spec.monitor(capacity=16)
+    first = mon.update_many([0.0, 1.0], {"x": [1.0, 2.0], "y": [0.0, 0.5]})
+    ok = {"x": [1.0, 1.0, 1.0], "y": [0.0, 0.0, 0.0]}
+    prev = repr(np.float64(1.0))
+    cases = [
+        ([2.0, math.inf, 4.0], ok, f"time stamp {np.float64(math.inf)!r} of update 3 is not finite"),
+        ([2.0, 3.0, math.nan], ok, f"time stamp {np.float64(math.nan)!r} of update 4 is not finite"),
+        ([1.0, 3.0, 4.0], ok, f"time stamp 1.0 of update 2 is not after the previous one ({prev})"),
+        ([2.0, 3.0, 3.0], ok, f"time stamp {np.float64(3.0)!r} of update 4 is not after the previous one"),
+        ([2.0, 3.0, 4.0], {"x": [1.0, 1.0, 1.0], "y": [0.0, math.nan, 0.0]}, "signal 'y' is NaN at update 3"),
+        ([2.0, 3.0, 4.0], {"x": [1.0, 1.0], "y": [0.0, 0.0, 0.0]}, "column 'x' has shape (2,), expected (3,)"),
+        ([2.0, 3.0, 4.0], {"y": [0.0, 0.0, 0.0]}, "the chunk has no column for signal 'x'"),
+        ([[2.0, 3.0]], ok, "times must be a one-dimensional sequence"),
+        # the times are checked before the columns
+        ([2.0, 2.0, 4.0], {"y": [0.0]}, f"time stamp {np.float64(2.0)!r} of update 3 is not after the previous one"),
+    ]
+    for times, cols, message in cases:
+        with pytest.raises(stl.TraceError) as info:
+            mon.update_many(times, cols)
+        assert str(info.value) == message
+        assert len(mon) == 2
+    rest = mon.update_many(np.arange(2.0, 40.0), {"x": np.linspace(1, 2, 38), "y": np.zeros(38)})
+    trace = stl.Trace(np.arange(40.0), {"x": np.r_[1.0, 2.0, np.linspace(1, 2, 38)], "y": np.r_[0.0, 0.5, np.zeros(38)]})
+    np.testing.assert_array_equal(np.r_[first, rest], spec.prefix_robustness(trace))

@@ -116,6 +116,34 @@ def test_law_shape_kernel_equals_reference_on_every_prefix(phi, trace, mode):
     np.testing.assert_array_equal(np.concatenate(got), expected)
 
 
+_law_trees = st.recursive(
+    _law, lambda sub: st.one_of(st.builds(ast.Not, sub), st.builds(ast.And, sub, sub), st.builds(ast.Or, sub, sub)),
+    max_leaves=3,
+)
+
+
+@settings(max_examples=80)
+@given(_law_trees, sts.traces(("x", "y"), max_size=24, values=st.sampled_from([-2.0, -1.0, -0.0, 0.0, 0.5, 2.0, math.inf])),
+       st.integers(1, 5))
+def test_online_connectives_over_law_rows_equal_reference(phi, trace, cut):
+    # the fused law rows and the connectives over them are stepped a chunk at a time
+    # without the per-sample loop (kernels._law_tree): one sample per update, and chunks
+    from stlrobust.kernels import PH_LAWTREE
+
+    signals = {n: trace[n] for n in trace.names}
+    expected = reference.prefix_values(phi, trace.time, signals, "truncated")
+    mon = stl.OnlineMonitor(phi, capacity=16)
+    if isinstance(phi, ast.And) and isinstance(phi.left, ast.Always) and isinstance(phi.right, ast.Always):
+        assert mon._st.packed_int[PH_LAWTREE] == 1
+    names = mon.signals
+    one = [mon.update(float(t), tuple(float(signals[n][i]) for n in names)) for i, t in enumerate(trace.time)]
+    np.testing.assert_array_equal(one, expected)
+    mon.reset()
+    parts = [mon.update_many(trace.time[a:a + cut], {n: v[a:a + cut] for n, v in signals.items()})
+             for a in range(0, len(trace), cut)]
+    np.testing.assert_array_equal(np.concatenate(parts).view(np.int64), np.array(one).view(np.int64))
+
+
 # --- conjuncts with temporal operators inside the premise (kernels.tail_skip) ----------
 _tail_iv = st.builds(
     lambda lo, w: ast.Interval(lo, lo + w), st.sampled_from([-2.0, -1.0, 0.0, 0.5, 1.0]), st.sampled_from([0.0, 1.0, 2.5, 4.0])
