@@ -2,13 +2,14 @@
 
 One incremental evaluator runs every mode (docs/engine.md):
 
-* ``run(k0, k1)`` brings every row of a ``Program`` up to date for the prefixes ending at
-  samples k0 .. k1 - 1 and records the root's value at the first sample (eq. 18, the
+* ``run_packed(I, F, sig, t, k0, k1, out)`` brings every row of a ``Program`` (laid out in
+  the packed state I, F) up to date for the prefixes ending at samples k0 .. k1 - 1 and records the root's value at the first sample (eq. 18, the
   truncated prefix robustness, or eq. 20's interval). Each row keeps ``fin``, the number
   of leading samples whose value is final (its windows are closed: no later sample can
   enter them, eq. 9, and its operands are final there); a step recomputes only the
   samples from ``fin`` to ``k``. Offline evaluation is a single step at ``k = n - 1``
-  with nothing final yet; the online monitor calls ``run`` per update or chunk.
+  with nothing final yet; the online monitor calls ``step`` per update (it stores and
+  checks the sample, then runs one step) and ``run_packed`` per chunk.
 * ``law_chunk`` is the resumable O(1)-amortised-per-sample kernel of the law shape
   ``G (A | F[a,b] B)`` / ``G (A | G[a,b] B)`` with pointwise A, B (every prefix, and the
   fused law rows of the online monitor).

@@ -4,7 +4,7 @@
 trace ended there. ``interval``: the robust satisfaction interval [lo, hi] of each prefix
 over every continuation. See docs/engine.md for the algorithms and their cost:
 
-* the incremental evaluator ``kernels.run`` recomputes only the non-final samples of each
+* the incremental evaluator ``kernels.run_packed`` recomputes only the non-final samples of each
   node per prefix: O(n · window) in total for bounded formulas under a top-level
   always / eventually / until;
 * the law shapes ``G (A | F[a,b] B)``, ``G (A | G[a,b] B)`` (``->`` included), and
