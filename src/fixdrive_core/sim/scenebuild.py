@@ -6,10 +6,11 @@ dataclass's generated ``__init__`` goes through ``object.__setattr__`` once per 
 made building them a quarter of a run's time. These builders fill the slots of an instance
 of a plain twin class (``_twin``: the same ``__slots__``, so the same memory layout), which
 takes an ordinary attribute store per field, and then give the instance its real class
-(``__class__`` assignment, which CPython allows between classes of the same layout). The result
-is the same instance state (equal, same repr, same hash, same record text, frozen again) at
-about a fifth of the constructor's cost; filling the real class's slots through its slot
-descriptors, the previous way, took twice as long as this. They take every field
+(``__class__`` assignment, which CPython allows between classes of the same layout). The
+result is the same instance state (equal, same repr, same hash, same record text, frozen
+again) at a fifth (``Ego``) to a third (``Box``) of the constructor's cost; filling the real
+class's slots through its slot descriptors, the previous way, took two to three times as
+long as this. They take every field
 positionally, in the dataclass's field order; ``FIELDS`` lists that order and the tests check
 it against ``dataclasses.fields`` and each builder against the dataclass constructor.
 """
