@@ -507,23 +507,54 @@ def run_packed(I, F, sig, t, k0, k1, out):
                 elif o == OP_F or o == OP_G or o == OP_U:
                     if b != INF:
                         f2 = T[cb, TC_FIN] if o == OP_U else k + 1
-                        while f <= k:
-                            tb = t[f] + b
-                            if tb > tk or (f1 <= k and t[f1] <= tb) or (f2 <= k and t[f2] <= tb):
-                                break
-                            f += 1
+                        f = _advance(False, t, f0, k, b, tk, f1, f2, False)
                 else:  # past operators
                     f2 = T[cb, TC_FIN] if o == OP_S else k + 1
                     g1 = f2 if o == OP_S else f1  # the operand read over the window
-                    while f <= k:
-                        if o == OP_S and f >= f1:
-                            break
-                        if g1 <= k and t[g1] <= t[f] - a:
-                            break
-                        f += 1
+                    f = _advance(True, t, f0, k, a, tk, f1, g1, o == OP_S)
                 T[nd, TC_FIN] = f
         for p in range(nplanes):
             out[k - k0, p] = W[p, root, 0]
+
+
+@_inline
+def _stops(past, t, f, k, x, tk, f1, f2, is_s):
+    """Is sample f not final yet (docs/engine.md §2)? Future window [t_f, t_f + x]: it is
+    still open at t_k, or holds a non-final operand sample (f1, f2: the operands' first
+    non-final samples). Past window (x = its lower bound a): it holds a non-final sample
+    of the operand read over it (f2), or (since) the left operand is not final at f."""
+    if past:
+        return (is_s and f >= f1) or (f2 <= k and t[f2] <= t[f] - x)
+    tb = t[f] + x
+    return tb > tk or (f1 <= k and t[f1] <= tb) or (f2 <= k and t[f2] <= tb)
+
+
+@_jit
+def _advance(past, t, f, k, x, tk, f1, f2, is_s):
+    """The first f' in [f, k] at which ``_stops`` holds, or k + 1: the new finality frontier.
+    ``_stops`` is monotone in f' (false, then true: its times t_f' + x, t_f' - x do not
+    decrease with f', and rounding is monotone), so a galloping search finds the same f'
+    as a scan in O(log(f' - f)): one test when the frontier moves by a sample (a step),
+    a few dozen for an offline pass over the whole trace."""
+    if f > k or _stops(past, t, f, k, x, tk, f1, f2, is_s):
+        return f
+    lo = f  # _stops(lo) is false
+    width = 1
+    hi = lo + 1
+    while hi <= k and not _stops(past, t, hi, k, x, tk, f1, f2, is_s):
+        lo = hi
+        width *= 2
+        hi = lo + width
+    if hi > k + 1:
+        hi = k + 1
+    # _stops(hi) holds (or hi = k + 1), _stops(lo) does not
+    while hi - lo > 1:
+        mid = (lo + hi) >> 1
+        if _stops(past, t, mid, k, x, tk, f1, f2, is_s):
+            hi = mid
+        else:
+            lo = mid
+    return hi
 
 
 @_jit
