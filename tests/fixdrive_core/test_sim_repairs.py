@@ -77,6 +77,24 @@ def test_a_mudrive_program_drives_the_simulator():
     assert stl.compile(scen.spec).robustness(to_trace(out.record)) > 0
 
 
+def test_a_program_text_is_parsed_once_and_its_runs_replay_identically():
+    pytest.importorskip("mudrive.interpreter")
+    import mudrive
+
+    from fixdrive_core.sim import ProgramController
+
+    text = 'rule "pass" trigger always condition static_front_dist_leq(15) then borrow_lane end'
+    first, second = ProgramController(text), ProgramController(text)
+    assert first._interp.program is second._interp.program  # the cached, immutable Program
+    assert first._interp.program == mudrive.parse(text)
+    scen = load("S8")
+    a, b = simulate(scen, 1, first), simulate(scen, 1, second)
+    assert a.record == b.record and a.decisions == b.decisions
+    for _ in range(2):  # a syntax error is raised every time, not cached away
+        with pytest.raises(mudrive.MudriveError):
+            ProgramController('rule "broken" trigger always then')
+
+
 @pytest.mark.parametrize(
     "pid, program",
     [

@@ -9,6 +9,7 @@ interpreter gives one clear error instead of an import failure somewhere else.
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 from mudrive.parameters import ManoeuvreRequest, PlannerParameters
@@ -21,6 +22,15 @@ __all__ = ["ProgramController", "InterpreterUnavailable"]
 
 class InterpreterUnavailable(FixdriveInputError):
     """The installed ``mudrive`` has no interpreter, so a program cannot drive the simulator."""
+
+
+@functools.lru_cache(maxsize=64)
+def _parse(text: str) -> Any:
+    """``mudrive.parse``, once per program text: a repair is replayed on many seeds, and the
+    parsed ``Program`` is immutable (frozen pydantic models), so the runs can share it."""
+    import mudrive
+
+    return mudrive.parse(text)
 
 
 class ProgramController:
@@ -38,7 +48,7 @@ class ProgramController:
         from ..sensing import sensed_state
 
         if isinstance(program, str):
-            program = mudrive.parse(program)
+            program = _parse(program)
         self._sense = sensed_state
         self._interp = Interpreter(program, **interpreter_options)
 
