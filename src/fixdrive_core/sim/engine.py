@@ -40,6 +40,10 @@ _AGENT_TYPES = {0: sc.AgentType.VEHICLE, 1: sc.AgentType.PEDESTRIAN, 2: sc.Agent
 _NO = math.inf
 _PLANNED_TURNS = tuple(sc.PlannedTurn)  # indexed by the route's turn code
 _TURN_LEFT, _TURN_RIGHT = int(sc.PlannedTurn.LEFT), int(sc.PlannedTurn.RIGHT)
+# the scene's extras entries, (name, 0.0) and (name, 1.0), indexed by the flag
+_LANE_CHANGING, _OVERTAKING, _PRIORITY_NPC, _PRIORITY_PEDS = (
+    ((name, 0.0), (name, 1.0)) for name in ("isLaneChanging", "isOverTaking", "PriorityNPCAhead", "PriorityPedsAhead")
+)
 _SIGNAL_NONE, _SIGNAL_LEFT, _SIGNAL_RIGHT = sc.TurnSignal.NONE, sc.TurnSignal.LEFT, sc.TurnSignal.RIGHT
 
 
@@ -103,7 +107,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     )
     night = scen.time_of_day_h >= 20.0 or scen.time_of_day_h < 7.0
     low_beam = night or scen.weather.fog >= 0.5 or scen.weather.visibility_m <= 50.0
-    light_ids = list(world.lights)
+    lights_l = list(world.lights.items())
     ego_light = world.features.stop_lines[0] if world.features.stop_lines and world.features.stop_lines[0].light_id else None
     junction_poly = world.road.junction_polygon
     agent_types = [_AGENT_TYPES[int(c)] for c in world.type_codes]
@@ -133,6 +137,8 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     view.es, view.el, view.align = pose[:, 3], pose[:, 4], al
     path_offset, path_len, type_codes, lane_w = world.path_offset_m, world.path_length_m, world.type_codes, route.lane_width_m
     jh = world.road.junction_half_m if junction_poly is not None else 0.0  # is_jam's square around the centre
+    has_conf = len(conf_agent) > 0
+    lane_names: dict[tuple[int, int], str] = {}  # the ego's lane id by (route sample, lane index): one string each
     # a controller that takes a sensed state (ProgramController) gets it without a pass over the scene's agents
     step_state = getattr(ctrl, "step_state", None)
     if step_state is not None:
@@ -170,7 +176,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         ex -= d * math.sin(eh)
         ey += d * math.cos(eh)
         heading = eh + math.atan2(d_dot, max(v, 0.5))
-        colors = {lid: world.lights[lid].color(t) for lid in light_ids}
+        colors = {lid: light.color(t) for lid, light in lights_l} if lights_l else {}
         ridx = min(int(s / ds_route + 0.5), last_idx)
         turn = turn_l[ridx]
         if n:
@@ -181,7 +187,8 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
                 s, d, lane_w, bool(turn), type_codes, jh, g, pose, dist, rows, ego_gap,
             )
             view.s, view.v = agents.s, agents.v
-            view.align_conf = al[conf_agent] if len(conf_agent) else view.align_conf
+            if has_conf:
+                view.align_conf = al[conf_agent]
         else:
             min_dist, near_npc, near_ped, jam_count = _NO, False, False, 0
         # ---------------------------------------------------------------- map context
@@ -254,7 +261,12 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
             signal = _SIGNAL_RIGHT
         steer = math.degrees(math.atan(kappa * WHEELBASE_M)) * 16.0  # steering-wheel angle, ratio 16
         abs_acc = abs(acc)
-        lane_id = lane_ids[lane_ref_l[ridx]] if n_lanes == 0 else _lane_name(lane_ids, lane_ref_l, lane_index_l, ridx, lane_idx)
+        if n_lanes == 0:
+            lane_id = lane_ids[lane_ref_l[ridx]]
+        else:
+            lane_id = lane_names.get((ridx, lane_idx))
+            if lane_id is None:
+                lane_id = lane_names[ridx, lane_idx] = _lane_name(lane_ids, lane_ref_l, lane_index_l, ridx, lane_idx)
         ego_obj = ego_(
             ego_box, v, abs_acc, steer, 1, min(100.0, max(0.0, -acc) / 6.0 * 100.0), min(100.0, max(0.0, acc) / 2.0 * 100.0),
             low_beam, False, False, False, False, True, signal, _PLANNED_TURNS[turn], lane_id, False,
@@ -262,8 +274,8 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         lane_changing = abs(planner.d_target - d) > 0.05 and not planner.borrow_active
         scene = scene_(
             t, ego_obj, agent_objs, lights_state, road, weather, time_of_day_h, dest_dist,
-            (("isLaneChanging", 1.0 if lane_changing else 0.0), ("isOverTaking", 1.0 if (last_plan is not None and last_plan.overtaking) else 0.0),
-             ("PriorityNPCAhead", 1.0 if prio_npc else 0.0), ("PriorityPedsAhead", 1.0 if prio_ped else 0.0)),
+            (_LANE_CHANGING[bool(lane_changing)], _OVERTAKING[last_plan is not None and bool(last_plan.overtaking)],
+             _PRIORITY_NPC[bool(prio_npc)], _PRIORITY_PEDS[bool(prio_ped)]),
             None,
         )
         scenes.append(scene)
