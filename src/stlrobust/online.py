@@ -54,7 +54,7 @@ class OnlineMonitor:
             # no signals (one row of zeros in the engine): every update takes the checked path
             self._pick = None
             self.update = self._update_checked  # type: ignore[method-assign]
-        self._step = _step_entry(max(len(names), 1))
+        self._step: Any = self._first_step  # compiled on the first update, not here
         self._cap0 = max(int(capacity), 16)
         self.reset()
 
@@ -78,6 +78,10 @@ class OnlineMonitor:
 
     def __len__(self) -> int:
         return self._st.length
+
+    def _first_step(self, I: np.ndarray, F: np.ndarray, time: Any, vals: tuple) -> float:
+        self._step = _step_entry(max(len(self.signals), 1))
+        return self._step(I, F, time, vals)
 
     def _ensure(self, extra: int) -> None:
         need = self._st.length + extra
