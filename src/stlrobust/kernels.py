@@ -581,9 +581,10 @@ def _law_tree(T, W0, k0, k1, out):
     root = nn - 1
     for k in range(k0, k1):
         out[k - k0, 0] = W0[root, k]
-    for nd in range(nn):
-        if not T[nd, TC_BULK]:
-            W0[nd, 0] = W0[nd, k1 - 1]
+    if k1 > k0:
+        for nd in range(nn):
+            if not T[nd, TC_BULK]:
+                W0[nd, 0] = W0[nd, k1 - 1]
 
 
 @_inline
