@@ -150,6 +150,30 @@ def test_the_path_ahead_kernel_gives_the_fences_and_follow_of_the_python_loop(s,
     assert repr(follow) == repr(want_follow)
 
 
+@given(
+    st.floats(0, 100), st.sampled_from([0.1, 0.4, 1.0]),
+    st.lists(
+        st.tuples(st.floats(-50, 150), st.floats(-4, 4), st.sampled_from([1.0, -1.0, 0.9, 0.2]), st.sampled_from([0.0, 0.3, 5.0]), st.floats(0.5, 3)),
+        min_size=1, max_size=8,
+    ),
+)
+def test_the_lane_borrow_blocker_kernel_matches_its_array_formulation(s, lat_buffer, agents_data):
+    from types import SimpleNamespace
+
+    from fixdrive_core.scenarios import load
+    from fixdrive_core.sim.kernels import static_blocker
+    from fixdrive_core.sim.planner import STATIC_SPEED_MPS, Planner
+    from fixdrive_core.sim.world import build_world
+
+    planner = Planner(build_world(load("straight_40kmh_1lane"), 0), 4.7, 2.06)
+    es, el, al, v, width = (np.array(c, dtype=float) for c in zip(*agents_data))
+    es[len(es) // 2 :] = es[0]  # ties: the first of the nearest
+    got = static_blocker(s, lat_buffer, 2.06, STATIC_SPEED_MPS, es, el, al, v, width)
+    view = SimpleNamespace(es=es, el=el, align=al, v=v, width=width)
+    want = planner._static_blocker_numpy(s, SimpleNamespace(lat_buffer_m=lat_buffer), view)
+    assert (None if got < 0 else got) == want
+
+
 @given(st.data())
 def test_the_ego_speed_envelope_is_numpy_interp_to_the_bit(data):
     # speed_envelope redoes numpy.interp's scalar arithmetic in Python floats; a curved

@@ -18,7 +18,7 @@ import numpy as np
 __all__ = [
     "agent_poses", "ego_distances", "leaders", "path_scan", "priority_scan", "integrate_agents", "ego_gaps", "idm_ratio",
     "idm_accel", "idm_prepare", "idm_step", "interp_one", "libm_pow", "observe", "path_ahead", "scene_rows", "sector_scan",
-    "warm_up",
+    "static_blocker", "warm_up",
 ]
 
 # libm's pow, called as a function: Python's ``float ** int`` is libm's pow(x, float(n)), which
@@ -232,6 +232,23 @@ def path_ahead(
                 follow = j
                 follow_g = g
     return anything, nudge, follow, follow_g, n_fences
+
+
+@numba.njit
+def static_blocker(s, lat_buffer, ego_wid, static_speed, es, el, al, v, width):
+    """The lane borrow's blocking obstacle (planner ``_lane_borrow``, the twin of
+    ``Planner._static_blocker_numpy``): the nearest agent ahead (es > s) that is static, aligned
+    (|align| > 0.7) and within ``lat_buffer`` of the ego's lane centre line by its edge, the
+    first of them on a tie; -1 when there is none."""
+    best = -1
+    best_ds = 0.0
+    for i in range(len(es)):
+        ds = es[i] - s
+        if v[i] < static_speed and abs(el[i]) - 0.5 * (ego_wid + width[i]) < lat_buffer and abs(al[i]) > 0.7 and ds > 0:
+            if best < 0 or ds < best_ds:
+                best = i
+                best_ds = ds
+    return best
 
 
 @numba.njit
@@ -613,6 +630,7 @@ def warm_up() -> None:
     sector_scan(0.0, 0.0, 0.0, 15.0, 135.0, np.zeros((1, 7)), np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.bool_), 3.6, np.empty(20))
     col = np.zeros((1, 6))[:, 0]  # the loop passes columns of the pose array
     priority_scan(0.0, 0.0, 0.0, 1.0, 0.0, True, col, col, col, one, np.zeros(1, dtype=np.int64))
+    static_blocker(0.0, 0.4, 2.06, 0.5, col, col, col, one, one)
     i0 = np.zeros(0, dtype=np.int64)
     observe(
         one, one, tab, tab, tab, tab, tab, tab, tab, tab, one, 0.0, 0.0, 0.0, 1.0, 0.0, 4.7, 2.06, one, one, one, 5.0, 0.0, 0.0,

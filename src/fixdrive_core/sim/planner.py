@@ -58,7 +58,7 @@ import numpy as np
 from mudrive.parameters import Manoeuvre, ManoeuvreRequest, PlannerParameters
 
 from .roads import NEIGHBOUR_FORWARD, NEIGHBOUR_NONE, NEIGHBOUR_REVERSE
-from .kernels import path_ahead
+from .kernels import path_ahead, static_blocker
 from .world import World
 
 _F64 = np.float64
@@ -180,6 +180,7 @@ class Planner:
         self._ahead = np.zeros(n, dtype=np.bool_)
         self._beside = np.zeros(n, dtype=np.int64)
         self._fence_kind = np.zeros(n, dtype=np.int64)
+        self._cap_of: tuple[object, float] = (None, 0.0)  # (parameters, their speed cap)
         self._fence_value = np.zeros(n)
 
     # ------------------------------------------------------------------ helpers
@@ -239,9 +240,13 @@ class Planner:
         reason = "cruise"
 
         # 1. speed limit (§1.2)
-        cap = min(params.cruise_speed_mps, params.max_planning_speed_mps)
-        if params.expected_speed_kmh is not None:
-            cap = min(cap, params.expected_speed_kmh / 3.6)
+        if params is self._cap_of[0]:
+            cap = self._cap_of[1]  # the same (immutable) parameters as last tick: the same cap
+        else:
+            cap = min(params.cruise_speed_mps, params.max_planning_speed_mps)
+            if params.expected_speed_kmh is not None:
+                cap = min(cap, params.expected_speed_kmh / 3.6)
+            self._cap_of = (params, cap)
         v_env = self.speed_envelope(s)
         v_target = min(cap, v_env)
         # feed-forward of the envelope's slope, so braking for a curve starts on time instead of lagging
@@ -630,15 +635,14 @@ class Planner:
         """Apollo's IsNecessaryToBorrowLane (§7.2); a ``borrow_lane`` request skips its tests but the neighbour check."""
         L = self.length_m
         front = s + 0.5 * L
-        block = [f for f in fences if f[1] == "stop-obstacle"]
         blocker = None
-        if agents.n and block:
-            # the front static blocking obstacle in the self lane
-            ds = agents.es - s
-            cand = (agents.v < STATIC_SPEED_MPS) & (np.abs(agents.el) - 0.5 * (self.width_m + agents.width) < params.lat_buffer_m) & (np.abs(agents.align) > 0.7) & (ds > 0)
-            if cand.any():
-                idx = np.flatnonzero(cand)
-                blocker = int(idx[np.argmin(ds[idx])])
+        if agents.n:
+            for f in fences:
+                if f[1] == "stop-obstacle":
+                    # the front static blocking obstacle in the self lane (kernels.static_blocker)
+                    j = static_blocker(s, params.lat_buffer_m, self.width_m, STATIC_SPEED_MPS, agents.es, agents.el, agents.align, agents.v, agents.width)
+                    blocker = None if j < 0 else j
+                    break
         if self.borrow_active:
             if blocker is None or agents.es[blocker] + 0.5 * agents.length[blocker] + params.lon_end_buffer_m < s - 0.5 * L:
                 self.borrow_clear_cycles += 1
@@ -695,6 +699,15 @@ class Planner:
         self.borrow_clear_cycles = 0
         fences[:] = [f for f in fences if f[1] != "stop-obstacle" or not self._passing(f, agents, s)]
         return True
+
+    def _static_blocker_numpy(self, s, params, agents) -> int | None:
+        """The array formulation of ``kernels.static_blocker`` as ``_lane_borrow`` had it."""
+        ds = agents.es - s
+        cand = (agents.v < STATIC_SPEED_MPS) & (np.abs(agents.el) - 0.5 * (self.width_m + agents.width) < params.lat_buffer_m) & (np.abs(agents.align) > 0.7) & (ds > 0)
+        if not cand.any():
+            return None
+        idx = np.flatnonzero(cand)
+        return int(idx[np.argmin(ds[idx])])
 
     def _left_is_reverse(self, s: float) -> bool:
         return int(self._left[self._idx(s)]) in (NEIGHBOUR_REVERSE, NEIGHBOUR_REVERSE + 1)
