@@ -23,8 +23,12 @@ No ``fastmath``: ±inf are meaningful robustness values. Compiled lazily on firs
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
+
 import numpy as np
-from numba import njit
+from numba import carray, cfunc, njit, types
+from numba.core.extending import intrinsic
 
 from .program import (
     C_EQ,
@@ -984,45 +988,108 @@ def check_stored(I, F, k0, k1):
 ST_OK, ST_TIME_NOT_FINITE, ST_TIME_ORDER, ST_FULL, ST_NAN, ST_ARITY = range(6)
 
 
-@_jit
-def step(I, F, time, vals):
-    """One online update on a packed streaming state: append the sample (``time``, the
-    floats ``vals`` in the order of the program's signals) at position I[PH_K] of the
-    state's own time and signal buffers, run the evaluator for it and return the root's
-    value (plane 0; every plane is in the ``out`` region).
-
-    The sample is checked here, not in Python: a non-finite or non-increasing time stamp,
-    a NaN value, a wrong count or a full buffer leaves the state unchanged, stores a status
-    code (ST_*) in I[PH_STATUS] (and the signal's position in I[PH_STATUS_ARG]) and returns
-    NaN, which no robustness value is (eq. 4 scores a NaN difference 0). One call, two
-    array arguments: numba's dispatch costs about 0.1 µs per array argument."""
+@_inline
+def _store(I, F, time, vals):
+    """Check the sample (``time``, the floats ``vals`` in the order of the program's
+    signals) and store it at position I[PH_K] of a streaming state's own time and signal
+    buffers; ST_OK, or the status code of the first problem (I[PH_STATUS_ARG]: the
+    signal's position for a NaN). A refused sample leaves the state as it was."""
     k = I[PH_K]
     cap = I[PH_CAP]
     t0 = I[PO_TIME]
     if not time - time == 0.0:  # inf - inf and NaN - NaN are NaN
-        I[PH_STATUS] = ST_TIME_NOT_FINITE
-        return np.nan
+        return ST_TIME_NOT_FINITE
     if k > 0 and not time > F[t0 + k - 1]:
-        I[PH_STATUS] = ST_TIME_ORDER
-        return np.nan
+        return ST_TIME_ORDER
     if k >= cap:
-        I[PH_STATUS] = ST_FULL
-        return np.nan
-    ns = I[PH_NSIG]
-    if len(vals) != ns:
-        I[PH_STATUS] = ST_ARITY
-        return np.nan
+        return ST_FULL
+    if len(vals) != I[PH_NSIG]:
+        return ST_ARITY
     s0 = I[PO_SIG]
     for j in range(len(vals)):
         v = float(vals[j])
         if v != v:
-            I[PH_STATUS] = ST_NAN
             I[PH_STATUS_ARG] = j
-            return np.nan
+            return ST_NAN
         F[s0 + j * cap + k] = v
     F[t0 + k] = time
+    return ST_OK
+
+
+@_jit
+def _run_stored(I, F):
+    """One step for the sample stored at I[PH_K] (``_store``); the root's planes go to the
+    state's ``out`` row."""
+    k = I[PH_K]
+    cap = I[PH_CAP]
     nplanes = I[PH_NPLANES]
-    run_packed(I, F, _table(F, s0, ns, cap), F[t0: t0 + cap], k, k + 1, _table(F, I[PO_OUT], 1, nplanes))
+    run_packed(I, F, _table(F, I[PO_SIG], I[PH_NSIG], cap), F[I[PO_TIME]: I[PO_TIME] + cap], k, k + 1,
+               _table(F, I[PO_OUT], 1, nplanes))
     I[PH_K] = k + 1
-    I[PH_STATUS] = ST_OK
+
+
+@_jit
+def step(I, F, time, vals):
+    """One online update on a packed streaming state: store and check the sample
+    (``_store``), run the evaluator for it and return the root's value (plane 0; every
+    plane is in the ``out`` region).
+
+    The sample is checked here, not in Python: a non-finite or non-increasing time stamp,
+    a NaN value, a wrong count or a full buffer leaves the state unchanged, stores a status
+    code (ST_*) in I[PH_STATUS] and returns NaN, which no robustness value is (eq. 4 scores
+    a NaN difference 0). One call, two array arguments: numba's dispatch costs about 0.1 µs
+    per array argument. ``fast_step`` is the same, compiled per sample length without
+    linking the evaluator into each copy."""
+    status = _store(I, F, time, vals)
+    I[PH_STATUS] = status
+    if status != ST_OK:
+        return np.nan
+    _run_stored(I, F)
     return F[I[PO_OUT]]
+
+
+@intrinsic
+def _data_pointer(typingctx, arr):
+    """The data pointer of a contiguous array (for a call through a C function pointer)."""
+    sig = types.CPointer(arr.dtype)(arr)
+
+    def codegen(context, builder, signature, args):
+        return context.make_array(signature.args[0])(context, builder, args[0]).data
+
+    return sig, codegen
+
+
+def _engine_entry(Ip, Fp, nint, nfloat):
+    I = carray(Ip, (nint,))
+    F = carray(Fp, (nfloat,))
+    _run_stored(I, F)
+    return 0
+
+
+@functools.cache
+def fast_step() -> Callable:
+    """``step`` as a function of the sample length: ``fast_step()(nsig)`` is the entry point
+    of ``step`` compiled for ``UniTuple(float64, nsig)`` (calling it skips numba's dispatch by
+    argument types). numba links every jitted callee into each caller, so a copy of
+    ``step`` that called the evaluator directly would re-emit all of it (about 1.2 s per
+    sample length); instead the evaluator is compiled once as a C callback (``cfunc``) and
+    each copy calls it through its address (about 0.07 s per sample length)."""
+    engine = cfunc(types.int64(types.CPointer(types.int64), types.CPointer(types.float64), types.int64, types.int64),
+                   error_model="numpy", nogil=True)(_engine_entry)
+
+    @_jit
+    def fast(I, F, time, vals):
+        status = _store(I, F, time, vals)
+        I[PH_STATUS] = status
+        if status != ST_OK:
+            return np.nan
+        engine(_data_pointer(I), _data_pointer(F), I.shape[0], F.shape[0])
+        return F[I[PO_OUT]]
+
+    arrays = (types.Array(types.int64, 1, "C"), types.Array(types.float64, 1, "C"))
+
+    @functools.cache
+    def for_length(nsig: int) -> Callable:
+        return fast.compile((*arrays, types.float64, types.UniTuple(types.float64, nsig)))
+
+    return for_length

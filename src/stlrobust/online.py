@@ -256,16 +256,13 @@ class OnlineMonitor:
 
 def _step_entry(nsig: int) -> Any:
     """``kernels.step`` compiled for a sample of ``nsig`` floats, as the compiled function's
-    own entry point: calling it skips numba's dispatch by argument types (about 0.1 µs a
-    call). The entry point converts each value as ``float()`` does and raises TypeError /
-    ValueError for a value it cannot convert or a tuple of another length. Without the JIT
-    (NUMBA_DISABLE_JIT=1) it is the plain function."""
-    from .kernels import step
+    own entry point (``kernels.fast_step``): calling it skips numba's dispatch by argument
+    types (about 0.1 µs a call). The entry point converts each value as ``float()`` does
+    and raises TypeError / ValueError for a value it cannot convert or a tuple of another
+    length. Without the JIT (NUMBA_DISABLE_JIT=1) it is the plain function."""
+    from . import kernels
 
-    compile_for = getattr(step, "compile", None)
-    if compile_for is None:
+    if getattr(kernels.step, "compile", None) is None:
+        step = kernels.step
         return lambda I, F, time, vals: float(step(I, F, time, vals))
-    from numba import types
-
-    arrays = (types.Array(types.int64, 1, "C"), types.Array(types.float64, 1, "C"))
-    return compile_for((*arrays, types.float64, types.UniTuple(types.float64, nsig)))
+    return kernels.fast_step()(nsig)
