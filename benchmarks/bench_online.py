@@ -35,6 +35,10 @@ def main() -> None:
     t0 = time.perf_counter()
     stl.compile(PHI1).monitor().update_many(trace.time[:10], {k: trace[k][:10] for k in trace.names})
     out(f"JIT compile (first monitor, numba): {fmt(time.perf_counter() - t0)}")
+    t0 = time.perf_counter()
+    stl.compile(PHI1).monitor().update(0.0, {k: float(trace[k][0]) for k in trace.names})
+    out(f"First update() of the process (the step and the evaluator's C callback): {fmt(time.perf_counter() - t0)}; "
+        "each further sample length compiles its step in about 0.1 s.")
     out("")
     out("| formula | update() per call | update_many per sample | rtamt online per update (body only) | ratio | sentil per update | ratio |")
     out("|---|---|---|---|---|---|---|")
@@ -93,8 +97,10 @@ def main() -> None:
     mon.update_many(lt.time[:10], {k: v[:10] for k, v in cols.items()})
     best_many = min(per_update(lambda: (mon.reset(), mon.update_many(lt.time, cols)), len(lt)) for _ in range(3))
     rows = [{k: float(cols[k][i]) for k in names} for i in range(2000)]
+    times = lt.time[:2000].tolist()
     mon.reset()
-    one = per_update(lambda: [mon.update(float(lt.time[i]), rows[i]) for i in range(2000)], 2000)
+    mon.update(times[0], rows[0])  # compiles update()'s step for this sample length
+    one = min(per_update(lambda: (mon.reset(), [mon.update(times[i], rows[i]) for i in range(2000)]), 2000) for _ in range(3))
     out("")
     out(f"The {len(laws.laws)}-law LawBreaker file online: update() {fmt(one)} per call, update_many {fmt(best_many)} per sample "
         f"({len(names)} signals per sample).")
