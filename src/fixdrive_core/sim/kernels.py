@@ -1,9 +1,16 @@
-"""Numba kernels for the tick loop: agent poses from the path tables, ego-to-agent box distances.
+"""Numba kernels for the tick loop (docs/simulator.md §7).
 
-Each kernel has a plain numpy counterpart it is tested against (``geometry.box_distances``
-and ``numpy.interp``); they exist because a tick touches every agent several times and the
-per-call cost of small numpy operations dominated the run time. Compiled lazily on the first
-call (no ``cache=True``, see the style notes), never at import.
+The engine calls ``observe`` (poses, box distances, scene rows, ego gaps, priority and jam),
+the planner ``path_ahead`` (path tests and the agents ahead) and ``static_blocker``, the
+agents ``idm_prepare`` / ``idm_step`` (envelope, lanes, leaders, stop lines, IDM, MOBIL) and
+``integrate_agents``, a program's sensing ``sector_scan``. Each kernel has a plain numpy or
+Python counterpart it is tested against, bit for bit where the record depends on it
+(``geometry.box_distances``, ``numpy.interp``, the ``_numpy`` / ``_python`` twins in the
+simulator's modules); they exist because a tick touches every agent several times and the
+per-call cost of small numpy operations dominated the run time. No ``fastmath``, so no fused
+multiply-adds: the same operations in the same order give the same bits. Compiled lazily on
+the first call (no ``cache=True``, see the style notes), never at import; ``warm_up``
+compiles them before a process pool forks.
 """
 
 from __future__ import annotations
