@@ -360,3 +360,11 @@ def test_the_fused_observation_kernel_gives_what_the_separate_steps_give(seed, n
     near = _priority_numpy(None, int(turning), ex, ey, eh, SimpleNamespace(v=v), ax, ay, ah, SimpleNamespace(type_codes=world.type_codes))
     jam = int(((np.abs(ax) <= jh) & (np.abs(ay) <= jh) & (world.type_codes == 0) & (v < 1.0)).sum())
     assert got == (min_dist, *(near if min_dist < 30.0 else (False, False)), jam)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(0, 1e3), st.sampled_from([2, 4]))
+def test_the_kernels_pow_is_the_one_python_floats_use(x, n):
+    from fixdrive_core.sim.kernels import libm_pow
+
+    assert np.float64(libm_pow(x, float(n))).tobytes() == np.float64(x**n).tobytes()

@@ -16,7 +16,6 @@ compiles them before a process pool forks.
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import math
 
 import numba
@@ -31,8 +30,9 @@ __all__ = [
 # libm's pow, called as a function: Python's ``float ** int`` is libm's pow(x, float(n)), which
 # differs from x * x in the last bit for about 0.1 % of arguments (glibc's pow is not correctly
 # rounded), and numba's own ``**`` may be rewritten into multiplications for a constant exponent.
-_libm = ctypes.CDLL(ctypes.util.find_library("m") or "libm.so.6")
-libm_pow = _libm.pow
+# The symbol is looked up in the running process, so it is the pow the interpreter itself calls
+# (and no library search runs at import).
+libm_pow = ctypes.CDLL(None).pow
 libm_pow.argtypes = [ctypes.c_double, ctypes.c_double]
 libm_pow.restype = ctypes.c_double
 
