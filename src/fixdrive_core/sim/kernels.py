@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import sys
 
 import numba
 import numpy as np
@@ -32,7 +33,8 @@ __all__ = [
 # rounded), and numba's own ``**`` may be rewritten into multiplications for a constant exponent.
 # The symbol is looked up in the running process, so it is the pow the interpreter itself calls
 # (and no library search runs at import).
-libm_pow = ctypes.CDLL(None).pow
+# On Windows the process has no global symbol table; Python's floats call the C runtime's pow.
+libm_pow = (ctypes.CDLL("ucrtbase") if sys.platform == "win32" else ctypes.CDLL(None)).pow
 libm_pow.argtypes = [ctypes.c_double, ctypes.c_double]
 libm_pow.restype = ctypes.c_double
 
