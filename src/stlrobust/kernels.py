@@ -82,12 +82,13 @@ PH_SIZE = PH_SIZES + 13
 # the int node table T (one row per node): program, needs, the bulk flag (a pointwise row
 # read at every sample), frontiers, and the scalars of a fused law row (law_chunk)
 (TC_OP, TC_C1, TC_C2, TC_FLAG, TC_NEED, TC_TS, TC_TE, TC_AUX, TC_LAW, TC_BULK, TC_FIN, TC_AUXFIN, TC_FOLDPOS,
- LS_FIRST, LS_LAST, LS_SPLIT, LS_DLH, LS_DLT, LS_DLUPTO, LS_DPH, LS_DPT, LS_PLO, LS_PHI, LS_C) = range(24)
-T_COLS = 24
+ LS_FIRST, LS_LAST, LS_SPLIT, LS_DLB, LS_DLUPTO, LS_DPH, LS_DPT, LS_PLO, LS_PHI, LS_C) = range(23)
+T_COLS = 23
 # the float node table FB: interval bounds, a law row's minimum over its final samples,
-# the first-sample fold of plane p at FC_FOLD + 2p (best) and FC_FOLD + 2p + 1 (U's m1)
-FC_LO, FC_HI, FC_FINALS, FC_FOLD = 0, 1, 2, 3
-FB_COLS = 7
+# the first-sample fold of plane p at FC_FOLD + 2p (best) and FC_FOLD + 2p + 1 (U's m1),
+# a law row's running minimum of A over the newest samples of its left-most block
+FC_LO, FC_HI, FC_FINALS, FC_FOLD, FC_BACK = 0, 1, 2, 3, 7
+FB_COLS = 8
 
 # The engine's kernels allocate nothing: every array they touch is a view of the packed
 # buffers or an argument, owned by the Python caller for the whole call. So they are
@@ -605,8 +606,8 @@ def _law_rows(I, F, T, FB, W0, t, k0, k1):
     """Steps k0 .. k1 - 1 of every fused law row: W0[nd, k] = its value on the prefix k."""
     nlaw = I[PH_NLAW]
     lcap = I[PH_LCAP]
-    LI = _cube(I, I[PO_LI], nlaw, 4, lcap)
-    LF = _cube(F, I[PO_LF], nlaw, 5, lcap)
+    LI = _cube(I, I[PO_LI], nlaw, LI_ROWS, lcap)
+    LF = _cube(F, I[PO_LF], nlaw, LF_ROWS, lcap)
     for nd in range(I[PH_NN]):
         if T[nd, TC_OP] == OP_LAW:
             law_chunk(W0, T[nd, TC_C1], W0, T[nd, TC_C2], t, k0, k1, FB[nd, FC_LO], FB[nd, FC_HI],
@@ -750,8 +751,11 @@ def _since_unbounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, start, acc):
 # state of a fused law conjunct (docs/engine.md §3): per block, LI[r, LI_*, g] and
 # LF[r, LF_*, g] (r = the conjunct's law row); its scalars in the columns LS_* of its row
 # of the int node table and the minimum over its final samples in FB[row, FC_FINALS]
-LI_LO, LI_HI, LI_DL, LI_DP = 0, 1, 2, 3  # per block: sample range; the two deques
+LI_LO, LI_HI, LI_DP = 0, 1, 2  # per block: sample range; the pending samples' deque
+LI_ROWS = 3
 LF_VAL, LF_MINA, LF_V, LF_CUMF, LF_CUMB = 0, 1, 2, 3, 4  # per block
+LF_SUF = 5  # per sample: suffix minima of A over the older part of the left-most block
+LF_ROWS = 6
 
 
 def law_state_init(S, FS):
@@ -760,6 +764,7 @@ def law_state_init(S, FS):
     S[:, LS_FIRST:LS_C + 1] = 0
     S[:, LS_LAST] = -1
     S[:, LS_DLUPTO] = -1
+    FS[:, FC_BACK] = np.inf
     S[:, LS_PHI] = -1
     FS[:, FC_FINALS] = np.inf
 
@@ -789,16 +794,16 @@ def law_chunk(A, ia, B, ib, t, k0, k1, a, b, is_max, LI, LF, r, S, srow, FS, fro
     blocks of equal M_k (M_k is monotone in i, so blocks are contiguous); a new B_k
     merges the right-most blocks whose value it dominates. A block contributes
     V = max(min A over the block, its M); a two-stack min-deque over the blocks keeps
-    min V, monotone deques keep min A of the left-most block and of the samples whose
-    window has not started. Every sample and block enters and leaves each structure once:
+    min V, a two-stack queue keeps min A of the left-most block and a monotone deque that
+    of the samples whose window has not started. Every sample and block enters and leaves each structure once:
     O(n) amortised in total, independent of the window length (docs/engine.md §3).
     """
     g_first = S[srow, LS_FIRST]
     g_last = S[srow, LS_LAST]
     split = S[srow, LS_SPLIT]
-    dl_h = S[srow, LS_DLH]
-    dl_t = S[srow, LS_DLT]
+    dl_b = S[srow, LS_DLB]
     dl_upto = S[srow, LS_DLUPTO]
+    dl_back = FS[frow, FC_BACK]
     dp_h = S[srow, LS_DPH]
     dp_t = S[srow, LS_DPT]
     p_lo = S[srow, LS_PLO]
@@ -821,24 +826,35 @@ def law_chunk(A, ia, B, ib, t, k0, k1, a, b, is_max, LI, LF, r, S, srow, FS, fro
                         _rebalance(LF, r, g_first, g_last, split)
                     elif split < g_first:
                         split = g_first
-                    dl_h = 0
-                    dl_t = 0
                     dl_upto = -1
                 else:
-                    if dl_upto < LI[r, LI_LO, g] - 1:
-                        dl_h = 0
-                        dl_t = 0
-                        dl_upto = LI[r, LI_LO, g] - 1
-                    while dl_upto < LI[r, LI_HI, g]:
+                    # min A over the block [lo_g, hi_g], which loses samples at the left
+                    # and gains them at the right: a two-stack queue as in ``slide``
+                    # (suffix minima LF_SUF over [lo_g, dl_b), a running minimum dl_back
+                    # over [dl_b, dl_upto]; ties to the later sample)
+                    lo_g = LI[r, LI_LO, g]
+                    if dl_upto < lo_g - 1:
+                        # a new left-most block: nothing of it is tracked yet
+                        dl_upto = lo_g - 1
+                        dl_b = lo_g
+                        dl_back = INF
+                    hi_g = LI[r, LI_HI, g]
+                    while dl_upto < hi_g:
                         dl_upto += 1
                         v = A[ia, dl_upto]
-                        while dl_t > dl_h and A[ia, LI[r, LI_DL, dl_t - 1]] >= v:
-                            dl_t -= 1
-                        LI[r, LI_DL, dl_t] = dl_upto
-                        dl_t += 1
-                    while dl_h < dl_t and LI[r, LI_DL, dl_h] < LI[r, LI_LO, g]:
-                        dl_h += 1
-                    LF[r, LF_MINA, g] = A[ia, LI[r, LI_DL, dl_h]]
+                        dl_back = dl_back if dl_back < v else v
+                    if lo_g >= dl_b:
+                        # the older part is used up: [lo_g, dl_upto] becomes it
+                        acc = A[ia, dl_upto]
+                        LF[r, LF_SUF, dl_upto] = acc
+                        for j in range(dl_upto - 1, lo_g - 1, -1):
+                            v = A[ia, j]
+                            acc = v if v < acc else acc
+                            LF[r, LF_SUF, j] = acc
+                        dl_b = dl_upto + 1
+                        dl_back = INF
+                    x = LF[r, LF_SUF, lo_g]
+                    LF[r, LF_MINA, g] = x if x < dl_back else dl_back
                     LF[r, LF_V, g] = max(LF[r, LF_MINA, g], LF[r, LF_VAL, g])
                     if split <= g:
                         # the left-most block sits in the back stack: move the split
@@ -913,9 +929,9 @@ def law_chunk(A, ia, B, ib, t, k0, k1, a, b, is_max, LI, LF, r, S, srow, FS, fro
     S[srow, LS_FIRST] = g_first
     S[srow, LS_LAST] = g_last
     S[srow, LS_SPLIT] = split
-    S[srow, LS_DLH] = dl_h
-    S[srow, LS_DLT] = dl_t
+    S[srow, LS_DLB] = dl_b
     S[srow, LS_DLUPTO] = dl_upto
+    FS[frow, FC_BACK] = dl_back
     S[srow, LS_DPH] = dp_h
     S[srow, LS_DPT] = dp_t
     S[srow, LS_PLO] = p_lo

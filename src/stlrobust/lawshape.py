@@ -236,7 +236,7 @@ def _shape_prefix(shape: Shape, trace: Any, mode: int, vals: dict[int, np.ndarra
     """Every-prefix values ((n, planes) array) of one law conjunct G (A | op[a,b] B).
     ``work``: scratch buffers shared by the conjuncts of one evaluation (fresh pages cost
     more than the kernel on a long trace)."""
-    from .kernels import FB_COLS, T_COLS, law_chunk, law_state_init, slide
+    from .kernels import FB_COLS, LF_ROWS, LI_ROWS, T_COLS, law_chunk, law_state_init, slide
 
     n = len(trace)
     t = trace.time
@@ -268,8 +268,8 @@ def _shape_prefix(shape: Shape, trace: Any, mode: int, vals: dict[int, np.ndarra
     law_state_init(S, FS)
     work = {} if work is None else work
     if "LI" not in work:
-        work["LI"] = np.empty((1, 4, n + 1), dtype=np.int64)
-        work["LF"] = np.empty((1, 5, n + 1))
+        work["LI"] = np.empty((1, LI_ROWS, n + 1), dtype=np.int64)
+        work["LF"] = np.empty((1, LF_ROWS, n + 1))
     LI, LF = work["LI"], work["LF"]
     law_chunk(a_vals[None, :], 0, b_vals[None, :], 0, t, 0, n, shape.lo, shape.hi, shape.inner == "F", LI, LF, 0,
               S, 0, FS, 0, res, 0)

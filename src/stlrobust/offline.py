@@ -186,10 +186,10 @@ def _shapes(prog: Program, cap: int, nplanes: int, nsig: int) -> tuple[dict[str,
     nlaw = max(prog.nlaw, 1)
     lcap = cap + 1 if prog.nlaw else 1
     ntc = len(prog.tcode)
-    ints = {"T": (nn, K.T_COLS), "tcode": (ntc,), "LI": (nlaw, 4, lcap)}
+    ints = {"T": (nn, K.T_COLS), "tcode": (ntc,), "LI": (nlaw, K.LI_ROWS, lcap)}
     floats = {
         "FB": (nn, K.FB_COLS), "targ": (ntc,), "stack": (ntc + 2,), "out": (1, nplanes), "W": (nplanes, nn, cap),
-        "aux": (nplanes, naux, cap), "tmp": (cap + 2,), "LF": (nlaw, 5, lcap), "time": (cap if nsig else 0,),
+        "aux": (nplanes, naux, cap), "tmp": (cap + 2,), "LF": (nlaw, K.LF_ROWS, lcap), "time": (cap if nsig else 0,),
         "sig": (nsig, cap if nsig else 0),
     }
     return ints, floats
