@@ -111,7 +111,7 @@ class OnlineMonitor:
         ``sample`` maps every signal name to a float, or is a sequence (tuple, list, 1-D
         array) of floats in the order of ``self.signals`` — the faster form for a caller
         that builds its samples once in that order (no name look-ups)."""
-        # the fast path: a dict or a tuple of floats goes straight to kernels.step, which
+        # the fast path: the sample's values as a tuple go straight to kernels.step, which
         # stores and checks the sample (docs/engine.md §4); anything it does not take, and
         # every bad sample, goes through the checked path, which raises the TraceError
         kind = type(sample)
@@ -122,6 +122,15 @@ class OnlineMonitor:
                 return self._update_checked(time, sample)
         elif kind is tuple:
             vals = sample
+        elif kind is list:
+            vals = tuple(sample)
+        elif kind is np.ndarray and sample.ndim == 1:
+            vals = tuple(sample.tolist())
+        elif isinstance(sample, Mapping):
+            try:
+                vals = self._pick(sample)
+            except KeyError:
+                return self._update_checked(time, sample)
         else:
             return self._update_checked(time, sample)
         try:

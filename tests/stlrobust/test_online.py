@@ -4,6 +4,7 @@ growth and reset; an unbounded top-level always; clear errors for bad samples.""
 from __future__ import annotations
 
 import math
+from types import MappingProxyType
 
 import numpy as np
 import pytest
@@ -151,6 +152,13 @@ def test_samples_refused_by_the_compiled_step_raise_the_checked_messages():
         (2.0, (1.0, None), "update 1: signal 'y' is None, not a number", "y"),
         (2.0, {"x": "fast", "y": 0.0}, "update 1: signal 'x' is 'fast', not a number", "x"),
         (2.0, {"y": 0.0}, "update 1 has no value for signal 'x'", "x"),
+        # lists, 1-D arrays and other mappings take the same compiled step
+        (2.0, [1.0, math.nan], "update 1: signal 'y' is NaN", "y"),
+        (2.0, np.array([math.nan, 0.0]), "update 1: signal 'x' is NaN", "x"),
+        (2.0, np.array([[1.0, 0.0]]), "update 1: the sample has 1 values, expected 2 (in the order of monitor.signals: x, y)", None),
+        (2.0, np.array(["1.0", "fast"]), "update 1: signal 'y' is np.str_('fast'), not a number", "y"),
+        (2.0, MappingProxyType({"x": 1.0, "y": math.nan}), "update 1: signal 'y' is NaN", "y"),
+        (2.0, MappingProxyType({"x": 1.0}), "update 1 has no value for signal 'y'", "y"),
         # the time is checked before the values
         (1.0, {"x": math.nan}, f"time stamp 1.0 of update 1 is not after the previous one ({prev})", "time"),
     ]
