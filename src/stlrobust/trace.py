@@ -238,9 +238,9 @@ class Trace:
         """Read a Parquet file (needs the ``parquet`` extra: pyarrow)."""
         try:
             import pyarrow.parquet as pq
-        except ImportError:  # pragma: no cover - depends on the environment
+        except ImportError as exc:  # pragma: no cover - depends on the environment
             raise TraceError(
-                "reading Parquet needs pyarrow", hint="pip install 'fixdrive[parquet]'"
+                f"reading Parquet needs pyarrow ({exc})", hint="pip install 'fixdrive[parquet]'"
             ) from None
         try:
             table = pq.read_table(str(path))
@@ -256,8 +256,8 @@ class Trace:
         try:
             import pyarrow as pa
             import pyarrow.parquet as pq
-        except ImportError:  # pragma: no cover
-            raise TraceError("writing Parquet needs pyarrow", hint="pip install 'fixdrive[parquet]'") from None
+        except ImportError as exc:  # pragma: no cover - depends on the environment
+            raise TraceError(f"writing Parquet needs pyarrow ({exc})", hint="pip install 'fixdrive[parquet]'") from None
         table = pa.table({time: self._time, **self._signals})
         pq.write_table(table, str(path))
 

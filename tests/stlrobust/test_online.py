@@ -156,7 +156,7 @@ def test_samples_refused_by_the_compiled_step_raise_the_checked_messages():
         (2.0, [1.0, math.nan], "update 1: signal 'y' is NaN", "y"),
         (2.0, np.array([math.nan, 0.0]), "update 1: signal 'x' is NaN", "x"),
         (2.0, np.array([[1.0, 0.0]]), "update 1: the sample has 1 values, expected 2 (in the order of monitor.signals: x, y)", None),
-        (2.0, np.array(["1.0", "fast"]), "update 1: signal 'y' is np.str_('fast'), not a number", "y"),
+        (2.0, np.array(["1.0", "fast"]), f"update 1: signal 'y' is {np.array(['fast'])[0]!r}, not a number", "y"),
         (2.0, MappingProxyType({"x": 1.0, "y": math.nan}), "update 1: signal 'y' is NaN", "y"),
         (2.0, MappingProxyType({"x": 1.0}), "update 1 has no value for signal 'y'", "y"),
         # the time is checked before the values

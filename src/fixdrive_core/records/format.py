@@ -333,8 +333,9 @@ def _pyarrow():
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
-    except ImportError:  # pragma: no cover - depends on the environment
-        raise RecordError("Parquet records need pyarrow", hint="pip install 'fixdrive[parquet]'") from None
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        # the reason matters: an installed pyarrow can fail to import (e.g. built for another numpy)
+        raise RecordError(f"Parquet records need pyarrow ({exc})", hint="pip install 'fixdrive[parquet]'") from None
     return pa, pq
 
 
