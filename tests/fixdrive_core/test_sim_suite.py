@@ -135,6 +135,33 @@ def test_executors_report_a_raising_call_for_its_item_only():
         assert out == [10, "failed 2: boom", 30]
 
 
+_WARM_UP_CHECK = """
+import json, numba
+from fixdrive_core.scenarios import benchmark_names, load, normal_names
+from fixdrive_core.sim import kernels, simulate
+from fixdrive_core.sim.mudrive_controller import ProgramController
+kernels.warm_up()
+names = [n for n in dir(kernels) if isinstance(getattr(kernels, n), numba.core.registry.CPUDispatcher)]
+before = {n: set(getattr(kernels, n).signatures) for n in names}
+for name in list(benchmark_names()) + list(normal_names())[:12]:
+    simulate(load(name), 0)
+simulate(load("S8"), 0, ProgramController('rule "pass" trigger always condition static_front_dist_leq(15) then borrow_lane end'))
+print(json.dumps(sorted(n for n in names if set(getattr(kernels, n).signatures) - before[n])))
+"""
+
+
+@pytest.mark.slow
+def test_warm_up_compiles_what_a_run_uses():
+    # a forked worker pool inherits what warm_up compiled; a kernel version it missed (e.g. a
+    # different array layout) is compiled again in every worker
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", _WARM_UP_CHECK], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.strip().splitlines()[-1]) == []
+
+
 def test_ray_gives_the_same_results_as_serial():
     pytest.importorskip("ray", reason="the `ray` extra is not installed")
     from fixdrive_core.sim import RayExecutor

@@ -617,29 +617,43 @@ def observe(
 
 
 def warm_up() -> None:
-    """Compile the kernels now (a forked worker pool then inherits them instead of compiling each)."""
+    """Compile the kernels now (a forked worker pool then inherits them instead of compiling each).
+
+    The arguments have the types a run passes, because numba compiles one version per array
+    layout: a column of the agents' (n, 6) pose array is strided ('A') when there are several
+    agents and contiguous ('C') when there is one; the planner's ``path_ahead`` and
+    ``static_blocker`` see both, so they are compiled for both (a test checks that runs after
+    ``warm_up`` compile nothing more)."""
     one = np.zeros(1)
     tab = np.array([0.0, 1.0])
     agent_poses(one, tab, tab, tab, tab, tab, tab, tab, one, np.empty((1, 6)))
-    ego_distances(0.0, 0.0, 0.0, 4.7, 2.06, np.array([10.0]), one, one, np.array([5.0]), np.array([2.0]), np.empty(1))
+    pose = np.zeros((2, 6))
+    es, el, al = pose[:, 3], pose[:, 4], pose[:, 5]
+    col = pose[:, 0]
+    two = np.zeros(2)
+    b2 = np.zeros(2, dtype=np.bool_)
+    i2 = np.zeros(2, dtype=np.int64)
+    ego_distances(0.0, 0.0, 0.0, 4.7, 2.06, pose[:, 0], pose[:, 1], pose[:, 2], two, two, np.empty(2))
     flag = np.ones((1, 1), dtype=np.bool_)
     leaders(one, one, one, one, flag, flag, one, 1e9, np.empty(1), np.empty(1))
     b = np.zeros(1, dtype=np.bool_)
-    path_scan(0.0, 0.0, 0.0, 0.4, 4.7, 2.06, 0.4, 0.5, 1.0, one, one, one, one, one, one, b, b.copy(), np.zeros(1, dtype=np.int64))
-    path_ahead(
-        0.0, 0.0, 0.0, 0.4, 4.7, 2.06, 0.4, 0.5, 1.0, 6.0, one, one, one, one, one, one, b, b.copy(), np.zeros(1, dtype=np.int64),
-        np.zeros(1, dtype=np.int64), np.empty(1),
-    )
+    path_scan(0.0, 0.0, 0.0, 0.4, 4.7, 2.06, 0.4, 0.5, 1.0, es, el, al, two, two, two, b2, b2.copy(), i2.copy())
+    for n, cols in ((2, (es, el, al)), (1, (one, one, one))):  # the planner's columns: strided, or one agent's
+        nb = np.zeros(n, dtype=np.bool_)
+        ni = np.zeros(n, dtype=np.int64)
+        path_ahead(
+            0.0, 0.0, 0.0, 0.4, 4.7, 2.06, 0.4, 0.5, 1.0, 6.0, *cols, np.zeros(n), np.zeros(n), np.zeros(n), nb, nb.copy(),
+            ni.copy(), ni.copy(), np.empty(n),
+        )
+        static_blocker(0.0, 0.4, 2.06, 0.5, *cols, np.zeros(n), np.zeros(n))
     integrate_agents(one.copy(), one.copy(), one, one.copy(), one, tab, 0.1, 0.1)
-    ego_gaps(0.0, 0.0, 4.7, np.zeros((1, 6))[:, 3], np.zeros((1, 6))[:, 4], np.zeros((1, 6))[:, 5], one, 3.5, np.empty(1))
+    ego_gaps(0.0, 0.0, 4.7, es, el, al, two, 3.5, np.empty(2))
     i1 = np.zeros(1, dtype=np.int64)
     idm_ratio(one, one, one, i1, np.empty(1))
     idm_accel(one, one, one, one, i1, 2.0, 1.5, 3.4, 1.5, np.empty(1))
     scene_rows(np.zeros((1, 6)), one, one, 5.0, np.empty((1, 7)))
     sector_scan(0.0, 0.0, 0.0, 15.0, 135.0, np.zeros((1, 7)), np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.bool_), 3.6, np.empty(20))
-    col = np.zeros((1, 6))[:, 0]  # the loop passes columns of the pose array
-    priority_scan(0.0, 0.0, 0.0, 1.0, 0.0, True, col, col, col, one, np.zeros(1, dtype=np.int64))
-    static_blocker(0.0, 0.4, 2.06, 0.5, col, col, col, one, one)
+    priority_scan(0.0, 0.0, 0.0, 1.0, 0.0, True, col, col, col, two, i2)
     i0 = np.zeros(0, dtype=np.int64)
     observe(
         one, one, tab, tab, tab, tab, tab, tab, tab, tab, one, 0.0, 0.0, 0.0, 1.0, 0.0, 4.7, 2.06, one, one, one, 5.0, 0.0, 0.0,
