@@ -114,6 +114,22 @@ def _cube(buf, at, n0, n1, n2):
     return buf[at: at + n0 * n1 * n2].reshape((n0, n1, n2))
 
 
+@_inline
+def score_difference(d, cmp):
+    """The robustness of an atom whose difference left - right is d (eqs. 2-4): c - x for
+    < and <=, x - c for > and >=, -|d| for ==, |d| for !=; a NaN difference (inf - inf,
+    0 * inf) scores 0. Shared by the offline, online and past-time kernels."""
+    if d != d:
+        return 0.0
+    if cmp == C_LT:
+        return -d
+    if cmp == C_GT:
+        return d
+    if cmp == C_EQ:
+        return -abs(d)
+    return abs(d)
+
+
 @_jit
 def lower_bound(t, x, lo, hi):
     """First j in [lo, hi] with t[j] >= x, or hi + 1."""
@@ -152,17 +168,7 @@ def atom_range(I, F, ts, te, dta, st0, sig, lo_i, hi_i, cmp, W, nd):
         s = np.int64(F[ts + dta])
         c = F[ts + 1 + dta]
         for i in range(lo_i, hi_i + 1):
-            d = sig[s, i] - c
-            if d != d:
-                v = 0.0
-            elif cmp == C_LT:
-                v = -d
-            elif cmp == C_GT:
-                v = d
-            elif cmp == C_EQ:
-                v = -abs(d)
-            else:
-                v = abs(d)
+            v = score_difference(sig[s, i] - c, cmp)
             for p in range(W.shape[0]):
                 W[p, nd, i] = v
         return
@@ -203,16 +209,7 @@ def atom_value(I, F, ts, te, dta, st0, sig, i, cmp):
             else:  # T_DIV
                 r = x / y
             F[sp - 1] = r
-    d = F[st0]
-    if d != d:
-        return 0.0
-    if cmp == C_LT:
-        return -d
-    if cmp == C_GT:
-        return d
-    if cmp == C_EQ:
-        return -abs(d)
-    return abs(d)
+    return score_difference(F[st0], cmp)
 
 
 @_inline

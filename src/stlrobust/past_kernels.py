@@ -32,6 +32,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .kernels import score_difference
+
 __all__ = ["update", "run"]
 
 INF = np.inf
@@ -39,9 +41,9 @@ INF = np.inf
 # node opcodes of the past-time monitor (past.py maps stlrobust.program's onto these)
 P_CONST, P_ATOM, P_ATOM_SC, P_NOT, P_AND, P_OR, P_Y = range(7)
 P_O_UNB, P_H_UNB, P_O_WIN, P_H_WIN, P_S0, P_S_UNB, P_S_WIN = range(7, 14)
-# postfix term codes and comparison codes: the same numbers as stlrobust.program
+# postfix term codes: the same numbers as stlrobust.program (the comparison codes are
+# scored by kernels.score_difference)
 T_CONST, T_SIG, T_ADD, T_SUB, T_MUL, T_DIV, T_NEG, T_ABS = range(8)
-C_LT, C_GT, C_EQ, C_NE = range(4)
 
 # header slots of I
 (H_NN, H_NSIG, H_M, H_C, H_K, H_NQ, H_OLDEST, H_ERR,
@@ -94,16 +96,7 @@ def _atom(I, F, xs, xbase, xstride, ts, te, stack, cmp):
             else:
                 r = x / y
             F[stack + sp - 1] = r
-    d = F[stack]
-    if d != d:
-        return 0.0
-    if cmp == C_LT:
-        return -d
-    if cmp == C_GT:
-        return d
-    if cmp == C_EQ:
-        return -abs(d)
-    return abs(d)
+    return score_difference(F[stack], cmp)
 
 
 @_jit
@@ -132,18 +125,7 @@ def _step(I, F, xs, xbase, xstride, tk):
         o = I[ib + N_OP]
         if o == P_ATOM_SC:
             # the common atom "signal cmp constant" (c1 = the signal, a = the constant)
-            d = xs[xbase + I[ib + N_C1] * xstride] - F[fb + nd * NF + N_A]
-            cmp = I[ib + N_FLAG]
-            if d != d:
-                v = 0.0
-            elif cmp == C_LT:
-                v = -d
-            elif cmp == C_GT:
-                v = d
-            elif cmp == C_EQ:
-                v = -abs(d)
-            else:
-                v = abs(d)
+            v = score_difference(xs[xbase + I[ib + N_C1] * xstride] - F[fb + nd * NF + N_A], I[ib + N_FLAG])
         elif o == P_AND:
             v = min(F[cur + I[ib + N_C1]], F[cur + I[ib + N_C2]])
         elif o == P_OR:
