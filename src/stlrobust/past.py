@@ -361,23 +361,18 @@ class PastMonitor:
 
         An input error (a NaN value, a time stamp not after the previous one, a wrong
         number of values) raises ``TraceError`` and leaves the monitor as it was."""
-        x = self._x
-        try:
-            if len(values) != x.shape[0]:
-                raise ValueError
-            x[:] = values
-            tk = float(time)
-        except (TypeError, ValueError):
-            tk = self._slow(time, values)
-        rc = self._update(self._I, self._F, tk)
-        if rc:
-            self._status(rc, tk)
+        self._advance(time, values)
         return self._out.copy()
 
     def update_holds(self, time: float, values: Sequence[float] | Mapping[str, float] | np.ndarray) -> bytes:
         """Add one sample; return one byte per formula, 1 where ρ > 0 at it, else 0
         (``latest`` holds the values). The per-sample call of a rule engine: the same
         work as ``update`` without a new array."""
+        self._advance(time, values)
+        return self._holds.tobytes()
+
+    def _advance(self, time: Any, values: Any) -> None:
+        """Store one sample in the input row and step the compiled monitor over it."""
         x = self._x
         try:
             if len(values) != x.shape[0]:
@@ -389,7 +384,6 @@ class PastMonitor:
         rc = self._update(self._I, self._F, tk)
         if rc:
             self._status(rc, tk)
-        return self._holds.tobytes()
 
     # ------------------------------------------------------------------ batch
     def evaluate(self, times: Any, columns: Any) -> np.ndarray:
