@@ -224,29 +224,8 @@ class AgentState:
         n = self.n
         if n == 0:
             return
-        a = np.zeros(n)
-        # scripted: move towards the script's current target speed
-        for i in self.scripted:
-            steps = w.agents[i].script
-            pos = self.script_pos[i]
-            while pos < len(steps):
-                t_trig, s_trig, v_t, acc = steps[pos]
-                if (t_trig is not None and time_s >= t_trig) or (s_trig is not None and ego_s >= s_trig):
-                    self.target_v[i] = v_t
-                    self.accel_rate[i] = acc
-                    pos += 1
-                else:
-                    break
-            self.script_pos[i] = pos
-        if len(self.scripted):
-            idx = self.scripted
-            dv = self.target_v[idx] - self.v[idx]
-            rate = self.accel_rate[idx]
-            a[idx] = np.clip(dv / dt_s, -rate, rate)
-            # stop at the end of the path
-            rem = self.path_len[idx] - self.s[idx]
-            need = self.v[idx] ** 2 / (2 * np.maximum(rem, 0.05))
-            a[idx] = np.where(rem < self.v[idx] ** 2 / (2 * 3.0) + 1.0, np.minimum(a[idx], -need), a[idx])
+        # scripted: move towards the script's current target speed (the same code as the kernels' path)
+        a = self._scripted_accelerations(time_s, ego_s, dt_s)
         if len(self.idm_idx):
             g = w.path_offset_m + np.minimum(self.s, self.path_len) if path_g_m is None else path_g_m
             self._env_now = np.interp(g, w.table_g_m, self._env_table)
