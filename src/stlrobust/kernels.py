@@ -115,6 +115,19 @@ def _cube(buf, at, n0, n1, n2):
 
 
 @_inline
+def apply_binary(c, x, y):
+    """x op y for the postfix term code c (T_ADD, T_SUB, T_MUL or T_DIV): the arithmetic
+    of an atom's terms, shared by the offline, online and past-time kernels."""
+    if c == T_ADD:
+        return x + y
+    if c == T_SUB:
+        return x - y
+    if c == T_MUL:
+        return x * y
+    return x / y  # T_DIV
+
+
+@_inline
 def score_difference(d, cmp):
     """The robustness of an atom whose difference left - right is d (eqs. 2-4): c - x for
     < and <=, x - c for > and >=, -|d| for ==, |d| for !=; a NaN difference (inf - inf,
@@ -197,18 +210,8 @@ def atom_value(I, F, ts, te, dta, st0, sig, i, cmp):
         elif c == T_ABS:
             F[sp - 1] = abs(F[sp - 1])
         else:
-            y = F[sp - 1]
-            x = F[sp - 2]
             sp -= 1
-            if c == T_ADD:
-                r = x + y
-            elif c == T_SUB:
-                r = x - y
-            elif c == T_MUL:
-                r = x * y
-            else:  # T_DIV
-                r = x / y
-            F[sp - 1] = r
+            F[sp - 1] = apply_binary(c, F[sp - 1], F[sp])
     return score_difference(F[st0], cmp)
 
 

@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .kernels import score_difference
+from .kernels import apply_binary, score_difference
 
 __all__ = ["update", "run"]
 
@@ -84,18 +84,8 @@ def _atom(I, F, xs, xbase, xstride, ts, te, stack, cmp):
         elif c == T_ABS:
             F[stack + sp - 1] = abs(F[stack + sp - 1])
         else:
-            y = F[stack + sp - 1]
-            x = F[stack + sp - 2]
             sp -= 1
-            if c == T_ADD:
-                r = x + y
-            elif c == T_SUB:
-                r = x - y
-            elif c == T_MUL:
-                r = x * y
-            else:
-                r = x / y
-            F[stack + sp - 1] = r
+            F[stack + sp - 1] = apply_binary(c, F[stack + sp - 1], F[stack + sp])
     return score_difference(F[stack], cmp)
 
 
