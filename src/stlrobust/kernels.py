@@ -129,9 +129,9 @@ def apply_binary(c, x, y):
 
 @_inline
 def score_difference(d, cmp):
-    """The robustness of an atom whose difference left - right is d (eqs. 2-4): c - x for
-    < and <=, x - c for > and >=, -|d| for ==, |d| for !=; a NaN difference (inf - inf,
-    0 * inf) scores 0. Shared by the offline, online and past-time kernels."""
+    """The robustness of an atom whose difference left - right is d (eqs. 2-4): -d for <
+    and <=, d for > and >=, -|d| for ==, |d| for !=; a NaN difference (inf - inf, 0 * inf)
+    scores 0. Shared by the offline, online and past-time kernels."""
     if d != d:
         return 0.0
     if cmp == C_LT:
