@@ -24,6 +24,11 @@ settings.register_profile(
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
+# The engine's tests run its compiled tier (the path of every long job); the Python tier that
+# small jobs take is checked against it in tests/stlrobust/test_tier.py. Subprocesses the tests
+# start inherit this unless they set it themselves.
+os.environ.setdefault("STLROBUST_TIER", "compiled")
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 # The public reference material (specs, records, programs) lives beside the project; a
 # user's clone does not have it, so tests that need it skip and say why.

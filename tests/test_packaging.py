@@ -55,3 +55,32 @@ def test_public_names_resolve() -> None:
     for pkg in (stlrobust, mudrive, fixdrive_core):
         for name in pkg.__all__:
             assert getattr(pkg, name) is not None, f"{pkg.__name__}.{name}"
+
+
+def test_commands_that_compute_no_robustness_never_import_numba(tmp_path) -> None:
+    # parsing, checking, formatting, schema export and listing scenarios need no kernels:
+    # importing numba alone costs more than the whole of such a command
+    program = tmp_path / "p.mud"
+    program.write_text('rule "slow" trigger always then cruise_speed(30) end\n')
+    from pathlib import Path
+
+    laws = str(Path(__file__).resolve().parents[1] / "src" / "stlrobust" / "examples" / "traffic_laws.txt")
+    commands = [
+        ("stlrobust", ["check", laws]),
+        ("mudrive", ["check", str(program)]),
+        ("mudrive", ["fmt", str(program)]),
+        ("mudrive", ["schema"]),
+        ("mudrive", ["compile", str(program), "--target", "apollo"]),
+        ("fixdrive_core", ["scenarios"]),
+    ]
+    for package, args in commands:
+        proc = _run(
+            f"""
+            import atexit, sys
+            sys.argv = [{package!r}, *{args!r}]
+            atexit.register(lambda: print("NUMBA" if "numba" in sys.modules else "no numba", file=sys.stderr))
+            from {package}.cli import main
+            main()
+            """
+        )
+        assert proc.stderr.strip().endswith("no numba"), (package, args, proc.stderr[-500:])

@@ -23,6 +23,7 @@ from lark import Lark, Token, Transformer, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
 from pydantic import ValidationError
 
+from stlrobust.kernel_cache import lark_parser
 from stlrobust.span import SourceSpan
 
 from . import ast
@@ -82,7 +83,8 @@ def _keyword_as_name(token: Token) -> Token:
 
 @functools.cache
 def _parser() -> Lark:
-    return Lark(
+    # the tables are kept in stlrobust's on-disk cache (building them costs 0.2-3 s per process)
+    return lark_parser(
         grammar_text(),
         parser="lalr",
         propagate_positions=True,

@@ -10,7 +10,10 @@ offline, for every prefix of a trace, and online, one sample at a time::
     spec.prefix_robustness(trace)     # ρ of every prefix
     spec.first_below(trace, 0.0)      # the violation moment
 
-Importing the package does no work: the grammar is built and the kernels compiled on first use.
+Importing the package does no work: the grammar is built (or its tables loaded from the
+on-disk cache) on first use; small evaluations run the kernels as plain Python, longer ones
+compile them with numba once and keep them in the cache (``stlrobust.kernel_cache``,
+``stlrobust.tier``, docs/engine.md §6).
 """
 
 from __future__ import annotations
@@ -42,7 +45,7 @@ _EXPORTS = {
     "SignalTable": "stlrobust.signals",
     "LAWBREAKER_SIGNALS": "stlrobust.signals",
 }
-_SUBMODULES = {"ast", "strategies", "signals", "normalize", "errors", "printer", "lawbreaker"}
+_SUBMODULES = {"ast", "strategies", "signals", "normalize", "errors", "printer", "lawbreaker", "kernel_cache", "tier"}
 
 
 if TYPE_CHECKING:  # pragma: no cover

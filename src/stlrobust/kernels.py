@@ -17,18 +17,20 @@ One incremental evaluator runs every mode (docs/engine.md):
 Planes: ``W[0]`` holds the value (truncated mode) or the lower bound of the robust
 satisfaction interval (interval mode), ``W[1]`` the upper bound (eqs. 19-20).
 
-No ``fastmath``: ±inf are meaningful robustness values. Compiled lazily on first call
-(no ``cache=True``). ``error_model="numpy"`` makes ``x / 0`` IEEE (±inf), as eq. 2 says.
+No ``fastmath``: ±inf are meaningful robustness values. ``error_model="numpy"`` makes
+``x / 0`` IEEE (±inf), as eq. 2 says. This module imports no numba: its functions run as
+plain Python until the compiled tier is activated (``tier``; small jobs never need it), then
+each is compiled on first call and kept in the on-disk kernel cache (``kernel_cache``: keyed
+on every source file of the package, so a changed constant of ``program.py`` is never
+served from a stale entry). The online step's C-callback entry point lives in ``_native``.
 """
 
 from __future__ import annotations
 
-import functools
-from collections.abc import Callable
-
 import numpy as np
-from numba import carray, cfunc, njit, types
-from numba.core.extending import intrinsic
+
+from .kernel_cache import STLROBUST
+from .tier import kernel
 
 from .program import (
     C_EQ,
@@ -73,8 +75,10 @@ BULK_BLOCK = 2048
 # kernels index the buffers directly where they can.
 # The header of I: sizes, the stream position and status, then the regions' offsets.
 (PH_NN, PH_NPLANES, PH_CAP, PH_MODE, PH_NAUX, PH_NLAW, PH_LAWS, PH_LAWTREE, PH_LCAP, PH_NTC, PH_NSIG, PH_K,
- PH_STATUS, PH_STATUS_ARG) = range(14)
-PH_SIZES = 14
+ PH_STATUS, PH_STATUS_ARG, PH_ENGINE) = range(15)
+# PH_ENGINE: the address of the evaluator's C callback in this process (``fast_step``), set by
+# the online monitor; 0 in a template
+PH_SIZES = 15
 # offsets of the regions (offline.PACK_INT, then offline.PACK_FLOAT, in this order)
 PO_T, PO_TCODE, PO_LI = range(PH_SIZES, PH_SIZES + 3)
 PO_FB, PO_TARG, PO_STACK, PO_OUT, PO_W, PO_AUX, PO_TMP, PO_LF, PO_TIME, PO_SIG = range(PH_SIZES + 3, PH_SIZES + 13)
@@ -95,11 +99,11 @@ FB_COLS = 8
 # compiled without numba's reference counting (``_nrt=False``, the option numba's own
 # tests use): with it, every view and every array argument of an inner call costs a call
 # to NRT_incref / NRT_decref, about half of an online step (docs/engine.md §4).
-_jit = njit(error_model="numpy", nogil=True, _nrt=False)
-# small helpers called per row and sample: inlined into run_packed
-_inline = njit(error_model="numpy", nogil=True, inline="always", _nrt=False)
+_jit = kernel(STLROBUST, error_model="numpy", nogil=True, _nrt=False)
+# small helpers called per row and sample: inlined into run_packed (no cache entry of their own)
+_inline = kernel(STLROBUST, error_model="numpy", nogil=True, inline="always", _nrt=False)
 # kernels that allocate their own scratch arrays
-_jit_alloc = njit(error_model="numpy", nogil=True)
+_jit_alloc = kernel(STLROBUST, error_model="numpy", nogil=True)
 
 
 @_inline
@@ -1001,7 +1005,7 @@ def check_stored(I, F, k0, k1):
 
 
 # status codes of ``step`` (the monitor raises the matching TraceError)
-ST_OK, ST_TIME_NOT_FINITE, ST_TIME_ORDER, ST_FULL, ST_NAN, ST_ARITY = range(6)
+ST_OK, ST_TIME_NOT_FINITE, ST_TIME_ORDER, ST_FULL, ST_NAN, ST_ARITY, ST_NO_ENGINE = range(7)
 
 
 @_inline
@@ -1062,50 +1066,3 @@ def step(I, F, time, vals):
         return np.nan
     _run_stored(I, F)
     return F[I[PO_OUT]]
-
-
-@intrinsic
-def _data_pointer(typingctx, arr):
-    """The data pointer of a contiguous array (for a call through a C function pointer)."""
-    sig = types.CPointer(arr.dtype)(arr)
-
-    def codegen(context, builder, signature, args):
-        return context.make_array(signature.args[0])(context, builder, args[0]).data
-
-    return sig, codegen
-
-
-def _engine_entry(Ip, Fp, nint, nfloat):
-    I = carray(Ip, (nint,))
-    F = carray(Fp, (nfloat,))
-    _run_stored(I, F)
-    return 0
-
-
-@functools.cache
-def fast_step() -> Callable:
-    """``step`` as a function of the sample length: ``fast_step()(nsig)`` is the entry point
-    of ``step`` compiled for ``UniTuple(float64, nsig)`` (calling it skips numba's dispatch by
-    argument types). numba links every jitted callee into each caller, so a copy of
-    ``step`` that called the evaluator directly would re-emit all of it (about 1.2 s per
-    sample length); instead the evaluator is compiled once as a C callback (``cfunc``) and
-    each copy calls it through its address (about 0.07 s per sample length)."""
-    engine = cfunc(types.int64(types.CPointer(types.int64), types.CPointer(types.float64), types.int64, types.int64),
-                   error_model="numpy", nogil=True)(_engine_entry)
-
-    @_jit
-    def fast(I, F, time, vals):
-        status = _store(I, F, time, vals)
-        I[PH_STATUS] = status
-        if status != ST_OK:
-            return np.nan
-        engine(_data_pointer(I), _data_pointer(F), I.shape[0], F.shape[0])
-        return F[I[PO_OUT]]
-
-    arrays = (types.Array(types.int64, 1, "C"), types.Array(types.float64, 1, "C"))
-
-    @functools.cache
-    def for_length(nsig: int) -> Callable:
-        return fast.compile((*arrays, types.float64, types.UniTuple(types.float64, nsig)))
-
-    return for_length

@@ -236,7 +236,8 @@ def _shape_prefix(shape: Shape, trace: Any, mode: int, vals: dict[int, np.ndarra
     """Every-prefix values ((n, planes) array) of one law conjunct G (A | op[a,b] B).
     ``work``: scratch buffers shared by the conjuncts of one evaluation (fresh pages cost
     more than the kernel on a long trace)."""
-    from .kernels import FB_COLS, LF_ROWS, LI_ROWS, T_COLS, law_chunk, law_state_init, slide
+    from . import kernels, tier
+    from .kernels import FB_COLS, LF_ROWS, LI_ROWS, T_COLS, law_state_init
 
     n = len(trace)
     t = trace.time
@@ -252,7 +253,7 @@ def _shape_prefix(shape: Shape, trace: Any, mode: int, vals: dict[int, np.ndarra
         # hi_k is the minimum over the samples whose window is closed at k (t_i + b <= t_k)
         # of max(A_i, F B_i): an open window may still be met by a later sample
         full = np.empty(n)
-        slide(b_vals, full, t, n - 1, 0, n - 1, shape.lo, shape.hi, True, np.empty(n + 1))
+        tier.call(n, kernels, "slide", b_vals, full, t, n - 1, 0, n - 1, shape.lo, shape.hi, True, np.empty(n + 1))
         e_min = np.minimum.accumulate(np.maximum(a_vals, full))
         if math.isfinite(shape.hi):
             closed = np.searchsorted(t + shape.hi, t, side="right")
@@ -271,8 +272,8 @@ def _shape_prefix(shape: Shape, trace: Any, mode: int, vals: dict[int, np.ndarra
         work["LI"] = np.empty((1, LI_ROWS, n + 1), dtype=np.int64)
         work["LF"] = np.empty((1, LF_ROWS, n + 1))
     LI, LF = work["LI"], work["LF"]
-    law_chunk(a_vals[None, :], 0, b_vals[None, :], 0, t, 0, n, shape.lo, shape.hi, shape.inner == "F", LI, LF, 0,
-              S, 0, FS, 0, res, 0)
+    tier.call(n, kernels, "law_chunk", a_vals[None, :], 0, b_vals[None, :], 0, t, 0, n, shape.lo, shape.hi,
+              shape.inner == "F", LI, LF, 0, S, 0, FS, 0, res, 0)
     out[:, -1] = res[0]
     return out
 
@@ -290,7 +291,7 @@ def _tail_prefix(plan: TailPlan, conjunct: ast.Node, trace: Any, vals: dict[int,
     """Every-prefix values ((n, 1) array, truncated mode) of a conjunct ``G body`` with a
     tail plan: ``kernels.tail_skip`` gives the prefixes whose value is the minimum over the
     final samples, the incremental evaluator the others (docs/engine.md §3b)."""
-    from .kernels import tail_skip
+    from . import kernels, tier
     from .offline import EngineState
     from .program import NEED_FIRST
 
@@ -298,7 +299,7 @@ def _tail_prefix(plan: TailPlan, conjunct: ast.Node, trace: Any, vals: dict[int,
     t = trace.time
     out = np.empty((n, 1))
     need = np.empty(n, dtype=np.bool_)
-    tail_skip(vals[id(plan.body)], vals[id(plan.lower)], t, plan.reach, out[:, 0], need)
+    tier.call(n, kernels, "tail_skip", vals[id(plan.body)], vals[id(plan.lower)], t, plan.reach, out[:, 0], need)
     ks = np.flatnonzero(need)
     if ks.size == 0:
         return out

@@ -167,9 +167,10 @@ class EngineState:
 
     def run(self, sig: np.ndarray, time: np.ndarray, k0: int, k1: int, out: np.ndarray) -> None:
         """Steps k0 .. k1 - 1 (kernels.run_packed); out[k - k0] = the root at the first sample."""
-        from .kernels import run_packed
+        from . import kernels, tier
 
-        run_packed(self.packed_int, self.packed_float, sig, time, k0, k1, out)
+        work = max(k1 - k0, 1) * len(self.prog) * self.nplanes
+        tier.call(work, kernels, "run_packed", self.packed_int, self.packed_float, sig, time, k0, k1, out)
 
 
 # the regions of the packed layout, in the order of the offsets kernels.PO_* (int ones

@@ -72,16 +72,33 @@ class OnlineMonitor:
         st = self._st
         self._I = st.packed_int
         self._F = st.packed_float
-        from .kernels import PO_OUT
+        from .kernels import PH_ENGINE, PO_OUT
 
         self._hi_at = int(self._I[PO_OUT]) + 1  # the upper bound of an interval (plane 1)
+        # the evaluator's address in this process (kernels.fast_step), once the step is bound
+        self._I[PH_ENGINE] = getattr(self, "_engine", 0)
 
     def __len__(self) -> int:
         return self._st.length
 
     def _first_step(self, I: np.ndarray, F: np.ndarray, time: Any, vals: tuple) -> float:
-        self._step = _step_entry(max(len(self.signals), 1))
-        return self._step(I, F, time, vals)
+        from . import tier
+
+        if not tier.use_compiled(len(self._prog)):
+            self._step = self._python_step
+            return self._python_step(I, F, time, vals)
+        self._step, self._engine = _step_entry(max(len(self.signals), 1))
+        self._bind()
+        return self._step(self._I, self._F, time, vals)
+
+    def _python_step(self, I: np.ndarray, F: np.ndarray, time: Any, vals: tuple) -> float:
+        """``kernels.step`` in the Python tier (tier.py), until the process has spent its
+        Python budget; then the compiled step takes over, on the same state."""
+        from . import kernels, tier
+
+        if tier.use_compiled(len(self._prog)):
+            return self._first_step(I, F, time, vals)
+        return float(tier.python_call(kernels.step, I, F, time, vals))
 
     def _ensure(self, extra: int) -> None:
         need = self._st.length + extra
@@ -195,7 +212,7 @@ class OnlineMonitor:
 
     def update_many(self, times: Sequence[float] | np.ndarray, columns: Mapping[str, Any]) -> np.ndarray:
         """Add a chunk of samples; return ρ after each one ((m,) or (m, 2) array)."""
-        from .kernels import check_stored
+        from . import kernels, tier
 
         t = np.asarray(times, dtype=np.float64)
         m = t.shape[0] if t.ndim == 1 else 0
@@ -217,7 +234,7 @@ class OnlineMonitor:
         st.time[k0 : k0 + m] = t
         for j, col in enumerate(cols):
             st.sig[j, k0 : k0 + m] = col
-        if not check_stored(st.packed_int, st.packed_float, k0, k0 + m):
+        if not tier.call(m * max(len(self.signals), 1), kernels, "check_stored", st.packed_int, st.packed_float, k0, k0 + m):
             return self._update_many_checked(times, columns)
         out = np.empty((m, st.nplanes))
         st.run(st.sig, st.time, k0, k0 + m, out)
@@ -263,15 +280,19 @@ class OnlineMonitor:
         return out[:, 0] if self._code == 0 else out
 
 
-def _step_entry(nsig: int) -> Any:
+def _step_entry(nsig: int) -> tuple[Any, int]:
     """``kernels.step`` compiled for a sample of ``nsig`` floats, as the compiled function's
     own entry point (``kernels.fast_step``): calling it skips numba's dispatch by argument
     types (about 0.1 µs a call). The entry point converts each value as ``float()`` does
     and raises TypeError / ValueError for a value it cannot convert or a tuple of another
-    length. Without the JIT (NUMBA_DISABLE_JIT=1) it is the plain function."""
-    from . import kernels
+    length. Returned with the address the state must hold in I[PH_ENGINE]. Without the JIT
+    (NUMBA_DISABLE_JIT=1) it is the plain function."""
+    from . import kernels, tier
 
+    tier.activate()
     if getattr(kernels.step, "compile", None) is None:
         step = kernels.step
-        return lambda I, F, time, vals: float(step(I, F, time, vals))
-    return kernels.fast_step()(nsig)
+        return (lambda I, F, time, vals: float(step(I, F, time, vals))), 0
+    from . import _native
+
+    return _native.fast_step(nsig), _native.engine_address()

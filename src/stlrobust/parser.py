@@ -34,6 +34,7 @@ from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, Unex
 
 from . import ast
 from .errors import Diagnostic, StlSyntaxError
+from .kernel_cache import lark_parser
 from .signals import LAWBREAKER_CONSTANTS
 from .span import SourceSpan
 
@@ -79,7 +80,8 @@ def grammar_text(dialect: str) -> str:
 
 @functools.cache
 def _lark(dialect: str) -> Lark:
-    return Lark(grammar_text(dialect), parser="lalr", propagate_positions=True, maybe_placeholders=True)
+    # the tables are kept in the on-disk cache (building them costs 0.2-3 s per process)
+    return lark_parser(grammar_text(dialect), parser="lalr", propagate_positions=True, maybe_placeholders=True)
 
 
 # ------------------------------------------------------------------------------ results

@@ -217,7 +217,9 @@ class PastMonitor:
         hdr[pk.H_TR] = off
         self._fixed_i = np.concatenate(parts_i)
         self._fixed_f = np.concatenate(parts_f)
-        self._update = pk.update  # looked up once: update() runs per sample
+        # looked up once: update() runs per sample (the Python tier until the process has
+        # spent its budget there, tier.py)
+        self._update = self._first_update
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -300,6 +302,14 @@ class PastMonitor:
             I2[dq + q * new + (ps & nm)] = I[dq + q * ring + (ps & om)]
             F2[dv2 + q * new + (ps & nm)] = F[dv + q * ring + (ps & om)]
         return I2, F2
+
+    def _first_update(self, I: np.ndarray, F: np.ndarray, tk: float) -> int:
+        from . import tier
+
+        if tier.use_compiled(self._nodes):
+            self._update = pk.update  # the dispatcher, now that the compiled tier is active
+            return self._update(I, F, tk)
+        return int(tier.python_call(pk.update, I, F, tk))
 
     # ---------------------------------------------------------------- updates
     def _store(self, values: Any, k: int) -> None:
@@ -426,6 +436,8 @@ class PastMonitor:
             raise TraceError(f"signal {self.signals[j]!r} is NaN at sample {i}", signal=self.signals[j], index=i)
         out = np.empty((n, len(self.formulas)))
         I, F = self._fresh(_MIN_RING)
-        while pk.run(I, F, xs, _in_place(t), n, n, out) < n:
+        from . import tier
+
+        while tier.call(n * self._nodes, pk, "run", I, F, xs, _in_place(t), n, n, out) < n:
             I, F = self._grown(I, F)
         return out

@@ -24,15 +24,16 @@ of its own (docs/past.md §2):
 
 Every operation is a min or max of values that the offline engine also combines, so the
 results are bit for bit those of ``Spec.robustness_signal`` (up to the sign of a zero).
-No ``fastmath``: ±inf is meaningful.
+No ``fastmath``: ±inf is meaningful. Plain Python until the compiled tier is active (``tier``),
+then compiled and kept in the on-disk kernel cache (``kernel_cache``).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
-
+from .kernel_cache import STLROBUST
 from .kernels import apply_binary, score_difference
+from .tier import kernel
 
 __all__ = ["update", "run"]
 
@@ -59,10 +60,10 @@ NF = 3
 # update() status codes (past.py turns them into errors)
 S_OK, S_NAN, S_TIME_BACK, S_TIME_NONFINITE, S_GROW = range(5)
 
-_inline = njit(error_model="numpy", nogil=True, inline="always")
+_inline = kernel(STLROBUST, error_model="numpy", nogil=True, inline="always")
 # _step is compiled once and called by both update and run (one call per sample costs a
 # few ns; inlining it into both would compile the largest function twice)
-_jit = njit(error_model="numpy", nogil=True)
+_jit = kernel(STLROBUST, error_model="numpy", nogil=True)
 
 
 @_inline

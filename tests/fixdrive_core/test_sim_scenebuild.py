@@ -365,6 +365,16 @@ def test_the_fused_observation_kernel_gives_what_the_separate_steps_give(seed, n
 @settings(max_examples=300, deadline=None)
 @given(st.floats(0, 1e3), st.sampled_from([2, 4]))
 def test_the_kernels_pow_is_the_one_python_floats_use(x, n):
-    from fixdrive_core.sim.kernels import libm_pow
+    assert np.float64(_kernel_pow(x, float(n))).tobytes() == np.float64(x**n).tobytes()
 
-    assert np.float64(libm_pow(x, float(n))).tobytes() == np.float64(x**n).tobytes()
+
+def _kernel_pow(x: float, y: float) -> float:
+    # libm_pow is callable only from compiled code: call it the way the kernels do
+    import numba
+    from fixdrive_core.sim import kernels
+
+    global _kernel_pow_jitted
+    if "_kernel_pow_jitted" not in globals():
+        pow_ = kernels.libm_pow
+        _kernel_pow_jitted = numba.njit(lambda a, b: pow_(a, b))
+    return _kernel_pow_jitted(x, y)

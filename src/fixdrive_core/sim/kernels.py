@@ -9,8 +9,9 @@ Python counterpart it is tested against, bit for bit where the record depends on
 simulator's modules); they exist because a tick touches every agent several times and the
 per-call cost of small numpy operations dominated the run time. No ``fastmath``, so no fused
 multiply-adds: the same operations in the same order give the same bits. Compiled lazily on
-the first call (no ``cache=True``, see the style notes), never at import; ``warm_up``
-compiles them before a process pool forks.
+the first call, never at import, and kept in stlrobust's on-disk kernel cache under the
+namespace ``fixdrive-sim`` (keyed on every source file of this package, ``stlrobust.kernel_cache``);
+``warm_up`` compiles (or loads) them before a process pool forks.
 """
 
 from __future__ import annotations
@@ -18,9 +19,13 @@ from __future__ import annotations
 import ctypes
 import math
 import sys
+from pathlib import Path
 
-import numba
 import numpy as np
+from llvmlite import binding as llvm
+from numba import types
+from stlrobust.kernel_cache import Namespace
+from stlrobust.kernel_cache import jit as cached_jit
 
 __all__ = [
     "agent_poses", "ego_distances", "leaders", "path_scan", "priority_scan", "integrate_agents", "ego_gaps", "idm_ratio",
@@ -34,12 +39,19 @@ __all__ = [
 # The symbol is looked up in the running process, so it is the pow the interpreter itself calls
 # (and no library search runs at import).
 # On Windows the process has no global symbol table; Python's floats call the C runtime's pow.
-libm_pow = (ctypes.CDLL("ucrtbase") if sys.platform == "win32" else ctypes.CDLL(None)).pow
-libm_pow.argtypes = [ctypes.c_double, ctypes.c_double]
-libm_pow.restype = ctypes.c_double
+# The kernels call it by a symbol name of their own, registered with LLVM's symbol table in
+# every process before any kernel is compiled or loaded (a ctypes function object would be a
+# "dynamic global", which numba refuses to cache; the name ``pow`` itself would let LLVM treat
+# it as the C library function and rewrite calls with constant exponents).
+_pow = (ctypes.CDLL("ucrtbase") if sys.platform == "win32" else ctypes.CDLL(None)).pow
+llvm.add_symbol("fixdrive_sim_libm_pow", ctypes.cast(_pow, ctypes.c_void_p).value)
+libm_pow = types.ExternalFunction("fixdrive_sim_libm_pow", types.float64(types.float64, types.float64))
+
+SIM = Namespace("fixdrive-sim", Path(__file__).resolve().parent)
+_jit = cached_jit(SIM)
 
 
-@numba.njit
+@_jit
 def _interp_at(g: float, xp: np.ndarray, k: int) -> tuple[int, float]:
     """Index k (xp[k] <= g < xp[k+1], clamped) and the fraction between them."""
     n = len(xp)
@@ -57,7 +69,7 @@ def _interp_at(g: float, xp: np.ndarray, k: int) -> tuple[int, float]:
     return lo, (g - xp[lo]) / (xp[lo + 1] - xp[lo])
 
 
-@numba.njit
+@_jit
 def agent_poses(g, table_g, table_x, table_y, table_h, table_es, table_el, table_al, lat, out):
     """Pose of every agent at global arc length ``g`` with lateral offset ``lat``.
 
@@ -80,7 +92,7 @@ def agent_poses(g, table_g, table_x, table_y, table_h, table_es, table_el, table
         out[i, 5] = al
 
 
-@numba.njit
+@_jit
 def _corners(x, y, h, length, width, out):
     c, s = math.cos(h), math.sin(h)
     hl, hw = 0.5 * length, 0.5 * width
@@ -92,7 +104,7 @@ def _corners(x, y, h, length, width, out):
         out[k, 1] = y + ax * s + ay * c
 
 
-@numba.njit
+@_jit
 def _seg_dist(px, py, ax, ay, bx, by):
     dx, dy = bx - ax, by - ay
     den = dx * dx + dy * dy
@@ -104,7 +116,7 @@ def _seg_dist(px, py, ax, ay, bx, by):
     return math.sqrt(qx * qx + qy * qy)
 
 
-@numba.njit
+@_jit
 def _separated(a, b):
     # separating axis test over the two edge normals of each rectangle
     for poly in range(2):
@@ -123,7 +135,7 @@ def _separated(a, b):
     return False
 
 
-@numba.njit
+@_jit
 def ego_distances(ex, ey, eh, el, ew, ax, ay, ah, alen, awid, out):
     """Polygon distance between the ego box and each agent box (0 when they overlap) into ``out``."""
     e = np.empty((4, 2))
@@ -143,7 +155,7 @@ def ego_distances(ex, ey, eh, el, ew, ax, ay, ah, alen, awid, out):
         out[i] = best
 
 
-@numba.njit
+@_jit
 def leaders(s, v, lane, length, same_group, same_movement, approach_end, far, gap_out, v_out):
     """Gap to and speed of the nearest agent ahead in the same lane of the same road, per agent.
 
@@ -170,7 +182,7 @@ def leaders(s, v, lane, length, same_group, same_movement, approach_end, far, ga
         v_out[i] = vb
 
 
-@numba.njit
+@_jit
 def path_scan(s, d, d_target, rate, ego_len, ego_wid, lat_buffer, static_speed, safety_range, es, el, al, v, length, width, in_path, ahead, beside):
     """The planner's per-agent path tests (planner.py step 2), the twin of ``Planner._path_scan_numpy``.
 
@@ -198,7 +210,7 @@ def path_scan(s, d, d_target, rate, ego_len, ego_wid, lat_buffer, static_speed, 
     return anything
 
 
-@numba.njit
+@_jit
 def path_ahead(
     s, d, d_target, rate, ego_len, ego_wid, lat_buffer, static_speed, safety_range, stop_distance, es, el, al, v, length, width,
     in_path, ahead, beside, fence_kind, fence_value,
@@ -243,7 +255,7 @@ def path_ahead(
     return anything, nudge, follow, follow_g, n_fences
 
 
-@numba.njit
+@_jit
 def static_blocker(s, lat_buffer, ego_wid, static_speed, es, el, al, v, width):
     """The lane borrow's blocking obstacle (planner ``_lane_borrow``, the twin of
     ``Planner._static_blocker_numpy``): the nearest agent ahead (es > s) that is static, aligned
@@ -260,7 +272,7 @@ def static_blocker(s, lat_buffer, ego_wid, static_speed, es, el, al, v, width):
     return best
 
 
-@numba.njit
+@_jit
 def priority_scan(ex, ey, heading, c, s_, turning, ax, ay, ah, v, types):
     """The array tests of ``engine._priority`` (the twin of ``engine._priority_numpy``): (npc, ped).
 
@@ -293,7 +305,7 @@ def priority_scan(ex, ey, heading, c, s_, turning, ax, ay, ah, v, types):
     return npc, ped
 
 
-@numba.njit
+@_jit
 def integrate_agents(s, v, a, lat, lat_target, path_len, dt, lat_step):
     """One trapezoidal step of every agent, in place (the twin of ``AgentState._integrate_numpy``).
 
@@ -315,7 +327,7 @@ def integrate_agents(s, v, a, lat, lat_target, path_len, dt, lat_step):
         lat[i] = lat[i] + dl
 
 
-@numba.njit
+@_jit
 def ego_gaps(s, d, ego_len, es, el, al, length, lane_w, out):
     """Gap from each agent to the ego when the ego drives ahead of it in its lane (IDM leader), else inf.
 
@@ -330,7 +342,7 @@ def ego_gaps(s, d, ego_len, es, el, al, length, lane_w, out):
             out[i] = math.inf
 
 
-@numba.njit
+@_jit
 def idm_ratio(v, v0, env, idx, out):
     """v / max(min(v0, curve envelope), 0.1) for the IDM agents ``idx``: the base of IDM's free-road term.
 
@@ -343,7 +355,7 @@ def idm_ratio(v, v0, env, idx, out):
         out[k] = v[i] / max(v0_eff, 0.1)
 
 
-@numba.njit
+@_jit
 def idm_accel(v, gap, v_lead, free_pow, idx, s0, t_gap, comfort, a_max, out):
     """IDM's acceleration ``a_max [1 − (v/v0)^4 − (s*/gap)^2]`` clipped to [−6, a_max], into ``out[idx]``.
 
@@ -358,7 +370,7 @@ def idm_accel(v, gap, v_lead, free_pow, idx, s0, t_gap, comfort, a_max, out):
         out[i] = min(max(acc, -6.0), a_max)
 
 
-@numba.njit
+@_jit
 def interp_one(x, xp, fp):
     """``numpy.interp(x, xp, fp)`` for one x (numpy/_core/src/multiarray/compiled_base.c, ``arr_interp``):
     the same search (the last j with xp[j] <= x), the same end values and the same slope-times-offset
@@ -389,7 +401,7 @@ def interp_one(x, xp, fp):
     return r
 
 
-@numba.njit
+@_jit
 def idm_prepare(
     s, v, lat, route_lane, lane_width_div, g, table_g, env_table, length, same_group, same_movement, approach_end, far,
     ego_gap, ego_speed, v0, idm_idx, sl_pos, sl_agent, sl_line_s, sl_color, sl_sign, sign_served, stopped_s, dt, wait_s,
@@ -445,7 +457,7 @@ def idm_prepare(
     idm_ratio(v, v0, env_now, idm_idx, q)
 
 
-@numba.njit
+@_jit
 def _idm_one(v, gap, v_lead, v0, s0, t_gap, comfort, a_max):
     """``AgentState._idm_one``: Python's ``**`` is libm's pow."""
     s_star = s0 + max(0.0, v * t_gap + v * (v - v_lead) / comfort)
@@ -453,7 +465,7 @@ def _idm_one(v, gap, v_lead, v0, s0, t_gap, comfort, a_max):
     return min(max(acc, -6.0), a_max)
 
 
-@numba.njit
+@_jit
 def idm_step(
     v, gap_idm, vl_idm, free_pow, idx, s0, t_gap, comfort, a_max, static, a,
     mobil_now, s, length, lat, lat_target, lane, gap, v_lead, v0, env_now, lane_width, lane_count, same_group, mobil, idm,
@@ -527,7 +539,7 @@ def idm_step(
             a[i] = 0.0
 
 
-@numba.njit
+@_jit
 def scene_rows(pose, v, dist, horizon_s, out):
     """Per agent the numbers its ``Agent`` in the scene needs, as one (n, 7) array for one ``tolist``:
     x, y, heading, speed, the constant-velocity point ``horizon_s`` ahead (x, y), polygon distance.
@@ -546,7 +558,7 @@ def scene_rows(pose, v, dist, horizon_s, out):
         out[i, 6] = dist[i]
 
 
-@numba.njit
+@_jit
 def sector_scan(ex, ey, eh, front_deg, back_deg, rows, types, static, kmh_per_mps, out):
     """The agent part of ``fixdrive_core.sensing.sensed_state`` from the scene rows (``scene_rows``).
 
@@ -577,7 +589,7 @@ def sector_scan(ex, ey, eh, front_deg, back_deg, rows, types, static, kmh_per_mp
             out[16 + side] = gap
 
 
-@numba.njit
+@_jit
 def observe(
     agent_s, path_offset, path_len, table_g, table_x, table_y, table_h, table_es, table_el, table_al, lat,
     ex, ey, heading, cos_h, sin_h, ego_len, ego_wid, lengths, widths, v, horizon_s, ego_s, ego_d, lane_w, turning, types,
