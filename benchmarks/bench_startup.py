@@ -1,7 +1,7 @@
 """Start-up: each job as a fresh process, side by side with rtamt 0.4.10's fresh process.
 
 Every job runs as a new ``python`` process (best of ``--repeat`` wall times, with the CPU
-time of that run), in four set-ups of this project:
+time of that run; one run for the set-ups that compile), in four set-ups of this project:
 
 * ``warm``: the default (``STLROBUST_TIER=auto``), the on-disk cache filled by an earlier
   process (the second process of a user's day);
@@ -176,7 +176,7 @@ def main() -> None:
             compiled = run(cmd, compiled_env, repeat)
             first_dir = tmp_path / f"first-{len(rows)}"
             first = run(cmd, {**compiled_env, "STLROBUST_CACHE_DIR": str(first_dir)}, 1)
-            before = run(cmd, before_env, repeat)
+            before = run(cmd, before_env, 1)  # compilation dominates: one run says it
             rows.append((label, warm, compiled, first, before))
 
     out = [
