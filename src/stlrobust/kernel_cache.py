@@ -405,13 +405,14 @@ def lark_parser(grammar: str, **options: Any) -> Any:
 @dataclass(frozen=True)
 class NamespaceInfo:
     """One directory of the cache: its namespace, whether it matches the installed sources
-    (``current``), how many entries it holds and their size."""
+    (``current``: None for another package's namespace, which is not checked here), how many
+    entries it holds and their size."""
 
     name: str
     path: Path
     entries: int
     size_bytes: int
-    current: bool
+    current: bool | None
 
 
 def _known_namespaces() -> list[Namespace]:
@@ -444,16 +445,16 @@ def info(namespaces: list[Namespace] | None = None) -> list[NamespaceInfo]:
             continue
         name, _, key = path.name.rpartition("-")
         ns = known.get(name)
-        out.append(NamespaceInfo(name, path, entries, size, ns is not None and ns.key() == key))
+        out.append(NamespaceInfo(name, path, entries, size, None if ns is None else ns.key() == key))
     return out
 
 
 def clear(*, stale_only: bool = False, namespaces: list[Namespace] | None = None) -> list[Path]:
     """Remove the cache's namespace directories (only the stale ones with ``stale_only``:
-    those that no installed namespace matches); returns what was removed."""
+    those of a known namespace whose sources or versions changed); returns what was removed."""
     removed = []
     for item in info(namespaces):
-        if stale_only and item.current:
+        if stale_only and item.current is not False:
             continue
         shutil.rmtree(item.path, ignore_errors=True)
         removed.append(item.path)

@@ -59,7 +59,7 @@ def warm_up() -> None:
         for mode in ("truncated", "interval"):
             mon = spec.monitor(mode=mode)
             for k in range(3):
-                mon.update(float(k), {name: 1.0 for name in spec.signals})
+                mon.update(float(trace.time[k]), {name: 1.0 for name in spec.signals})
             mon.update_many(trace.time[3:6], {name: trace[name][3:6] for name in spec.signals})
     for nsig in ONLINE_LENGTHS:
         names = [f"x{j}" for j in range(nsig)]

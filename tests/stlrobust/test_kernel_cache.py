@@ -268,9 +268,12 @@ def test_the_cache_command_reports_and_clears(tmp_path: Path) -> None:
     listed = json.loads(_cli(env, "info", "--json").stdout)
     assert listed["directory"] == str(cache) and listed["enabled"] is True
     [mini] = listed["namespaces"]
-    assert mini["name"] == "mini" and mini["entries"] == 1 and mini["current"] is False  # not stlrobust's own
+    assert mini["name"] == "mini" and mini["entries"] == 1 and mini["current"] is None  # not stlrobust's own
     kept = _cli(env, "clear", "--stale")
-    assert kept.returncode == 0 and "removed 1 directory" in kept.stdout
+    assert kept.returncode == 0 and "removed 0 directories" in kept.stdout  # nothing known to be stale
+    assert "another package's kernels" in _cli(env, "info").stdout
+    cleared = _cli(env, "clear")
+    assert cleared.returncode == 0 and "removed 1 directory" in cleared.stdout
     assert "empty" in _cli(env, "info").stdout
     off = _cli({**env, "STLROBUST_DISABLE_CACHE": "1"}, "info")
     assert "off (STLROBUST_DISABLE_CACHE is set)" in off.stdout

@@ -44,7 +44,7 @@ def info(json_output: bool = typer.Option(False, "--json", help="print the resul
     if not items:
         typer.echo("  empty")
     for i in items:
-        label = "current" if i.current else "stale (other sources or versions)"
+        label = {True: "current", False: "stale (other sources or versions)", None: "another package's kernels"}[i.current]
         typer.echo(f"  {i.path.name}: {i.entries} entries, {_size(i.size_bytes)}, {label}")
 
 
