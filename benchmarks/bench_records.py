@@ -186,7 +186,7 @@ def bench_lawbreaker_profile(states: int) -> list[str]:
         spec_path = ROOT / "src" / "stlrobust" / "examples" / "traffic_laws.txt"
     spec = stlrobust.compile(spec_path.read_text(), dialect="lawbreaker")
     trace = to_trace(from_lawbreaker_dict(make_record(states)), profile="lawbreaker")
-    wall, cpu, ours = timed(lambda: spec.robustness(trace, profile="lawbreaker"))
+    wall, cpu, ours = timed(lambda: spec.robustness(trace, semantics="lawbreaker"))
     rows = [f"| lawbreaker profile, 13 laws, {states:,} states | | {fmt(cpu)} | {fmt(wall)} | rho = {ours:g} |"]
     try:
         import rtamt

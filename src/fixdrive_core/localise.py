@@ -267,9 +267,11 @@ def _part_value(part: "Spec", trace: "Trace", k: int, mode: str, extra: dict[str
     return float(_upper(np.asarray(part.prefix_robustness(trace.prefix(k + 1), mode=mode, **extra)))[k])
 
 
-#: ``standard``: the quantitative semantics of the paper and of stlrobust's engine;
-#: ``lawbreaker``: LawBreaker's own numbers (rtamt 0.2.8 dense time, ``stlrobust.lawbreaker``).
-SEMANTICS = ("standard", "lawbreaker")
+#: stlrobust's ``semantics`` keyword (docs/semantics.md): ``textbook``, the quantitative
+#: semantics of the paper and of stlrobust's engine; ``rtamt``, rtamt 0.4.10's discrete
+#: departures (until, since, iff); ``lawbreaker``, LawBreaker's own numbers (rtamt 0.2.8
+#: dense time, ``stlrobust.lawbreaker``).
+SEMANTICS = ("textbook", "rtamt", "lawbreaker")
 
 
 def localise(
@@ -280,7 +282,7 @@ def localise(
     mode: str = "truncated",
     laws: Sequence[str] | None = None,
     sub_rules: bool = True,
-    semantics: str = "standard",
+    semantics: str = "textbook",
 ) -> Localisation:
     """The violation (ρ ≤ 0) and near-miss (ρ ≤ δ) moments of every law of ``spec``.
 
@@ -295,9 +297,9 @@ def localise(
     _check_mode(mode)
     if semantics not in SEMANTICS:
         raise FixdriveInputError(f"unknown semantics {semantics!r}", hint="use one of: " + ", ".join(SEMANTICS))
-    if semantics == "lawbreaker" and mode != "truncated":
-        raise FixdriveInputError("the lawbreaker semantics has no interval mode", hint="use --mode truncated")
-    extra: dict[str, Any] = {"profile": "lawbreaker"} if semantics == "lawbreaker" else {}
+    if semantics != "textbook" and mode != "truncated":
+        raise FixdriveInputError(f"the {semantics} semantics has no interval mode", hint="use --mode truncated")
+    extra: dict[str, Any] = {"semantics": semantics}
     delta = float(delta)
     if not math.isfinite(delta) or delta < 0:
         raise FixdriveInputError(f"delta must be a finite number >= 0, got {delta!r}")
@@ -355,7 +357,7 @@ def localise_record(
     mode: str = "truncated",
     laws: Sequence[str] | None = None,
     profile: str | None = None,
-    semantics: str = "standard",
+    semantics: str = "textbook",
 ) -> tuple[Localisation, "Trace"]:
     """Build the record's LawBreaker-signal trace and localise ``spec`` on it.
 

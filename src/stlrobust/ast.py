@@ -8,16 +8,18 @@ tree.
 
 Node families:
 
-* numeric terms (``Term``): ``Const``, ``Signal``, ``Arith``, ``Neg``, ``Abs``;
+* numeric terms (``Term``): ``Const``, ``Signal``, ``Arith``, ``Neg``, ``Abs`` and the
+  functions ``Sqrt``, ``Exp``, ``Log`` (natural), ``Pow`` (docs/semantics.md eq. 2a);
 * formulas (``Formula``): ``BoolConst``, ``Compare`` (the atoms), ``Not``, ``And``,
   ``Or``, ``Implies``, ``Iff``, the future-time temporal operators ``Always``,
   ``Eventually``, ``Next``, ``Until`` and the past-time ones ``Historically``, ``Once``,
-  ``Previous``, ``Since``.
+  ``Previous``, ``Since``; the derived ``Xor``, ``Unless`` (weak until), ``Rise`` and
+  ``Fall`` (eqs. 8a, 13b, 16a).
 
 Interval bounds are in the trace's time unit (the unit of ``Trace.time``); ``None`` as the
 interval of a temporal operator means the unbounded ``[0, inf)``. The "kernel" subset that
-the engine evaluates is given by ``KERNEL_NODES`` (``Implies`` and ``Iff`` are rewritten
-by ``stlrobust.normalize``).
+the engine evaluates is given by ``KERNEL_NODES`` (``Implies``, ``Iff`` and the derived
+operators are rewritten by ``stlrobust.normalize``).
 """
 
 from __future__ import annotations
@@ -38,6 +40,10 @@ __all__ = [
     "Arith",
     "Neg",
     "Abs",
+    "Sqrt",
+    "Exp",
+    "Log",
+    "Pow",
     "BoolConst",
     "Compare",
     "Not",
@@ -53,6 +59,10 @@ __all__ = [
     "Once",
     "Previous",
     "Since",
+    "Xor",
+    "Unless",
+    "Rise",
+    "Fall",
     "TERM_NODES",
     "FORMULA_NODES",
     "KERNEL_NODES",
@@ -134,7 +144,41 @@ class Abs(Node):
     span: SourceSpan | None = _span()
 
 
-Term = Union[Const, Signal, Arith, Neg, Abs]
+@dataclass(frozen=True, slots=True)
+class Sqrt(Node):
+    """``sqrt(arg)``; IEEE: NaN for a negative argument (eq. 2a)."""
+
+    arg: "Term"
+    span: SourceSpan | None = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Exp(Node):
+    """``exp(arg)``, e to the power ``arg``; +inf on overflow (eq. 2a)."""
+
+    arg: "Term"
+    span: SourceSpan | None = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Log(Node):
+    """``log(arg)`` (also written ``ln``), the natural logarithm; -inf at 0, NaN for a
+    negative argument (eq. 2a)."""
+
+    arg: "Term"
+    span: SourceSpan | None = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Pow(Node):
+    """``pow(base, exponent)``, C's ``pow`` (eq. 2a); the exponent may be any term."""
+
+    base: "Term"
+    exponent: "Term"
+    span: SourceSpan | None = _span()
+
+
+Term = Union[Const, Signal, Arith, Neg, Abs, Sqrt, Exp, Log, Pow]
 
 # ------------------------------------------------------------------------- formulas
 
@@ -255,6 +299,42 @@ class Since(Node):
     span: SourceSpan | None = _span()
 
 
+@dataclass(frozen=True, slots=True)
+class Xor(Node):
+    """``left xor right``: exactly one holds (eq. 8a)."""
+
+    left: "Formula"
+    right: "Formula"
+    span: SourceSpan | None = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Unless(Node):
+    """``left unless right`` (``W``), the weak until: ``left`` until ``right``, or ``left``
+    over the whole window (eq. 13b)."""
+
+    left: "Formula"
+    right: "Formula"
+    interval: Interval | None = None
+    span: SourceSpan | None = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Rise(Node):
+    """``rise φ``: φ holds now and did not at the previous sample (eq. 16a)."""
+
+    arg: "Formula"
+    span: SourceSpan | None = _span()
+
+
+@dataclass(frozen=True, slots=True)
+class Fall(Node):
+    """``fall φ``: φ held at the previous sample and does not now (eq. 16a)."""
+
+    arg: "Formula"
+    span: SourceSpan | None = _span()
+
+
 Formula = Union[
     BoolConst,
     Compare,
@@ -271,9 +351,13 @@ Formula = Union[
     Once,
     Previous,
     Since,
+    Xor,
+    Unless,
+    Rise,
+    Fall,
 ]
 
-TERM_NODES: tuple[type, ...] = (Const, Signal, Arith, Neg, Abs)
+TERM_NODES: tuple[type, ...] = (Const, Signal, Arith, Neg, Abs, Sqrt, Exp, Log, Pow)
 FORMULA_NODES: tuple[type, ...] = (
     BoolConst,
     Compare,
@@ -290,9 +374,14 @@ FORMULA_NODES: tuple[type, ...] = (
     Once,
     Previous,
     Since,
+    Xor,
+    Unless,
+    Rise,
+    Fall,
 )
 # What the engine evaluates after stlrobust.normalize has rewritten derived operators.
-KERNEL_NODES: tuple[type, ...] = tuple(n for n in FORMULA_NODES if n not in (Implies, Iff))
+DERIVED_NODES: tuple[type, ...] = (Implies, Iff, Xor, Unless, Rise, Fall)
+KERNEL_NODES: tuple[type, ...] = tuple(n for n in FORMULA_NODES if n not in DERIVED_NODES)
 
 
 def children(node: Node) -> tuple[Node, ...]:

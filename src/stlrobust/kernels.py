@@ -27,6 +27,8 @@ served from a stale entry). The online step's C-callback entry point lives in ``
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .kernel_cache import STLROBUST
@@ -36,7 +38,9 @@ from .program import (
     C_EQ,
     C_GT,
     C_LT,
+    C_NE,
     NEED_FIRST,
+    OP_ADIFF,
     OP_AND,
     OP_BOOL,
     OP_CMP,
@@ -55,9 +59,13 @@ from .program import (
     T_ADD,
     T_CONST,
     T_DIV,
+    T_EXP,
+    T_LOG,
     T_MUL,
     T_NEG,
+    T_POW,
     T_SIG,
+    T_SQRT,
     T_SUB,
 )
 
@@ -128,7 +136,33 @@ def apply_binary(c, x, y):
         return x - y
     if c == T_MUL:
         return x * y
+    if c == T_POW:
+        # C's pow with its IEEE special cases (eq. 2a); on float64 scalars numpy's power in
+        # the Python tier is the same C pow
+        return x ** y
     return x / y  # T_DIV
+
+
+# the largest x with exp(x) finite in float64: above it C's exp overflows to +inf
+EXP_MAX = 709.782712893384
+
+
+@_inline
+def apply_function(c, x):
+    """sqrt, exp or log of x for the postfix term code c (eq. 2a): C's functions, with the
+    IEEE results of a domain error (sqrt(-1) and log(-1) are NaN, log(0) is -inf, an
+    overflow of exp +inf), which an atom scores by eq. 4. The domain is tested here, so
+    that the Python tier (where ``math`` raises instead) gives the same values as compiled
+    code. Shared by the offline, online and past-time kernels."""
+    if x != x:
+        return x
+    if c == T_SQRT:
+        return np.nan if x < 0.0 else math.sqrt(x)
+    if c == T_EXP:
+        return INF if x > EXP_MAX else math.exp(x)
+    if x < 0.0:  # T_LOG
+        return np.nan
+    return -INF if x == 0.0 else math.log(x)
 
 
 @_inline
@@ -213,6 +247,8 @@ def atom_value(I, F, ts, te, dta, st0, sig, i, cmp):
             F[sp - 1] = -F[sp - 1]
         elif c == T_ABS:
             F[sp - 1] = abs(F[sp - 1])
+        elif c == T_SQRT or c == T_EXP or c == T_LOG:
+            F[sp - 1] = apply_function(c, F[sp - 1])
         else:
             sp -= 1
             F[sp - 1] = apply_binary(c, F[sp - 1], F[sp])
@@ -241,6 +277,13 @@ def _pointwise_rows(o, nd, ca, cb, a, lo_i, hi_i, W, I, F, ts, te, dta, st0, cmp
         for p in range(nplanes):
             for i in range(lo_i, hi_i + 1):
                 W[p, nd, i] = min(W[p, ca, i], W[p, cb, i])
+    elif o == OP_ADIFF:
+        # rtamt's iff -|a - b| (cmp 0) and xor |a - b| (cmp 1), eq. 8r: scored as the
+        # atoms a == b / a != b are (eqs. 3-4), so inf - inf gives 0; truncated mode only
+        sc = C_NE if cmp == 1 else C_EQ
+        for p in range(nplanes):
+            for i in range(lo_i, hi_i + 1):
+                W[p, nd, i] = score_difference(W[p, ca, i] - W[p, cb, i], sc)
     else:  # OP_OR
         for p in range(nplanes):
             for i in range(lo_i, hi_i + 1):
@@ -324,7 +367,7 @@ def _closed(T, FB, t, nd, i, k):
     c2 = T[nd, TC_C2]
     if o == OP_NOT:
         return i < T[c1, TC_FIN]
-    if o == OP_AND or o == OP_OR:
+    if o == OP_AND or o == OP_OR or o == OP_ADIFF:
         return i < T[c1, TC_FIN] and i < T[c2, TC_FIN]
     if o == OP_F or o == OP_G or o == OP_U:
         b = FB[nd, FC_HI]
@@ -427,7 +470,7 @@ def run_packed(I, F, sig, t, k0, k1, out):
             ca = T[nd, TC_C1]
             cb = T[nd, TC_C2]
             if hi_i >= lo_i:
-                if o == OP_BOOL or o == OP_CMP or o == OP_NOT or o == OP_AND or o == OP_OR:
+                if o == OP_BOOL or o == OP_CMP or o == OP_NOT or o == OP_AND or o == OP_OR or o == OP_ADIFF:
                     _pointwise_rows(o, nd, ca, cb, a, lo_i, hi_i, W, I, F, T[nd, TC_TS], T[nd, TC_TE], dta, st0,
                                     T[nd, TC_FLAG], sig)
                 elif o == OP_X:
@@ -446,7 +489,7 @@ def run_packed(I, F, sig, t, k0, k1, out):
                 elif o == OP_LAW:
                     W[0, nd, 0] = W[0, nd, k]
                 elif (o == OP_F or o == OP_G or o == OP_U) and first and b == INF:
-                    _fold_first(o, ca, cb, nd, a, t, k, W, T, FB, mode, nplanes)
+                    _fold_first(o, ca, cb, nd, a, t, k, W, T, FB, mode, nplanes, T[nd, TC_FLAG])
                 elif o == OP_F or o == OP_G:
                     is_max = o == OP_F
                     scratch = F[I[PO_TMP]: I[PO_TMP] + cap + 2]
@@ -463,9 +506,9 @@ def run_packed(I, F, sig, t, k0, k1, out):
                         open_pad = mode == MODE_INTERVAL and p == 1
                         if b == INF:
                             tmp = F[I[PO_TMP]: I[PO_TMP] + cap + 2]
-                            _until_unbounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, open_pad, tmp)
+                            _until_unbounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, open_pad, tmp, T[nd, TC_FLAG])
                         else:
-                            _until_bounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, b, open_pad)
+                            _until_bounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, b, open_pad, T[nd, TC_FLAG])
                 elif o == OP_O or o == OP_H:
                     is_max = o == OP_O
                     if b == INF:
@@ -487,17 +530,17 @@ def run_packed(I, F, sig, t, k0, k1, out):
                         r = T[nd, TC_AUX]
                         aux = _aux_view(I, F)
                         for p in range(nplanes):
-                            _since_unbounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, T[nd, TC_AUXFIN], aux[p, r])
+                            _since_unbounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, T[nd, TC_AUXFIN], aux[p, r], T[nd, TC_FLAG])
                         T[nd, TC_AUXFIN] = min(T[ca, TC_FIN], T[cb, TC_FIN], k + 1)
                     else:
                         for p in range(nplanes):
-                            _since_bounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, b)
+                            _since_bounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, b, T[nd, TC_FLAG])
             # advance the finality frontier
             if o == OP_BOOL or o == OP_CMP:
                 T[nd, TC_FIN] = k + 1 if not first else 1
             elif o == OP_NOT:
                 T[nd, TC_FIN] = T[ca, TC_FIN] if not first else min(T[ca, TC_FIN], 1)
-            elif o == OP_AND or o == OP_OR:
+            elif o == OP_AND or o == OP_OR or o == OP_ADIFF:
                 T[nd, TC_FIN] = min(T[ca, TC_FIN], T[cb, TC_FIN]) if not first else min(T[ca, TC_FIN], T[cb, TC_FIN], 1)
             elif first:
                 # an unbounded future window (and a fused law) never closes
@@ -619,12 +662,18 @@ def _law_rows(I, F, T, FB, W0, t, k0, k1):
 
 
 @_inline
-def _fold_span(o, ca, cb, p, ta, t, W, j0, j1, best, m1):
+def _fold_span(o, ca, cb, p, ta, t, W, j0, j1, best, m1, rtamt):
     """Fold samples j0 .. j1 - 1 into (best, m1), the running state of ``_fold_first``: F is
     a max and G a min over the samples at or after ``ta``; U keeps the running min ``m1`` of
-    its left operand and maxes min(right, m1) (eq. 13 at the first sample)."""
+    its left operand and maxes min(right, m1) (eq. 13 at the first sample; rtamt's until
+    takes m1 before sample j joins it, eq. 13r)."""
     for j in range(j0, j1):
         if o == OP_U:
+            if rtamt:
+                if t[j] >= ta:
+                    best = max(best, min(W[p, cb, j], m1))
+                m1 = min(m1, W[p, ca, j])
+                continue
             m1 = min(m1, W[p, ca, j])
             if t[j] >= ta:
                 best = max(best, min(W[p, cb, j], m1))
@@ -637,7 +686,7 @@ def _fold_span(o, ca, cb, p, ta, t, W, j0, j1, best, m1):
 
 
 @_inline
-def _fold_first(o, ca, cb, nd, a, t, k, W, T, FB, mode, nplanes):
+def _fold_first(o, ca, cb, nd, a, t, k, W, T, FB, mode, nplanes, rtamt):
     """Value at the first sample of an unbounded F / G / U whose parent reads only that
     sample (the top-level ``always`` of a law): a running fold over the operands' final
     values plus a scan of their non-final tail, O(tail) per step (docs/engine.md). The fold
@@ -652,11 +701,11 @@ def _fold_first(o, ca, cb, nd, a, t, k, W, T, FB, mode, nplanes):
         best = FB[nd, FC_FOLD + 2 * p]
         m1 = FB[nd, FC_FOLD + 2 * p + 1]
         # commit the operands' newly final samples
-        best, m1 = _fold_span(o, ca, cb, p, ta, t, W, T[nd, TC_FOLDPOS], limit, best, m1)
+        best, m1 = _fold_span(o, ca, cb, p, ta, t, W, T[nd, TC_FOLDPOS], limit, best, m1, rtamt)
         FB[nd, FC_FOLD + 2 * p] = best
         FB[nd, FC_FOLD + 2 * p + 1] = m1
         # the non-final tail, not committed
-        best, m1 = _fold_span(o, ca, cb, p, ta, t, W, limit, k + 1, best, m1)
+        best, m1 = _fold_span(o, ca, cb, p, ta, t, W, limit, k + 1, best, m1, rtamt)
         if mode == MODE_INTERVAL:
             # the window [t0 + a, inf) is always open (eq. 20)
             if o == OP_F and p == 1:
@@ -670,8 +719,9 @@ def _fold_first(o, ca, cb, nd, a, t, k, W, T, FB, mode, nplanes):
 
 
 @_jit
-def _until_bounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, b, open_pad):
-    """eq. 13 by a direct scan of each window: O(window) per sample."""
+def _until_bounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, b, open_pad, rtamt):
+    """eq. 13 by a direct scan of each window: O(window) per sample. ``rtamt``: the left
+    operand over [t, t1) (eq. 13r)."""
     for i in range(lo_i, hi_i + 1):
         ta = t[i] + a
         tb = t[i] + b
@@ -679,9 +729,12 @@ def _until_bounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, b, open_pad):
         m1 = INF
         j = i
         while j <= k and t[j] <= tb:
-            m1 = min(m1, W[p, i1, j])
+            if not rtamt:
+                m1 = min(m1, W[p, i1, j])
             if t[j] >= ta:
                 best = max(best, min(W[p, i2, j], m1))
+            if rtamt:
+                m1 = min(m1, W[p, i1, j])
             j += 1
         if open_pad and tb > t[k]:
             best = max(best, m1)
@@ -689,15 +742,19 @@ def _until_bounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, b, open_pad):
 
 
 @_jit
-def _until_unbounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, open_pad, tmp):
+def _until_unbounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, open_pad, tmp, rtamt):
     """eq. 13 with I = [a, inf): U0(j) = max(min(r2, r1), min(r1, U0(j+1))) backwards from
-    the prefix end (eq. 13a), then U(i) = min(min r1 over [i, st(i)), U0(st(i)))."""
+    the prefix end (eq. 13a; rtamt: U0(j) = max(r2, min(r1, U0(j+1))), eq. 13r), then
+    U(i) = min(min r1 over [i, st(i)), U0(st(i)))."""
     pad = INF if open_pad else -INF
     s0 = lower_bound(t, t[lo_i] + a, 0, k)
     tmp[k + 1] = pad
     for j in range(k, s0 - 1, -1):
         r1 = W[p, i1, j]
-        tmp[j] = max(min(W[p, i2, j], r1), min(r1, tmp[j + 1]))
+        if rtamt:
+            tmp[j] = max(W[p, i2, j], min(r1, tmp[j + 1]))
+        else:
+            tmp[j] = max(min(W[p, i2, j], r1), min(r1, tmp[j + 1]))
     st = s0
     for i in range(lo_i, hi_i + 1):
         ta = t[i] + a
@@ -710,8 +767,9 @@ def _until_unbounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, open_pad, tmp):
 
 
 @_jit
-def _since_bounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, b):
-    """eq. 17 by a direct scan of each window: O(window) per sample."""
+def _since_bounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, b, rtamt):
+    """eq. 17 by a direct scan of each window: O(window) per sample. ``rtamt``: the left
+    operand over (t1, t] (eq. 17r)."""
     for i in range(lo_i, hi_i + 1):
         ta = t[i] - b
         tb = t[i] - a
@@ -719,9 +777,12 @@ def _since_bounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, b):
         m1 = INF
         j = i
         while j >= 0 and t[j] >= ta:
-            m1 = min(m1, W[p, i1, j])
+            if not rtamt:
+                m1 = min(m1, W[p, i1, j])
             if t[j] <= tb:
                 best = max(best, min(W[p, i2, j], m1))
+            if rtamt:
+                m1 = min(m1, W[p, i1, j])
             j -= 1
         W[p, nd, i] = best
 
@@ -737,13 +798,17 @@ def _prefix_agg(src, start, k, is_max, acc):
 
 
 @_jit
-def _since_unbounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, start, acc):
+def _since_unbounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, start, acc, rtamt):
     """eq. 17 with I = [a, inf): S0(j) = max(min(r2, r1), min(r1, S0(j-1))) forwards
-    (eq. 17a), then S(i) = min(min r1 over (pe(i), i], S0(pe(i)))."""
+    (eq. 17a; rtamt: S0(j) = max(r2, min(r1, S0(j-1))), eq. 17r), then
+    S(i) = min(min r1 over (pe(i), i], S0(pe(i)))."""
     for j in range(start, k + 1):
         r1 = W[p, i1, j]
         prev = acc[j - 1] if j > 0 else -INF
-        acc[j] = max(min(W[p, i2, j], r1), min(r1, prev))
+        if rtamt:
+            acc[j] = max(W[p, i2, j], min(r1, prev))
+        else:
+            acc[j] = max(min(W[p, i2, j], r1), min(r1, prev))
     for i in range(lo_i, hi_i + 1):
         pe = upper_bound(t, t[i] - a, 0, k) - 1
         m1 = INF

@@ -1,4 +1,4 @@
-"""The ``lawbreaker`` robustness profile: LawBreaker's numbers, exactly.
+"""The ``lawbreaker`` semantics (``semantics="lawbreaker"``): LawBreaker's numbers, exactly.
 
 LawBreaker evaluates its laws offline with rtamt 0.2.8's dense-time monitor
 (``STLDenseTimeSpecification``, STANDARD semantics) and reports the robustness at the
@@ -248,7 +248,11 @@ class _Evaluator:
             return [[t, abs(v)] for t, v in self.term(node.arg)]
         if isinstance(node, ast.Neg):
             return [[t, -v] for t, v in self.term(node.arg)]
-        raise StlEvaluationError(f"{type(node).__name__} is not a numeric term")
+        raise StlEvaluationError(
+            f"the lawbreaker semantics cannot evaluate {type(node).__name__.lower()}(...): rtamt 0.2.8's dense-time "
+            "monitor (LawBreaker's) is not known to have it",
+            hint="evaluate this formula with semantics='textbook' or 'rtamt'",
+        )
 
     def formula(self, node: ast.Node) -> Points:
         if isinstance(node, ast.Compare):
@@ -285,9 +289,9 @@ class _Evaluator:
                 # rtamt 0.2.8's dense-time monitor builder never visits the right operand
                 # of an unbounded until, so LawBreaker's monitor fails on it (KeyError)
                 raise StlEvaluationError(
-                    "the lawbreaker profile cannot evaluate an unbounded until: rtamt 0.2.8's "
+                    "the lawbreaker semantics cannot evaluate an unbounded until: rtamt 0.2.8's "
                     "dense-time monitor (LawBreaker's) fails on it",
-                    hint="give the until a bounded interval, or use the default profile",
+                    hint="give the until a bounded interval, or use the default semantics",
                 )
             # rtamt 0.2.8 UntilBoundedOperation: F[a,b] right, and the unbounded until
             # (held for [0,a] when a > 0)
@@ -298,9 +302,9 @@ class _Evaluator:
             return _combine(ev, until, min)
         kind = type(node).__name__
         raise StlEvaluationError(
-            f"the lawbreaker profile cannot evaluate {kind}: rtamt 0.2.8's dense-time monitor "
+            f"the lawbreaker semantics cannot evaluate {kind}: rtamt 0.2.8's dense-time monitor "
             "(LawBreaker's) does not implement it",
-            hint="evaluate this formula with the default profile",
+            hint="evaluate this formula with the default semantics",
         )
 
 
@@ -376,7 +380,7 @@ def _prefixes(spec: "Spec | ast.Node", trace: "Trace", kwargs: dict[str, Any]):
     """Yield ρ(trace[:k]) for k = 1 .. n, one prefix at a time."""
     mode = kwargs.pop("mode", "truncated")
     if mode != "truncated":
-        raise StlEvaluationError(f"the lawbreaker profile has no {mode!r} prefix mode", hint="use mode='truncated'")
+        raise StlEvaluationError(f"the lawbreaker semantics has no {mode!r} prefix mode", hint="use mode='truncated'")
     _no_options(kwargs)
     node = _formula_of(spec)
     full = _points(trace, _signal_names(node))
@@ -507,6 +511,6 @@ def first_below(spec: "Spec | ast.Node", trace: "Trace", delta: Any = 0.0, **kwa
 def _no_options(kwargs: dict[str, Any]) -> None:
     if kwargs:
         raise StlEvaluationError(
-            f"the lawbreaker profile takes no option(s) {', '.join(sorted(kwargs))}",
+            f"the lawbreaker semantics takes no option(s) {', '.join(sorted(kwargs))}",
             hint="it reproduces rtamt 0.2.8 exactly; options belong to the default engine",
         )

@@ -3,12 +3,18 @@
 * ``a -> b``   becomes ``not a or b``;
 * ``a <-> b``  becomes ``(not a or b) and (not b or a)`` (the conjunction of the two
   implications);
+* ``a xor b`` becomes ``(a and not b) or (not a and b)`` (eq. 8a), ``a unless[x, y] b``
+  becomes ``always[0, y] a or a until[x, y] b`` (eq. 13b), ``rise a`` becomes
+  ``previous (not a) and a`` and ``fall a`` becomes ``previous a and not a`` (eq. 16a);
+* with ``semantics="rtamt"`` (docs/semantics.md §6), ``<->`` and ``xor`` are kept: the
+  engine evaluates them as rtamt 0.4.10 does, -|a - b| and |a - b|;
 * an explicit ``[0, inf)`` interval becomes ``None`` (the same unbounded window);
 * constant folding, only where the result is exactly what evaluation would give:
   arithmetic, negation and ``abs`` over constants (IEEE arithmetic is the same at compile
   time as at run time; a division by zero and a NaN result are left alone), ``not not a`` -> ``a``,
   ``not true`` -> ``false``, and ``true``/``false`` absorbed by ``and``/``or``
-  (robustness +inf/-inf are the neutral/absorbing elements of min and max).
+  (robustness +inf/-inf are the neutral/absorbing elements of min and max). The functions
+  sqrt, exp, log and pow are left to run time (their operands are folded).
 
 Temporal operators over ``true``/``false`` are *not* folded: on a finite trace an empty
 window gives +inf for ``always`` and -inf for ``eventually`` whatever the operand is.
@@ -21,7 +27,12 @@ import math
 
 from . import ast
 
-__all__ = ["normalize", "fold_term"]
+__all__ = ["normalize", "fold_term", "SEMANTICS"]
+
+#: the semantics a Spec evaluates in (docs/semantics.md): the textbook equations, rtamt
+#: 0.4.10's discrete departures from them (§6), or LawBreaker's own numbers
+#: (``stlrobust.lawbreaker``: rtamt 0.2.8 dense time)
+SEMANTICS = ("textbook", "rtamt", "lawbreaker")
 
 
 def fold_term(term: ast.Node) -> ast.Node:
@@ -38,6 +49,10 @@ def fold_term(term: ast.Node) -> ast.Node:
         if isinstance(arg, ast.Const):
             return ast.Const(abs(arg.value), span=term.span)
         return ast.Abs(arg, span=term.span)
+    if isinstance(term, (ast.Sqrt, ast.Exp, ast.Log)):
+        return type(term)(fold_term(term.arg), span=term.span)
+    if isinstance(term, ast.Pow):
+        return ast.Pow(fold_term(term.base), fold_term(term.exponent), span=term.span)
     if isinstance(term, ast.Arith):
         left, right = fold_term(term.left), fold_term(term.right)
         if isinstance(left, ast.Const) and isinstance(right, ast.Const):
@@ -67,8 +82,17 @@ def _interval(iv: ast.Interval | None) -> ast.Interval | None:
     return iv
 
 
-def normalize(node: ast.Node) -> ast.Node:
+def normalize(node: ast.Node, semantics: str = "textbook") -> ast.Node:
     """The kernel form of ``node`` (see the module docstring)."""
+    if semantics == "rtamt":
+        return _normalize(node, True)
+    return _normalize(node, False)
+
+
+def _normalize(node: ast.Node, rtamt: bool) -> ast.Node:
+    def normalize(n: ast.Node) -> ast.Node:
+        return _normalize(n, rtamt)
+
     kind = type(node)
     span = node.span  # type: ignore[attr-defined]
     if kind is ast.Compare:
@@ -85,6 +109,22 @@ def normalize(node: ast.Node) -> ast.Node:
     if kind is ast.Implies:
         left = normalize(ast.Not(node.left, span=node.left.span))  # type: ignore[attr-defined]
         return _or(left, normalize(node.right), span)  # type: ignore[attr-defined]
+    if kind in (ast.Iff, ast.Xor) and rtamt:
+        return kind(normalize(node.left), normalize(node.right), span=span)  # type: ignore[attr-defined]
+    if kind is ast.Xor:  # eq. 8a
+        a, b = normalize(node.left), normalize(node.right)  # type: ignore[attr-defined]
+        return _or(_and(a, normalize(ast.Not(b, span=span)), span), _and(normalize(ast.Not(a, span=span)), b, span), span)
+    if kind is ast.Unless:  # eq. 13b, as rtamt 0.4.10 expands it
+        a, b = normalize(node.left), normalize(node.right)  # type: ignore[attr-defined]
+        iv = node.interval  # type: ignore[attr-defined]
+        whole = None if iv is None else _interval(ast.Interval(0.0, iv.hi, span=iv.span))
+        return _or(ast.Always(a, whole, span=span), ast.Until(a, b, _interval(iv), span=span), span)
+    if kind is ast.Rise:  # eq. 16a
+        a = normalize(node.arg)  # type: ignore[attr-defined]
+        return _and(ast.Previous(normalize(ast.Not(a, span=span)), span=span), a, span)
+    if kind is ast.Fall:  # eq. 16a
+        a = normalize(node.arg)  # type: ignore[attr-defined]
+        return _and(ast.Previous(a, span=span), normalize(ast.Not(a, span=span)), span)
     if kind is ast.Iff:
         a, b = node.left, node.right  # type: ignore[attr-defined]
         forward = normalize(ast.Implies(a, b, span=span))

@@ -16,7 +16,7 @@ from .errors import StlEvaluationError, TraceError
 from .program import NEED_ALL, NEED_FIRST, OP_G, Program, compile_program
 from .trace import Trace
 
-__all__ = ["robustness", "robustness_signal", "program_of", "EngineState"]
+__all__ = ["robustness", "robustness_signal", "program_of", "rtamt_view", "RtamtKernel", "EngineState"]
 
 MODES = ("truncated", "interval")
 
@@ -31,24 +31,73 @@ def mode_code(mode: str) -> int:
     raise StlEvaluationError(f"unknown mode {mode!r}: expected one of {', '.join(MODES)}")
 
 
+class RtamtKernel:
+    """A formula under ``semantics="rtamt"`` (docs/semantics.md §6): ``kernel`` is
+    ``normalize(formula, "rtamt")``, which keeps iff and xor, and its program evaluates
+    until, since, iff and xor as rtamt 0.4.10 does. Built by ``rtamt_view``."""
+
+    __slots__ = ("kernel", "signals", "source")
+    rtamt = True
+
+    def __init__(self, kernel: ast.Node, source: Any) -> None:
+        self.kernel = kernel
+        self.source = source
+        self.signals = getattr(source, "signals", frozenset())
+
+
+_RTAMT_DEPARTS = (ast.Until, ast.Since, ast.Iff, ast.Xor)
+
+
+def rtamt_view(spec_or_formula: Any) -> Any:
+    """What ``semantics="rtamt"`` evaluates: an ``RtamtKernel`` when the formula has an
+    operator on which rtamt departs from the textbook (until, since, iff, xor), otherwise
+    the spec or formula itself (the numbers are the same, so every fast path applies)."""
+    if isinstance(spec_or_formula, RtamtKernel):
+        return spec_or_formula
+    cached = _RTAMT_VIEWS.get(id(spec_or_formula))
+    if cached is not None and cached[0] is spec_or_formula:
+        return cached[1]
+    from .normalize import normalize
+
+    formula = getattr(spec_or_formula, "formula", spec_or_formula)
+    if not isinstance(formula, ast.Node):
+        raise StlEvaluationError(f"expected a Spec or an ast formula, got {type(spec_or_formula).__name__}")
+    kernel = normalize(formula, "rtamt")
+    stack, departs = [kernel], False
+    while stack and not departs:
+        node = stack.pop()
+        departs = isinstance(node, _RTAMT_DEPARTS)
+        stack.extend(c for c in ast.children(node) if isinstance(c, ast.FORMULA_NODES))
+    view = RtamtKernel(kernel, spec_or_formula) if departs else spec_or_formula
+    if len(_RTAMT_VIEWS) > 512:
+        _RTAMT_VIEWS.clear()
+    _RTAMT_VIEWS[id(spec_or_formula)] = (spec_or_formula, view)
+    return view
+
+
+_RTAMT_VIEWS: dict[int, tuple[Any, Any]] = {}
+
+
 def program_of(spec_or_formula: Any, *, fused: bool = False) -> Program:
     """The (cached) program of a ``Spec`` or a formula; ``fused=True`` gives the
-    every-prefix / online program with its law conjuncts fused (``OP_LAW``)."""
+    every-prefix / online program with its law conjuncts fused (``OP_LAW``). An
+    ``RtamtKernel`` gives rtamt 0.4.10's program (``compile_program(..., rtamt=True)``)."""
     formula = getattr(spec_or_formula, "kernel", spec_or_formula)
     if not isinstance(formula, ast.Node):
         raise StlEvaluationError(f"expected a Spec or an ast formula, got {type(spec_or_formula).__name__}")
-    key = (id(formula), fused)
+    rtamt = isinstance(spec_or_formula, RtamtKernel)
+    key = (id(formula), fused, rtamt)
     cache = _PROGRAMS.get(key)
     if cache is not None and cache[0] is formula:
         return cache[1]
-    prog = compile_program(formula, fuse_laws=fused)
+    prog = compile_program(formula, fuse_laws=fused, rtamt=rtamt)
     if len(_PROGRAMS) > 512:
         _PROGRAMS.clear()
     _PROGRAMS[key] = (formula, prog)
     return prog
 
 
-_PROGRAMS: dict[tuple[int, bool], tuple[ast.Node, Program]] = {}
+_PROGRAMS: dict[tuple[int, bool, bool], tuple[ast.Node, Program]] = {}
 
 
 def signal_matrix(prog: Program, trace: Trace) -> np.ndarray:

@@ -52,6 +52,9 @@ SCENARIO_CALLS = frozenset(
 # LawBreaker's position/perception statements between scenario agents (dis, diff, vel, spd,
 # acc with two arguments); they need agent geometry, not per-sample signals.
 _AGENT_STATEMENTS = frozenset({"dis", "diff", "vel", "spd"})
+# function names the call syntax name(...) gives room for in the LawBreaker dialect (no
+# LawBreaker API has these names); xor and unless are infix and have no room there
+_LAWBREAKER_FUNCTIONS = frozenset({"sqrt", "exp", "log", "ln", "pow", "rise", "fall"})
 # the plain surface's words, and what LawBreaker writes instead
 _PLAIN_WORDS = {
     "always": "LawBreaker writes G",
@@ -62,6 +65,8 @@ _PLAIN_WORDS = {
     "once": "LawBreaker has no past-time operators",
     "previous": "LawBreaker has no past-time operators",
     "abs": "LawBreaker has no abs",
+    "xor": "LawBreaker has no xor; write (a & ~b) | (~a & b)",
+    "unless": "LawBreaker has no weak until; write (a U[x,y] b) | G[0,y] a",
 }
 
 
@@ -250,7 +255,7 @@ _PLAIN_SYNONYMS = {
     for word, symbols in {
         "and": ("&&", "&"), "or": ("||", "|"), "implies": ("->",), "iff": ("<->",), "not": ("!", "~"),
         "always": ("G",), "eventually": ("F",), "next": ("X",), "until": ("U",), "historically": ("H",),
-        "once": ("O",), "since": ("S",), "previous": ("Y",),
+        "once": ("O",), "since": ("S",), "previous": ("Y",), "unless": ("W",), "log": ("ln",),
     }.items()
     for symbol in symbols
 }
@@ -291,7 +296,12 @@ def _accepts_at(parser: Lark, text: str, offset: int) -> set[str] | None:
 def _token_hint(dialect: str, token: Token | None, expected: set[str], text: str) -> str | None:
     value = "" if token is None else str(token)
     kind = "$END" if token is None else token.type
+    before = text[: token.start_pos].rstrip() if token is not None and token.start_pos is not None else text.rstrip()
     if dialect == "lawbreaker":
+        if value == "xor":
+            return "LawBreaker has no xor: write (a & ~b) | (~a & b), or use dialect='plain'"
+        if value in ("W", "unless"):
+            return "LawBreaker has no weak until: write (a U[x,y] b) | G[0,y] a, or use dialect='plain'"
         if "SEMICOLON" in expected and kind in ("$END", "NAME", "TRACE"):
             return "every LawBreaker statement ends with ';'"
         if value in ("and", "or", "not", "always", "eventually", "implies"):
@@ -301,10 +311,19 @@ def _token_hint(dialect: str, token: Token | None, expected: set[str], text: str
         if kind == "EQUAL" and "__ANON_0" not in expected:
             return "a statement is `name = ...;`, `Trace name = EXE(scenario);` or `trace |= formula;`"
     else:
+        call = _open_call(before)
+        if value == "[" and re.search(r"\b(rise|fall)$", before):
+            return "rise and fall take no interval: they compare a sample with the previous one"
+        if value == "," and call in ("sqrt", "exp", "log", "ln", "abs"):
+            return f"{call}(...) takes one argument; pow(base, exponent) takes two"
+        if value == ")" and call == "pow":
+            return "pow takes two arguments: pow(base, exponent)"
         if kind in ("IMPLIES", "IFF") or value in ("implies", "->", "iff", "<->"):
             return "implies and iff are not associative: add parentheses, e.g. (a -> b) -> c"
-        if value in ("until", "U", "since", "S"):
-            return "until and since are not associative: add parentheses"
+        if value in ("until", "U", "since", "S", "unless", "W"):
+            return "until, unless and since are not associative: add parentheses"
+        if value == "xor":
+            return "xor is not associative: add parentheses, e.g. (a xor b) xor c"
         if kind == "COMPARE_OP":
             return "comparisons do not chain: write (a < b) and (b < c)"
         if kind == "NAME" and token is not None and token.start_pos > 0 and text[token.start_pos - 1].isdigit():
@@ -314,6 +333,22 @@ def _token_hint(dialect: str, token: Token | None, expected: set[str], text: str
             )
         if kind in ("SEMICOLON", "EQUAL") or value in (";", "="):
             return "LawBreaker statements need dialect='lawbreaker' (or dialect='auto')"
+    return None
+
+
+def _open_call(before: str) -> str | None:
+    """The function whose parenthesis is still open at the end of ``before`` (``pow`` in
+    ``pow(x``), or None."""
+    depth = 0
+    for pos in range(len(before) - 1, -1, -1):
+        ch = before[pos]
+        if ch == ")":
+            depth += 1
+        elif ch == "(":
+            if depth == 0:
+                match = re.search(r"([A-Za-z_]\w*)\s*$", before[:pos])
+                return match.group(1) if match else None
+            depth -= 1
     return None
 
 
@@ -561,6 +596,20 @@ class _PlainBuilder(_Builder):
     def abs_op(self, meta: Any, children: list[Any]) -> ast.Node:
         return ast.Abs(self.as_term(children[0], "abs(...)"), span=_meta_span(meta))
 
+    def sqrt_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return ast.Sqrt(self.as_term(children[0], "sqrt(...)"), span=_meta_span(meta))
+
+    def exp_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return ast.Exp(self.as_term(children[0], "exp(...)"), span=_meta_span(meta))
+
+    def log_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return ast.Log(self.as_term(children[0], "log(...)"), span=_meta_span(meta))
+
+    def pow_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        base, exponent = children
+        return ast.Pow(self.as_term(base, "the base of pow(...)"), self.as_term(exponent, "the exponent of pow(...)"),
+                       span=_meta_span(meta))
+
     def neg_op(self, meta: Any, children: list[Any]) -> ast.Node:
         operand = children[-1]
         if self.literal_after_sign(operand):
@@ -583,6 +632,20 @@ class _PlainBuilder(_Builder):
 
     def iff_op(self, meta: Any, children: list[Any]) -> ast.Node:
         return self._binary(ast.Iff, meta, children[0], children[-1], "'iff'")
+
+    def xor_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return self._binary(ast.Xor, meta, children[0], children[-1], "'xor'")
+
+    def unless_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        left, interval, right = children[0], children[-2], children[-1]
+        where = "the operand of unless"
+        return ast.Unless(self.as_formula(left, where), self.as_formula(right, where), interval, span=_meta_span(meta))
+
+    def rise_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return ast.Rise(self.as_formula(children[-1], "the operand of rise"), span=_meta_span(meta))
+
+    def fall_op(self, meta: Any, children: list[Any]) -> ast.Node:
+        return ast.Fall(self.as_formula(children[-1], "the operand of fall"), span=_meta_span(meta))
 
     def since_op(self, meta: Any, children: list[Any]) -> ast.Node:
         left, interval, right = children[0], children[-2], children[-1]
@@ -731,6 +794,8 @@ class _LawBreakerBuilder(_Builder):
         if name in self.env and self.env[name].kind != "alias":
             raise self.fail(f"{name!r} is a {self.env[name].kind}, not an API that takes an argument", _span_of_token(tok))
         present = [a for a in args if a is not None]
+        if name in _LAWBREAKER_FUNCTIONS and name not in self.env:
+            return self.function(name, tok, present, len(args), span)
         if len(args) != 1 or len(present) != 1:
             raise self.fail(
                 f"{name}(...) takes exactly one argument (a distance in metres), got {len(present)}",
@@ -742,6 +807,23 @@ class _LawBreakerBuilder(_Builder):
         self.distance_uses.append((name, name_span, radius))
         self.signal_uses.append((name, name_span))
         return ast.Compare("<=", ast.Signal(name, span=name_span), ast.Const(radius, span=_span_of(present[0])), span=span)
+
+    def function(self, name: str, tok: Token, present: list[Any], nargs: int, span: SourceSpan | None) -> ast.Node:
+        """The functions the call syntax ``name(...)`` leaves room for (docs/stlrobust.md):
+        sqrt, exp, log / ln, pow on numbers and rise, fall on formulas."""
+        arity = 2 if name == "pow" else 1
+        if nargs != arity or len(present) != arity:
+            usage = "pow(base, exponent)" if name == "pow" else f"{name}(x)"
+            raise self.fail(f"{name}(...) takes exactly {arity} argument{'s' if arity > 1 else ''}, got {len(present)}", span,
+                            f"write {usage}")
+        if name in ("rise", "fall"):
+            cls = ast.Rise if name == "rise" else ast.Fall
+            return cls(self.as_formula(present[0], f"the operand of {name}"), span=span)
+        terms = [self.as_term(a.term if isinstance(a, _PlainArith) else a, f"the argument of {name}(...)") for a in present]
+        if name == "pow":
+            return ast.Pow(terms[0], terms[1], span=span)
+        cls = {"sqrt": ast.Sqrt, "exp": ast.Exp, "log": ast.Log, "ln": ast.Log}[name]
+        return cls(terms[0], span=span)
 
     def constant_value(self, value: Any, where: str) -> float:
         term = value.term if isinstance(value, _PlainArith) else value
@@ -934,7 +1016,8 @@ def _looks_like_lawbreaker_file(text: str) -> bool:
     return ";" in stripped or "|=" in stripped
 
 
-_PLAIN_CALLABLE = frozenset({"abs", *"G F X U H O S Y".split(), "always", "eventually", "next", "previous", "historically",
+_PLAIN_CALLABLE = frozenset({"abs", "sqrt", "exp", "log", "ln", "pow", "rise", "fall", "xor", "unless",
+                             *"G F X U H O S Y W".split(), "always", "eventually", "next", "previous", "historically",
                              "once", "until", "since", "not", "and", "or", "implies", "iff", "strong"})
 _CALL = re.compile(r"([A-Za-z_][A-Za-z0-9_.]*)\s*\(")
 _LAWBREAKER_ONLY = re.compile(r"\.[-+*/]|\b\d{1,2}:\d{2}\b")

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 from .kernel_cache import STLROBUST
-from .kernels import apply_binary, score_difference
+from .kernels import apply_binary, apply_function, score_difference
 from .tier import kernel
 
 __all__ = ["update", "run"]
@@ -45,6 +45,7 @@ P_O_UNB, P_H_UNB, P_O_WIN, P_H_WIN, P_S0, P_S_UNB, P_S_WIN = range(7, 14)
 # postfix term codes: the same numbers as stlrobust.program (the comparison codes are
 # scored by kernels.score_difference)
 T_CONST, T_SIG, T_ADD, T_SUB, T_MUL, T_DIV, T_NEG, T_ABS = range(8)
+T_SQRT, T_EXP, T_LOG, T_POW = range(8, 12)
 
 # header slots of I
 (H_NN, H_NSIG, H_M, H_C, H_K, H_NQ, H_OLDEST, H_ERR,
@@ -84,6 +85,8 @@ def _atom(I, F, xs, xbase, xstride, ts, te, stack, cmp):
             F[stack + sp - 1] = -F[stack + sp - 1]
         elif c == T_ABS:
             F[stack + sp - 1] = abs(F[stack + sp - 1])
+        elif c == T_SQRT or c == T_EXP or c == T_LOG:
+            F[stack + sp - 1] = apply_function(c, F[stack + sp - 1])
         else:
             sp -= 1
             F[stack + sp - 1] = apply_binary(c, F[stack + sp - 1], F[stack + sp])

@@ -49,11 +49,15 @@ _WORD = {
     ast.Or: "or",
     ast.Implies: "implies",
     ast.Iff: "iff",
+    ast.Xor: "xor",
     ast.Until: "until",
+    ast.Unless: "unless",
     ast.Since: "since",
 }
 _LEVEL = {
     ast.Iff: _IFF,
+    ast.Xor: _IFF,
+    ast.Unless: _BINTEMP,
     ast.Implies: _IMPLIES,
     ast.Or: _OR,
     ast.And: _AND,
@@ -69,7 +73,10 @@ _PREFIX_WORD = {
     ast.Once: "once",
     ast.Next: "next",
     ast.Previous: "previous",
+    ast.Rise: "rise",
+    ast.Fall: "fall",
 }
+_FUNCTION_WORD = {ast.Sqrt: "sqrt", ast.Exp: "exp", ast.Log: "log"}
 
 
 def _interval(iv: ast.Interval | None) -> str:
@@ -136,11 +143,15 @@ def _term_bare(node: ast.Node) -> str:
         return node.name
     if isinstance(node, ast.Abs):
         return f"abs({_term(node.arg, _SUM)})"
+    if type(node) in _FUNCTION_WORD:
+        return f"{_FUNCTION_WORD[type(node)]}({_term(node.arg, _SUM)})"  # type: ignore[attr-defined]
+    if isinstance(node, ast.Pow):
+        return f"pow({_term(node.base, _SUM)}, {_term(node.exponent, _SUM)})"
     if isinstance(node, ast.Neg):
         # A sign right before a number literal belongs to the literal, so the operand of a
-        # negation is parenthesised unless it is a name or abs(...).
+        # negation is parenthesised unless it is a name or a function call.
         inner = node.arg
-        if isinstance(inner, (ast.Signal, ast.Abs)):
+        if isinstance(inner, (ast.Signal, ast.Abs, ast.Sqrt, ast.Exp, ast.Log, ast.Pow)):
             return f"-{_term_bare(inner)}"
         return f"-({_term_bare(inner)})"
     if isinstance(node, ast.Arith):
@@ -167,7 +178,8 @@ _RTAMT_PREFIX = {
     ast.Once: "once",
     ast.Previous: "prev",
 }
-_RTAMT_BINARY = {ast.And: "and", ast.Or: "or", ast.Implies: "->", ast.Iff: "<->", ast.Until: "until", ast.Since: "since"}
+_RTAMT_BINARY = {ast.And: "and", ast.Or: "or", ast.Implies: "->", ast.Iff: "<->", ast.Xor: "xor", ast.Until: "until",
+                 ast.Unless: "unless", ast.Since: "since"}
 
 
 def _rtamt_interval(iv: ast.Interval | None) -> str:
@@ -194,9 +206,11 @@ def to_lawbreaker_rtamt(node: ast.Node, monitor_names: Mapping[str, str] | None 
             return f"({term(n.left)}{n.op}{term(n.right)})"
         if isinstance(n, ast.Neg):
             return f"(-{term(n.arg)})"
-        if isinstance(n, ast.Abs):
-            return f"abs({term(n.arg)})"
-        raise TypeError(f"not a term node: {n!r}")
+        if isinstance(n, (ast.Abs, ast.Sqrt, ast.Exp)):
+            return f"{type(n).__name__.lower()}({term(n.arg)})"
+        if isinstance(n, ast.Pow):
+            return f"pow({term(n.base)},{term(n.exponent)})"
+        raise TypeError(f"{type(n).__name__} cannot be written for rtamt")
 
     def formula(n: ast.Node) -> str:
         kind = type(n)
@@ -207,6 +221,8 @@ def to_lawbreaker_rtamt(node: ast.Node, monitor_names: Mapping[str, str] | None 
             return "true" if n.value else "false"  # type: ignore[attr-defined]
         if kind is ast.Not:
             return f"(not {formula(n.arg)})"  # type: ignore[attr-defined]
+        if kind in (ast.Rise, ast.Fall):
+            return f"({kind.__name__.lower()}({formula(n.arg)}))"  # type: ignore[attr-defined]
         if kind in _RTAMT_PREFIX:
             word = _RTAMT_PREFIX[kind] + _rtamt_interval(getattr(n, "interval", None))
             return f"({word} {formula(n.arg)})"  # type: ignore[attr-defined]
@@ -264,6 +280,10 @@ def to_lawbreaker(node: ast.Node) -> str:
             # the dotted operators share one left-associative level
             text = f"{term(n.left, False)} .{n.op} {term(n.right, True)}"
             return f"({text})" if need_atom else text
+        if type(n) in _FUNCTION_WORD:
+            return f"{_FUNCTION_WORD[type(n)]}({term(n.arg, False)})"  # type: ignore[attr-defined]
+        if isinstance(n, ast.Pow):
+            return f"pow({term(n.base, False)}, {term(n.exponent, False)})"
         raise ValueError(f"{type(n).__name__} cannot be written in the LawBreaker dialect")
 
     def interval(iv: ast.Interval | None) -> str:
@@ -292,6 +312,8 @@ def to_lawbreaker(node: ast.Node) -> str:
             text = f"{_LB_PREFIX_OP[kind]}{interval(getattr(n, 'interval', None))}({formula(n.arg, 0)})"  # type: ignore[attr-defined]
         elif kind is ast.Compare:
             text = f"{term(n.left, False)} {n.op} {term(n.right, False)}"  # type: ignore[attr-defined]
+        elif kind in (ast.Rise, ast.Fall):
+            text = f"{kind.__name__.lower()}({formula(n.arg, 0)})"  # type: ignore[attr-defined]
         else:
             raise ValueError(f"{kind.__name__} cannot be written in the LawBreaker dialect")
         return f"({text})" if level(n) < min_level else text

@@ -28,8 +28,16 @@ OP_BOOL, OP_CMP, OP_NOT, OP_AND, OP_OR, OP_F, OP_G, OP_X, OP_U, OP_O, OP_H, OP_Y
 # a fused law conjunct G (A | F[a,b] B) / G (A | G[a,b] B), read at the first sample only
 # (every-prefix and online evaluation, truncated mode; docs/engine.md §3)
 OP_LAW = 13
+# rtamt 0.4.10's iff / xor (semantics="rtamt", docs/semantics.md §6): -|a - b| (flag 0) and
+# |a - b| (flag 1), pointwise
+OP_ADIFF = 14
+# the flag of OP_U / OP_S under semantics="rtamt": the left operand over [t, t1) / (t1, t]
+FLAG_RTAMT = 1
 # postfix term codes
 T_CONST, T_SIG, T_ADD, T_SUB, T_MUL, T_DIV, T_NEG, T_ABS = range(8)
+# the functions of eq. 2a: unary sqrt, exp, log; binary pow
+T_SQRT, T_EXP, T_LOG, T_POW = range(8, 12)
+_FUNCTIONS = {ast.Sqrt: T_SQRT, ast.Exp: T_EXP, ast.Log: T_LOG}
 # comparison codes: '<' and '<=' share one robustness (anchors trap 2), likewise '>' and '>='
 C_LT, C_GT, C_EQ, C_NE = range(4)
 _CMP = {"<": C_LT, "<=": C_LT, ">": C_GT, ">=": C_GT, "==": C_EQ, "!=": C_NE}
@@ -66,13 +74,27 @@ OPS: dict[type, OpSpec] = {
     ast.Since: OpSpec(OP_S, "since", 2, "eq. 17"),
 }
 
+# the rows semantics="rtamt" adds (docs/semantics.md §6): iff and xor kept by normalize
+RTAMT_OPS: dict[type, OpSpec] = {
+    ast.Iff: OpSpec(OP_ADIFF, "iff (rtamt)", 2, "eq. 8r"),
+    ast.Xor: OpSpec(OP_ADIFF, "xor (rtamt)", 2, "eq. 8r"),
+}
+POINTWISE_CONNECTIVES = (OP_NOT, OP_AND, OP_OR, OP_ADIFF)
+
 FUTURE_WINDOW_OPS = (OP_F, OP_G, OP_U)
 PAST_WINDOW_OPS = (OP_O, OP_H, OP_S)
 
 
-def _lower(node: ast.Node) -> ast.Node:
-    """Rewrite the two derived connectives (eq. 7, 8) so a raw AST can be compiled too;
-    ``Spec.kernel`` has none left (``stlrobust.normalize`` removed them)."""
+def _lower(node: ast.Node, rtamt: bool = False) -> ast.Node:
+    """Rewrite the derived operators (eqs. 7, 8, 8a, 13b, 16a) so a raw AST can be compiled
+    too; ``Spec.kernel`` has none left (``stlrobust.normalize`` removed them). Under
+    ``rtamt`` iff and xor stay (``RTAMT_OPS``)."""
+    if rtamt and isinstance(node, (ast.Iff, ast.Xor)):
+        return node
+    if isinstance(node, (ast.Xor, ast.Unless, ast.Rise, ast.Fall)):
+        from .normalize import normalize
+
+        return normalize(node)
     if isinstance(node, ast.Implies):
         return ast.Or(ast.Not(node.left), node.right, span=node.span)
     if isinstance(node, ast.Iff):
@@ -126,7 +148,7 @@ class Program:
         need = np.full(len(self.nodes), NEED_FIRST, dtype=np.int64)
         need[self.root] = root_need
         for i in range(self.root, -1, -1):
-            pass_down = need[i] if self.op[i] in (OP_NOT, OP_AND, OP_OR) else NEED_ALL
+            pass_down = need[i] if self.op[i] in POINTWISE_CONNECTIVES else NEED_ALL
             for c in (self.c1[i], self.c2[i]):
                 if c >= 0 and pass_down == NEED_ALL:
                     need[c] = NEED_ALL
@@ -139,7 +161,7 @@ class Program:
         for i, code in enumerate(self.op):
             if code in (OP_BOOL, OP_CMP):
                 pw[i] = True
-            elif code in (OP_NOT, OP_AND, OP_OR):
+            elif code in POINTWISE_CONNECTIVES:
                 pw[i] = pw[self.c1[i]] and (self.c2[i] < 0 or pw[self.c2[i]])
         return pw
 
@@ -162,7 +184,8 @@ def _check_interval(node: ast.Node, interval: ast.Interval | None, *, nonneg: bo
 
 
 class _Builder:
-    def __init__(self) -> None:
+    def __init__(self, rtamt: bool = False) -> None:
+        self.rtamt = rtamt
         self.nodes: list[ast.Node] = []
         self.rows: list[tuple[int, int, int, float, float, int, int, int, int]] = []
         self.signals: dict[str, int] = {}
@@ -194,11 +217,20 @@ class _Builder:
             self.term(t.arg)
             self.tcode.append(T_ABS)
             self.targ.append(0.0)
+        elif type(t) in _FUNCTIONS:
+            self.term(t.arg)  # type: ignore[attr-defined]
+            self.tcode.append(_FUNCTIONS[type(t)])
+            self.targ.append(0.0)
+        elif isinstance(t, ast.Pow):
+            self.term(t.base)
+            self.term(t.exponent)
+            self.tcode.append(T_POW)
+            self.targ.append(0.0)
         else:
             raise StlEvaluationError(f"{type(t).__name__} is not a numeric term")
 
     def formula(self, node: ast.Node) -> int:
-        node = _lower(node)
+        node = _lower(node, self.rtamt)
         row = self.rows_of.get(node)
         if row is not None:
             return row
@@ -207,7 +239,7 @@ class _Builder:
         return row
 
     def _formula(self, node: ast.Node) -> int:
-        spec = OPS.get(type(node))
+        spec = OPS.get(type(node)) or (RTAMT_OPS.get(type(node)) if self.rtamt else None)
         if spec is None:
             raise StlEvaluationError(f"{type(node).__name__} is not a formula the engine evaluates")
         c1 = c2 = -1
@@ -232,6 +264,10 @@ class _Builder:
             lo, hi = _check_interval(node, node.interval, nonneg=True)  # type: ignore[union-attr]
         if code in (OP_X, OP_Y):
             flag = 1 if node.strong else 0  # type: ignore[union-attr]
+        elif code in (OP_U, OP_S) and self.rtamt:
+            flag = FLAG_RTAMT
+        elif code == OP_ADIFF:
+            flag = 1 if isinstance(node, ast.Xor) else 0
         if code in (OP_O, OP_H, OP_S) and math.isinf(hi):
             aux = self.naux
             self.naux += 1
@@ -296,15 +332,16 @@ def compile_many(formulas: list[ast.Node]) -> tuple[Program, list[int]]:
     return _finish(b), rows
 
 
-def compile_program(formula: ast.Node, *, fuse_laws: bool = False) -> Program:
+def compile_program(formula: ast.Node, *, fuse_laws: bool = False, rtamt: bool = False) -> Program:
     """Flatten ``formula`` (kernel operators, plus ``Implies``/``Iff``) into a ``Program``.
 
     ``fuse_laws``: for an evaluation that reads the root at the first sample only
     (every prefix, online; truncated mode), replace each top-level conjunct of a law shape
     (``decompose``) by one ``OP_LAW`` node. Raises ``StlEvaluationError`` for ill-formed
-    intervals or nodes the engine cannot run.
+    intervals or nodes the engine cannot run. ``rtamt``: rtamt 0.4.10's until, since, iff
+    and xor (docs/semantics.md §6; pass ``normalize(formula, "rtamt")``).
     """
-    b = _Builder()
+    b = _Builder(rtamt)
     import sys
 
     limit = sys.getrecursionlimit()

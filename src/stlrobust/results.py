@@ -127,11 +127,11 @@ def subrules(law: Any, definitions: Mapping[str, ast.Node], name: str) -> list[t
     return out
 
 
-def _rule(name: str, formula: Any, trace: Trace, deltas: tuple[float, ...], mode: str, prefix: bool):
-    from .offline import robustness
+def _rule(name: str, formula: Any, trace: Trace, deltas: tuple[float, ...], mode: str, prefix: bool, semantics: str):
+    from .spec import evaluate
 
-    rho = robustness(formula, trace)
-    values = prefix_robustness(formula, trace, mode=mode) if prefix else None
+    rho = evaluate("robustness", formula, trace, semantics, {})
+    values = evaluate("prefix_robustness", formula, trace, semantics, {"mode": mode}) if prefix else None
     moments = []
     for d in deltas:
         k = first_below_array(values, d) if values is not None else None
@@ -158,20 +158,27 @@ def evaluate_laws(
     *,
     mode: str = "truncated",
     prefix: bool = True,
+    semantics: str = "textbook",
 ) -> LawReport:
     """Evaluate ``spec`` and each of its laws and sub-rules on ``trace``.
 
     ``deltas``: the thresholds of the moments (0 = violation, FixDrive's near miss is 15).
     ``prefix=False`` skips the every-prefix pass (robustness only, no moments).
+    ``semantics``: "textbook", "rtamt" or "lawbreaker" (docs/semantics.md).
     """
+    from .spec import check_semantics, truncated_only
+
+    check_semantics(semantics, {})
+    if semantics != "textbook":
+        truncated_only(mode, semantics)
     ds = tuple(float(d) for d in deltas)
     laws = dict(spec.laws) or {spec.name or "formula": spec}
     results = []
     for name, law in laws.items():
-        rho, moments, _ = _rule(name, law, trace, ds, mode, prefix)
+        rho, moments, _ = _rule(name, law, trace, ds, mode, prefix, semantics)
         subs = []
         for sub_name, node in subrules(law, spec.definitions, name):
-            s_rho, s_moments, _ = _rule(sub_name, node, trace, ds, mode, prefix)
+            s_rho, s_moments, _ = _rule(sub_name, node, trace, ds, mode, prefix, semantics)
             subs.append(RuleResult(sub_name, s_rho, s_moments))
         if subs:
             moments = _blame(moments, [(r.name, r.moments) for r in subs])
@@ -179,7 +186,7 @@ def evaluate_laws(
     if len(laws) == 1 and next(iter(laws.values())) is spec:
         overall = results[0]
     else:
-        rho, moments, _ = _rule("overall", spec, trace, ds, mode, prefix)
+        rho, moments, _ = _rule("overall", spec, trace, ds, mode, prefix, semantics)
         moments = _blame(moments, [(r.name, r.moments) for r in results])
         # name the sub-rule too: law / sub-rule
         named = []

@@ -12,6 +12,8 @@ from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
 from . import ast
+from .errors import StlEvaluationError
+from .normalize import SEMANTICS
 
 if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
@@ -19,7 +21,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .online import OnlineMonitor
     from .trace import Trace
 
-__all__ = ["Spec"]
+__all__ = ["Spec", "evaluate", "check_semantics"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,46 +56,28 @@ class Spec:
         return f"Spec({label}{str(self.formula)!r})"
 
     # ------------------------------------------------------------ evaluation
-    def robustness(self, trace: "Trace", **kwargs: Any) -> float:
-        """ρ(φ, trace) at the first sample (offline); ``profile="lawbreaker"`` gives
-        LawBreaker's numbers (rtamt 0.2.8 dense time, ``stlrobust.lawbreaker``)."""
-        if kwargs.get("profile") == "lawbreaker":
-            from . import lawbreaker
+    # ``semantics`` (docs/semantics.md): "textbook" (default, eqs. 1-20), "rtamt" (rtamt
+    # 0.4.10's discrete until, since, iff and xor, §6) or "lawbreaker" (LawBreaker's own
+    # numbers: rtamt 0.2.8 dense time, ``stlrobust.lawbreaker``)
+    def robustness(self, trace: "Trace", *, semantics: str = "textbook", **kwargs: Any) -> float:
+        """ρ(φ, trace) at the first sample (offline)."""
+        return evaluate("robustness", self, trace, semantics, kwargs)
 
-            return lawbreaker.robustness(self, trace, **_without_profile(kwargs))
-        from .offline import robustness
-
-        return robustness(self, trace, **kwargs)
-
-    def robustness_signal(self, trace: "Trace", **kwargs: Any) -> "np.ndarray":
+    def robustness_signal(self, trace: "Trace", *, semantics: str = "textbook", **kwargs: Any) -> "np.ndarray":
         """ρ(φ, trace, t) at every sample t (offline)."""
-        if kwargs.get("profile") == "lawbreaker":
-            from . import lawbreaker
+        return evaluate("robustness_signal", self, trace, semantics, kwargs)
 
-            return lawbreaker.robustness_signal(self, trace, **_without_profile(kwargs))
-        from .offline import robustness_signal
-
-        return robustness_signal(self, trace, **kwargs)
-
-    def prefix_robustness(self, trace: "Trace", mode: str = "truncated", **kwargs: Any) -> "np.ndarray":
+    def prefix_robustness(
+        self, trace: "Trace", mode: str = "truncated", *, semantics: str = "textbook", **kwargs: Any
+    ) -> "np.ndarray":
         """ρ(φ, trace[:k+1]) for every k; an (n, 2) array of [lo, hi] in ``interval`` mode."""
-        if kwargs.get("profile") == "lawbreaker":
-            from . import lawbreaker
+        return evaluate("prefix_robustness", self, trace, semantics, dict(kwargs, mode=mode))
 
-            return lawbreaker.prefix_robustness(self, trace, mode=mode, **_without_profile(kwargs))
-        from .prefix import prefix_robustness
-
-        return prefix_robustness(self, trace, mode=mode, **kwargs)
-
-    def first_below(self, trace: "Trace", delta: Any = 0.0, mode: str = "truncated", **kwargs: Any) -> Any:
+    def first_below(
+        self, trace: "Trace", delta: Any = 0.0, mode: str = "truncated", *, semantics: str = "textbook", **kwargs: Any
+    ) -> Any:
         """The smallest prefix index k with ρ_k ≤ δ, or ``None`` (several deltas at once)."""
-        if kwargs.get("profile") == "lawbreaker":
-            from . import lawbreaker
-
-            return lawbreaker.first_below(self, trace, delta, mode=mode, **_without_profile(kwargs))
-        from .prefix import first_below
-
-        return first_below(self, trace, delta, mode=mode, **kwargs)
+        return evaluate("first_below", self, trace, semantics, dict(kwargs, mode=mode), delta)
 
     def law_results(self, trace: "Trace", deltas: Any = (0.0,), **kwargs: Any) -> Any:
         """Per-law (and per sub-rule) robustness and moments: a ``results.LawReport``."""
@@ -101,13 +85,64 @@ class Spec:
 
         return evaluate_laws(self, trace, deltas, **kwargs)
 
-    def monitor(self, **kwargs: Any) -> "OnlineMonitor":
-        """A fresh online monitor: ``update(time, sample)`` returns the current prefix robustness."""
+    def monitor(self, *, semantics: str = "textbook", **kwargs: Any) -> "OnlineMonitor":
+        """A fresh online monitor: ``update(time, sample)`` returns the current prefix
+        robustness (``semantics`` "textbook" or "rtamt")."""
         from .online import OnlineMonitor
 
+        check_semantics(semantics, kwargs)
+        if semantics == "lawbreaker":
+            raise StlEvaluationError(
+                "the lawbreaker semantics has no online monitor: rtamt 0.2.8's dense-time numbers of a prefix "
+                "depend on the samples after it",
+                hint="use spec.prefix_robustness(trace, semantics='lawbreaker') on the record",
+            )
+        if semantics == "rtamt":
+            truncated_only(kwargs.get("mode", "truncated"), "rtamt")
+            from .offline import rtamt_view
+
+            return OnlineMonitor(rtamt_view(self), **kwargs)
         return OnlineMonitor(self, **kwargs)
 
 
-def _without_profile(kwargs: dict[str, Any]) -> dict[str, Any]:
-    # the "lawbreaker" profile is evaluated by stlrobust.lawbreaker (rtamt 0.2.8 semantics)
-    return {k: v for k, v in kwargs.items() if k != "profile"}
+def check_semantics(semantics: Any, kwargs: Mapping[str, Any]) -> None:
+    """Refuse an unknown ``semantics`` and the old spelling ``profile=``."""
+    if "profile" in kwargs:
+        old = kwargs["profile"]
+        raise StlEvaluationError(
+            f"profile={old!r} is not an evaluation option: 'profile' is the signal profile of "
+            "fixdrive_core.records.to_trace; the evaluation semantics is chosen with semantics=",
+            hint=f"write semantics={old!r}" if old in SEMANTICS else f"use semantics= one of {', '.join(SEMANTICS)}",
+        )
+    if semantics not in SEMANTICS:
+        raise StlEvaluationError(f"unknown semantics {semantics!r}", hint=f"use one of {', '.join(SEMANTICS)}")
+
+
+def truncated_only(mode: Any, semantics: str) -> None:
+    """The peers' semantics have no interval mode: each prefix is a trace that ends there."""
+    if mode != "truncated":
+        raise StlEvaluationError(
+            f"the {semantics} semantics has no {mode!r} prefix mode: {_PEER[semantics]} evaluates each prefix as if "
+            "the trace ended there", hint="use mode='truncated'",
+        )
+
+
+_PEER = {"rtamt": "rtamt 0.4.10", "lawbreaker": "LawBreaker (rtamt 0.2.8)"}
+
+
+def evaluate(what: str, spec: Any, trace: "Trace", semantics: str, kwargs: dict[str, Any], *args: Any) -> Any:
+    """Run the evaluation ``what`` (robustness, robustness_signal, prefix_robustness or
+    first_below) of ``spec`` (a Spec or a formula) under ``semantics``."""
+    check_semantics(semantics, kwargs)
+    if semantics == "lawbreaker":
+        from . import lawbreaker as engine
+    elif what in ("robustness", "robustness_signal"):
+        from . import offline as engine
+    else:
+        from . import prefix as engine
+    if semantics == "rtamt":
+        from .offline import rtamt_view
+
+        truncated_only(kwargs.get("mode", "truncated"), "rtamt")
+        spec = rtamt_view(spec)
+    return getattr(engine, what)(spec, trace, *args, **kwargs)

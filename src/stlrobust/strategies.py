@@ -1,7 +1,8 @@
 """Hypothesis strategies for property-testing STL specs and monitors.
 
 * ``formulas(signals, max_depth=5)``: random formulas over every operator (future and past,
-  bounded and unbounded intervals, atoms with ties and arithmetic);
+  bounded and unbounded intervals, atoms with ties, arithmetic and sqrt / exp / log / pow,
+  domain errors included);
 * ``traces(signals)``: random traces with irregular time stamps, repeated values and ±inf;
 * ``satisfying_traces(spec)`` / ``violating_traces(spec)``: traces on which ``spec`` has
   ρ > 0 (resp. ρ <= 0), drawn from ``traces`` and filtered, so a spec that is rarely
@@ -59,6 +60,8 @@ def atoms(signals: Sequence[str], consts: Sequence[float] = _CONSTS) -> st.Searc
         st.builds(ast.Arith, st.sampled_from(["+", "-", "*", "/"]), sig, st.one_of(sig, const)),
         st.builds(ast.Neg, sig),
         st.builds(ast.Abs, sig),
+        st.builds(lambda f, a: f(a), st.sampled_from([ast.Sqrt, ast.Exp, ast.Log]), sig),
+        st.builds(ast.Pow, sig, st.one_of(sig, st.sampled_from([ast.Const(c) for c in (-1.0, 0.5, 2.0, 3.0)]))),
     )
     ops = st.sampled_from(["<", "<=", ">", ">=", "==", "!="])
     return st.one_of(
@@ -94,13 +97,20 @@ def formulas(
         st.builds(ast.Until, sub, sub, intervals()),
     ]
     if derived:
-        options += [st.builds(ast.Implies, sub, sub), st.builds(ast.Iff, sub, sub)]
+        options += [
+            st.builds(ast.Implies, sub, sub),
+            st.builds(ast.Iff, sub, sub),
+            st.builds(ast.Xor, sub, sub),
+            st.builds(ast.Unless, sub, sub, intervals()),
+        ]
     if past:
         options += [
             st.builds(ast.Once, sub, intervals()),
             st.builds(ast.Historically, sub, intervals()),
             st.builds(ast.Previous, sub, st.booleans()),
             st.builds(ast.Since, sub, sub, intervals()),
+            st.builds(ast.Rise, sub),
+            st.builds(ast.Fall, sub),
         ]
     return st.deferred(lambda: st.one_of(*options))
 

@@ -246,9 +246,9 @@ def test_lawbreaker_semantics_gives_lawbreakers_violation_moment(lawbreaker_loca
     std = lawbreaker_localised[0].law("law38")
     assert lb.violation.index == std.violation.index
     assert lb.violation.robustness == 0.0 and lb.violation.sub_rule == "law38_sub2_2"
-    expected = lawbreaker_spec.laws["law38"].prefix_robustness(trace, profile="lawbreaker")
+    expected = lawbreaker_spec.laws["law38"].prefix_robustness(trace, semantics="lawbreaker")
     assert np.array_equal(lb.prefix, expected)
     with pytest.raises(FixdriveInputError, match="no interval mode"):
         localise(lawbreaker_spec, trace, laws=["law38"], semantics="lawbreaker", mode="interval")
     with pytest.raises(FixdriveInputError, match="unknown semantics"):
-        localise(lawbreaker_spec, trace, semantics="rtamt")
+        localise(lawbreaker_spec, trace, semantics="standard")

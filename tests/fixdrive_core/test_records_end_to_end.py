@@ -46,10 +46,40 @@ def test_every_law_and_the_violation_moment(record, golden, shared_reference):
     inputs, laws = golden
     spec = stlrobust.compile((shared_reference / inputs["spec_file"]).read_text(), dialect="lawbreaker")
     trace = to_trace(record, profile="lawbreaker")
-    assert spec.robustness(trace, profile="lawbreaker") == laws["trace"]["robustness"] == 0.0
+    assert spec.robustness(trace, semantics="lawbreaker") == laws["trace"]["robustness"] == 0.0
     for name, law in spec.laws.items():
-        assert law.robustness(trace, profile="lawbreaker") == laws[name]["robustness"], name
-    assert spec.laws["law38"].first_below(trace, 0.0, profile="lawbreaker") == 44
+        assert law.robustness(trace, semantics="lawbreaker") == laws[name]["robustness"], name
+    assert spec.laws["law38"].first_below(trace, 0.0, semantics="lawbreaker") == 44
     np.testing.assert_array_equal(
-        spec.laws["law38"].prefix_robustness(trace, profile="lawbreaker"), laws["law38"]["prefix"]
+        spec.laws["law38"].prefix_robustness(trace, semantics="lawbreaker"), laws["law38"]["prefix"]
     )
+
+
+def test_trace_cli_then_eval_cli_with_lawbreaker_semantics_gives_lawbreakers_numbers(
+    shared_reference, golden, tmp_path
+):
+    # the two commands a user runs: fixdrive trace --profile lawbreaker, then stlrobust eval
+    # --semantics lawbreaker on the CSV it wrote (one keyword per meaning: the signal
+    # profile on the record, the semantics on the evaluation)
+    from typer.testing import CliRunner
+
+    from fixdrive_core.cli import app as fixdrive_app
+    from stlrobust.cli import app as stlrobust_app
+
+    inputs, laws = golden
+    csv = tmp_path / "t.csv"
+    record = shared_reference / "lawbreaker" / "example_trace" / "test.json"
+    made = CliRunner().invoke(fixdrive_app, ["trace", str(record), "--profile", "lawbreaker", "-o", str(csv)])
+    assert made.exit_code == 0, made.output
+    spec_path = shared_reference / inputs["spec_file"]
+    result = CliRunner().invoke(
+        stlrobust_app, ["eval", str(spec_path), str(csv), "--semantics", "lawbreaker", "--prefix", "--json"]
+    )
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    assert data["semantics"] == "lawbreaker"
+    assert data["overall"]["robustness"] == laws["trace"]["robustness"] == 0.0
+    for law in data["laws"]:
+        assert law["robustness"] == laws[law["name"]]["robustness"], law["name"]
+    law38 = next(law for law in data["laws"] if law["name"] == "law38")
+    assert law38["moments"][0]["k"] == 44

@@ -96,11 +96,11 @@ def test_spec_dispatches_on_profile():
     trace = Trace([0, 1, 2, 3, 4, 5], {"y": [0, 0, 0, 0, 0, 1]})
     node = ast.Always(ast.Implies(_y_gt(-1.0), ast.Eventually(_y_gt(0.5), ast.Interval(0, 2))))
     spec = Spec(formula=node, kernel=node)
-    assert spec.robustness(trace, profile="lawbreaker") == -0.5
-    rho = spec.prefix_robustness(trace, profile="lawbreaker")
+    assert spec.robustness(trace, semantics="lawbreaker") == -0.5
+    rho = spec.prefix_robustness(trace, semantics="lawbreaker")
     np.testing.assert_array_equal(rho, [-0.5] * 6)
-    assert spec.first_below(trace, 0.0, profile="lawbreaker") == 0
-    assert spec.first_below(trace, [-1.0, 0.0], profile="lawbreaker") == [None, 0]
+    assert spec.first_below(trace, 0.0, semantics="lawbreaker") == 0
+    assert spec.first_below(trace, [-1.0, 0.0], semantics="lawbreaker") == [None, 0]
 
 
 def test_prefix_is_the_robustness_of_each_prefix():
@@ -178,21 +178,21 @@ def test_every_law_on_the_example_record_matches_lawbreaker(law_spec, example_si
     # the golden was computed on exactly this formula, as LawBreaker hands it to rtamt
     names = {n: info.monitor_name for n, info in LAWBREAKER_SIGNALS.items()}
     assert to_lawbreaker_rtamt(spec.formula, names) == golden["rtamt"]
-    assert spec.robustness(example_signals, profile="lawbreaker") == golden["robustness"]
+    assert spec.robustness(example_signals, semantics="lawbreaker") == golden["robustness"]
     if "prefix" in golden:
-        np.testing.assert_array_equal(spec.prefix_robustness(example_signals, profile="lawbreaker"), golden["prefix"])
+        np.testing.assert_array_equal(spec.prefix_robustness(example_signals, semantics="lawbreaker"), golden["prefix"])
 
 
 def test_the_example_record_facts_lawbreaker_reports(law_spec, example_signals):
     # notes §5: the full spec scores exactly 0.0 (the yellow-light sub-rule), every other
     # law above 0; the violation moment of law38 is the first yellow sample near the line
-    assert law_spec.robustness(example_signals, profile="lawbreaker") == 0.0
-    others = {n: s.robustness(example_signals, profile="lawbreaker") for n, s in law_spec.laws.items() if n != "law38"}
+    assert law_spec.robustness(example_signals, semantics="lawbreaker") == 0.0
+    others = {n: s.robustness(example_signals, semantics="lawbreaker") for n, s in law_spec.laws.items() if n != "law38"}
     assert all(v > 0 for v in others.values()), others
-    k = law_spec.laws["law38"].first_below(example_signals, 0.0, profile="lawbreaker")
+    k = law_spec.laws["law38"].first_below(example_signals, 0.0, semantics="lawbreaker")
     first_yellow = int(np.flatnonzero(example_signals["trafficLightAhead.color"] == 2)[0])
     assert k == first_yellow == 44
-    assert _law(law_spec, "no_collision").robustness(example_signals, profile="lawbreaker") == pytest.approx(
+    assert _law(law_spec, "no_collision").robustness(example_signals, semantics="lawbreaker") == pytest.approx(
         28.82561805418092 - 0.1, abs=1e-12
     )
 

@@ -108,6 +108,8 @@ def test_unknown_options_and_non_traces_are_rejected():
     spec = stl.compile("x > 0")
     trace = stl.Trace([0.0], {"x": [1.0]})
     with pytest.raises(stl.StlEvaluationError, match="unexpected option"):
+        spec.robustness(trace, window=3)
+    with pytest.raises(stl.StlEvaluationError, match="unknown semantics 'dense'"):
         spec.robustness(trace, semantics="dense")
     with pytest.raises(stl.TraceError, match="expected a stlrobust.Trace"):
         spec.robustness({"x": [1.0]})

@@ -33,6 +33,8 @@ def past_formulas(signals=("x", "y"), max_depth: int = 4) -> st.SearchStrategy:
             st.builds(ast.Historically, sub, sts.intervals()),
             st.builds(ast.Previous, sub, st.booleans()),
             st.builds(ast.Since, sub, sub, sts.intervals()),
+            st.builds(ast.Rise, sub),
+            st.builds(ast.Fall, sub),
         )
     )
 

@@ -104,6 +104,10 @@ _one_op = st.one_of(
     st.builds(ast.Historically, _sub, sts.intervals()),
     st.builds(ast.Next, _sub, st.booleans()),
     st.builds(ast.Previous, _sub, st.booleans()),
+    st.builds(ast.Unless, _sub, _sub, sts.intervals()),
+    st.builds(ast.Rise, _sub),
+    st.builds(ast.Fall, _sub),
+    st.builds(ast.Xor, _sub, _sub),
 )
 _wrapped = st.one_of(_one_op, st.builds(ast.Always, _one_op), st.builds(ast.Eventually, _one_op, sts.intervals()))
 
@@ -130,3 +134,32 @@ def test_satisfying_and_violating_trace_strategies(data):
     bad = data.draw(sts.violating_traces(spec, max_size=6))
     assert spec.robustness(good) > 0 >= spec.robustness(bad)
     assert set(good.names) == set(spec.signals)
+
+
+# semantics="rtamt" (docs/semantics.md §6): the engine against the reference's eqs. 8r, 13r,
+# 17r on the same random formulas, offline, on every prefix and online
+_rtamt_ops = st.one_of(
+    st.builds(ast.Until, _sub, _sub, sts.intervals()),
+    st.builds(ast.Since, _sub, _sub, sts.intervals()),
+    st.builds(ast.Unless, _sub, _sub, sts.intervals()),
+    st.builds(ast.Iff, _sub, _sub),
+    st.builds(ast.Xor, _sub, _sub),
+)
+_rtamt_formulas = st.one_of(
+    _rtamt_ops, st.builds(ast.Always, _rtamt_ops), st.builds(ast.Eventually, _rtamt_ops, sts.intervals()),
+    sts.formulas(SIGNALS, max_depth=4),
+)
+
+
+@settings(max_examples=150)
+@given(_rtamt_formulas, sts.traces(SIGNALS, max_size=8))
+def test_rtamt_semantics_equals_reference_offline_every_prefix_and_online(phi, trace):
+    import stlrobust as stl
+
+    spec = stl.compile(phi)
+    sig = _sig(trace)
+    _same(spec.robustness_signal(trace, semantics="rtamt"), reference.signal_at(phi, trace.time, sig, rtamt=True))
+    expected = reference.prefix_values(phi, trace.time, sig, rtamt=True)
+    _same(spec.prefix_robustness(trace, semantics="rtamt"), expected)
+    mon = spec.monitor(semantics="rtamt")
+    _same(mon.update_many(trace.time, sig), expected)

@@ -2,10 +2,11 @@
 
 rtamt's fragment here: atoms over signals, not / and / or / ->, bounded and unbounded
 always / eventually, once / historically, next, on uniformly sampled traces (rtamt's
-discrete bounds count samples; our stamps are the sample indices, so the units agree,
-notes/anchors.md trap 6), with at least two samples (rtamt crashes on one, trap 7).
-Until is left out on purpose: rtamt's until excludes t1 from the left operand's window,
-the FixDrive paper's includes it (trap 5; see test_until_differs_from_rtamt_as_documented).
+discrete bounds count samples; our stamps are the sample indices, so the units agree),
+with at least two samples (rtamt crashes on one). The default (textbook) semantics is
+compared on that fragment plus rise, fall, sqrt, exp, pow and abs, where the two agree;
+``semantics="rtamt"`` also on until, unless, since, iff and xor, where rtamt departs from
+the textbook (docs/semantics.md §6; test_until_differs_from_rtamt_as_documented).
 """
 
 from __future__ import annotations
@@ -29,16 +30,35 @@ def _num(v: float) -> str:
     return repr(float(v))
 
 
+def _term(node: ast.Node) -> str:
+    if isinstance(node, ast.Signal):
+        return node.name
+    if isinstance(node, ast.Const):
+        return _num(node.value)
+    if isinstance(node, (ast.Sqrt, ast.Exp, ast.Abs)):
+        return f"{type(node).__name__.lower()}({_term(node.arg)})"
+    if isinstance(node, ast.Pow):
+        return f"pow({_term(node.base)}, {_term(node.exponent)})"
+    raise TypeError(type(node).__name__)
+
+
+def _bound(iv: ast.Interval | None) -> str:
+    return "" if iv is None else f"[{int(iv.lo)},{int(iv.hi)}]"
+
+
 def to_rtamt(node: ast.Node) -> str:
     """Our AST in rtamt's surface syntax (bounds in samples)."""
     if isinstance(node, ast.Compare):
-        assert isinstance(node.left, ast.Signal) and isinstance(node.right, ast.Const)
         op = {"==": "==", "!=": "!=="}.get(node.op, node.op)
-        return f"({node.left.name} {op} {_num(node.right.value)})"
+        return f"({_term(node.left)} {op} {_term(node.right)})"
     if isinstance(node, ast.Not):
         return f"(not {to_rtamt(node.arg)})"
-    if isinstance(node, (ast.And, ast.Or, ast.Implies)):
-        op = {ast.And: "and", ast.Or: "or", ast.Implies: "->"}[type(node)]
+    if isinstance(node, (ast.Rise, ast.Fall)):
+        return f"({type(node).__name__.lower()}({to_rtamt(node.arg)}))"
+    binary = {ast.And: "and", ast.Or: "or", ast.Implies: "->", ast.Iff: "<->", ast.Xor: "xor", ast.Until: "until",
+              ast.Since: "since", ast.Unless: "unless"}
+    if type(node) in binary:
+        op = binary[type(node)] + _bound(getattr(node, "interval", None))
         return f"({to_rtamt(node.left)} {op} {to_rtamt(node.right)})"
     name = {ast.Always: "always", ast.Eventually: "eventually", ast.Once: "once", ast.Historically: "historically"}
     if type(node) in name:
@@ -73,12 +93,39 @@ _iv = st.one_of(
 )
 
 
-def _formula(depth: int) -> st.SearchStrategy:
+_sig = st.sampled_from([ast.Signal(s) for s in SIGNALS])
+_function_atom = st.builds(
+    ast.Compare,
+    st.sampled_from(["<", ">", "=="]),
+    st.one_of(
+        st.builds(lambda s: ast.Sqrt(ast.Abs(s)), _sig),
+        st.builds(ast.Exp, _sig),
+        st.builds(ast.Pow, _sig, st.sampled_from([ast.Const(2.0), ast.Const(3.0)])),
+        st.builds(ast.Abs, _sig),
+    ),
+    st.sampled_from([ast.Const(c) for c in (0.0, 1.0, 2.0)]),
+)
+
+
+def _formula(depth: int, rtamt: bool = False) -> st.SearchStrategy:
     if depth <= 1:
-        return _atom
-    sub = _formula(depth - 1)
+        return st.one_of(_atom, _function_atom)
+    sub = _formula(depth - 1, rtamt)
+    departs = []
+    if rtamt:
+        departs = [
+            st.builds(ast.Until, sub, sub, _iv),
+            st.builds(ast.Unless, sub, sub, _iv.filter(lambda iv: iv is not None)),
+            st.builds(ast.Since, sub, sub, _iv),
+            st.builds(ast.Iff, sub, sub),
+            st.builds(ast.Xor, sub, sub),
+        ]
     return st.one_of(
         _atom,
+        _function_atom,
+        *departs,
+        st.builds(ast.Rise, sub),
+        st.builds(ast.Fall, sub),
         st.builds(ast.Not, sub),
         st.builds(ast.And, sub, sub),
         st.builds(ast.Or, sub, sub),
@@ -107,6 +154,31 @@ def test_offline_signal_equals_rtamt_discrete(formula, data):
     with np.errstate(invalid="ignore"):
         close = np.abs(ours - theirs) <= 1e-9
     assert np.all(both_inf | close), f"{to_rtamt(formula)}\nours   {ours}\nrtamt  {theirs}"
+
+
+def _close(ours: np.ndarray, theirs: np.ndarray, text: str) -> None:
+    assert theirs.shape == ours.shape
+    # rtamt's iff / xor of two equal infinities is NaN (inf - inf); stlrobust scores it 0
+    # as it scores an atom (eq. 8r with eq. 4), the one documented departure
+    nan = np.isnan(theirs)
+    assert np.all(ours[nan] == 0.0), f"{text}\nours   {ours}\nrtamt  {theirs}"
+    ours, theirs = ours[~nan], theirs[~nan]
+    both_inf = np.isinf(ours) & (ours == theirs)
+    with np.errstate(invalid="ignore"):
+        close = np.abs(ours - theirs) <= 1e-9
+    assert np.all(both_inf | close), f"{text}\nours   {ours}\nrtamt  {theirs}"
+
+
+@settings(max_examples=120)
+@given(_formula(4, rtamt=True), st.data())
+def test_rtamt_semantics_equals_rtamt_discrete_on_until_since_iff_xor_unless(formula, data):
+    import stlrobust as stl
+
+    xs = data.draw(_values)
+    ys = data.draw(st.lists(st.sampled_from([-2.0, -1.0, 0.0, 0.5, 1.0, 2.0]), min_size=len(xs), max_size=len(xs)))
+    trace = Trace(np.arange(len(xs), dtype=float), {"x": xs, "y": ys})
+    ours = stl.compile(formula).robustness_signal(trace, semantics="rtamt")
+    _close(ours, rtamt_signal(formula, {"x": xs, "y": ys}), to_rtamt(formula))
 
 
 def test_until_differs_from_rtamt_as_documented():

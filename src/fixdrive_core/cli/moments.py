@@ -69,7 +69,7 @@ def _localise(
     mode: str,
     profile: str | None,
     road_map: Path | None = None,
-    semantics: str = "standard",
+    semantics: str = "textbook",
 ):
     from ..localise import localise_record
 
@@ -118,7 +118,9 @@ def localise(
     mode: str = _MODE,
     profile: Optional[str] = _PROFILE,
     road_map: Optional[Path] = _MAP,
-    semantics: str = typer.Option("standard", "--semantics", help="standard, or lawbreaker (LawBreaker's own rtamt 0.2.8 numbers)."),
+    semantics: str = typer.Option(
+        "textbook", "--semantics", help="textbook, rtamt (rtamt 0.4.10's discrete numbers) or lawbreaker (LawBreaker's own)."
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
     plot: Optional[Path] = typer.Option(None, "--plot", help="Write a robustness-over-time plot (PNG)."),
 ) -> None:

@@ -32,7 +32,7 @@ The default is ``corrected``: the laws as written only mean what they say on cor
 signals (``turnSignal == right`` can never hold under LawBreaker's squashing, and a
 phantom green light makes the green-light rule fire at every stop sign), and the notes ask
 to reproduce LawBreaker's data quirks in its compatibility mode only. Pass
-``profile="lawbreaker"`` (with the ``lawbreaker`` robustness profile of stlrobust) to get
+``profile="lawbreaker"`` (and evaluate with ``semantics="lawbreaker"`` in stlrobust) to get
 LawBreaker's own numbers.
 
 ``Scene.extras`` override derivation: a signal named there (``isLaneChanging``,

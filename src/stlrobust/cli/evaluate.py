@@ -40,6 +40,10 @@ def evaluate(
     prefix: bool = typer.Option(False, "--prefix", help="also find the first prefix at each --delta"),
     delta: list[float] = typer.Option([], "--delta", help="threshold δ (repeatable); default 0"),
     mode: str = typer.Option("truncated", "--mode", help="prefix semantics: truncated or interval"),
+    semantics: str = typer.Option(
+        "textbook", "--semantics",
+        help="textbook (default), rtamt (rtamt 0.4.10's discrete numbers) or lawbreaker (LawBreaker's own numbers)",
+    ),
     json_output: bool = typer.Option(False, "--json", help="print the results as JSON"),
     time_column: str = typer.Option("time", "--time-column", help="the trace's time-stamp column"),
     fail_on_violation: bool = typer.Option(False, "--fail-on-violation", help="exit 1 when ρ <= 0"),
@@ -52,13 +56,21 @@ def evaluate(
 
     deltas = tuple(delta) or (0.0,)
     try:
+        # checked before any work (docs/semantics.md lists the three)
+        from ..spec import check_semantics, truncated_only
+
+        check_semantics(semantics, {})
+        if mode not in ("truncated", "interval"):
+            raise StlError(f"unknown mode {mode!r} (--mode): expected truncated or interval")
+        if semantics != "textbook" and prefix:
+            truncated_only(mode, semantics)
         if not spec_path.is_file():
             raise StlError(f"{spec_path}: no such spec file")
         spec = compile_spec(spec_path)
         if not trace_path.is_file():
             raise StlError(f"{trace_path}: no such trace file")
         trace = Trace.read(trace_path, time=time_column)
-        report = evaluate_laws(spec, trace, deltas, mode=mode, prefix=prefix)
+        report = evaluate_laws(spec, trace, deltas, mode=mode, prefix=prefix, semantics=semantics)
     except StlError as exc:
         if json_output:
             typer.echo(json.dumps({"ok": False, **exc.to_dict(), "rendered": str(exc)}, indent=2))
@@ -69,7 +81,7 @@ def evaluate(
     status = 1 if violated and fail_on_violation else 0
     if json_output:
         data = report.to_dict()
-        data.update(spec=str(spec_path), trace=str(trace_path), samples=len(trace), prefix=prefix)
+        data.update(spec=str(spec_path), trace=str(trace_path), samples=len(trace), prefix=prefix, semantics=semantics)
         if not prefix:
             for item in [data["overall"], *data["laws"]]:
                 item.pop("moments", None)
@@ -79,7 +91,7 @@ def evaluate(
         raise typer.Exit(status)
     unit = ""
     t = trace.time
-    typer.echo(f"spec:  {spec_path} ({len(report.laws)} law{'s' if len(report.laws) != 1 else ''})")
+    typer.echo(f"spec:  {spec_path} ({len(report.laws)} law{'s' if len(report.laws) != 1 else ''}, {semantics} semantics)")
     typer.echo(f"trace: {trace_path} ({len(trace)} samples, t = {t[0]:g} .. {t[-1]:g})")
     verdict = "VIOLATED" if violated else "satisfied"
     typer.echo(f"overall: ρ = {_fmt(report.overall.robustness)}  {verdict}")
