@@ -93,6 +93,30 @@ def main() -> None:
         out(f"| {w} | {fmt(best)} | {fmt(g_best)} |")
     out("")
     out(f"Law kernel time ratio w = 2000 / w = 200: {law_times[2000] / law_times[200]:.2f} (the generic path grows with w).")
+    # bounded until / since: the streaming window maximum (docs/engine.md §2)
+    out("")
+    out("| formula, window w | offline ρ(t) at every sample, best | every prefix, best |")
+    out("|---|---|---|")
+    window_times: dict[tuple[str, str], dict[int, float]] = {}
+    for label, template in (
+        ("until", "always((dist > 5) until[0,{w}] (speed > 0.5))"),
+        ("since", "always((dist > 5) since[0,{w}] (speed > 0.5))"),
+    ):
+        for w in (200, 2000):
+            spec = stl.compile(template.format(w=w))
+            inner = spec.kernel.arg
+            o_best, _, signal = runs(lambda: offline.robustness_signal(inner, trace), 5)
+            p_best, _, values = runs(lambda: spec.prefix_robustness(trace), 3)
+            assert values[-1] == signal.min()  # the last prefix is the whole trace
+            window_times.setdefault((label, "offline"), {})[w] = o_best
+            window_times.setdefault((label, "prefix"), {})[w] = p_best
+            out(f"| `{template.format(w=w)}` | {fmt(o_best)} | {fmt(p_best)} |")
+    out("")
+    ratios = ", ".join(
+        f"{label} {kind} {times[2000] / times[200]:.2f}" for (label, kind), times in window_times.items()
+    )
+    out(f"Time ratio w = 2000 / w = 200: {ratios}. Offline the cost does not depend on the window; every prefix "
+        "recomputes the until row's non-final tail (about one window) per step.")
     # the 13-law file on the synthetic LawBreaker trace
     path = lawbreaker_spec_path()
     laws = stl.compile(path)

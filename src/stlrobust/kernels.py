@@ -508,7 +508,8 @@ def run_packed(I, F, sig, t, k0, k1, out):
                             tmp = F[I[PO_TMP]: I[PO_TMP] + cap + 2]
                             _until_unbounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, open_pad, tmp, T[nd, TC_FLAG])
                         else:
-                            _until_bounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, b, open_pad, T[nd, TC_FLAG])
+                            tmp = F[I[PO_TMP]: I[PO_TMP] + 4 * (cap + 2)]
+                            _until_bounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, b, open_pad, T[nd, TC_FLAG], tmp)
                 elif o == OP_O or o == OP_H:
                     is_max = o == OP_O
                     if b == INF:
@@ -534,7 +535,8 @@ def run_packed(I, F, sig, t, k0, k1, out):
                         T[nd, TC_AUXFIN] = min(T[ca, TC_FIN], T[cb, TC_FIN], k + 1)
                     else:
                         for p in range(nplanes):
-                            _since_bounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, b, T[nd, TC_FLAG])
+                            tmp = F[I[PO_TMP]: I[PO_TMP] + 4 * (cap + 2)]
+                            _since_bounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, b, T[nd, TC_FLAG], tmp)
             # advance the finality frontier
             if o == OP_BOOL or o == OP_CMP:
                 T[nd, TC_FIN] = k + 1 if not first else 1
@@ -719,25 +721,102 @@ def _fold_first(o, ca, cb, nd, a, t, k, W, T, FB, mode, nplanes, rtamt):
 
 
 @_jit
-def _until_bounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, b, open_pad, rtamt):
-    """eq. 13 by a direct scan of each window: O(window) per sample. ``rtamt``: the left
-    operand over [t, t1) (eq. 13r)."""
-    for i in range(lo_i, hi_i + 1):
+def _until_bounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, b, open_pad, rtamt, tmp):
+    """eq. 13 (rtamt: eq. 13r) for I = [a, b] at samples hi_i down to lo_i, prefix end k, in
+    O(hi_i - lo_i + window) time whatever the window's length: the streaming maximum of
+    Donzé, Ferrère and Maler ("Efficient Robust Monitoring for STL", CAV 2013) on samples.
+
+    Going down from i + 1 to i, every candidate t1 = j of the window keeps the value
+    v_j = min(ρψ(j), min ρφ over [i, j]) (over [i, j) for rtamt), so all of them are capped
+    by ρφ(i) at once; candidates enter at the window's start st(i) (their min of ρφ over
+    [i, st(i)) from a monotone min-deque over that span) and leave at its end e(i). The
+    candidates are kept in a deque of strictly increasing values (index order): a candidate
+    is dropped once a smaller index (one that stays longer) has a value at least as large,
+    the cap merges the values it reaches into the one with the smallest index, and the
+    window's maximum is the last candidate. Every sample enters and leaves each deque once.
+    ``tmp`` is scratch for 4 (k + 2) floats (indices are stored as floats, exact below
+    2^53). The comparisons with the window ends are the scan's (t[j] >= t[i] + a,
+    t[j] <= t[i] + b)."""
+    m = k + 2
+    # candidates: values tmp[0:m], indices tmp[m:2m], slots [ch, ct), front = smallest index
+    # min-deque of rho-phi over [i, st(i)): indices tmp[2m:3m], slots [ph, pt)
+    # new candidates' values: tmp[3m:4m]
+    ch = m
+    ct = m
+    ph = 2 * m + m
+    pt = 2 * m + m
+    tb0 = t[hi_i] + b
+    e = upper_bound(t, tb0, hi_i, k) - 1  # the last sample of the first window
+    st = lower_bound(t, t[hi_i] + a, hi_i, k)
+    nxt = e + 1  # the candidates [nxt, e] are in (or were dropped from) the deque
+    # the min-deque starts with rho-phi over (hi_i, st(hi_i)); hi_i joins in the loop
+    for j in range(min(st, k + 1) - 1, hi_i, -1):
+        v = W[p, i1, j]
+        while pt > ph and W[p, i1, np.int64(tmp[ph])] >= v:
+            ph += 1
+        ph -= 1
+        tmp[ph] = j
+    # the open window's pad (eq. 20): min rho-phi over [i, k]
+    suf = INF
+    if open_pad:
+        for j in range(hi_i, k + 1):
+            v = W[p, i1, j]
+            suf = v if v < suf else suf
+    first = True
+    for i in range(hi_i, lo_i - 1, -1):
+        phi_i = W[p, i1, i]
         ta = t[i] + a
         tb = t[i] + b
-        best = -INF
-        m1 = INF
-        j = i
-        while j <= k and t[j] <= tb:
-            if not rtamt:
-                m1 = min(m1, W[p, i1, j])
-            if t[j] >= ta:
-                best = max(best, min(W[p, i2, j], m1))
-            if rtamt:
-                m1 = min(m1, W[p, i1, j])
-            j += 1
+        if not first:
+            # 1. every candidate's min of rho-phi now starts at i
+            if ct > ch and tmp[ct - 1] >= phi_i:
+                while ct > ch and tmp[ct - 1] >= phi_i:
+                    ct -= 1
+                ct += 1  # the smallest index of the capped ones keeps their common value
+                tmp[ct - 1] = phi_i
+            if open_pad:
+                suf = phi_i if phi_i < suf else suf
+            while st - 1 >= i and t[st - 1] >= ta:
+                st -= 1
+            while e >= i and t[e] > tb:
+                e -= 1
+        first = False
+        # 2. rho-phi(i) joins the min-deque over [i, st(i)); samples from st(i) on leave it
+        if i < st:
+            while pt > ph and W[p, i1, np.int64(tmp[ph])] >= phi_i:
+                ph += 1
+            ph -= 1
+            tmp[ph] = i
+        while pt > ph and np.int64(tmp[pt - 1]) >= st:
+            pt -= 1
+        mi = W[p, i1, np.int64(tmp[pt - 1])] if pt > ph else INF  # min rho-phi over [i, st(i))
+        # 3. the window's new candidates [st(i), nxt), values in index order, pushed from the back
+        if st < nxt:
+            r = mi
+            for j in range(st, nxt):
+                v = W[p, i1, j]
+                if rtamt:
+                    x = W[p, i2, j]
+                    tmp[3 * m + j - st] = x if x < r else r
+                    r = v if v < r else r
+                else:
+                    r = v if v < r else r
+                    x = W[p, i2, j]
+                    tmp[3 * m + j - st] = x if x < r else r
+            for j in range(nxt - 1, st - 1, -1):
+                x = tmp[3 * m + j - st]
+                while ct > ch and tmp[ch] <= x:
+                    ch += 1
+                ch -= 1
+                tmp[ch] = x
+                tmp[m + ch] = j
+            nxt = st
+        # 4. candidates past the window's end leave
+        while ct > ch and np.int64(tmp[m + ct - 1]) > e:
+            ct -= 1
+        best = tmp[ct - 1] if ct > ch else -INF
         if open_pad and tb > t[k]:
-            best = max(best, m1)
+            best = best if best > suf else suf
         W[p, nd, i] = best
 
 
@@ -767,24 +846,82 @@ def _until_unbounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, open_pad, tmp, rtamt
 
 
 @_jit
-def _since_bounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, b, rtamt):
-    """eq. 17 by a direct scan of each window: O(window) per sample. ``rtamt``: the left
-    operand over (t1, t] (eq. 17r)."""
+def _since_bounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, b, rtamt, tmp):
+    """eq. 17 (rtamt: eq. 17r) for I = [a, b] at samples lo_i up to hi_i, in
+    O(hi_i - lo_i + window) time whatever the window's length: ``_until_bounded`` mirrored
+    (Donzé, Ferrère, Maler, CAV 2013). Going up from i - 1 to i, every candidate t1 = j
+    keeps v_j = min(ρψ(j), min ρφ over [j, i]) (over (j, i] for rtamt), so all are capped by
+    ρφ(i); candidates enter at the window's end en(i) (their min of ρφ over (en(i), i]
+    from a monotone min-deque) and leave at its start. The candidate deque holds strictly
+    decreasing values in index order (a larger index stays longer); its front is the
+    window's maximum. ``tmp``: scratch for 4 (k + 2) floats."""
+    m = k + 2
+    # candidates: values tmp[0:m], indices tmp[m:2m], slots [ch, ct), front = smallest index
+    # min-deque of rho-phi over (en(i), i]: indices tmp[2m:3m]; new values tmp[3m:4m]
+    ch = 0
+    ct = 0
+    ph = 2 * m
+    pt = 2 * m
+    en = upper_bound(t, t[lo_i] - a, 0, lo_i) - 1  # the last sample of the first window
+    sb = lower_bound(t, t[lo_i] - b, 0, lo_i)
+    lo_new = sb  # the first candidate not yet pushed
+    for j in range(max(en + 1, 0), lo_i):
+        v = W[p, i1, j]
+        while pt > ph and W[p, i1, np.int64(tmp[pt - 1])] >= v:
+            pt -= 1
+        tmp[pt] = j
+        pt += 1
+    first = True
     for i in range(lo_i, hi_i + 1):
-        ta = t[i] - b
-        tb = t[i] - a
-        best = -INF
-        m1 = INF
-        j = i
-        while j >= 0 and t[j] >= ta:
-            if not rtamt:
-                m1 = min(m1, W[p, i1, j])
-            if t[j] <= tb:
-                best = max(best, min(W[p, i2, j], m1))
-            if rtamt:
-                m1 = min(m1, W[p, i1, j])
-            j -= 1
-        W[p, nd, i] = best
+        phi_i = W[p, i1, i]
+        if not first:
+            # 1. every candidate's min of rho-phi now ends at i
+            if ct > ch and tmp[ch] >= phi_i:
+                while ct > ch and tmp[ch] >= phi_i:
+                    ch += 1
+                ch -= 1  # the largest index of the capped ones keeps their common value
+                tmp[ch] = phi_i
+            ta = t[i] - b
+            tb = t[i] - a
+            while en + 1 <= i and t[en + 1] <= tb:
+                en += 1
+            while sb <= i and t[sb] < ta:
+                sb += 1
+        first = False
+        # 2. rho-phi(i) joins the min-deque over (en(i), i]; samples up to en(i) leave it
+        while pt > ph and W[p, i1, np.int64(tmp[pt - 1])] >= phi_i:
+            pt -= 1
+        tmp[pt] = i
+        pt += 1
+        while pt > ph and np.int64(tmp[ph]) <= en:
+            ph += 1
+        mi = W[p, i1, np.int64(tmp[ph])] if pt > ph else INF  # min rho-phi over (en(i), i]
+        # 3. the window's new candidates [max(lo_new, sb), en], values from the top down
+        j0 = max(lo_new, sb)
+        if j0 <= en:
+            r = mi
+            for j in range(en, j0 - 1, -1):
+                v = W[p, i1, j]
+                if rtamt:
+                    x = W[p, i2, j]
+                    tmp[3 * m + j - j0] = x if x < r else r
+                    r = v if v < r else r
+                else:
+                    r = v if v < r else r
+                    x = W[p, i2, j]
+                    tmp[3 * m + j - j0] = x if x < r else r
+            for j in range(j0, en + 1):
+                x = tmp[3 * m + j - j0]
+                while ct > ch and tmp[ct - 1] <= x:
+                    ct -= 1
+                tmp[ct] = x
+                tmp[m + ct] = j
+                ct += 1
+            lo_new = en + 1
+        # 4. candidates before the window's start leave
+        while ct > ch and np.int64(tmp[m + ch]) < sb:
+            ch += 1
+        W[p, nd, i] = tmp[ch] if ct > ch else -INF
 
 
 @_jit

@@ -2,7 +2,8 @@
 
 The whole trace is one prefix (k = n - 1), so offline evaluation is a single step of the
 incremental evaluator of ``kernels`` with nothing final yet: every node is computed over
-all samples, children first, in O(n) per node (O(n·window) for a bounded until / since).
+all samples, children first, in O(n) per node (bounded until and since included: the
+streaming window maximum of ``kernels._until_bounded``).
 """
 
 from __future__ import annotations
@@ -239,7 +240,7 @@ def _shapes(prog: Program, cap: int, nplanes: int, nsig: int) -> tuple[dict[str,
     ints = {"T": (nn, K.T_COLS), "tcode": (ntc,), "LI": (nlaw, K.LI_ROWS, lcap)}
     floats = {
         "FB": (nn, K.FB_COLS), "targ": (ntc,), "stack": (ntc + 2,), "out": (1, nplanes), "W": (nplanes, nn, cap),
-        "aux": (nplanes, naux, cap), "tmp": (cap + 2,), "LF": (nlaw, K.LF_ROWS, lcap), "time": (cap if nsig else 0,),
+        "aux": (nplanes, naux, cap), "tmp": (4 * (cap + 2),), "LF": (nlaw, K.LF_ROWS, lcap), "time": (cap if nsig else 0,),
         "sig": (nsig, cap if nsig else 0),
     }
     return ints, floats

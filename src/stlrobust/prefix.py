@@ -5,7 +5,8 @@ trace ended there. ``interval``: the robust satisfaction interval [lo, hi] of ea
 over every continuation. See docs/engine.md for the algorithms and their cost:
 
 * the incremental evaluator ``kernels.run_packed`` recomputes only the non-final samples of each
-  node per prefix: O(n · window) in total for bounded formulas under a top-level
+  node per prefix (a bounded until / since row: its tail plus one window per step):
+  O(n · window) in total for bounded formulas under a top-level
   always / eventually / until;
 * the law shapes ``G (A | F[a,b] B)``, ``G (A | G[a,b] B)`` (``->`` included), and
   conjunctions of them, with A, B pointwise, run ``kernels.law_chunk`` per conjunct

@@ -154,12 +154,42 @@ _rtamt_formulas = st.one_of(
 @settings(max_examples=150)
 @given(_rtamt_formulas, sts.traces(SIGNALS, max_size=8))
 def test_rtamt_semantics_equals_reference_offline_every_prefix_and_online(phi, trace):
-    import stlrobust as stl
+    from stlrobust.spec import evaluate
 
-    spec = stl.compile(phi)
     sig = _sig(trace)
-    _same(spec.robustness_signal(trace, semantics="rtamt"), reference.signal_at(phi, trace.time, sig, rtamt=True))
+    got = evaluate("robustness_signal", phi, trace, "rtamt", {})
+    _same(got, reference.signal_at(phi, trace.time, sig, rtamt=True))
     expected = reference.prefix_values(phi, trace.time, sig, rtamt=True)
-    _same(spec.prefix_robustness(trace, semantics="rtamt"), expected)
-    mon = spec.monitor(semantics="rtamt")
+    _same(evaluate("prefix_robustness", phi, trace, "rtamt", {}), expected)
+    mon = OnlineMonitor(offline.rtamt_view(phi))
     _same(mon.update_many(trace.time, sig), expected)
+
+
+# the streaming windows of bounded until / since (kernels._until_bounded, _since_bounded):
+# long traces with dense stamps, so that windows hold many samples and a > 0 leaves a gap
+_wide = st.builds(
+    lambda lo, w: ast.Interval(lo, lo + w), st.sampled_from([0.0, 0.25, 1.0, 2.5]), st.sampled_from([0.0, 0.5, 3.0, 6.0])
+)
+_leaf = sts.formulas(SIGNALS, max_depth=2)
+_windowed = st.one_of(st.builds(ast.Until, _leaf, _leaf, _wide), st.builds(ast.Since, _leaf, _leaf, _wide))
+
+
+@settings(max_examples=60)
+@given(_windowed, sts.traces(SIGNALS, max_size=40, steps=(0.1, 0.25, 0.5)), st.booleans())
+def test_bounded_until_and_since_over_long_windows_equal_reference(phi, trace, rtamt):
+    from stlrobust.spec import evaluate
+
+    sig = _sig(trace)
+    semantics = "rtamt" if rtamt else "textbook"
+    _same(evaluate("robustness_signal", phi, trace, semantics, {}), reference.signal_at(phi, trace.time, sig, rtamt=rtamt))
+    short = trace.prefix(min(len(trace), 14))
+    wrapped = ast.Always(phi)
+    _same(
+        evaluate("prefix_robustness", wrapped, short, semantics, {}),
+        reference.prefix_values(wrapped, short.time, _sig(short), rtamt=rtamt),
+    )
+    if not rtamt:
+        _same(
+            prefix.prefix_robustness(wrapped, short, mode="interval"),
+            reference.prefix_values(wrapped, short.time, _sig(short), "interval"),
+        )
