@@ -16,7 +16,8 @@ from stlrobust import ast
 # keywords of grammars/plain_stl.lark and grammars/lawbreaker_stl.lark
 KEYWORDS = frozenset(
     "always eventually historically once next previous strong until since not and or implies iff "
-    "true false abs inf G F X U H O S Y Trace EXE CreateScenario related to deg rad".split()
+    "true false abs inf G F X U H O S Y Trace EXE CreateScenario related to deg rad "
+    "unless W xor rise fall sqrt exp log ln pow".split()
 )
 
 SIGNAL_NAMES = st.one_of(
@@ -39,6 +40,10 @@ def terms(max_leaves: int = 8) -> st.SearchStrategy[ast.Node]:
             st.builds(ast.Arith, st.sampled_from(["+", "-", "*", "/"]), children, children),
             st.builds(ast.Neg, children),
             st.builds(ast.Abs, children),
+            st.builds(ast.Sqrt, children),
+            st.builds(ast.Exp, children),
+            st.builds(ast.Log, children),
+            st.builds(ast.Pow, children, children),
         )
 
     return st.recursive(leaves, extend, max_leaves=max_leaves)
@@ -77,7 +82,14 @@ def formulas(max_leaves: int = 10, kernel_only: bool = False) -> st.SearchStrate
             st.builds(ast.Since, children, children, optional_interval),
         ]
         if not kernel_only:
-            options += [st.builds(ast.Implies, children, children), st.builds(ast.Iff, children, children)]
+            options += [
+                st.builds(ast.Implies, children, children),
+                st.builds(ast.Iff, children, children),
+                st.builds(ast.Xor, children, children),
+                st.builds(ast.Unless, children, children, optional_interval),
+                st.builds(ast.Rise, children),
+                st.builds(ast.Fall, children),
+            ]
         return st.one_of(*options)
 
     return st.recursive(atoms(), extend, max_leaves=max_leaves)
@@ -101,6 +113,8 @@ def lawbreaker_terms(max_leaves: int = 6) -> st.SearchStrategy[ast.Node]:
         return st.one_of(
             st.builds(ast.Arith, st.sampled_from(["+", "-", "*", "/"]), children, children),
             st.builds(ast.Neg, children),
+            st.builds(ast.Sqrt, children),
+            st.builds(ast.Pow, children, children),
         )
 
     return st.recursive(leaves, extend, max_leaves=max_leaves)
@@ -127,6 +141,7 @@ def lawbreaker_formulas(max_leaves: int = 10) -> st.SearchStrategy[ast.Node]:
             st.builds(ast.Eventually, children, interval),
             st.builds(ast.Next, children),
             st.builds(ast.Until, children, children, interval),
+            st.builds(ast.Rise, children),
         )
 
     return st.recursive(atom, extend, max_leaves=max_leaves)
