@@ -5,7 +5,8 @@ trace ended there. ``interval``: the robust satisfaction interval [lo, hi] of ea
 over every continuation. See docs/engine.md for the algorithms and their cost:
 
 * the incremental evaluator ``kernels.run_packed`` recomputes only the non-final samples of each
-  node per prefix: O(n · window) in total for bounded formulas under a top-level
+  node per prefix (a bounded until / since row: its tail plus one window per step):
+  O(n · window) in total for bounded formulas under a top-level
   always / eventually / until;
 * the law shapes ``G (A | F[a,b] B)``, ``G (A | G[a,b] B)`` (``->`` included), and
   conjunctions of them, with A, B pointwise, run ``kernels.law_chunk`` per conjunct
@@ -52,7 +53,9 @@ def prefix_robustness(spec: Any, trace: Trace, mode: str = "truncated", **kwargs
     code = mode_code(mode)
     from .lawshape import prefix_by_shape
 
-    out = prefix_by_shape(spec, trace, code)
+    # the law-shape paths compile their conjuncts with the textbook until and since; an
+    # rtamt kernel (semantics="rtamt") runs the incremental evaluator on the whole formula
+    out = None if getattr(spec, "rtamt", False) else prefix_by_shape(spec, trace, code)
     if out is None:
         out = _generic(program_of(spec, fused=code == 0), trace, code)
     return out[:, 0].copy() if code == 0 else out

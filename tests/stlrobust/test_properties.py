@@ -104,6 +104,10 @@ _one_op = st.one_of(
     st.builds(ast.Historically, _sub, sts.intervals()),
     st.builds(ast.Next, _sub, st.booleans()),
     st.builds(ast.Previous, _sub, st.booleans()),
+    st.builds(ast.Unless, _sub, _sub, sts.intervals()),
+    st.builds(ast.Rise, _sub),
+    st.builds(ast.Fall, _sub),
+    st.builds(ast.Xor, _sub, _sub),
 )
 _wrapped = st.one_of(_one_op, st.builds(ast.Always, _one_op), st.builds(ast.Eventually, _one_op, sts.intervals()))
 
@@ -130,3 +134,62 @@ def test_satisfying_and_violating_trace_strategies(data):
     bad = data.draw(sts.violating_traces(spec, max_size=6))
     assert spec.robustness(good) > 0 >= spec.robustness(bad)
     assert set(good.names) == set(spec.signals)
+
+
+# semantics="rtamt" (docs/semantics.md §6): the engine against the reference's eqs. 8r, 13r,
+# 17r on the same random formulas, offline, on every prefix and online
+_rtamt_ops = st.one_of(
+    st.builds(ast.Until, _sub, _sub, sts.intervals()),
+    st.builds(ast.Since, _sub, _sub, sts.intervals()),
+    st.builds(ast.Unless, _sub, _sub, sts.intervals()),
+    st.builds(ast.Iff, _sub, _sub),
+    st.builds(ast.Xor, _sub, _sub),
+)
+_rtamt_formulas = st.one_of(
+    _rtamt_ops, st.builds(ast.Always, _rtamt_ops), st.builds(ast.Eventually, _rtamt_ops, sts.intervals()),
+    sts.formulas(SIGNALS, max_depth=4),
+)
+
+
+@settings(max_examples=150)
+@given(_rtamt_formulas, sts.traces(SIGNALS, max_size=8))
+def test_rtamt_semantics_equals_reference_offline_every_prefix_and_online(phi, trace):
+    from stlrobust.spec import evaluate
+
+    sig = _sig(trace)
+    got = evaluate("robustness_signal", phi, trace, "rtamt", {})
+    _same(got, reference.signal_at(phi, trace.time, sig, rtamt=True))
+    expected = reference.prefix_values(phi, trace.time, sig, rtamt=True)
+    _same(evaluate("prefix_robustness", phi, trace, "rtamt", {}), expected)
+    mon = OnlineMonitor(offline.rtamt_view(phi))
+    _same(mon.update_many(trace.time, sig), expected)
+
+
+# the streaming windows of bounded until / since (kernels._until_bounded, _since_bounded):
+# long traces with dense stamps, so that windows hold many samples and a > 0 leaves a gap
+_wide = st.builds(
+    lambda lo, w: ast.Interval(lo, lo + w), st.sampled_from([0.0, 0.25, 1.0, 2.5]), st.sampled_from([0.0, 0.5, 3.0, 6.0])
+)
+_leaf = sts.formulas(SIGNALS, max_depth=2)
+_windowed = st.one_of(st.builds(ast.Until, _leaf, _leaf, _wide), st.builds(ast.Since, _leaf, _leaf, _wide))
+
+
+@settings(max_examples=60)
+@given(_windowed, sts.traces(SIGNALS, max_size=40, steps=(0.1, 0.25, 0.5)), st.booleans())
+def test_bounded_until_and_since_over_long_windows_equal_reference(phi, trace, rtamt):
+    from stlrobust.spec import evaluate
+
+    sig = _sig(trace)
+    semantics = "rtamt" if rtamt else "textbook"
+    _same(evaluate("robustness_signal", phi, trace, semantics, {}), reference.signal_at(phi, trace.time, sig, rtamt=rtamt))
+    short = trace.prefix(min(len(trace), 14))
+    wrapped = ast.Always(phi)
+    _same(
+        evaluate("prefix_robustness", wrapped, short, semantics, {}),
+        reference.prefix_values(wrapped, short.time, _sig(short), rtamt=rtamt),
+    )
+    if not rtamt:
+        _same(
+            prefix.prefix_robustness(wrapped, short, mode="interval"),
+            reference.prefix_values(wrapped, short.time, _sig(short), "interval"),
+        )
