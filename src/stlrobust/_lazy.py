@@ -17,10 +17,12 @@ def lazy_exports(
 
     ``exports`` maps a public name to the module that defines it; ``submodules`` are
     sub-modules exposed as attributes. Each is imported on first access and cached in the
-    package's namespace.
+    package's namespace. ``__all__`` lists exactly those names, so ``from package import *``
+    resolves every one of them; ``dir()`` adds ``__version__`` where the package defines it
+    (the top-level packages do, their sub-packages do not).
     """
     submodules = frozenset(submodules)
-    names = sorted([*exports, *submodules, "__version__"])
+    names = sorted([*exports, *submodules])
 
     def __getattr__(name: str) -> Any:
         module = importlib.import_module(package)
@@ -34,6 +36,7 @@ def lazy_exports(
         return value
 
     def __dir__() -> list[str]:
-        return names
+        defined = vars(importlib.import_module(package))
+        return sorted([*names, "__version__"]) if "__version__" in defined else list(names)
 
     return __getattr__, __dir__, names
