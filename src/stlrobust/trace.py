@@ -189,8 +189,14 @@ class Trace:
         return cls(stamps, cols, time_unit=time_unit)
 
     @classmethod
-    def from_csv(cls, path: str | Path, *, time: str = "time", time_unit: str = "s") -> "Trace":
-        """Read a CSV file with a header row; the ``time`` column holds the stamps."""
+    def from_csv(cls, path: str | Path, *, time: str = "time", time_unit: str | None = None) -> "Trace":
+        """Read a CSV file with a header row; the ``time`` column holds the stamps.
+
+        The time column's header may carry its unit in brackets, as ``to_csv`` writes a
+        unit other than seconds: ``time[lb]`` is the column ``time`` in LawBreaker's time
+        unit. ``time_unit`` defaults to that unit, else to ``"s"``; a ``time_unit`` that
+        contradicts the header is an error.
+        """
         path = Path(path)
         try:
             with path.open(newline="") as fh:
@@ -199,8 +205,7 @@ class Trace:
                 if header is None:
                     raise TraceError(f"{path}: the file is empty")
                 header = [h.strip() for h in header]
-                if time not in header:
-                    raise TraceError(f"{path}:1: no {time!r} column in the header {header}", signal=time)
+                column, unit = _time_column(header, time, time_unit, f"{path}:1")
                 data: list[list[float]] = [[] for _ in header]
                 for lineno, row in enumerate(reader, start=2):
                     if not row or all(not c.strip() for c in row):
@@ -221,21 +226,25 @@ class Trace:
         except OSError as exc:
             raise TraceError(f"cannot read {path}: {exc.strerror or exc}") from None
         cols = dict(zip(header, data))
-        stamps = cols.pop(time)
-        return cls(stamps, cols, time_unit=time_unit)
+        stamps = cols.pop(column)
+        return cls(stamps, cols, time_unit=unit)
 
     def to_csv(self, path: str | Path, *, time: str = "time") -> None:
+        """Write a CSV file: a header row, then one row per sample. A time unit other than
+        seconds is written into the time column's header (``time[lb]``), so ``from_csv``
+        reads it back."""
         path = Path(path)
         with path.open("w", newline="") as fh:
             writer = csv.writer(fh)
-            writer.writerow([time, *self._signals])
+            writer.writerow([_time_header(time, self.time_unit), *self._signals])
             cols = [self._time, *self._signals.values()]
             for i in range(len(self)):
                 writer.writerow([repr(float(c[i])) for c in cols])
 
     @classmethod
-    def from_parquet(cls, path: str | Path, *, time: str = "time", time_unit: str = "s") -> "Trace":
-        """Read a Parquet file (needs the ``parquet`` extra: pyarrow)."""
+    def from_parquet(cls, path: str | Path, *, time: str = "time", time_unit: str | None = None) -> "Trace":
+        """Read a Parquet file (needs the ``parquet`` extra: pyarrow); the time column's name
+        carries its unit as in ``from_csv``."""
         try:
             import pyarrow.parquet as pq
         except ImportError as exc:  # pragma: no cover - depends on the environment
@@ -246,11 +255,10 @@ class Trace:
             table = pq.read_table(str(path))
         except (OSError, ValueError) as exc:
             raise TraceError(f"cannot read {path}: {exc}") from None
-        if time not in table.column_names:
-            raise TraceError(f"{path}: no {time!r} column (columns: {table.column_names})", signal=time)
+        column, unit = _time_column(list(table.column_names), time, time_unit, str(path))
         cols = {n: table.column(n).to_numpy(zero_copy_only=False) for n in table.column_names}
-        stamps = cols.pop(time)
-        return cls(stamps, cols, time_unit=time_unit)
+        stamps = cols.pop(column)
+        return cls(stamps, cols, time_unit=unit)
 
     def to_parquet(self, path: str | Path, *, time: str = "time") -> None:
         try:
@@ -258,18 +266,42 @@ class Trace:
             import pyarrow.parquet as pq
         except ImportError as exc:  # pragma: no cover - depends on the environment
             raise TraceError(f"writing Parquet needs pyarrow ({exc})", hint="pip install 'fixdrive[parquet]'") from None
-        table = pa.table({time: self._time, **self._signals})
+        table = pa.table({_time_header(time, self.time_unit): self._time, **self._signals})
         pq.write_table(table, str(path))
 
     @classmethod
-    def read(cls, path: str | Path, *, time: str = "time", time_unit: str = "s") -> "Trace":
-        """Read a trace file by its extension: ``.csv`` or ``.parquet``."""
+    def read(cls, path: str | Path, *, time: str = "time", time_unit: str | None = None) -> "Trace":
+        """Read a trace file by its extension: ``.csv`` or ``.parquet`` (the time unit as
+        ``from_csv`` finds it)."""
         suffix = Path(path).suffix.lower()
         if suffix == ".csv":
             return cls.from_csv(path, time=time, time_unit=time_unit)
         if suffix in (".parquet", ".pq"):
             return cls.from_parquet(path, time=time, time_unit=time_unit)
         raise TraceError(f"{path}: unknown trace format {suffix!r}", hint="use a .csv or .parquet file")
+
+
+def _time_header(time: str, unit: str) -> str:
+    return time if unit == "s" else f"{time}[{unit}]"
+
+
+def _time_column(header: list[str], time: str, time_unit: str | None, where: str) -> tuple[str, str]:
+    """The header's time column and the trace's time unit: ``time`` (``time_unit`` or
+    seconds) or ``time[UNIT]``."""
+    found = [h for h in header if h == time or (h.startswith(time + "[") and h.endswith("]"))]
+    if not found:
+        raise TraceError(f"{where}: no {time!r} column in the header {header}", signal=time)
+    if len(found) > 1:
+        raise TraceError(f"{where}: more than one time column: {found}", signal=time)
+    column = found[0]
+    unit = column[len(time) + 1 : -1] if column != time else None
+    if unit is not None and time_unit is not None and unit != time_unit:
+        raise TraceError(
+            f"{where}: the time column {column!r} says the unit is {unit!r}, not {time_unit!r}",
+            signal=time,
+            hint="leave time_unit out to take the file's unit",
+        )
+    return column, unit or time_unit or "s"
 
 
 def _suggest(name: str, known: Mapping[str, Any]) -> str | None:

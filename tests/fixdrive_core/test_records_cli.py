@@ -31,6 +31,8 @@ def test_trace_command_writes_what_stlrobust_reads(example, tmp_path, suffix, pr
     written = Trace.read(out)
     expected = to_trace(read_lawbreaker_json(example), profile=profile)
     assert written.names == expected.names
+    # the time unit travels with the file: LawBreaker's sequence/10 is not seconds
+    assert written.time_unit == expected.time_unit == ("lb" if profile == "lawbreaker" else "s")
     np.testing.assert_array_equal(written.time, expected.time)
     for name in expected.names:
         np.testing.assert_array_equal(written[name], expected[name], err_msg=name)
@@ -39,9 +41,6 @@ def test_trace_command_writes_what_stlrobust_reads(example, tmp_path, suffix, pr
 def test_stlrobust_eval_accepts_the_trace(example, tmp_path, shared_reference):
     from stlrobust.cli import app as stl_app
 
-    names = {c.name or c.callback.__name__ for c in stl_app.registered_commands}
-    if "eval" not in names:
-        pytest.skip("stlrobust eval is not part of this build")
     out = tmp_path / "trace.csv"
     assert runner.invoke(app, ["trace", str(example), "--profile", "lawbreaker", "-o", str(out)]).exit_code == 0
     spec = shared_reference / "lawbreaker" / "test_cases" / "traffic_rule_tests" / "intersection_go_straight.txt"
@@ -51,6 +50,9 @@ def test_stlrobust_eval_accepts_the_trace(example, tmp_path, shared_reference):
     report = json.loads(result.output)
     assert report["overall"]["robustness"] == 0.0  # the yellow-light violation
     assert [law["name"] for law in report["laws"]][:2] == ["law38", "law44"] and len(report["laws"]) == 13
+    assert report["time_unit"] == "lb"
+    text = runner.invoke(stl_app, ["eval", str(spec), str(out), "--prefix"]).output
+    assert "t = 0 .. 35.7 lb" in text and " s)" not in text
 
 
 def test_bad_input_gives_a_message_not_a_traceback(example, tmp_path):

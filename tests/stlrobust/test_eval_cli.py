@@ -78,3 +78,32 @@ def test_eval_reports_bad_files_clearly(tmp_path):
     assert result.exit_code == 2 and "no such trace file" in result.output
     result = CliRunner().invoke(app, ["eval", str(SPEC), str(TRACE), "--prefix", "--mode", "dense"])
     assert result.exit_code == 2 and "unknown mode" in result.output
+
+
+def test_the_example_trace_keeps_lawbreakers_time_unit(yellow):
+    # the example is in LawBreaker's unit (sequence/10, about 0.8 s), not seconds
+    _, trace = yellow
+    assert trace.time_unit == "lb"
+    result = CliRunner().invoke(app, ["eval", str(SPEC), str(TRACE), "--prefix"])
+    assert f"t = 0 .. {trace.time[-1]:g} lb)" in result.output
+    k = _first_yellow_in_the_stop_band(trace)
+    assert f"k = {k}, t = {trace.time[k]:g} lb in law38" in result.output
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".parquet"])
+def test_a_trace_file_carries_its_time_unit(tmp_path, suffix):
+    if suffix == ".parquet":
+        pytest.importorskip("pyarrow", reason="the parquet extra is not installed")
+    path = tmp_path / f"t{suffix}"
+    written = stl.Trace([0.0, 0.5, 1.5], {"speed": [1.0, 2.0, 3.0]}, time_unit="lb")
+    (written.to_csv if suffix == ".csv" else written.to_parquet)(path)
+    back = stl.Trace.read(path)
+    assert back == written and back.time_unit == "lb"
+    assert stl.Trace.read(path, time_unit="lb").time_unit == "lb"
+    with pytest.raises(stl.TraceError, match=r"the time column 'time\[lb\]' says the unit is 'lb', not 's'"):
+        stl.Trace.read(path, time_unit="s")
+    seconds = tmp_path / f"s{suffix}"
+    stl.Trace([0.0, 1.0], {"speed": [1.0, 2.0]}).to_csv(seconds.with_suffix(".csv"))
+    assert seconds.with_suffix(".csv").read_text().splitlines()[0] == "time,speed"  # seconds: the plain header
+    assert stl.Trace.read(seconds.with_suffix(".csv")).time_unit == "s"
+    assert stl.Trace.read(seconds.with_suffix(".csv"), time_unit="lb").time_unit == "lb"  # a plain header takes the caller's

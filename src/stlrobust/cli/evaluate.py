@@ -3,7 +3,8 @@
 With ``--prefix`` it also prints, for each ``--delta`` (default 0), the first prefix k
 with ρ(π^k) <= δ and its time stamp, per law, and the sub-rule reaching it first (δ = 0
 is the violation moment, FixDrive's near-miss threshold is 15). TRACE is a ``.csv`` (a
-header row with a ``time`` column) or ``.parquet`` file. Exit status: 0 when the
+header row with a ``time`` column, ``time[lb]`` for LawBreaker's time unit) or
+``.parquet`` file; times print in the trace's unit. Exit status: 0 when the
 evaluation ran (whatever the verdict; ``--fail-on-violation`` makes a violation exit 1),
 2 on bad input.
 """
@@ -69,7 +70,7 @@ def evaluate(
     status = 1 if violated and fail_on_violation else 0
     if json_output:
         data = report.to_dict()
-        data.update(spec=str(spec_path), trace=str(trace_path), samples=len(trace), prefix=prefix)
+        data.update(spec=str(spec_path), trace=str(trace_path), samples=len(trace), time_unit=trace.time_unit, prefix=prefix)
         if not prefix:
             for item in [data["overall"], *data["laws"]]:
                 item.pop("moments", None)
@@ -77,10 +78,10 @@ def evaluate(
                     sub.pop("moments", None)
         typer.echo(json.dumps(data, indent=2))
         raise typer.Exit(status)
-    unit = ""
+    unit = f" {trace.time_unit}"  # the file's own unit (time[lb] is LawBreaker's, about 0.8 s)
     t = trace.time
     typer.echo(f"spec:  {spec_path} ({len(report.laws)} law{'s' if len(report.laws) != 1 else ''})")
-    typer.echo(f"trace: {trace_path} ({len(trace)} samples, t = {t[0]:g} .. {t[-1]:g})")
+    typer.echo(f"trace: {trace_path} ({len(trace)} samples, t = {t[0]:g} .. {t[-1]:g}{unit})")
     verdict = "VIOLATED" if violated else "satisfied"
     typer.echo(f"overall: ρ = {_fmt(report.overall.robustness)}  {verdict}")
     if prefix:

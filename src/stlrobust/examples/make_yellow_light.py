@@ -65,7 +65,7 @@ def build():
         cols["NPCAhead.speed"][i] = 10.0
         cols["NearestNPC"][i] = min(cols["NPCAhead"][i], 18.0 + 0.3 * i)
         cols["NearestNPC.speed"][i] = 9.0
-    return Trace(time, cols, time_unit="LawBreaker unit (~0.8 s)")
+    return Trace(time, cols, time_unit="lb")  # LawBreaker's unit, written as time[lb]
 
 
 def main() -> None:
