@@ -16,6 +16,7 @@ from typer.testing import CliRunner
 
 import mudrive
 from mudrive.cli import app
+from fixdrive_core.cli import app as fixdrive_app
 from mudrive.replay import replay
 from mudrive.state import lawbreaker_columns
 
@@ -138,14 +139,15 @@ def test_online_commands_of_rule_md_v1(reference_programs):
 
 
 def test_cli_replay_table_and_json(example_trace, reference_programs, tmp_path):
+    # a record is replayed by fixdrive (mudrive does not read records), on the record's clock
     path, trace = example_trace
     prog = tmp_path / "udriver.mud"
     prog.write_text(reference_programs["udriver_rules.md"], encoding="utf-8")
     runner = CliRunner()
-    res = runner.invoke(app, ["replay", str(prog), str(path)])
+    res = runner.invoke(fixdrive_app, ["replay", str(prog), str(path)])
     assert res.exit_code == 0, res.output
     assert "Reduce speed near" in res.output and "expected_speed_kmh=20 km/h" in res.output
-    res = runner.invoke(app, ["replay", str(prog), str(path), "--json"])
+    res = runner.invoke(fixdrive_app, ["replay", str(prog), str(path), "--json"])
     assert res.exit_code == 0, res.output
     doc = json.loads(res.output)
     tl = replay(mudrive.parse(reference_programs["udriver_rules.md"]), lawbreaker_columns(trace), trace.time)
@@ -174,7 +176,7 @@ def test_cli_replay_reports_bad_input_without_a_traceback(tmp_path):
     res = CliRunner().invoke(app, ["replay", str(prog), str(bad)])
     assert res.exit_code == 1 and "front_vehicle_distance_m" in res.output
     assert not isinstance(res.exception, Exception) or isinstance(res.exception, SystemExit)
-    res = CliRunner().invoke(app, ["replay", str(prog), str(tmp_path / "missing.json")])
+    res = CliRunner().invoke(app, ["replay", str(prog), str(tmp_path / "missing.csv")])
     assert res.exit_code == 2
     odd = tmp_path / "run.txt"
     odd.write_text("x", encoding="utf-8")
@@ -188,9 +190,40 @@ def test_cli_replay_plot(example_trace, reference_programs, tmp_path):
     prog = tmp_path / "udriver.mud"
     prog.write_text(reference_programs["udriver_rules.md"], encoding="utf-8")
     out = tmp_path / "timeline.png"
-    res = CliRunner().invoke(app, ["replay", str(prog), str(path), "--plot", str(out)])
+    res = CliRunner().invoke(fixdrive_app, ["replay", str(prog), str(path), "--plot", str(out)])
     assert res.exit_code == 0, res.output
     assert out.stat().st_size > 1000
+
+
+def test_mudrive_replay_sends_a_record_to_fixdrive_replay(example_trace, tmp_path):
+    path, _ = example_trace
+    prog = tmp_path / "p.mud"
+    prog.write_text('rule "r" trigger always then follow_dist(3) end', encoding="utf-8")
+    res = CliRunner().invoke(app, ["replay", str(prog), str(path)])
+    assert res.exit_code == 1 and "fixdrive replay" in res.output
+    missing = CliRunner().invoke(fixdrive_app, ["replay", str(prog), str(tmp_path / "missing.json")])
+    assert missing.exit_code == 2 and "no such file" in missing.output
+
+
+def test_replay_refuses_a_trace_whose_time_is_not_in_seconds(example_trace, tmp_path):
+    # a trace written with LawBreaker's time base (sequence/10, about 0.8 s) is not in the
+    # seconds μDrive's durations count; the record's own clock is
+    from fixdrive_core.records.lawbreaker_json import read_lawbreaker_json
+    from fixdrive_core.records.signals import to_trace
+
+    path, _ = example_trace
+    record = read_lawbreaker_json(path)
+    table = tmp_path / "lb.csv"
+    to_trace(record, profile="lawbreaker").to_csv(table)
+    prog = tmp_path / "p.mud"
+    prog.write_text('rule "r" trigger always then follow_dist(3) end', encoding="utf-8")
+    res = CliRunner().invoke(app, ["replay", str(prog), str(table)])
+    assert res.exit_code == 1 and "'lb', not seconds" in res.output
+    res = CliRunner().invoke(fixdrive_app, ["replay", str(prog), str(path), "--profile", "lawbreaker", "--json"])
+    assert res.exit_code == 0, res.output
+    seconds = [s.time_s - record.scenes[0].time_s for s in record.scenes]
+    segments = json.loads(res.output)["segments"]
+    assert segments[-1]["end_s"] == pytest.approx(seconds[-1])
 
 
 # ----------------------------------------------------------------------------- docs
@@ -223,7 +256,7 @@ def test_cli_replay_reads_signal_and_state_tables(example_trace, reference_progr
     prog = tmp_path / "udriver.mud"
     prog.write_text(reference_programs["udriver_rules.md"], encoding="utf-8")
     runner = CliRunner()
-    from_record = json.loads(runner.invoke(app, ["replay", str(prog), str(path), "--json"]).output)
+    from_record = json.loads(runner.invoke(fixdrive_app, ["replay", str(prog), str(path), "--json"]).output)
     table = tmp_path / "signals.csv"
     trace.to_csv(table)
     res = runner.invoke(app, ["replay", str(prog), str(table), "--json"])

@@ -2,14 +2,17 @@
 
 TRACE is one of
 
-* a LawBreaker JSON record (``.json``; read with ``fixdrive_core.records``, converted to the
-  LawBreaker signals, then to sensed states: ``mudrive.state.lawbreaker_columns``);
-* a table of LawBreaker signals (``.csv`` / ``.parquet`` with a ``time`` column, e.g.
-  written by ``stlrobust.Trace.to_csv``);
+* a table of LawBreaker signals (``.csv`` / ``.parquet`` with a ``time`` column in
+  seconds, e.g. written by ``stlrobust.Trace.to_csv`` or ``fixdrive trace``), converted to
+  sensed states by ``mudrive.state.lawbreaker_columns``;
 * a table of sensed states (``.csv`` with a ``time_s`` column and ``SensedState`` field
   names, or ``.jsonl`` with one ``{"time_s": ..., <field>: ...}`` object per line); an
   optional ``commands`` column/key holds the command events of each tick (``;``-separated
   in a CSV, a list in JSON lines).
+
+A driving record (a LawBreaker JSON record, an Apollo ``.record``) is read by the
+package that reads records: ``fixdrive replay PROGRAM RECORD`` (mudrive never imports
+fixdrive_core; ``tests/test_packaging.py`` checks it).
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import csv
 import json
 import math
 from pathlib import Path
+from collections.abc import Callable, Sequence
 from typing import Annotated, Any
 
 import typer
@@ -26,31 +30,43 @@ from ..errors import MudriveError
 from . import app
 from ._io import fail, load_program
 
-__all__ = ["replay_command", "load_run"]
+__all__ = ["replay_command", "load_run", "lawbreaker_run", "replay_and_print"]
 
 _LAWBREAKER_MARKERS = ("NPCAhead", "trafficLightAhead.color", "currentLane.number")
 
 
-def _lawbreaker_run(trace: Any) -> tuple[Any, dict[str, Any], None]:
+def lawbreaker_run(trace: Any, time_s: Sequence[float] | None = None, *, source: str = "the trace") -> tuple[Any, dict[str, Any], None]:
+    """``(time_s, columns, None)`` of a trace of LawBreaker signals.
+
+    μDrive's durations are seconds, so the time stamps must be: ``time_s`` when given
+    (a record's own clock), else the trace's, which must then be in seconds.
+    """
     from ..state import lawbreaker_columns
 
-    return trace.time, lawbreaker_columns(trace), None
+    if time_s is None:
+        if trace.time_unit != "s":
+            raise MudriveError(
+                f"{source}: its time stamps are in {trace.time_unit!r}, not seconds",
+                hint="μDrive replays in seconds: write the trace with the corrected profile "
+                "(fixdrive trace RECORD -o trace.csv), or replay the record itself with fixdrive replay",
+            )
+        time_s = trace.time
+    return time_s, lawbreaker_columns(trace), None
 
 
-def load_run(path: Path, *, profile: str = "corrected") -> tuple[Any, Any, Any]:
+def load_run(path: Path) -> tuple[Any, Any, Any]:
     """``(time_s, states or columns, commands per tick or None)`` from a TRACE file."""
     suffix = path.suffix.lower()
     if suffix == ".json":
-        try:
-            from fixdrive_core.records import lawbreaker_json, signals
-        except ImportError as exc:  # pragma: no cover - the same distribution ships both
-            raise MudriveError(f"{path}: reading a LawBreaker record needs fixdrive_core ({exc})") from None
-        record = lawbreaker_json.read_lawbreaker_json(path)
-        return _lawbreaker_run(signals.to_trace(record, profile=profile))
+        raise MudriveError(
+            f"{path}: a driving record, not a trace",
+            hint="replay a record with fixdrive replay PROGRAM RECORD, or convert it first: "
+            "fixdrive trace RECORD -o trace.csv",
+        )
     if suffix == ".parquet":
         import stlrobust
 
-        return _lawbreaker_run(stlrobust.Trace.read(path))
+        return lawbreaker_run(stlrobust.Trace.read(path), source=str(path))
     if suffix == ".jsonl":
         return _rows(path, _jsonl_rows(path))
     if suffix == ".csv":
@@ -59,7 +75,7 @@ def load_run(path: Path, *, profile: str = "corrected") -> tuple[Any, Any, Any]:
         if any(m in header for m in _LAWBREAKER_MARKERS):
             import stlrobust
 
-            return _lawbreaker_run(stlrobust.Trace.from_csv(path))
+            return lawbreaker_run(stlrobust.Trace.from_csv(path), source=str(path))
         with path.open(newline="", encoding="utf-8") as fh:
             rows = list(csv.DictReader(fh))
         for row in rows:
@@ -70,7 +86,7 @@ def load_run(path: Path, *, profile: str = "corrected") -> tuple[Any, Any, Any]:
         return _rows(path, rows)
     raise MudriveError(
         f"{path}: unknown trace format {suffix or '(no suffix)'!r}",
-        hint="expected .json (LawBreaker record), .csv, .parquet or .jsonl",
+        hint="expected .csv, .parquet or .jsonl (a record: fixdrive replay PROGRAM RECORD)",
     )
 
 
@@ -187,31 +203,48 @@ def _plot(timeline: Any, path: Path) -> bool:
 @app.command("replay")
 def replay_command(
     program: Annotated[Path, typer.Argument(help="the μDrive program (.mud, or an LLM answer .json)")],
-    trace: Annotated[Path, typer.Argument(help="a LawBreaker record (.json), a signal table (.csv/.parquet) or sensed states (.csv/.jsonl)")],
+    trace: Annotated[Path, typer.Argument(help="a signal table (.csv/.parquet) or sensed states (.csv/.jsonl)")],
     as_json: Annotated[bool, typer.Option("--json", help="print the timeline as JSON on stdout")] = False,
     plot: Annotated[Path | None, typer.Option("--plot", help="also draw the timeline to this image (needs matplotlib)")] = None,
     policy: Annotated[str, typer.Option(help="last_writer or most_conservative")] = "last_writer",
-    profile: Annotated[str, typer.Option(help="signal profile of a LawBreaker record: corrected or lawbreaker")] = "corrected",
 ) -> None:
     """Replay PROGRAM over TRACE: when each rule switches on and off, and the parameters.
 
     One row per run of ticks with the same active rules. Exit status 0, 1 on a bad
-    program or trace, 2 on an unreadable file.
+    program or trace, 2 on an unreadable file. A driving record: fixdrive replay.
     """
+
+    def load() -> tuple[Any, Any, Any]:
+        if not trace.is_file():
+            typer.echo(f"mudrive: cannot read {trace}: no such file", err=True)
+            raise typer.Exit(2)
+        return load_run(trace)
+
+    replay_and_print(program, load, as_json=as_json, plot=plot, policy=policy, source=str(trace))
+
+
+def replay_and_print(
+    program: Path,
+    load: Callable[[], tuple[Any, Any, Any]],
+    *,
+    as_json: bool = False,
+    plot: Path | None = None,
+    policy: str = "last_writer",
+    source: str = "the trace",
+) -> None:
+    """Read ``program``, ``load()`` the run ``(time_s, states, commands)``, replay and print
+    the timeline (a table, or JSON); ``fixdrive replay`` shares it with ``mudrive replay``."""
     from ..replay import replay
 
     try:
         prog = load_program(program)
-        if not trace.is_file():
-            typer.echo(f"mudrive: cannot read {trace}: no such file", err=True)
-            raise typer.Exit(2)
         try:
-            times, states, commands = load_run(trace, profile=profile)
+            times, states, commands = load()
         except MudriveError:
             raise
         except Exception as exc:  # a reader of another package (stlrobust, fixdrive_core) refused the file
             if type(exc).__module__.split(".")[0] in ("stlrobust", "fixdrive_core"):
-                raise MudriveError(f"{trace}: {exc}") from None
+                raise MudriveError(f"{source}: {exc}") from None
             raise
         timeline = replay(prog, states, times, commands=commands, policy=policy)  # type: ignore[arg-type]
     except MudriveError as exc:
