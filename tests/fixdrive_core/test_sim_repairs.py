@@ -67,7 +67,6 @@ def test_larger_obstacle_stop_distance_stops_farther_back():
 
 
 def test_a_mudrive_program_drives_the_simulator():
-    pytest.importorskip("mudrive.interpreter")
     from fixdrive_core.sim import ProgramController
 
     program = 'rule "pass" trigger always condition static_front_dist_leq(15) then borrow_lane end'
@@ -78,7 +77,6 @@ def test_a_mudrive_program_drives_the_simulator():
 
 
 def test_a_program_text_is_parsed_once_and_its_runs_replay_identically():
-    pytest.importorskip("mudrive.interpreter")
     import mudrive
 
     from fixdrive_core.sim import ProgramController
@@ -104,7 +102,6 @@ def test_a_program_text_is_parsed_once_and_its_runs_replay_identically():
     ],
 )
 def test_mudrive_repairs_of_the_collision_and_fog_scenarios(pid, program):
-    pytest.importorskip("mudrive.interpreter")
     from fixdrive_core.sim import ProgramController
 
     scen = load(pid)

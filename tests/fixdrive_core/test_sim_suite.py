@@ -198,7 +198,6 @@ def test_cli_lists_and_simulates(tmp_path):
 
 
 def test_cli_runs_a_program_and_rejects_a_broken_one(tmp_path):
-    pytest.importorskip("mudrive.interpreter")
     from fixdrive_core.cli import app
 
     runner = CliRunner()
