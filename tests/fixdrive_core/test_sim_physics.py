@@ -10,7 +10,7 @@ import pytest
 from fixdrive_core.scenarios import load
 from fixdrive_core.scenarios.schema import Scenario
 from fixdrive_core.sim import FixedController, simulate
-from fixdrive_core.sim.engine import DT_S
+from fixdrive_core.sim.engine import DT_S, WHEELBASE_M
 from fixdrive_core.sim.planner import CENTRIPETAL_MPS2, MAX_ACCEL_MPS2, MAX_DECEL_MPS2
 from mudrive.parameters import APOLLO_9_DEFAULTS
 
@@ -51,6 +51,18 @@ def test_speed_never_exceeds_cruise_or_the_curve_limit(run):
     scenes = run.record.scenes
     cruise = APOLLO_9_DEFAULTS.cruise_speed_mps
     assert max(s.ego.speed_mps for s in scenes) <= cruise + 1e-6
+    # the curve limit √(a_c / κ) (Apollo's max_centric_acceleration_limit), κ the path
+    # curvature the ego follows: the engine records it as the steering-wheel angle
+    # atan(κ · wheelbase), ratio 16
+    kappa = np.array([abs(math.tan(math.radians(s.ego.steering_deg / 16.0))) / WHEELBASE_M for s in scenes])
+    speed = np.array([s.ego.speed_mps for s in scenes])
+    curved = kappa > 1e-6
+    limit = np.sqrt(CENTRIPETAL_MPS2 / kappa[curved])
+    # 10 % on the lateral acceleration (√1.1 on speed): the braking envelope is sampled per tick
+    assert (speed[curved] <= limit * math.sqrt(1.1)).all()
+    if any(s.ego.planned_turn != 0 and s.road.in_junction for s in scenes):
+        # a turn through a junction: the curve limit binds (it is below cruise), so the check is not idle
+        assert curved.any() and limit.min() < cruise
 
 
 def test_turning_speed_respects_the_centripetal_limit():
