@@ -29,7 +29,12 @@ in one formula is evaluated on doubled input there; no shipped law does that.
 
 Prefix evaluation (``prefix_robustness``, ``first_below``) gives the robustness of every
 prefix ``trace[:k+1]`` as if LawBreaker had evaluated the record cut there; its violation
-moment is the first prefix at or below 0. For law files (a conjunction of ``G ψ`` with
+moment is the first prefix at or below 0. A prefix has a value exactly when rtamt 0.2.8
+gives one: a one-sample prefix usually does (rtamt 0.2.8's dense-time ``evaluate`` answers
+for one-point signals; the law goldens' first prefix is such a value), but where its result
+is empty, e.g. ``a until[1,2] b`` on one sample, LawBreaker's ``rob[0][1]`` fails and has no
+answer: that prefix's value is NaN and ``first_below`` passes over it, instead of answering
+where LawBreaker cannot. For law files (a conjunction of ``G ψ`` with
 bounded ψ) each prefix costs the length of ψ's windows, not of the prefix (``_Windowed``;
 checked against whole-prefix evaluation on generated formulas); other formulas are
 evaluated prefix by prefix (quadratic).
@@ -385,7 +390,9 @@ def _prefixes(spec: "Spec | ast.Node", trace: "Trace", kwargs: dict[str, Any]):
         if windowed is not None and windowed.applies(k):
             yield windowed.value(k)
         else:
-            yield _first(_Evaluator({n: p[:k] for n, p in full.items()}).formula(node))
+            result = _Evaluator({n: p[:k] for n, p in full.items()}).formula(node)
+            # an empty result: LawBreaker's rob[0][1] fails, so this prefix has no answer
+            yield float(result[0][1]) if result else math.nan
 
 
 def _horizon(node: ast.Node) -> tuple[float, float]:
@@ -485,13 +492,15 @@ class _Windowed:
 
 def prefix_robustness(spec: "Spec | ast.Node", trace: "Trace", **kwargs: Any) -> np.ndarray:
     """ρ of every prefix ``trace[:k+1]`` under this profile, k = 0 .. n-1: what LawBreaker
-    would report for the record cut there (linear for law files, see the module docstring)."""
+    would report for the record cut there (linear for law files, see the module docstring);
+    NaN where rtamt 0.2.8's result is empty and LawBreaker has no answer."""
     return np.fromiter(_prefixes(spec, trace, kwargs), dtype=np.float64, count=len(trace))
 
 
 def first_below(spec: "Spec | ast.Node", trace: "Trace", delta: Any = 0.0, **kwargs: Any) -> Any:
     """The smallest prefix index k with ρ(trace[:k+1]) <= δ, or ``None``; a sequence of
-    deltas gives a list of answers. The scan stops once every δ is answered."""
+    deltas gives a list of answers. A prefix without an answer (NaN) is never below δ. The
+    scan stops once every δ is answered."""
     many = isinstance(delta, (Sequence, np.ndarray))
     deltas = [float(d) for d in delta] if many else [float(delta)]
     found: list[int | None] = [None] * len(deltas)

@@ -241,10 +241,22 @@ def test_windowed_prefixes_equal_whole_prefix_evaluation(node, trace):
     for k in range(1, len(trace) + 1):
         try:
             slow.append(lawbreaker.robustness(node, trace.prefix(k)))
-        except TraceError:  # a prefix shorter than a window's lower bound: rtamt fails too
-            slow.append(None)
-    if None in slow:
-        with pytest.raises(TraceError):
-            lawbreaker.prefix_robustness(node, trace)
-    else:
-        assert lawbreaker.prefix_robustness(node, trace).tolist() == slow
+        except TraceError:  # an empty result (rtamt 0.2.8's too): LawBreaker has no answer
+            slow.append(math.nan)
+    fast = lawbreaker.prefix_robustness(node, trace)
+    np.testing.assert_array_equal(fast, slow)  # NaN where LawBreaker has no answer
+    first = next((k for k, v in enumerate(slow) if v <= 0.0), None)
+    assert lawbreaker.first_below(node, trace, 0.0) == first
+
+
+def test_a_prefix_lawbreaker_cannot_evaluate_has_no_answer():
+    # rtamt 0.2.8 (run on this trace) gives [] for the one-sample prefix of a bounded until,
+    # so LawBreaker's rob[0][1] fails there; from two samples on it gives -1, -1, -1
+    node = ast.Until(
+        ast.Compare(">", ast.Signal("x"), ast.Const(0.0)), ast.Compare(">", ast.Signal("x"), ast.Const(0.0)), ast.Interval(1.0, 2.0)
+    )
+    trace = Trace([0.0, 1.0, 2.0, 3.0], {"x": [-1.0, 1.0, 1.0, 1.0]}, time_unit="lb")
+    np.testing.assert_array_equal(lawbreaker.prefix_robustness(node, trace), [math.nan, -1.0, -1.0, -1.0])
+    assert lawbreaker.first_below(node, trace, 0.0) == 1  # not 0: the first prefix has no answer
+    with pytest.raises(TraceError, match="empty"):
+        lawbreaker.robustness(node, trace.prefix(1))
