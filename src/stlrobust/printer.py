@@ -10,11 +10,17 @@ of tests/stlrobust/test_printer.py).
 dotted arithmetic), for the formulas that dialect can express; it parses back to an equal
 tree with ``dialect="lawbreaker"``.
 
-``to_lawbreaker_rtamt(node, signals)`` writes the formula the way LawBreaker's own
-translation does (``AssertionExtraction.SingleAssertion.translate``): fully parenthesised,
-``always``/``eventually``/``and``/``or``/``not``, ``->`` kept, and LawBreaker's rtamt
-variable names (``trafficLightAheadcolor``, ``NPCAheadAhead``); the golden tests compare
-it with LawBreaker's translation.
+``to_lawbreaker_rtamt(node, signals)`` writes the formula as rtamt text with LawBreaker's
+vocabulary: ``always``/``eventually``/``and``/``or``/``not``, ``->`` kept, and LawBreaker's
+rtamt variable names (``trafficLightAheadcolor``, ``NPCAheadAhead``), every operation in
+parentheses. It is the formula LawBreaker's translation
+(``AssertionExtraction.SingleAssertion.translate``) hands rtamt, not that text character
+for character: LawBreaker keeps the parentheses the spec file wrote (its
+``parser/ast/assertion/assertion.py`` has a node for them, ``KuoHaoWithGeneral``) besides
+the ones each operator node prints, and prints a distance bound as a float (``stoplineAhead<=2.0``), while this printer
+parenthesises every node once and writes numbers shortest (``2``). The tests compare the
+two token by token with parentheses dropped and ``2.0`` read as ``2``, and check that rtamt
+gives both the same robustness.
 """
 
 from __future__ import annotations
@@ -177,7 +183,9 @@ def _rtamt_interval(iv: ast.Interval | None) -> str:
 
 
 def to_lawbreaker_rtamt(node: ast.Node, monitor_names: Mapping[str, str] | None = None) -> str:
-    """``node`` as LawBreaker's translation writes it for rtamt.
+    """``node`` as rtamt text in LawBreaker's vocabulary: the formula LawBreaker's
+    translation gives rtamt, parenthesised and numbered this printer's way (see the module
+    docstring), not LawBreaker's text itself.
 
     ``monitor_names`` maps canonical signal names to LawBreaker's rtamt variable names
     (``{name: info.monitor_name}`` of a ``SignalTable``); unlisted names lose their dots,

@@ -5,9 +5,12 @@ G -> always, ...).
 Evidence, three ways:
 * a golden file (fixtures/lawbreaker_laws.txt) with every law of every file in the canonical
   plain form and in LawBreaker's rtamt form;
-* hand translations of several laws written the way LawBreaker's
-  ``AssertionExtraction.SingleAssertion.translate`` writes them (notes §1 "How LB translates
-  to rtamt", §6), compared token by token with ours;
+* hand translations of several laws written after LawBreaker's
+  ``AssertionExtraction.SingleAssertion.translate`` (notes §1 "How LB translates to rtamt",
+  §6), compared token by token with ours: with parentheses dropped and ``2.0`` read as
+  ``2``, since LawBreaker's text keeps the spec file's own parentheses and prints distance
+  bounds as floats, and ``to_lawbreaker_rtamt`` does neither (it does not claim LawBreaker's
+  exact text);
 * rtamt 0.4.10 parses every rtamt form with LawBreaker's 49 variables declared, and gives the
   same robustness for ours and for the hand translation on random traces.
 """
@@ -204,3 +207,20 @@ def test_every_reference_law_round_trips_through_both_printers(shared_reference:
         for law in stl.compile(path).laws.values():
             assert stl.parse(to_lawbreaker(law.formula), dialect="lawbreaker") == law.formula
             assert stl.parse(str(law.formula), dialect="plain") == law.formula
+
+
+def test_the_rtamt_form_does_not_claim_lawbreakers_text() -> None:
+    # LawBreaker's own text keeps the spec file's parentheses (`(G (x))` for `G(x)`: a
+    # KuoHaoWithGeneral node) and prints distance bounds as floats; ours parenthesises each
+    # node once. Same formula, different text: the printer, the CLI and the docs say so.
+    from stlrobust import printer
+    from stlrobust.cli import app
+
+    ours = to_lawbreaker_rtamt(stl.parse("G(stoplineAhead(2))", dialect="lawbreaker"), MONITOR_NAMES)
+    assert ours == "(always (stoplineAhead<=2))"
+    assert _tokens(ours) == _tokens("(always ((stoplineAhead<=2.0)))")  # LawBreaker's, by its rules
+    assert "not that text" in " ".join(printer.__doc__.split())
+    import typer
+
+    (form,) = [p for p in typer.main.get_command(app).commands["check"].params if p.name == "form"]
+    assert "LawBreaker's translation" not in form.help and "rtamt text with LawBreaker's variable names" in form.help

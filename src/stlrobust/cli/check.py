@@ -1,7 +1,8 @@
 """``stlrobust check FILE...``: parse and check spec files, print each law's canonical form.
 
 Exit status 0 when every file checks, 1 otherwise (2 for a bad option). ``--form`` chooses
-how laws print: ``plain`` (canonical), ``lawbreaker`` or ``rtamt`` (LawBreaker's translation). ``--json`` prints one JSON document
+how laws print: ``plain`` (canonical), ``lawbreaker`` or ``rtamt`` (rtamt text with LawBreaker's
+variable names: the formula LawBreaker's translation gives rtamt, not its text). ``--json`` prints one JSON document
 (``{"files": [...]}``) with each file's laws or diagnostics, for tools and LLM repair loops.
 """
 
@@ -62,7 +63,7 @@ def check(
     json_output: bool = typer.Option(False, "--json", help="print the results as JSON"),
     dialect: str = typer.Option("auto", "--dialect", help="auto, lawbreaker or plain"),
     form: str = typer.Option(
-        "plain", "--form", help="how to print each law: plain (canonical), lawbreaker, or rtamt (LawBreaker's translation)"
+        "plain", "--form", help="how to print each law: plain (canonical), lawbreaker, or rtamt (rtamt text with LawBreaker's variable names)"
     ),
 ) -> None:
     """Parse and check spec files; print the canonical form of each law, or the diagnostics."""
