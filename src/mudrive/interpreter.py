@@ -498,33 +498,33 @@ class Interpreter:
             return hit
         values = list(self._defaults_tuple)
         owner: dict[str, int] = {}
-        conflicts: list[Conflict] = []
         conservative = self.policy == "most_conservative"
+        # each active rule's value for each parameter it writes (within a rule the later action wins)
+        writers: dict[str, dict[int, Any]] = {}
         for r in active:
             for field, value in self._effects[r].writes:
-                i = self._field_index[field]
-                prev_rule = owner.get(field)
-                if prev_rule is None or prev_rule == r:
-                    values[i] = value
-                    owner[field] = r
-                    continue
-                old = values[i]
-                if old == value:
-                    owner[field] = r
-                    continue
-                if conservative:
-                    pick = min if CONSERVATIVE[field] == "min" else max
-                    new_wins = pick(old, value) == value and value != old
-                else:
-                    new_wins = True
-                w, l = (r, prev_rule) if new_wins else (prev_rule, r)
-                wv, lv = (value, old) if new_wins else (old, value)
-                conflicts.append(
-                    Conflict(field, w, self.rule_names[w], wv, l, self.rule_names[l], lv, self.policy)
-                )
-                if new_wins:
-                    values[i] = value
-                    owner[field] = r
+                writers.setdefault(field, {})[r] = value
+        conflicts: list[Conflict] = []
+        for field, by_rule in writers.items():
+            pick = min if CONSERVATIVE[field] == "min" else max
+            rules = list(by_rule.items())  # program order
+            win_rule, win_value = rules[0]
+            for j, (r, value) in enumerate(rules):
+                if j and value == win_value:
+                    win_rule = r  # equal values: the later rule owns it, no conflict
+                elif j and (not conservative or pick(win_value, value) == value):
+                    win_rule, win_value = r, value
+                # every pair active together with different values, each with the winner
+                # the policy picks between the two
+                for earlier, old in rules[:j]:
+                    if old == value:
+                        continue
+                    new_wins = not conservative or pick(old, value) == value
+                    w, l = (r, earlier) if new_wins else (earlier, r)
+                    wv, lv = (value, old) if new_wins else (old, value)
+                    conflicts.append(Conflict(field, w, self.rule_names[w], wv, l, self.rule_names[l], lv, self.policy))
+            values[self._field_index[field]] = win_value
+            owner[field] = win_rule
         manoeuvres = tuple(m for r in active for m in self._effects[r].requests)
         res = _Resolved(PlannerParameters(*values), manoeuvres, tuple(conflicts), MappingProxyType(owner))
         if len(self._cache) >= 4096:  # bounded: a program with many rules can have many active sets

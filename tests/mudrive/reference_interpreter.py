@@ -169,25 +169,31 @@ class ReferenceInterpreter:
         values = self.defaults.to_dict()
         owner: dict[str, int] = {}
         conflicts = set()
+        written: dict[str, dict[int, Any]] = {}
         for i in active:
             for name, v in self._writes(i):
-                if name not in owner or owner[name] == i:
-                    values[name], owner[name] = v, i
-                    continue
-                old = values[name]
-                if old == v:
-                    owner[name] = i
-                    continue
+                written.setdefault(name, {})[i] = v  # within a rule the later action wins
+        for name, by_rule in written.items():
+            smaller_is_safer = name.endswith("_kmh") or name.endswith("_speed_ratio") or name.startswith("allow_")
+
+            def new_wins(old: Any, v: Any) -> bool:
                 if self.policy == "last_writer":
-                    new_wins = True
-                else:
-                    smaller_is_safer = name.endswith("_kmh") or name.endswith("_speed_ratio") or name.startswith("allow_")
-                    new_wins = (v < old) if smaller_is_safer else (v > old)
-                if new_wins:
-                    conflicts.add((name, i, owner[name], v, old))
+                    return True
+                return (v < old) if smaller_is_safer else (v > old)
+
+            for i, v in by_rule.items():
+                if name not in owner:
                     values[name], owner[name] = v, i
-                else:
-                    conflicts.add((name, owner[name], i, old, v))
+                elif values[name] == v:
+                    owner[name] = i
+                elif new_wins(values[name], v):
+                    values[name], owner[name] = v, i
+            # every pair of rules active together that wrote different values
+            rules = list(by_rule.items())
+            for a, (i, vi) in enumerate(rules):
+                for j, vj in rules[a + 1 :]:
+                    if vi != vj:
+                        conflicts.add((name, j, i, vj, vi) if new_wins(vi, vj) else (name, i, j, vi, vj))
         return PlannerParameters(**values), frozenset(conflicts)
 
 

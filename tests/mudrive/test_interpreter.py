@@ -178,6 +178,28 @@ def test_equal_values_are_no_conflict():
     assert [c.parameter for c in d.conflicts] == ["cruise_speed_kmh"]
 
 
+@pytest.mark.parametrize("policy", ["last_writer", "most_conservative"])
+def test_every_pair_of_active_rules_with_different_values_is_a_conflict(policy):
+    # three rules on one parameter: a and b agree, c differs from both; d differs from all
+    program = """
+    rule "a" trigger always then follow_dist(10) end
+    rule "b" trigger always then follow_dist(10) end
+    rule "c" trigger always then follow_dist(15) end
+    rule "d" trigger always then follow_dist(12) end
+    """
+    (d,) = run(program, [EMPTY], policy=policy)
+    values = {0: 10.0, 1: 10.0, 2: 15.0, 3: 12.0}
+    pairs = {(i, j) for i in values for j in values if i < j and values[i] != values[j]}
+    assert {(min(c.winner, c.loser), max(c.winner, c.loser)) for c in d.conflicts} == pairs
+    assert len(d.conflicts) == len(pairs) == 5
+    for c in d.conflicts:
+        assert (c.winner_value, c.loser_value) == (values[c.winner], values[c.loser])
+        # the winner of each pair is the one the policy picks between the two
+        expected = max(c.winner, c.loser) if policy == "last_writer" else max((c.winner, c.loser), key=values.get)
+        assert c.winner == expected
+    assert d.parameters.follow_min_distance_m == (12.0 if policy == "last_writer" else 15.0)
+
+
 def test_most_conservative_takes_min_speeds_and_ratios_max_distances_and_forbidding_wins():
     program = """
     rule "a" trigger always then follow_dist(15) cruise_speed(20) obstacle_decrease_ratio(0.5) all_change_lane(left, false) end
