@@ -269,6 +269,8 @@ class SensedStateBuilder:
             check = sum(sectors, check)
         vals[_JAMMED] = bool(is_traffic_jam)
         vals[_STOPPED] = kmh < STOPPED_KMH
+        # SensedState derives it when it is not given (__post_init__, which this path skips)
+        vals[_I_OBSTACLE] = min(vals[_I_FRONT_VEHICLE], vals[_I_FRONT_PEDESTRIAN], vals[_I_FRONT_STATIC])
         # a sum with a NaN in it is NaN (so is inf - inf, which the simulator's numbers, all >= 0,
         # never make; it would only cost the slower path): then, and for an enum the constructor
         # rejects, the constructor runs and raises SensedStateError as ``sensed_state`` does
@@ -285,11 +287,13 @@ class SensedStateBuilder:
 
 
 (_I_SPEED, _I_ACCEL, _I_IN_LANE, _I_FAST_LANE, _I_IN_JUNCTION, _I_JUNCTION_M, _I_LIGHT_M, _I_LIGHT_COLOR, _I_HAS_LIGHT,
- _I_STOP_SIGN_M, _I_CROSSWALK_M, _I_TURN, _JAMMED, _STOPPED) = (
+ _I_STOP_SIGN_M, _I_CROSSWALK_M, _I_TURN, _JAMMED, _STOPPED, _I_OBSTACLE, _I_FRONT_VEHICLE, _I_FRONT_PEDESTRIAN,
+ _I_FRONT_STATIC) = (
     _INDEX[name]
     for name in (
         "ego_speed_kmh", "ego_acceleration_mps2", "in_lane", "in_fast_lane", "in_junction", "junction_distance_m",
         "traffic_light_distance_m", "traffic_light_color", "junction_has_traffic_light", "stop_sign_distance_m",
-        "crosswalk_distance_m", "turn_type", "junction_jammed", "ego_stopped",
+        "crosswalk_distance_m", "turn_type", "junction_jammed", "ego_stopped", "front_obstacle_distance_m",
+        "front_vehicle_distance_m", "front_pedestrian_distance_m", "front_static_obstacle_distance_m",
     )
 )

@@ -221,7 +221,7 @@ def replay(
             if not isinstance(s, SensedState):
                 states[i] = SensedState.from_mapping(s, index=i) if isinstance(s, Mapping) else _bad_state(i, s)
         n = len(states)
-        wanted = [name for name in interp.signals if name in FIELD_NAMES or name == "front_obstacle_distance_m"]
+        wanted = [name for name in interp.signals if name in FIELD_NAMES]
         columns = _columns_of_states(states, wanted)
     t = np.arange(n, dtype=np.float64) * float(dt_s) if time_s is None else np.array(time_s, dtype=np.float64)
     if t.shape != (n,):

@@ -139,8 +139,18 @@ class SensedState:
     changing_lane: bool = False
     borrowing_lane: bool = False
     pulling_over: bool = False
+    # the nearest obstacle of any kind ahead (the catalogue's ``obstacle_distance_leq``; the
+    # backend has no single key, §2.3): a planner that measures it passes it; None (the
+    # default) derives it, min(front vehicle, pedestrian/cyclist, static obstacle)
+    front_obstacle_distance_m: float | None = None
 
     def __post_init__(self) -> None:
+        if self.front_obstacle_distance_m is None:
+            object.__setattr__(
+                self,
+                "front_obstacle_distance_m",
+                min(self.front_vehicle_distance_m, self.front_pedestrian_distance_m, self.front_static_obstacle_distance_m),
+            )
         # one cheap pass: NaN and enum checks (a NaN would make every comparison false)
         for name in _NUMBER_FIELDS:
             value = getattr(self, name)
@@ -153,16 +163,17 @@ class SensedState:
 
     # ------------------------------------------------------------------ derived
     @property
-    def front_obstacle_distance_m(self) -> float:
-        """The nearest obstacle of any kind ahead: min(vehicle, pedestrian/cyclist, static)
-        (the catalogue's ``obstacle_distance_leq``; the backend has no single key, §2.3)."""
-        return min(self.front_vehicle_distance_m, self.front_pedestrian_distance_m, self.front_static_obstacle_distance_m)
-
-    @property
     def ego_speed_mps(self) -> float:
         return self.ego_speed_kmh / KMH_PER_MPS
 
     def replace(self, **changes: Any) -> "SensedState":
+        """This state with ``changes``. A derived ``front_obstacle_distance_m`` (one equal
+        to the min of the three front distances) is derived again from the new values
+        unless ``changes`` gives it."""
+        if "front_obstacle_distance_m" not in changes and self.front_obstacle_distance_m == min(
+            self.front_vehicle_distance_m, self.front_pedestrian_distance_m, self.front_static_obstacle_distance_m
+        ):
+            changes["front_obstacle_distance_m"] = None
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
@@ -226,7 +237,6 @@ SENSED_UNITS: dict[str, str] = {
     )
     for name, kind in _KINDS.items()
 }
-SENSED_UNITS["front_obstacle_distance_m"] = "m"
 
 
 def _coerce(kind: str, name: str, raw: Any, where: str, index: int | None) -> Any:

@@ -29,7 +29,7 @@ def test_atoms_of_the_yellow_light_rule_name_its_signals_and_constants():
 
 def test_every_mapped_sensed_variable_exists():
     # the table maps LawBreaker signals to sensed variables; a typo would silently drop a guard
-    known = set(FIELD_NAMES) | {"front_obstacle_distance_m"}
+    known = set(FIELD_NAMES)
     for signal, variables in LAWBREAKER_SENSED.items():
         assert set(variables) <= known, signal
     assert set(stlrobust.compile(spec_text(*scenarios.SPECS)).signals) <= set(LAWBREAKER_SENSED) | {

@@ -371,6 +371,32 @@ def test_front_obstacle_distance_is_the_nearest_of_any_kind():
     assert d.active == (0,)
 
 
+def test_one_set_of_state_names_for_step_sensed_state_and_replay():
+    # a planner that measures the nearest obstacle of any kind passes it by the same name
+    # everywhere: SensedState, a mapping to Interpreter.step, a column or a row to replay
+    from mudrive.state import FIELD_NAMES
+
+    assert "front_obstacle_distance_m" in FIELD_NAMES
+    program = mudrive.parse('rule "o" trigger always condition obstacle_distance_leq(15) then stop end')
+    gaps = [30.0, 10.0, 20.0]
+    interp = Interpreter(program)
+    stepped = [interp.step({"front_obstacle_distance_m": g}, 0.1 * k).active for k, g in enumerate(gaps)]
+    assert stepped == [(), (0,), ()]
+    states = [SensedState(front_obstacle_distance_m=g) for g in gaps]
+    assert [s.front_obstacle_distance_m for s in states] == gaps
+    for source in (states, [{"front_obstacle_distance_m": g} for g in gaps], {"front_obstacle_distance_m": np.array(gaps)}):
+        tl = replay(program, source, [0.0, 0.1, 0.2])
+        assert [tl.decision(k).active for k in range(3)] == stepped
+    # not given, it is derived; replace() derives it again from the new distances
+    derived = SensedState(front_vehicle_distance_m=12.0)
+    assert derived.front_obstacle_distance_m == 12.0
+    assert derived.replace(front_vehicle_distance_m=40.0).front_obstacle_distance_m == 40.0
+    assert SensedState(front_obstacle_distance_m=5.0).replace(ego_speed_kmh=3.0).front_obstacle_distance_m == 5.0
+    assert SensedState.from_mapping(derived.to_dict()) == derived
+    with pytest.raises(mudrive.SensedStateError, match="front_obstacle_distance_m is NaN"):
+        SensedState(front_obstacle_distance_m=math.nan)
+
+
 def test_negated_threshold_just_above_the_bound_holds():
     # found by the differential test: the atom `x < nextafter(d)` scores 0 at
     # x = nextafter(d), so `not` of it scored 0 too and held neither way; the complement
