@@ -168,11 +168,14 @@ class EventSpec(_Model):
     edge: Literal["rising"] | None = None
     backend: EventBackend | None = None
     evidence: str = ""
+    # set on the level event a condition reads as (``Catalogue.event``), never in the file
+    condition: "ConditionSpec | None" = Field(default=None, exclude=True)
 
     @property
     def negatable(self) -> bool:
         # Only a level predicate has a meaningful complement; an edge or a one-tick command does not.
-        return self.cls == "state" and self.predicate is not None and self.predicate.comparison != "always"
+        level = self.cls == "state" and self.predicate is not None and self.predicate.comparison != "always"
+        return level and (self.condition is None or self.condition.negatable)
 
 
 class ConditionSpec(_Model):
@@ -274,16 +277,29 @@ class Catalogue:
     actions: tuple[ActionSpec, ...]
     _index: dict[str, dict[str, Spec]] = dataclasses.field(repr=False, compare=False, default_factory=dict)
     _sensed_index: dict[str, SensedSpec] = dataclasses.field(repr=False, compare=False, default_factory=dict)
+    # every condition also reads as a level (state) event, in a trigger or an until clause:
+    # ``until !is_traffic_light(red)``; an event of the same name comes first
+    _level_events: dict[str, EventSpec] = dataclasses.field(repr=False, compare=False, default_factory=dict)
 
     def specs(self, kind: Kind) -> tuple[Spec, ...]:
         return {"event": self.events, "condition": self.conditions, "action": self.actions}[kind]
 
     def lookup(self, kind: Kind, name: str) -> Spec | None:
-        """The record for ``name`` (canonical or alias) among ``kind``, or ``None``."""
+        """The record for ``name`` (canonical or alias) among ``kind``, or ``None``; an
+        ``event`` may also be a condition read as a level event."""
+        if kind == "event":
+            return self.event(name)
         return self._index[kind].get(name)
 
-    def event(self, name: str) -> EventSpec | None:
-        return self._index["event"].get(name)  # type: ignore[return-value]
+    def event(self, name: str, *, conditions: bool = True) -> EventSpec | None:
+        """The event ``name``: a catalogue event, or (unless ``conditions=False``) a condition
+        read as a level (state) event that holds while the condition does (negatable when
+        the condition is). The JSON form and its schema name events bare, without
+        arguments: they take the catalogue's events only."""
+        spec = self._index["event"].get(name)
+        if spec is None and conditions:
+            spec = self._level_events.get(name)
+        return spec  # type: ignore[return-value]
 
     def condition(self, name: str) -> ConditionSpec | None:
         return self._index["condition"].get(name)  # type: ignore[return-value]
@@ -361,7 +377,27 @@ def _build(data: Any, origin: str) -> Catalogue:
         parsed.actions,
         index,
         sensed_index,
+        _level_events(parsed.conditions),
     )
+
+
+def _level_events(conditions: tuple[ConditionSpec, ...]) -> dict[str, EventSpec]:
+    out: dict[str, EventSpec] = {}
+    for c in conditions:
+        event = EventSpec(
+            name=c.name,
+            aliases=c.aliases,
+            cls="state",
+            description=c.description,
+            params=c.params,
+            predicate=c.sensed,
+            backend=None if c.backend is None else EventBackend(atom=c.backend),
+            evidence=c.evidence,
+            condition=c,
+        )
+        for name in (c.name, *c.aliases):
+            out[name] = event
+    return out
 
 
 def _validate_params(spec: Spec, origin: str) -> None:

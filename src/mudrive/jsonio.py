@@ -25,7 +25,7 @@ from typing import Any
 from . import ast
 from .catalogue import Catalogue, ParamSpec, default_catalogue
 from .checker import bind, normalize, param_expectation
-from .errors import Diagnostic, JsonPath, MudriveSchemaError
+from .errors import Diagnostic, JsonPath, MudriveError, MudriveSchemaError
 
 __all__ = ["to_json", "from_json"]
 
@@ -38,6 +38,14 @@ def to_json(program: ast.Program, *, catalogue: Catalogue | None = None) -> dict
     canon = normalize(program, catalogue=cat)
     rules = []
     for rule in canon.rules:
+        for event in (rule.trigger, rule.until):
+            if isinstance(event, ast.Event | ast.Until) and cat.event(event.name, conditions=False) is None:
+                # a condition read as a level event: the JSON form names events bare
+                raise MudriveError(
+                    f"rule {rule.name!r}: the condition {event.name!r} as an event has no JSON form",
+                    hint="the JSON form names a trigger or exit event without arguments; "
+                    "write trigger always with the condition in the condition block",
+                )
         conditions = []
         for c in rule.conditions:
             spec = cat.condition(c.name)
@@ -239,7 +247,7 @@ class _Reader:
         if self.obj(value, path, ("event", "negated"), "until") is None:
             return False, None
         event, negated = value.get("event"), value.get("negated")
-        if not isinstance(event, str) or (spec := self.cat.event(event)) is None or spec.name == "always":
+        if not isinstance(event, str) or (spec := self.cat.event(event, conditions=False)) is None or spec.name == "always":
             names = tuple(n for n in self.cat.names("event") if n != "always")
             self.fail(path / "event", f"until.event must be an event name, got {event!r}", code="unknown-name", expected=names)
             return False, None
@@ -270,7 +278,7 @@ class _Reader:
             raw = value["trigger"]
             if raw == "always":
                 trigger = ast.Always()
-            elif isinstance(raw, str) and self.cat.event(raw) is not None:
+            elif isinstance(raw, str) and self.cat.event(raw, conditions=False) is not None:
                 trigger = ast.Event(name=raw)
             else:
                 close = difflib.get_close_matches(str(raw), self.cat.names("event", aliases=True), n=3, cutoff=0.6)

@@ -397,6 +397,40 @@ def test_one_set_of_state_names_for_step_sensed_state_and_replay():
         SensedState(front_obstacle_distance_m=math.nan)
 
 
+def test_a_condition_as_a_level_event_means_what_the_condition_means():
+    colors = ["green", "red", "red", "yellow", "red", "green", "green", "red"]
+    distances = [50.0, 40.0, 25.0, 20.0, 10.0, 5.0, 60.0, 20.0]
+    states = [
+        EMPTY.replace(traffic_light_color=c, traffic_light_distance_m=d, junction_has_traffic_light=True)
+        for c, d in zip(colors, distances)
+    ]
+    # as a trigger without until: active exactly while the condition holds, the same as
+    # `trigger always condition ...`
+    as_trigger = run('rule "t" trigger traffic_light_distance_leq(30) then stop end', states)
+    as_condition = run('rule "t" trigger always condition traffic_light_distance_leq(30) then stop end', states)
+    assert [d.active for d in as_trigger] == [d.active for d in as_condition] == [(0,) if d <= 30 else () for d in distances]
+    # as an exit event, negated: latched from a red light within 30 m until the light is not red
+    held = run('rule "h" trigger is_traffic_light(red) condition traffic_light_distance_leq(30) then stop until !is_traffic_light(red) end', states)
+    expected, on = [], False
+    for c, d in zip(colors, distances):
+        if on and c != "red":
+            on = False
+        elif not on and c == "red" and d <= 30:
+            on = True
+        expected.append((0,) if on else ())
+    assert [d.active for d in held] == expected
+    assert expected.count((0,)) >= 2 and expected[3] == ()  # the yellow ends it
+    # and not negated: the same exit written as the condition that holds when it fires
+    plain = run('rule "h" trigger is_traffic_light(red) condition traffic_light_distance_leq(30) then stop until is_traffic_light(yellow) end', states)
+    assert [d.active for d in plain][:4] == expected[:4]
+
+
+def test_a_condition_as_an_event_has_no_json_form():
+    program = mudrive.parse('rule "h" trigger always then stop until !is_traffic_light(red) end')
+    with pytest.raises(mudrive.MudriveError, match="has no JSON form"):
+        mudrive.to_json(program)
+
+
 def test_negated_threshold_just_above_the_bound_holds():
     # found by the differential test: the atom `x < nextafter(d)` scores 0 at
     # x = nextafter(d), so `not` of it scored 0 too and held neither way; the complement

@@ -116,6 +116,18 @@ def test_negation_rules() -> None:
     assert _codes('rule "x" trigger always condition !is_jam(false) then stop end') == [("warning", "negation")]
 
 
+def test_any_condition_is_a_level_event_in_trigger_and_until() -> None:
+    # issue 17: `until !is_traffic_light(red)` was refused as "unknown event"
+    assert _codes('rule "x" trigger always then stop until !is_traffic_light(red) end') == []
+    assert _codes('rule "x" trigger always then stop until ego_speed_geq(20) end') == []
+    assert _codes('rule "x" trigger is_traffic_light(red) then stop end') == []
+    assert _codes('rule "x" trigger traffic_light_distance_leq(30) then stop until !is_traffic_light(red) end') == []
+    # its arguments are checked as the condition's are
+    assert _codes('rule "x" trigger always then stop until !is_traffic_light(purple) end') == [("error", "enum")]
+    assert _codes('rule "x" trigger always then stop until is_traffic_light end') == [("error", "arity")]
+    assert _codes('rule "x" trigger always then stop until !no_such_thing end') == [("error", "unknown-name")]
+
+
 def test_unit_diagnostics() -> None:
     assert _codes('rule "x" trigger always then decrease_ratio(50) end') == [("error", "unit")]
     assert _codes('rule "x" trigger always then decrease_ratio(50%) end') == []
