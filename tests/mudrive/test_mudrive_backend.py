@@ -118,3 +118,8 @@ def test_agentspec_s10_zero_speeds_are_refused_not_silently_ignored() -> None:
     text = 'rule "jam" trigger always condition is_jam(true) intersection_distance_leq(10) then max_plan_speed(0) stop end'
     with pytest.raises(mudrive.MudriveCompileError, match="Max_planning_speed=0.00, which the backend reads as 'unset'"):
         _compile(text)
+
+
+def test_a_condition_as_the_trigger_compiles_as_the_condition():
+    as_trigger = _compile('rule "x" trigger is_traffic_light(red) then cruise_speed(20) end')
+    assert as_trigger == _compile('rule "x" trigger always condition is_traffic_light(red) then cruise_speed(20) end')
