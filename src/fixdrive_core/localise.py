@@ -172,45 +172,12 @@ def _json_float(v: float | None) -> float | str | None:
 
 
 def split_sub_rules(formula: Any, definitions: Mapping[str, Any], law: str) -> list[tuple[str, Any]]:
-    """Split a law's formula into named conjuncts.
+    """Split a law's formula into named conjuncts: ``stlrobust.results.split_subrules``,
+    so a sub-rule has the same name here, in ``stlrobust eval`` and in the report
+    (``law38_sub2_2``); a formula that does not split is one part named after the law."""
+    from stlrobust.results import split_subrules
 
-    ``And`` splits into its operands; ``Always`` over an ``And`` distributes (same interval);
-    a part equal to a LawBreaker definition takes its name (the innermost named conjunct
-    wins, so ``G(law38_sub2_1 & law38_sub2_2)`` names both halves). Unnamed parts are
-    ``law#1``, ``law#2`` … in formula order. A formula that does not split is one part
-    named after the law.
-    """
-    from stlrobust import ast
-
-    by_node: dict[Any, str] = {}
-    for name, node in definitions.items():
-        by_node.setdefault(node, name)
-
-    def name_of(node: Any) -> str | None:
-        got = by_node.get(node)
-        if got is None and isinstance(node, ast.Always):
-            got = by_node.get(node.arg)
-        return got
-
-    def parts(node: Any) -> list[Any]:
-        if isinstance(node, ast.And):
-            return parts(node.left) + parts(node.right)
-        if isinstance(node, ast.Always) and isinstance(node.arg, ast.And):
-            return [ast.Always(p, node.interval) for p in parts(node.arg)]
-        return [node]
-
-    pieces = parts(formula)
-    if len(pieces) == 1:
-        return [(law, formula)]
-    out: list[tuple[str, Any]] = []
-    seen: set[str] = set()
-    for i, node in enumerate(pieces, start=1):
-        name = name_of(node) or f"{law}#{i}"
-        if name in seen or name == law:
-            name = f"{law}#{i}"
-        seen.add(name)
-        out.append((name, node))
-    return out
+    return split_subrules(formula, definitions, law)
 
 
 # ------------------------------------------------------------------ localise

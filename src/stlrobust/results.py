@@ -20,7 +20,7 @@ from . import ast
 from .prefix import first_below_array, prefix_robustness
 from .trace import Trace
 
-__all__ = ["Moment", "RuleResult", "LawResult", "LawReport", "evaluate_laws", "subrules"]
+__all__ = ["Moment", "RuleResult", "LawResult", "LawReport", "evaluate_laws", "subrules", "split_subrules"]
 
 
 def _num(x: float) -> float | str:
@@ -103,28 +103,57 @@ class LawReport:
         }
 
 
-def _conjuncts(node: ast.Node) -> list[ast.Node]:
-    if isinstance(node, ast.And):
-        return _conjuncts(node.left) + _conjuncts(node.right)
-    return [node]
+def split_subrules(formula: ast.Node, definitions: Mapping[str, Any], law: str) -> list[tuple[str, ast.Node]]:
+    """Split a law's formula into named conjuncts: the one naming of sub-rules that
+    ``stlrobust eval``, ``fixdrive localise`` and the repair report share.
+
+    ``And`` splits into its operands; ``Always`` over an ``And`` distributes (same interval);
+    a part equal to a definition of the file takes its name (the innermost named conjunct
+    wins, so LawBreaker's ``law38_sub2 = G(law38_sub2_1 & law38_sub2_2)`` names both
+    halves). Unnamed parts are ``law#1``, ``law#2`` … in formula order. A formula that does
+    not split is one part named after the law.
+    """
+    by_node: dict[Any, str] = {}
+    for name, node in definitions.items():
+        if isinstance(node, ast.Node) and name != law:
+            by_node.setdefault(node, name)
+
+    def name_of(node: ast.Node) -> str | None:
+        got = by_node.get(node)
+        if got is None and isinstance(node, ast.Always):
+            got = by_node.get(node.arg)
+        return got
+
+    def parts(node: ast.Node) -> list[ast.Node]:
+        if isinstance(node, ast.And):
+            return parts(node.left) + parts(node.right)
+        if isinstance(node, ast.Always) and isinstance(node.arg, ast.And):
+            return [ast.Always(p, node.interval) for p in parts(node.arg)]
+        return [node]
+
+    pieces = parts(formula)
+    if len(pieces) == 1:
+        return [(law, formula)]
+    out: list[tuple[str, ast.Node]] = []
+    seen: set[str] = set()
+    for i, node in enumerate(pieces, start=1):
+        name = name_of(node) or f"{law}#{i}"
+        if name in seen:
+            name = f"{law}#{i}"
+        seen.add(name)
+        out.append((name, node))
+    return out
 
 
 def subrules(law: Any, definitions: Mapping[str, ast.Node], name: str) -> list[tuple[str, ast.Node]]:
-    """The named top-level conjuncts of ``law`` (a Spec): (definition name or
-    ``name#i``, kernel formula)."""
+    """The sub-rules of ``law`` (a Spec) as ``split_subrules`` names them, each as a kernel
+    formula; empty when the law does not split."""
     from .normalize import normalize
 
-    parts = _conjuncts(law.formula)
+    parts = split_subrules(law.formula, definitions, name)
     if len(parts) < 2:
         return []
-    by_node: dict[ast.Node, str] = {}
-    for def_name, node in definitions.items():
-        if isinstance(node, ast.Node) and def_name != name:
-            by_node.setdefault(node, def_name)
-    out = []
-    for i, part in enumerate(parts, start=1):
-        out.append((by_node.get(part, f"{name}#{i}"), normalize(part)))
-    return out
+    return [(part_name, normalize(node)) for part_name, node in parts]
 
 
 def _rule(name: str, formula: Any, trace: Trace, deltas: tuple[float, ...], mode: str, prefix: bool):

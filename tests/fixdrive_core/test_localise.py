@@ -252,3 +252,29 @@ def test_lawbreaker_semantics_gives_lawbreakers_violation_moment(lawbreaker_loca
         localise(lawbreaker_spec, trace, laws=["law38"], semantics="lawbreaker", mode="interval")
     with pytest.raises(FixdriveInputError, match="unknown semantics"):
         localise(lawbreaker_spec, trace, semantics="rtamt")
+
+
+def test_a_sub_rule_has_one_name_in_stlrobust_eval_localise_and_the_scenario_specs(lawbreaker_record, lawbreaker_spec):
+    # issue 17: the yellow-light rule was `law38_yellow` (stlrobust eval), `yellow_before`
+    # (fixdrive localise) and `law38_sub2_2` (the report) on one record
+    from pathlib import Path
+
+    from fixdrive_core.localise import localise_record
+    from fixdrive_core.records.signals import to_trace
+    from fixdrive_core.scenarios.specs import spec_text
+    from stlrobust.results import evaluate_laws
+
+    example = stlrobust.compile(Path(stlrobust.__file__).parent / "examples" / "traffic_laws.txt")
+    scenario = stlrobust.compile(spec_text("law38"))
+    names = {
+        label: [n for n, _ in split_sub_rules(spec.laws["law38"].formula, spec.definitions, "law38")]
+        for label, spec in (("example", example), ("scenario", scenario), ("lawbreaker", lawbreaker_spec))
+    }
+    assert names["example"] == names["scenario"] == names["lawbreaker"]
+    assert "law38_sub2_2" in names["example"]
+    loc, _ = localise_record(lawbreaker_record, example, delta=15.0)
+    by_localise = next(lm for lm in loc.laws if lm.law == "law38").violation.sub_rule
+    report = evaluate_laws(example, to_trace(lawbreaker_record), (0.0,))
+    by_eval = report.law("law38").moment(0.0).rule
+    assert by_localise == by_eval == "law38_sub2_2"
+    assert [r.name for r in report.law("law38").subrules] == names["example"]

@@ -34,15 +34,15 @@ def test_the_example_trace_has_every_lawbreaker_signal(yellow):
     assert set(stl.LAWBREAKER_SIGNALS) <= set(trace.names)
 
 
-def test_law38_yellow_is_the_broken_rule_at_the_yellow_sample(yellow):
+def test_law38_sub2_2_is_the_broken_rule_at_the_yellow_sample(yellow):
     spec, trace = yellow
     report = spec.law_results(trace, (0.0, 15.0))
     k = _first_yellow_in_the_stop_band(trace)
     law38 = report.law("law38")
     assert law38.robustness == 0.0 and law38.violated
-    assert law38.moment(0.0).k == k and law38.moment(0.0).rule == "law38_yellow"
+    assert law38.moment(0.0).k == k and law38.moment(0.0).rule == "law38_sub2_2"
     assert law38.moment(0.0).time == trace.time[k]
-    assert report.overall.moment(0.0).rule == "law38 / law38_yellow"
+    assert report.overall.moment(0.0).rule == "law38 / law38_sub2_2"
     assert [law.name for law in report.laws if law.violated] == ["law38"]
     near = law38.moment(15.0).k
     assert near is not None and near <= k
@@ -52,8 +52,8 @@ def test_eval_prints_laws_and_moments():
     result = CliRunner().invoke(app, ["eval", str(SPEC), str(TRACE), "--prefix", "--delta", "0", "--delta", "15"])
     assert result.exit_code == 0, result.output
     assert "overall: ρ = 0  VIOLATED" in result.output
-    assert "in law38 / law38_yellow" in result.output
-    assert "law38_yellow: ρ = 0  VIOLATED" in result.output
+    assert "in law38 / law38_sub2_2" in result.output
+    assert "law38_sub2_2: ρ = 0  VIOLATED" in result.output
 
 
 def test_eval_json_and_fail_on_violation():
@@ -61,7 +61,7 @@ def test_eval_json_and_fail_on_violation():
     assert result.exit_code == 1
     data = json.loads(result.output)
     assert data["overall"]["violated"] is True
-    assert data["overall"]["moments"][0]["rule"] == "law38 / law38_yellow"
+    assert data["overall"]["moments"][0]["rule"] == "law38 / law38_sub2_2"
 
 
 def test_eval_reports_bad_files_clearly(tmp_path):
