@@ -274,3 +274,34 @@ def test_cli_replay_reads_signal_and_state_tables(example_trace, reference_progr
     assert res.exit_code == 0, res.output
     segs = json.loads(res.output)["segments"]
     assert [(s["start_tick"], [a["rule"] for a in s["active"]]) for s in segs] == [(0, []), (1, [0]), (2, [0, 2]), (3, [2])]
+
+
+def test_docs_opening_example_shows_state_defaults_and_set_by():
+    text = (REPO / "docs" / "interpreter.md").read_text(encoding="utf-8")
+    block = re.search(r"```python\n# interpreter-opening example\n(.*?)```", text, re.S)
+    assert block, "docs/interpreter.md lost its opening example"
+    ns: dict = {}
+    exec(compile(block.group(1), "docs/interpreter.md", "exec"), ns)  # our own docs, not input
+    decision = ns["decision"]
+    # the planner's own defaults apply where no rule writes; the rule's value where one does
+    assert decision.parameters.cruise_speed_kmh == 90.0 != mudrive.APOLLO_9_DEFAULTS.cruise_speed_kmh
+    assert decision.parameters.follow_min_distance_m == 20.0
+    assert dict(decision.set_by) == {"follow_min_distance_m": 0}
+
+
+def test_readme_library_snippet_runs():
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    block = re.search(r"## Using the libraries\n\n```python\n(.*?)```", text, re.S)
+    assert block, "the README lost its library snippet"
+    t = np.arange(0.0, 5.0, 0.5)
+    ns: dict = {
+        "time_s": t,
+        "speed_kmh": np.full(t.shape, 50.0),
+        "t": 5.0,
+        "v": 51.0,
+        "now_s": 0.0,
+        "text": 'rule "close" trigger always condition front_vehicle_closer_than(40) then follow_dist(20) end',
+    }
+    exec(compile(block.group(1), "README.md", "exec"), ns)  # our own README, not input
+    decision = ns["decision"]
+    assert decision.parameters.cruise_speed_kmh == 90.0 and dict(decision.set_by) == {"follow_min_distance_m": 0}
