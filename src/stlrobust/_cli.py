@@ -22,6 +22,11 @@ def make_app(name: str, help_text: str, package: str, path: Iterable[str]) -> ty
         no_args_is_help=True,
         add_completion=False,
         pretty_exceptions_enable=False,
+        # click's own help formatter: it wraps option names, metavars and help to the
+        # terminal and never truncates a name the user must type (the rich panels cut
+        # `--regression-scenario` to `--regression-scena…` at 80 columns), and a flag
+        # shows no value placeholder (the panels print `--json <bool>`)
+        rich_markup_mode=None,
     )
 
     @app.callback()

@@ -142,7 +142,7 @@ def localise(
 
     table = Table(title=f"{record.name}: {len(rec)} scenes, δ = {delta:g}, mode {mode}, {semantics} semantics")
     for col in ("law", "ρ(trace)", "violation k", "t (s)", "sub-rule", "near-miss k", "t (s)", "ρ", "sub-rule"):
-        table.add_column(col)
+        table.add_column(col, overflow="fold")  # law and sub-rule names wrap, never end in an ellipsis
     for lm in loc.laws:
         v, n = lm.violation, lm.near_miss
         table.add_row(

@@ -39,9 +39,11 @@ def scenarios(
     if kind not in (None, "benchmark", "normal"):
         _fail(f"unknown kind {kind!r}", "use benchmark or normal")
     table = Table(title="scenarios")
-    for col in ("name", "id", "kind", "spec", "title"):
-        table.add_column(col)
     names = (benchmark_names() if kind != "normal" else ()) + (normal_names() if kind != "benchmark" else ())
+    # a name is what the user types next (`fixdrive simulate NAME`): it folds onto the next
+    # line when the terminal is narrow, never ends in an ellipsis
+    for col in ("name", "id", "kind", "spec", "title"):
+        table.add_column(col, overflow="fold")
     for name in names:
         scen = load(name)
         laws = scen.spec.strip().splitlines()[-1].removeprefix("trace |=").strip(" ;")
