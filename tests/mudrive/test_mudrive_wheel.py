@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import subprocess
 import sys
@@ -14,15 +15,15 @@ import pytest
 
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory: pytest.TempPathFactory, repo_root: Path) -> Path:
+    # only a missing tool skips; a build of our own project that fails is a failure
+    if importlib.util.find_spec("build") is None:
+        pytest.skip("the 'build' package (extra 'dev') is not installed")
     out = tmp_path_factory.mktemp("dist")
-    proc = subprocess.run(
-        [sys.executable, "-m", "build", "--wheel", "--outdir", str(out), str(repo_root)],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    if proc.returncode != 0:
-        pytest.skip(f"cannot build the wheel here (build backend unavailable?): {proc.stderr[-400:]}")
+    cmd = [sys.executable, "-m", "build", "--wheel", "--outdir", str(out), str(repo_root)]
+    if importlib.util.find_spec("hatchling") is not None:
+        cmd.insert(3, "--no-isolation")  # the backend is here already: no download
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, f"the wheel does not build: {proc.stderr[-2000:]}"
     return next(out.glob("*.whl"))
 
 
