@@ -178,6 +178,28 @@ def test_equal_values_are_no_conflict():
     assert [c.parameter for c in d.conflicts] == ["cruise_speed_kmh"]
 
 
+@pytest.mark.parametrize("policy", ["last_writer", "most_conservative"])
+def test_every_pair_of_active_rules_with_different_values_is_a_conflict(policy):
+    # three rules on one parameter: a and b agree, c differs from both; d differs from all
+    program = """
+    rule "a" trigger always then follow_dist(10) end
+    rule "b" trigger always then follow_dist(10) end
+    rule "c" trigger always then follow_dist(15) end
+    rule "d" trigger always then follow_dist(12) end
+    """
+    (d,) = run(program, [EMPTY], policy=policy)
+    values = {0: 10.0, 1: 10.0, 2: 15.0, 3: 12.0}
+    pairs = {(i, j) for i in values for j in values if i < j and values[i] != values[j]}
+    assert {(min(c.winner, c.loser), max(c.winner, c.loser)) for c in d.conflicts} == pairs
+    assert len(d.conflicts) == len(pairs) == 5
+    for c in d.conflicts:
+        assert (c.winner_value, c.loser_value) == (values[c.winner], values[c.loser])
+        # the winner of each pair is the one the policy picks between the two
+        expected = max(c.winner, c.loser) if policy == "last_writer" else max((c.winner, c.loser), key=values.get)
+        assert c.winner == expected
+    assert d.parameters.follow_min_distance_m == (12.0 if policy == "last_writer" else 15.0)
+
+
 def test_most_conservative_takes_min_speeds_and_ratios_max_distances_and_forbidding_wins():
     program = """
     rule "a" trigger always then follow_dist(15) cruise_speed(20) obstacle_decrease_ratio(0.5) all_change_lane(left, false) end
@@ -347,6 +369,66 @@ def test_front_obstacle_distance_is_the_nearest_of_any_kind():
     assert s.front_obstacle_distance_m == 12.0
     (d,) = run('rule "o" trigger always condition obstacle_distance_leq(15) then stop end', [s])
     assert d.active == (0,)
+
+
+def test_one_set_of_state_names_for_step_sensed_state_and_replay():
+    # a planner that measures the nearest obstacle of any kind passes it by the same name
+    # everywhere: SensedState, a mapping to Interpreter.step, a column or a row to replay
+    from mudrive.state import FIELD_NAMES
+
+    assert "front_obstacle_distance_m" in FIELD_NAMES
+    program = mudrive.parse('rule "o" trigger always condition obstacle_distance_leq(15) then stop end')
+    gaps = [30.0, 10.0, 20.0]
+    interp = Interpreter(program)
+    stepped = [interp.step({"front_obstacle_distance_m": g}, 0.1 * k).active for k, g in enumerate(gaps)]
+    assert stepped == [(), (0,), ()]
+    states = [SensedState(front_obstacle_distance_m=g) for g in gaps]
+    assert [s.front_obstacle_distance_m for s in states] == gaps
+    for source in (states, [{"front_obstacle_distance_m": g} for g in gaps], {"front_obstacle_distance_m": np.array(gaps)}):
+        tl = replay(program, source, [0.0, 0.1, 0.2])
+        assert [tl.decision(k).active for k in range(3)] == stepped
+    # not given, it is derived; replace() derives it again from the new distances
+    derived = SensedState(front_vehicle_distance_m=12.0)
+    assert derived.front_obstacle_distance_m == 12.0
+    assert derived.replace(front_vehicle_distance_m=40.0).front_obstacle_distance_m == 40.0
+    assert SensedState(front_obstacle_distance_m=5.0).replace(ego_speed_kmh=3.0).front_obstacle_distance_m == 5.0
+    assert SensedState.from_mapping(derived.to_dict()) == derived
+    with pytest.raises(mudrive.SensedStateError, match="front_obstacle_distance_m is NaN"):
+        SensedState(front_obstacle_distance_m=math.nan)
+
+
+def test_a_condition_as_a_level_event_means_what_the_condition_means():
+    colors = ["green", "red", "red", "yellow", "red", "green", "green", "red"]
+    distances = [50.0, 40.0, 25.0, 20.0, 10.0, 5.0, 60.0, 20.0]
+    states = [
+        EMPTY.replace(traffic_light_color=c, traffic_light_distance_m=d, junction_has_traffic_light=True)
+        for c, d in zip(colors, distances)
+    ]
+    # as a trigger without until: active exactly while the condition holds, the same as
+    # `trigger always condition ...`
+    as_trigger = run('rule "t" trigger traffic_light_distance_leq(30) then stop end', states)
+    as_condition = run('rule "t" trigger always condition traffic_light_distance_leq(30) then stop end', states)
+    assert [d.active for d in as_trigger] == [d.active for d in as_condition] == [(0,) if d <= 30 else () for d in distances]
+    # as an exit event, negated: latched from a red light within 30 m until the light is not red
+    held = run('rule "h" trigger is_traffic_light(red) condition traffic_light_distance_leq(30) then stop until !is_traffic_light(red) end', states)
+    expected, on = [], False
+    for c, d in zip(colors, distances):
+        if on and c != "red":
+            on = False
+        elif not on and c == "red" and d <= 30:
+            on = True
+        expected.append((0,) if on else ())
+    assert [d.active for d in held] == expected
+    assert expected.count((0,)) >= 2 and expected[3] == ()  # the yellow ends it
+    # and not negated: the same exit written as the condition that holds when it fires
+    plain = run('rule "h" trigger is_traffic_light(red) condition traffic_light_distance_leq(30) then stop until is_traffic_light(yellow) end', states)
+    assert [d.active for d in plain][:4] == expected[:4]
+
+
+def test_a_condition_as_an_event_has_no_json_form():
+    program = mudrive.parse('rule "h" trigger always then stop until !is_traffic_light(red) end')
+    with pytest.raises(mudrive.MudriveError, match="has no JSON form"):
+        mudrive.to_json(program)
 
 
 def test_negated_threshold_just_above_the_bound_holds():

@@ -16,6 +16,7 @@ from typer.testing import CliRunner
 
 import mudrive
 from mudrive.cli import app
+from fixdrive_core.cli import app as fixdrive_app
 from mudrive.replay import replay
 from mudrive.state import lawbreaker_columns
 
@@ -138,14 +139,15 @@ def test_online_commands_of_rule_md_v1(reference_programs):
 
 
 def test_cli_replay_table_and_json(example_trace, reference_programs, tmp_path):
+    # a record is replayed by fixdrive (mudrive does not read records), on the record's clock
     path, trace = example_trace
     prog = tmp_path / "udriver.mud"
     prog.write_text(reference_programs["udriver_rules.md"], encoding="utf-8")
     runner = CliRunner()
-    res = runner.invoke(app, ["replay", str(prog), str(path)])
+    res = runner.invoke(fixdrive_app, ["replay", str(prog), str(path)])
     assert res.exit_code == 0, res.output
     assert "Reduce speed near" in res.output and "expected_speed_kmh=20 km/h" in res.output
-    res = runner.invoke(app, ["replay", str(prog), str(path), "--json"])
+    res = runner.invoke(fixdrive_app, ["replay", str(prog), str(path), "--json"])
     assert res.exit_code == 0, res.output
     doc = json.loads(res.output)
     tl = replay(mudrive.parse(reference_programs["udriver_rules.md"]), lawbreaker_columns(trace), trace.time)
@@ -174,7 +176,7 @@ def test_cli_replay_reports_bad_input_without_a_traceback(tmp_path):
     res = CliRunner().invoke(app, ["replay", str(prog), str(bad)])
     assert res.exit_code == 1 and "front_vehicle_distance_m" in res.output
     assert not isinstance(res.exception, Exception) or isinstance(res.exception, SystemExit)
-    res = CliRunner().invoke(app, ["replay", str(prog), str(tmp_path / "missing.json")])
+    res = CliRunner().invoke(app, ["replay", str(prog), str(tmp_path / "missing.csv")])
     assert res.exit_code == 2
     odd = tmp_path / "run.txt"
     odd.write_text("x", encoding="utf-8")
@@ -188,9 +190,40 @@ def test_cli_replay_plot(example_trace, reference_programs, tmp_path):
     prog = tmp_path / "udriver.mud"
     prog.write_text(reference_programs["udriver_rules.md"], encoding="utf-8")
     out = tmp_path / "timeline.png"
-    res = CliRunner().invoke(app, ["replay", str(prog), str(path), "--plot", str(out)])
+    res = CliRunner().invoke(fixdrive_app, ["replay", str(prog), str(path), "--plot", str(out)])
     assert res.exit_code == 0, res.output
     assert out.stat().st_size > 1000
+
+
+def test_mudrive_replay_sends_a_record_to_fixdrive_replay(example_trace, tmp_path):
+    path, _ = example_trace
+    prog = tmp_path / "p.mud"
+    prog.write_text('rule "r" trigger always then follow_dist(3) end', encoding="utf-8")
+    res = CliRunner().invoke(app, ["replay", str(prog), str(path)])
+    assert res.exit_code == 1 and "fixdrive replay" in res.output
+    missing = CliRunner().invoke(fixdrive_app, ["replay", str(prog), str(tmp_path / "missing.json")])
+    assert missing.exit_code == 2 and "no such file" in missing.output
+
+
+def test_replay_refuses_a_trace_whose_time_is_not_in_seconds(example_trace, tmp_path):
+    # a trace written with LawBreaker's time base (sequence/10, about 0.8 s) is not in the
+    # seconds μDrive's durations count; the record's own clock is
+    from fixdrive_core.records.lawbreaker_json import read_lawbreaker_json
+    from fixdrive_core.records.signals import to_trace
+
+    path, _ = example_trace
+    record = read_lawbreaker_json(path)
+    table = tmp_path / "lb.csv"
+    to_trace(record, profile="lawbreaker").to_csv(table)
+    prog = tmp_path / "p.mud"
+    prog.write_text('rule "r" trigger always then follow_dist(3) end', encoding="utf-8")
+    res = CliRunner().invoke(app, ["replay", str(prog), str(table)])
+    assert res.exit_code == 1 and "'lb', not seconds" in res.output
+    res = CliRunner().invoke(fixdrive_app, ["replay", str(prog), str(path), "--profile", "lawbreaker", "--json"])
+    assert res.exit_code == 0, res.output
+    seconds = [s.time_s - record.scenes[0].time_s for s in record.scenes]
+    segments = json.loads(res.output)["segments"]
+    assert segments[-1]["end_s"] == pytest.approx(seconds[-1])
 
 
 # ----------------------------------------------------------------------------- docs
@@ -223,7 +256,7 @@ def test_cli_replay_reads_signal_and_state_tables(example_trace, reference_progr
     prog = tmp_path / "udriver.mud"
     prog.write_text(reference_programs["udriver_rules.md"], encoding="utf-8")
     runner = CliRunner()
-    from_record = json.loads(runner.invoke(app, ["replay", str(prog), str(path), "--json"]).output)
+    from_record = json.loads(runner.invoke(fixdrive_app, ["replay", str(prog), str(path), "--json"]).output)
     table = tmp_path / "signals.csv"
     trace.to_csv(table)
     res = runner.invoke(app, ["replay", str(prog), str(table), "--json"])
@@ -241,3 +274,34 @@ def test_cli_replay_reads_signal_and_state_tables(example_trace, reference_progr
     assert res.exit_code == 0, res.output
     segs = json.loads(res.output)["segments"]
     assert [(s["start_tick"], [a["rule"] for a in s["active"]]) for s in segs] == [(0, []), (1, [0]), (2, [0, 2]), (3, [2])]
+
+
+def test_docs_opening_example_shows_state_defaults_and_set_by():
+    text = (REPO / "docs" / "interpreter.md").read_text(encoding="utf-8")
+    block = re.search(r"```python\n# interpreter-opening example\n(.*?)```", text, re.S)
+    assert block, "docs/interpreter.md lost its opening example"
+    ns: dict = {}
+    exec(compile(block.group(1), "docs/interpreter.md", "exec"), ns)  # our own docs, not input
+    decision = ns["decision"]
+    # the planner's own defaults apply where no rule writes; the rule's value where one does
+    assert decision.parameters.cruise_speed_kmh == 90.0 != mudrive.APOLLO_9_DEFAULTS.cruise_speed_kmh
+    assert decision.parameters.follow_min_distance_m == 20.0
+    assert dict(decision.set_by) == {"follow_min_distance_m": 0}
+
+
+def test_readme_library_snippet_runs():
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    block = re.search(r"## Using the libraries\n\n```python\n(.*?)```", text, re.S)
+    assert block, "the README lost its library snippet"
+    t = np.arange(0.0, 5.0, 0.5)
+    ns: dict = {
+        "time_s": t,
+        "speed_kmh": np.full(t.shape, 50.0),
+        "t": 5.0,
+        "v": 51.0,
+        "now_s": 0.0,
+        "text": 'rule "close" trigger always condition front_vehicle_closer_than(40) then follow_dist(20) end',
+    }
+    exec(compile(block.group(1), "README.md", "exec"), ns)  # our own README, not input
+    decision = ns["decision"]
+    assert decision.parameters.cruise_speed_kmh == 90.0 and dict(decision.set_by) == {"follow_min_distance_m": 0}
