@@ -6,6 +6,23 @@ For a property φ and a trace π = ⟨π0 … πn⟩, with π^k the prefix ⟨π
 * the **violation moment** is the smallest k with ρ(φ, π^k) ≤ 0;
 * the **near-miss moment** is the smallest k with ρ(φ, π^k) ≤ δ (the paper's best δ is 15).
 
+When ρ ≤ δ already holds at the first sample (a δ larger than the law's robustness ever
+gets, as with LawBreaker's laws and δ = 15), that first sample says nothing about the
+violation. The moment *shown* as the near miss (``LawMoments.shown_near_miss``, used by the
+prompt, the report and ``fixdrive localise``) then follows one documented rule
+(``NEAR_MISS_RULES``, docs/fixdrive.md "The near miss shown"):
+
+1. ``last_crossing``: if ρ rose above δ after the start and before the violation, the last
+   downward crossing of δ before the violation (the first k ≤ violation with ρ ≤ δ after
+   the last sample with ρ > δ);
+2. ``descent``: otherwise the start of the final descent into the violation: going back
+   from the violation while ρ does not decrease towards it (the longest run of samples,
+   ending at the violation, over which ρ never rises), the first sample of that run whose
+   ρ is below the run's first value. A law whose ρ gives no warning (a flag that drops from
+   1 to 0 in one step) gets the violation itself, and the prompt says the two coincide.
+
+Otherwise the shown near miss is the near-miss moment itself (rule ``first``).
+
 The paper finds them by recomputing robustness for every prefix (134–205 s per trace);
 here every prefix value comes from one pass of stlrobust's prefix engine
 (``Spec.prefix_robustness``), so the search is a scan of one array.
@@ -44,6 +61,8 @@ __all__ = [
     "MODES",
     "SEMANTICS",
     "DEFAULT_DELTA",
+    "NEAR_MISS_RULES",
+    "shown_near_miss_index",
     "Moment",
     "LawMoments",
     "Localisation",
@@ -51,11 +70,21 @@ __all__ = [
     "localise_record",
     "split_sub_rules",
     "plot_robustness",
+    "nice_ticks",
+    "tick_label",
 ]
 
 MODES = ("truncated", "interval")
 #: The paper's threshold study found δ = 15 the only value that works for all eight scenarios.
 DEFAULT_DELTA = 15.0
+
+#: How the near-miss moment shown to a reader was chosen (see the module docstring).
+NEAR_MISS_RULES: dict[str, str] = {
+    "first": "the first prefix with ρ ≤ δ",
+    "last_crossing": "ρ ≤ δ already held at the first sample; shown instead: the last downward crossing of δ before the violation",
+    "descent": "ρ ≤ δ already held at the first sample and never rose above δ before the violation; shown instead: "
+    "the start of the final descent of ρ into the violation",
+}
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,6 +107,7 @@ class Moment:
     sub_rule: str | None = None
     sub_rule_robustness: float | None = None
     robustness_interval: tuple[float, float] | None = None
+    rule: str = "first"  # a key of NEAR_MISS_RULES: how a shown near miss was chosen
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -92,6 +122,7 @@ class Moment:
             "robustness_interval": None
             if self.robustness_interval is None
             else [_json_float(v) for v in self.robustness_interval],
+            "rule": self.rule,
         }
 
 
@@ -105,10 +136,23 @@ class LawMoments:
     near_miss: Moment | None
     prefix: np.ndarray = field(repr=False)  # (n,) truncated, (n, 2) interval
     sub_rules: tuple[str, ...] = ()
+    # the near miss a reader is shown (NEAR_MISS_RULES); None: the near miss itself
+    near_miss_shown: Moment | None = None
 
     @property
     def violated(self) -> bool:
         return self.violation is not None
+
+    @property
+    def shown_near_miss(self) -> Moment | None:
+        """The near-miss moment the prompt, the report and ``fixdrive localise`` show: the
+        near miss itself, unless ρ ≤ δ held from the first sample (``NEAR_MISS_RULES``)."""
+        return self.near_miss if self.near_miss_shown is None else self.near_miss_shown
+
+    @property
+    def starts_within_delta(self) -> bool:
+        """ρ ≤ δ already at the first sample: the near-miss moment is scene 0."""
+        return self.near_miss is not None and self.near_miss.index == 0
 
     def to_dict(self, *, include_prefix: bool = False) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -117,6 +161,7 @@ class LawMoments:
             "violated": self.violated,
             "violation": None if self.violation is None else self.violation.to_dict(),
             "near_miss": None if self.near_miss is None else self.near_miss.to_dict(),
+            "near_miss_shown": None if self.shown_near_miss is None else self.shown_near_miss.to_dict(),
             "sub_rules": list(self.sub_rules),
         }
         if include_prefix:
@@ -230,6 +275,25 @@ def _first_at_most(values: np.ndarray, threshold: float) -> int | None:
     return int(hits[0]) if hits.size else None
 
 
+def shown_near_miss_index(upper: np.ndarray, delta: float, violation: int | None) -> tuple[int | None, str]:
+    """The index of the near miss to show and the rule that chose it (``NEAR_MISS_RULES``).
+
+    ``upper`` is ρ of every prefix (the upper bound in interval mode); ``violation`` the
+    violation index. Plain Python over one array, so it is its own reference.
+    """
+    first = _first_at_most(upper, delta)
+    if first != 0 or violation is None or violation == 0:
+        return first, "first"
+    above = np.flatnonzero(upper[:violation] > delta)
+    if above.size:
+        return int(above[-1]) + 1, "last_crossing"
+    start = violation
+    while start > 0 and upper[start - 1] >= upper[start]:
+        start -= 1
+    below = np.flatnonzero(upper[start : violation + 1] < upper[start])
+    return (start + int(below[0]) if below.size else violation), "descent"
+
+
 def _law_specs(spec: "Spec", laws: Sequence[str] | None) -> list[tuple[str, "Spec"]]:
     available = dict(spec.laws) if spec.laws else {spec.name or "property": spec}
     if laws is None:
@@ -313,7 +377,9 @@ def localise(
             if len(split) > 1:
                 parts = [(part_name, _compiled(node)) for part_name, node in split]
 
-        def moment(kind: str, k: int | None, threshold: float) -> Moment | None:
+        k_shown, rule = shown_near_miss_index(upper, delta, k_violation)
+
+        def moment(kind: str, k: int | None, threshold: float, rule: str = "first") -> Moment | None:
             if k is None:
                 return None
             sub, sub_rho = None, None
@@ -330,6 +396,7 @@ def localise(
                 sub_rule=sub,
                 sub_rule_robustness=sub_rho,
                 robustness_interval=(float(prefix[k, 0]), float(prefix[k, 1])) if prefix.ndim == 2 else None,
+                rule=rule,
             )
 
         prefix = prefix.copy()
@@ -342,6 +409,7 @@ def localise(
                 near_miss=moment("near_miss", k_near, delta),
                 prefix=prefix,
                 sub_rules=tuple(p for p, _ in parts),
+                near_miss_shown=None if rule == "first" else moment("near_miss", k_shown, delta, rule),
             )
         )
     return Localisation(laws=tuple(results), delta=delta, mode=mode, time=trace.time, time_unit=trace.time_unit)
@@ -356,6 +424,7 @@ def localise_record(
     laws: Sequence[str] | None = None,
     profile: str | None = None,
     semantics: str = "standard",
+    sub_rules: bool = True,
 ) -> tuple[Localisation, "Trace"]:
     """Build the record's LawBreaker-signal trace and localise ``spec`` on it.
 
@@ -365,7 +434,7 @@ def localise_record(
 
     kwargs = {} if profile is None else {"profile": profile}
     trace = signals.to_trace(record, **kwargs)
-    return localise(spec, trace, delta=delta, mode=mode, laws=laws, semantics=semantics), trace
+    return localise(spec, trace, delta=delta, mode=mode, laws=laws, semantics=semantics, sub_rules=sub_rules), trace
 
 
 # ------------------------------------------------------------------ plot
@@ -427,7 +496,7 @@ def _plot_matplotlib(loc: Localisation, chosen: list[LawMoments], path: Path) ->
     for i, lm in enumerate(chosen):
         colour = tuple(c / 255 for c in _PALETTE[i % len(_PALETTE)])
         ax.step(t, _upper(lm.prefix), where="post", color=colour, label=lm.law)
-        for m, marker in ((lm.near_miss, "o"), (lm.violation, "X")):
+        for m, marker in ((lm.shown_near_miss, "o"), (lm.violation, "X")):
             if m is not None:
                 ax.plot([m.time], [m.robustness], marker=marker, color=colour, markersize=9)
     ax.axhline(0.0, color="black", linewidth=1)
@@ -435,7 +504,7 @@ def _plot_matplotlib(loc: Localisation, chosen: list[LawMoments], path: Path) ->
     lo, hi = _finite_range([_upper(lm.prefix) for lm in chosen], loc.delta)
     ax.set_ylim(lo, hi)
     ax.set_xlabel(f"time ({loc.time_unit})")
-    ax.set_ylabel("robustness of the prefix")
+    ax.set_ylabel("ρ of the prefix (the law's unit)")
     ax.set_title(f"prefix robustness ({loc.mode}); o near-miss, X violation")
     ax.legend(loc="best")
     fig.tight_layout()
@@ -443,12 +512,34 @@ def _plot_matplotlib(loc: Localisation, chosen: list[LawMoments], path: Path) ->
     plt.close(fig)
 
 
+def nice_ticks(lo: float, hi: float, count: int = 5) -> list[float]:
+    """About ``count`` round tick values (1, 2 or 5 × 10^k apart) inside [lo, hi]."""
+    if not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo:
+        return [lo]
+    raw = (hi - lo) / max(count, 1)
+    mag = 10.0 ** math.floor(math.log10(raw))
+    step = next(m * mag for m in (1.0, 2.0, 5.0, 10.0) if m * mag >= raw)
+    first = math.ceil(lo / step) * step
+    ticks = []
+    v = first
+    while v <= hi + step * 1e-9:
+        ticks.append(0.0 if abs(v) < step * 1e-9 else round(v, 12))
+        v += step
+    return ticks
+
+
+def tick_label(v: float) -> str:
+    """A tick value without a spurious "-0" or trailing zeros."""
+    text = f"{v:.6g}"
+    return "0" if text in ("-0", "0") else text.replace("-", "−")
+
+
 def _plot_pillow(loc: Localisation, chosen: list[LawMoments], path: Path) -> None:
     from PIL import Image, ImageDraw
 
     from .render import _font
 
-    W, H, L, R, T, B = 960, 480, 70, 20, 40, 50
+    W, H, L, R, T, B = 960, 480, 84, 20, 40, 56
     img = Image.new("RGB", (W, H), (255, 255, 255))
     d = ImageDraw.Draw(img)
     t = loc.time
@@ -461,16 +552,32 @@ def _plot_pillow(loc: Localisation, chosen: list[LawMoments], path: Path) -> Non
         return (L + (tt - t0) / (t1 - t0) * (W - L - R), T + (hi - v) / (hi - lo) * (H - T - B))
 
     d.rectangle([L, T, W - R, H - B], outline=(0, 0, 0))
-    for v, colour, label in ((0.0, (0, 0, 0), "0"), (loc.delta, (150, 150, 150), f"delta={loc.delta:g}")):
+    # the y scale: round ticks with faint grid lines, and the axis label turned upright
+    for v in nice_ticks(lo, hi, 6):
         y = xy(t0, v)[1]
-        d.line([(L, y), (W - R, y)], fill=colour, width=1)
-        d.text((6, y - 8), label, fill=colour, font=font)
-    for frac in (0.0, 0.25, 0.5, 0.75, 1.0):
-        tt = t0 + frac * (t1 - t0)
+        d.line([(L + 1, y), (W - R - 1, y)], fill=(232, 232, 232), width=1)
+        d.line([(L - 5, y), (L, y)], fill=(0, 0, 0), width=1)
+        label = tick_label(v)
+        d.text((L - 8 - d.textlength(label, font=font), y - 8), label, fill=(0, 0, 0), font=font)
+    axis = Image.new("RGB", (H - T - B, 20), (255, 255, 255))
+    ylabel = "rho of the prefix (the law's unit)"  # the built-in font has no Greek letters
+    ImageDraw.Draw(axis).text(((axis.width - d.textlength(ylabel, font=font)) / 2, 2), ylabel, fill=(0, 0, 0), font=font)
+    img.paste(axis.rotate(90, expand=True), (6, T))
+    for v, colour, label, dash in ((0.0, (0, 0, 0), "rho = 0", False), (loc.delta, (120, 120, 120), f"delta = {loc.delta:g}", True)):
+        y = xy(t0, v)[1]
+        if dash:
+            for x in range(L, W - R, 12):
+                d.line([(x, y), (min(x + 6, W - R), y)], fill=colour, width=1)
+        else:
+            d.line([(L, y), (W - R, y)], fill=colour, width=1)
+        d.text((W - R - 8 - d.textlength(label, font=font), y - 18), label, fill=colour, font=font)
+    for tt in nice_ticks(t0, t1, 8):
         x = xy(tt, lo)[0]
-        d.text((x - 15, H - B + 6), f"{tt:.1f}", fill=(0, 0, 0), font=font)
-    d.text((W // 2 - 60, H - 22), f"time ({loc.time_unit})", fill=(0, 0, 0), font=font)
-    d.text((L, 10), f"prefix robustness ({loc.mode}); o near-miss, X violation", fill=(0, 0, 0), font=font)
+        d.line([(x, H - B), (x, H - B + 5)], fill=(0, 0, 0), width=1)
+        label = tick_label(tt)
+        d.text((x - d.textlength(label, font=font) / 2, H - B + 7), label, fill=(0, 0, 0), font=font)
+    d.text((W // 2 - 30, H - 24), f"time ({loc.time_unit})", fill=(0, 0, 0), font=font)
+    d.text((L, 10), f"robustness rho of every prefix ({loc.mode}); o near miss, X violation", fill=(0, 0, 0), font=font)
     for i, lm in enumerate(chosen):
         colour = _PALETTE[i % len(_PALETTE)]
         vals = _upper(lm.prefix)
@@ -481,10 +588,10 @@ def _plot_pillow(loc: Localisation, chosen: list[LawMoments], path: Path) -> Non
             pts.append(xy(float(t[k]), float(vals[k])))
         if len(pts) > 1:
             d.line(pts, fill=colour, width=2)
-        for m, mark in ((lm.near_miss, "o"), (lm.violation, "X")):
+        for m, mark in ((lm.shown_near_miss, "o"), (lm.violation, "X")):
             if m is not None:
                 x, y = xy(m.time, m.robustness)
                 d.ellipse([x - 5, y - 5, x + 5, y + 5], outline=colour, width=2)
                 d.text((x + 6, y - 18), mark, fill=colour, font=font)
-        d.text((W - R - 150, T + 6 + 18 * i), lm.law, fill=colour, font=font)
+        d.text((L + 10, T + 6 + 18 * i), lm.law, fill=colour, font=font)
     img.save(path, format="PNG")

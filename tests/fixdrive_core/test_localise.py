@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 import stlrobust
 from fixdrive_core.errors import FixdriveInputError
-from fixdrive_core.localise import localise, plot_robustness, split_sub_rules
+from fixdrive_core.localise import NEAR_MISS_RULES, localise, plot_robustness, shown_near_miss_index, split_sub_rules
 from fixdrive_core.scene import LightColor
 
 from front_helpers import (  # noqa: F401 (fixtures)
@@ -216,8 +216,12 @@ def test_cli_localise_table_and_errors(lawbreaker_record_path, lawbreaker_spec_p
     runner = CliRunner()
     table = runner.invoke(app, ["localise", str(lawbreaker_record_path), "--spec", str(lawbreaker_spec_path), "--law", "law38"])
     assert table.exit_code == 0 and "broken: law38" in table.stdout and "law38_sub2_2" in table.stdout
-    start = lawbreaker_localised[0].law("law38").prefix[0]
-    assert f"note: law38 starts at robustness {start:.3g} <= delta 15" in table.stdout
+    law38 = lawbreaker_localised[0].law("law38")
+    start = law38.prefix[0]
+    shown = law38.shown_near_miss
+    assert f"note: law38: ρ ≤ δ already holds at the first sample (ρ = {start:.3g} ≤ 15)" in table.stdout
+    assert f"shown instead (prompt, report, plot): scene {shown.index}," in table.stdout
+    assert f"{shown.index}*" in table.stdout  # the table's near-miss column shows the same moment
     bad = runner.invoke(app, ["localise", str(lawbreaker_record_path), "--spec", str(lawbreaker_spec_path), "--law", "law83"])
     assert bad.exit_code == 1 and "no law named 'law83'" in bad.output
     missing = runner.invoke(app, ["localise", str(tmp_path / "none.json"), "--spec", str(lawbreaker_spec_path)])
@@ -252,3 +256,67 @@ def test_lawbreaker_semantics_gives_lawbreakers_violation_moment(lawbreaker_loca
         localise(lawbreaker_spec, trace, laws=["law38"], semantics="lawbreaker", mode="interval")
     with pytest.raises(FixdriveInputError, match="unknown semantics"):
         localise(lawbreaker_spec, trace, semantics="rtamt")
+
+
+# ------------------------------------------------------------------ the near miss shown (issue 18)
+
+
+def reference_shown_near_miss(rho: list[float], delta: float, violation: int | None) -> tuple[int | None, str]:
+    """The rule of docs/fixdrive.md ("The near miss shown"), written out sample by sample."""
+    first = next((k for k, v in enumerate(rho) if v <= delta), None)
+    if first != 0 or violation is None or violation == 0:
+        return first, "first"
+    last_above = None
+    for k in range(violation):
+        if rho[k] > delta:
+            last_above = k
+    if last_above is not None:
+        return last_above + 1, "last_crossing"
+    start = violation  # the longest run ending at the violation over which ρ never rises
+    for k in range(violation - 1, -1, -1):
+        if rho[k] >= rho[k + 1]:
+            start = k
+        else:
+            break
+    for k in range(start, violation + 1):
+        if rho[k] < rho[start]:
+            return k, "descent"
+    return violation, "descent"
+
+
+@settings(max_examples=200)
+@given(
+    rho=st.lists(st.sampled_from([-2.0, -0.5, 0.0, 0.5, 1.0, 3.0, 5.0, 7.9, 15.0, 20.0]), min_size=1, max_size=30),
+    delta=st.sampled_from([0.0, 1.0, 5.0, 15.0]),
+)
+def test_the_shown_near_miss_follows_the_documented_rule(rho, delta):
+    arr = np.asarray(rho)
+    hits = np.flatnonzero(arr <= 0.0)
+    violation = int(hits[0]) if hits.size else None
+    got = shown_near_miss_index(arr, delta, violation)
+    assert got == reference_shown_near_miss(rho, delta, violation)
+    k, rule = got
+    assert rule in NEAR_MISS_RULES
+    if violation is not None and k is not None:
+        assert k <= violation and arr[k] <= delta  # never after the violation, always a near miss
+
+
+def test_the_near_miss_of_a_record_within_delta_from_the_start_is_the_start_of_the_final_descent(lawbreaker_localised):
+    # the example record: ρ(law38) starts at 5 <= δ = 15, rises to 7.93, drops to 6.09 one sample
+    # before the violation: the first sample says nothing, the drop does
+    loc, trace = lawbreaker_localised
+    law38 = loc.law("law38")
+    assert law38.near_miss.index == 0 and law38.starts_within_delta
+    shown = law38.shown_near_miss
+    rho = np.asarray(law38.prefix)
+    assert shown.rule == "descent" and shown.index < law38.violation.index
+    assert rho[shown.index] < rho[shown.index - 1]  # ρ has just started to fall
+    assert np.all(np.diff(rho[shown.index - 1 : law38.violation.index + 1]) <= 0)  # and falls until the violation
+    assert law38.to_dict()["near_miss_shown"]["rule"] == "descent"
+
+
+def test_the_shown_near_miss_is_the_near_miss_when_the_start_is_clear():
+    spec = stlrobust.compile("always (speed < 60)")
+    trace = stlrobust.Trace(np.arange(91.0), {"speed": np.arange(91.0)})
+    (law,) = localise(spec, trace, delta=5).laws
+    assert law.shown_near_miss is law.near_miss and law.near_miss.rule == "first"

@@ -135,6 +135,8 @@ def localise(
                 m = entry[key]
                 if m is not None:
                     m["time_s"] = rec.scenes[m["index"]].time_s
+            if entry.get("near_miss_shown") is not None:
+                entry["near_miss_shown"]["time_s"] = rec.scenes[entry["near_miss_shown"]["index"]].time_s
         typer.echo(json.dumps(out, indent=2))
         return
     from rich.console import Console
@@ -142,16 +144,18 @@ def localise(
 
     table = Table(title=f"{record.name}: {len(rec)} scenes, δ = {delta:g}, mode {mode}, {semantics} semantics")
     for col in ("law", "ρ(trace)", "violation k", "t (s)", "sub-rule", "near-miss k", "t (s)", "ρ", "sub-rule"):
-        table.add_column(col)
+        # law and sub-rule names are typed next (--law): never wrapped or cut
+        table.add_column(col, no_wrap=col in ("law", "sub-rule"))
     for lm in loc.laws:
-        v, n = lm.violation, lm.near_miss
+        v, n = lm.violation, lm.shown_near_miss
         table.add_row(
             lm.law,
             _fmt(lm.robustness),
             "-" if v is None else str(v.index),
             "-" if v is None else f"{rec.scenes[v.index].time_s:.2f}",
             "-" if v is None else (v.sub_rule or "-"),
-            "-" if n is None else str(n.index),
+            # * : ρ ≤ δ held from the first sample; the note below says which moment is shown
+            "-" if n is None else str(n.index) + ("*" if n.rule != "first" else ""),
             "-" if n is None else f"{rec.scenes[n.index].time_s:.2f}",
             "-" if n is None else _fmt(n.robustness),
             "-" if n is None else (n.sub_rule or "-"),
@@ -161,11 +165,15 @@ def localise(
     broken = [lm.law for lm in loc.broken]
     typer.echo("broken: " + (", ".join(broken) if broken else "none"))
     for lm in loc.broken:
-        if lm.near_miss is not None and lm.near_miss.index == 0 and lm.violation.index > 0:
+        shown = lm.shown_near_miss
+        if lm.starts_within_delta and shown is not None and shown.rule != "first":
+            from ..localise import NEAR_MISS_RULES
+
             start = float(lm.prefix[0][1] if lm.prefix.ndim == 2 else lm.prefix[0])
             typer.echo(
-                f"note: {lm.law} starts at robustness {start:.3g} <= delta {delta:g}, so its near miss is the first "
-                f"sample; a delta below {start:.3g} moves it towards the violation"
+                f"note: {lm.law}: ρ ≤ δ already holds at the first sample (ρ = {_fmt(start)} ≤ {delta:g}), so the near miss "
+                f"of the definition is scene 0; shown instead (prompt, report, plot): scene {shown.index}, "
+                f"t = {rec.scenes[shown.index].time_s:.2f} s, ρ = {_fmt(shown.robustness)}: {NEAR_MISS_RULES[shown.rule].split('; shown instead: ')[-1]}"
             )
     if plot is not None:
         typer.echo(f"plot written to {plot}")
@@ -183,7 +191,7 @@ def _index_of(rec, at: str, loc=None, law: str | None = None) -> tuple[int, str 
         if loc is None:
             raise FixdriveInputError(f"--at {at} needs --spec (and --law) to localise the moment")
         lm = _pick_law(loc, law)
-        m = lm.violation if key == "violation" else (lm.near_miss or lm.violation)
+        m = lm.violation if key == "violation" else (lm.shown_near_miss or lm.violation)
         return m.index, f"{key.replace('-', ' ')} moment"
     try:
         if key.endswith("s") or "." in key:
