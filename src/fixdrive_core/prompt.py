@@ -306,7 +306,8 @@ _BACKGROUND = (
     "features marked '(from record)' were measured by the vehicle ahead of it rather than taken "
     "from a map. The dashboard on the right shows which moment the image is, the time, the "
     "traffic light ahead (icon and colour) with the distance to its stop line and to the "
-    "junction, the ego's speed, steering angle (positive = left), acceleration, gear and brake, "
+    "junction (or the stop sign ahead, drawn as a red octagon), the ego's speed, steering angle "
+    "(positive = left), longitudinal acceleration (signed: negative while the ego slows down), gear and brake, "
     "turn signal, planned turn, lights, the weather, and the law being checked with its robustness (how far "
     "from being broken: at or below 0 means broken)."
 )
@@ -344,21 +345,40 @@ def _rule_text(law: str, sub_rule: str | None, formula: str | None) -> str:
     return "\n".join(parts)
 
 
-def _sequence_text(near: "Moment | None", violation: "Moment", record: Record, text_only: bool) -> str:
+def _sequence_text(moments: "LawMoments", record: Record, text_only: bool) -> str:
+    from .localise import NEAR_MISS_RULES
+
+    from .render import signed_text
+
     what = "description" if text_only else "image"
+    violation = moments.violation
+    near = moments.shown_near_miss
+    assert violation is not None
     v_t = record.scenes[violation.index].time_s
     if near is None or near.index == violation.index:
+        why = "the rule went from comfortably satisfied to broken in one step"
+        if moments.starts_within_delta:
+            why = (
+                f"robustness was already within {violation.threshold if near is None else near.threshold:g} of breaking "
+                "the rule at the first moment of the drive and gave no earlier warning"
+            )
         return (
-            f"Sequence: the near-miss and the violation moment coincide at t = {v_t:.2f} s (the rule went "
-            f"from comfortably satisfied to broken in one step), so both {what}s show that moment; "
-            f"the rule is broken there."
+            f"Sequence: the near-miss and the violation moment coincide at t = {v_t:.2f} s ({why}), so both "
+            f"{what}s show that moment; the rule is broken there."
         )
     n_t = record.scenes[near.index].time_s
+    if near.rule == "first":
+        when = f"when the ego first came within {near.threshold:g} of breaking the rule"
+    else:
+        # the documented rule (localise.NEAR_MISS_RULES): the first sample says nothing here
+        when = (
+            f"robustness was already within {near.threshold:g} of breaking the rule at the start of the drive, so this "
+            f"{what} shows instead {NEAR_MISS_RULES[near.rule].split('; shown instead: ')[-1]}"
+        )
     return (
-        f"Sequence: the first {what} shows the near-miss moment at t = {n_t:.2f} s, when the ego first came "
-        f"within {near.threshold:g} of breaking the rule (robustness {near.robustness:.2f}). The second {what}, "
-        f"{v_t - n_t:.2f} s later at t = {v_t:.2f} s, shows the violation moment: the rule is broken there "
-        f"(robustness {violation.robustness:.2f})."
+        f"Sequence: the first {what} shows the near-miss moment at t = {n_t:.2f} s, {when} (robustness "
+        f"{signed_text(near.robustness)}). The second {what}, {v_t - n_t:.2f} s later at t = {v_t:.2f} s, shows the "
+        f"violation moment: the rule is broken there (robustness {signed_text(violation.robustness)})."
     )
 
 
@@ -438,9 +458,15 @@ _TYPE_WORD = {
 }
 
 
-def describe_scene(scene: Scene, *, label: str, max_agents: int = 12, range_m: float = 80.0) -> str:
-    """The content of one picture in words: the text-only variant of the prompt."""
-    from .render import box_distance_m, describe_weather, light_ahead
+def describe_scene(
+    scene: Scene, *, label: str, max_agents: int = 12, range_m: float = 80.0, accel_mps2: float | None = None
+) -> str:
+    """The content of one picture in words: the text-only variant of the prompt.
+
+    ``accel_mps2`` is the signed longitudinal acceleration (``render.longitudinal_accel_mps2``);
+    without it the scene's magnitude is given as such.
+    """
+    from .render import box_distance_m, describe_weather, light_ahead, signed_text
 
     ego = scene.ego
     lines = [f"The {label} (t = {scene.time_s:.2f} s):"]
@@ -448,8 +474,14 @@ def describe_scene(scene: Scene, *, label: str, max_agents: int = 12, range_m: f
     side = "left" if steer > 0.5 else "right" if steer < -0.5 else "straight"
     sig = {TurnSignal.NONE: "off", TurnSignal.LEFT: "left", TurnSignal.RIGHT: "right", TurnSignal.HAZARD: "hazard"}
     lines.append(
-        f"- ego: speed {ego.speed_mps * 3.6:.1f} km/h, acceleration {ego.accel_mps2:+.2f} m/s^2, steering "
-        f"{steer:+.1f} degrees ({side}), turn signal {sig.get(ego.turn_signal, str(ego.turn_signal))}, "
+        f"- ego: speed {ego.speed_mps * 3.6:.1f} km/h, "
+        + (
+            f"longitudinal acceleration {signed_text(accel_mps2, 2, plus=True)} m/s^2"
+            if accel_mps2 is not None
+            else f"acceleration magnitude {ego.accel_mps2:.2f} m/s^2"
+        )
+        + f", brake {ego.brake_pct:.0f} %, steering "
+        f"{signed_text(steer, 1, plus=True)} degrees ({side}), turn signal {sig.get(ego.turn_signal, str(ego.turn_signal))}, "
         f"planned turn {ego.planned_turn.name.lower()}, "
         f"gear {'reverse' if ego.gear == 2 else 'drive' if ego.gear == 1 else ego.gear}"
     )
@@ -517,7 +549,7 @@ def build_prompt(
     estimate and the tool name; ``formula`` (the law's STL text) is added to the rule part
     when ``include_formula`` is true, and always for a property ``laws_en.json`` does not state.
     """
-    from .render import png_bytes, render_moment
+    from .render import longitudinal_accel_mps2, png_bytes, render_moment
 
     if moments.violation is None:
         raise FixdriveInputError(
@@ -537,7 +569,8 @@ def build_prompt(
     if tool_name is None:
         tool_name = tools[0]["function"]["name"] if tools else DEFAULT_TOOL_NAME
     violation = moments.violation
-    near = moments.near_miss if moments.near_miss is not None else violation
+    shown_near = moments.shown_near_miss  # the documented near-miss rule (localise.NEAR_MISS_RULES)
+    near = shown_near if shown_near is not None else violation
     shown = (("near-miss moment", near), ("violation moment", violation))
     vscene = record.scenes[violation.index]
 
@@ -549,11 +582,13 @@ def build_prompt(
         rule=_rule_text(
             moments.law, violation.sub_rule, formula if include_formula or law_statement(moments.law) is None else None
         ),
-        sequence=_sequence_text(moments.near_miss, violation, record, text_only),
+        sequence=_sequence_text(moments, record, text_only),
         defaults=_defaults_text(defaults),
         task=_task_text(tool_name),
     )
-    texts = tuple(describe_scene(record.scenes[m.index], label=label) for label, m in shown)
+    texts = tuple(
+        describe_scene(record.scenes[m.index], label=label, accel_mps2=longitudinal_accel_mps2(record, m.index)) for label, m in shown
+    )
     images: list[PromptImage] = []
     if not text_only:
         for label, m in shown:
@@ -577,7 +612,8 @@ def build_prompt(
 
 
 _BACKGROUND_TEXT = (
-    "How to read the descriptions: each moment lists the ego's state (speed, acceleration, "
+    "How to read the descriptions: each moment lists the ego's state (speed, longitudinal acceleration "
+    "(negative while slowing down), "
     "steering angle with positive = left, turn signal, planned turn, gear), the traffic light ahead, the "
     "distances to the stop line, junction, crosswalk and stop sign ahead, the weather, and every "
     "other road user nearby: its type, where it is relative to the ego (metres ahead or behind, "

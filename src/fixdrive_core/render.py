@@ -12,9 +12,11 @@ this module draws the same content with Pillow:
 * lanes, junctions, stop lines and crosswalks when the record has a map; without a map,
   the stop line, junction and crosswalk the record measured ahead of the ego are drawn
   at their recorded distances and marked "(from record)";
-* a dashboard panel: the moment, time, traffic light (an icon and the colour in words),
-  ego speed, steering angle, acceleration, gear, turn signal, lights, weather, the law
-  being checked and its robustness, and a colour legend.
+* a dashboard panel: the moment, time, traffic light (an icon and the colour in words;
+  no icon when there is no light, a stop-sign octagon when a stop sign is ahead), ego
+  speed, steering angle, the signed longitudinal acceleration (dv/dt from the record's
+  speeds: negative while the car slows down), gear, turn signal, lights, weather, the law
+  being checked and its robustness, and a colour legend (road users, stop signs, stop lines).
 
 The view turns with the ego (its heading points up), so "ahead" is always up. One frame
 takes a few milliseconds (``benchmarks/bench_fixdrive_front.py``).
@@ -46,6 +48,8 @@ __all__ = [
     "describe_weather",
     "light_ahead",
     "scene_index_at",
+    "longitudinal_accel_mps2",
+    "signed_text",
 ]
 
 Rgb = tuple[int, int, int]
@@ -411,9 +415,7 @@ def _draw_map(draw: ImageDraw.ImageDraw, view: _View, road_map: RoadMap) -> None
             draw.line(_poly(pts), fill=COLOURS["stop_line"], width=max(3, int(view.k * 0.5)))
     for i in _near(index.stop_signs, view, pad_m):
         (x, y), = view.px([road_map.stop_signs[i].position])
-        r = max(6.0, view.k * 0.9)
-        octagon = [(x + r * math.cos(math.pi / 8 + j * math.pi / 4), y + r * math.sin(math.pi / 8 + j * math.pi / 4)) for j in range(8)]
-        draw.polygon(octagon, fill=COLOURS["red"], outline=(255, 255, 255))
+        _draw_stop_sign(draw, x, y, max(6.0, view.k * 0.9))
 
 
 def _zebra(draw: ImageDraw.ImageDraw, poly: np.ndarray) -> None:
@@ -614,6 +616,42 @@ def _time_of_day(hours: float) -> str:
     return f"{h:02d}:{m:02d}"
 
 
+def signed_text(value: float, digits: int = 2, *, plus: bool = False) -> str:
+    """``value`` with ``digits`` decimals, never "-0.00": a value that rounds to zero prints
+    as 0 unless it is not zero, then with enough significant digits to show its sign (a
+    robustness of -0.004 is a violation and must not read as 0.00)."""
+    text = f"{value:.{digits}f}"
+    if float(text) == 0.0:
+        if value == 0.0 or not math.isfinite(value):
+            return ("+" if plus else "") + f"{0.0:.{digits}f}"
+        text = f"{value:.2g}"
+    return ("+" if plus and value > 0 else "") + text
+
+
+def longitudinal_accel_mps2(record: Record, index: int) -> float:
+    """The ego's signed longitudinal acceleration at scene ``index``: dv/dt of the record's
+    speeds (central difference; one-sided at the ends), negative while the car slows down.
+
+    Records hold the acceleration's magnitude (LawBreaker's ``acc``, ``Ego.accel_mps2``),
+    which reads "+2.02 m/s²" while the car brakes; the speeds carry the sign.
+    """
+    scenes = record.scenes
+    n = len(scenes)
+    if n < 2:
+        return 0.0
+    index = index % n
+    a, b = max(0, index - 1), min(n - 1, index + 1)
+    dt = scenes[b].time_s - scenes[a].time_s
+    if dt <= 0:
+        return 0.0
+    return (scenes[b].ego.speed_mps - scenes[a].ego.speed_mps) / dt
+
+
+def _draw_stop_sign(draw: ImageDraw.ImageDraw, cx: float, cy: float, r: float) -> None:
+    octagon = [(cx + r * math.cos(math.pi / 8 + j * math.pi / 4), cy + r * math.sin(math.pi / 8 + j * math.pi / 4)) for j in range(8)]
+    draw.polygon(octagon, fill=COLOURS["red"], outline=(255, 255, 255))
+
+
 def _draw_panel(
     img: Image.Image,
     draw: ImageDraw.ImageDraw,
@@ -625,6 +663,7 @@ def _draw_panel(
     law_title: str | None,
     robustness: float | None,
     hidden: int,
+    accel_mps2: float | None = None,
 ) -> None:
     x0 = opts.view_px
     W = opts.panel_px
@@ -642,10 +681,17 @@ def _draw_panel(
     _text(draw, (pad, y), f"t = {scene.time_s:.2f} s   time of day {_time_of_day(scene.time_of_day_h)}", COLOURS["text"], opts.font_px)
     y += 30
 
-    # traffic light
+    # traffic light: an icon only where there is a light (a dark icon would read as "all lamps off")
     tl = light_ahead(scene)
-    _draw_light_icon(draw, pad, y, tl.color if tl else None, bool(tl.blink) if tl else False)
+    sign = scene.road.stop_sign_ahead_m
     tx = pad + 62
+    if tl is not None:
+        _draw_light_icon(draw, pad, y, tl.color, bool(tl.blink))
+    elif sign is not None and math.isfinite(sign):
+        _draw_stop_sign(draw, pad + 23, y + 40, 22)
+        _text(draw, (pad + 8, y + 33), "STOP", (255, 255, 255), opts.font_px - 5)
+    else:
+        tx = pad
     _text(draw, (tx, y), "traffic light", COLOURS["muted"], opts.font_px - 2)
     if tl is None:
         _text(draw, (tx, y + 22), "none", COLOURS["text"], opts.font_px + 6)
@@ -665,6 +711,8 @@ def _draw_panel(
             _text(draw, (tx, y + 58), f"stop line {stop:.1f} m ahead", COLOURS["text"], opts.font_px)
         if jd is not None and math.isfinite(jd):
             _text(draw, (tx, y + 84), f"junction {jd:.1f} m ahead", COLOURS["text"], opts.font_px)
+    if tl is None and sign is not None and math.isfinite(sign) and not scene.road.in_junction:
+        _text(draw, (tx, y + 110), f"stop sign {sign:.1f} m ahead", COLOURS["text"], opts.font_px)
     y += 136
 
     # speed and controls
@@ -675,8 +723,9 @@ def _draw_panel(
     steer = ego.steering_deg
     side = "left" if steer > 0.5 else "right" if steer < -0.5 else "straight"
     rows = [
-        ("steering", f"{steer:+.1f}° ({side})"),
-        ("acceleration", f"{ego.accel_mps2:+.2f} m/s^2"),
+        ("steering", f"{signed_text(steer, 1, plus=True)}° ({side})"),
+        # signed along the heading when the record's speeds are known, else the magnitude
+        ("acceleration", f"{signed_text(accel_mps2, 2, plus=True)} m/s^2" if accel_mps2 is not None else f"|a| {ego.accel_mps2:.2f} m/s^2"),
         ("gear / brake", f"{_GEARS.get(ego.gear, str(ego.gear))} / {ego.brake_pct:.0f} %"),
         ("turn signal", _signal_text(scene)),
         ("planned turn", scene.ego.planned_turn.name.lower()),
@@ -702,22 +751,32 @@ def _draw_panel(
         if robustness is not None:
             verdict = "violated" if robustness <= 0 else "satisfied so far"
             colour = COLOURS["violation"] if robustness <= 0 else COLOURS["text"]
-            _text(draw, (pad, y), f"robustness rho = {robustness:.2f} ({verdict})", colour, opts.font_px)
+            _text(draw, (pad, y), f"robustness rho = {signed_text(robustness)} ({verdict})", colour, opts.font_px)
             y += 24
     if hidden:
         _text(draw, (pad, y), f"{hidden} road user(s) outside the view", COLOURS["muted"], opts.font_px - 2)
 
-    # legend, at the bottom
-    ly = opts.view_px - 30
-    lx = pad
-    for key, name in (("ego", "ego"), ("vehicle", "vehicle"), ("pedestrian", "pedestrian"), ("cyclist", "cyclist"), ("unknown", "unknown")):
-        colour = COLOURS[key]
-        if key == "ego":
-            draw.rectangle([lx, ly + 3, lx + 12, ly + 15], fill=colour, outline=(255, 255, 255))
-        else:
-            draw.rectangle([lx, ly + 3, lx + 12, ly + 15], fill=(*colour, 90), outline=colour, width=2)
-        _text(draw, (lx + 16, ly), name, COLOURS["text"], opts.font_px - 2)
-        lx += 16 + int(draw.textlength(name, font=fs)) + 7
+    # legend, at the bottom: the road users, then the road's signs (two rows)
+    rows_ = (
+        (("ego", "ego"), ("vehicle", "vehicle"), ("pedestrian", "pedestrian"), ("cyclist", "cyclist"), ("unknown", "unknown")),
+        (("stop_sign", "stop sign"), ("stop_line", "stop line"), ("crosswalk", "crosswalk")),
+    )
+    for row, ly in zip(rows_, (opts.view_px - 52, opts.view_px - 28)):
+        lx = pad
+        for key, name in row:
+            if key == "ego":
+                draw.rectangle([lx, ly + 3, lx + 12, ly + 15], fill=COLOURS[key], outline=(255, 255, 255))
+            elif key == "stop_sign":
+                _draw_stop_sign(draw, lx + 6, ly + 9, 7)
+            elif key == "stop_line":
+                draw.rectangle([lx, ly + 7, lx + 12, ly + 11], fill=COLOURS["stop_line"])
+            elif key == "crosswalk":
+                for i in range(3):
+                    draw.rectangle([lx + i * 5, ly + 3, lx + i * 5 + 2, ly + 15], fill=COLOURS["crosswalk"])
+            else:
+                draw.rectangle([lx, ly + 3, lx + 12, ly + 15], fill=(*COLOURS[key], 90), outline=COLOURS[key], width=2)
+            _text(draw, (lx + 16, ly), name, COLOURS["text"], opts.font_px - 2)
+            lx += 16 + int(draw.textlength(name, font=fs)) + 7
 
 
 def _clip(draw: ImageDraw.ImageDraw, text: str, font, width_px: int) -> str:
@@ -740,11 +799,14 @@ def render_scene(
     law_title: str | None = None,
     robustness: float | None = None,
     options: RenderOptions | None = None,
+    accel_mps2: float | None = None,
 ) -> Image.Image:
     """Draw one scene: the bird's-eye view and the dashboard, as an RGB image.
 
     ``moment`` is a caption for the dashboard ("violation moment", "near-miss moment");
-    ``law`` / ``law_title`` / ``robustness`` say what is being checked and how it stands.
+    ``law`` / ``law_title`` / ``robustness`` say what is being checked and how it stands;
+    ``accel_mps2`` is the signed longitudinal acceleration (``longitudinal_accel_mps2``;
+    one scene alone has only the magnitude, shown as ``|a|``).
     """
     opts = options or RenderOptions()
     img = Image.new("RGB", opts.size, COLOURS["background"])
@@ -761,7 +823,9 @@ def render_scene(
     hidden = _draw_agents(draw, view, scene, opts)
     _draw_ego(draw, view, scene, opts)
     _draw_scale(draw, view, opts)
-    _draw_panel(img, draw, scene, opts, moment=moment, law=law, law_title=law_title, robustness=robustness, hidden=hidden)
+    _draw_panel(
+        img, draw, scene, opts, moment=moment, law=law, law_title=law_title, robustness=robustness, hidden=hidden, accel_mps2=accel_mps2
+    )
     return img
 
 
@@ -794,6 +858,7 @@ def render_moment(
         law_title=title,
         robustness=robustness,
         options=options,
+        accel_mps2=longitudinal_accel_mps2(record, index),
     )
 
 

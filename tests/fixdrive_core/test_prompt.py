@@ -100,10 +100,19 @@ def test_rule_part_states_the_law_and_the_broken_sub_rule(prompt):
 
 
 def test_sequence_part_gives_the_time_between_the_pictures(prompt, lawbreaker_record, law38):
-    t_near = lawbreaker_record.scenes[law38.near_miss.index].time_s
+    t_near = lawbreaker_record.scenes[law38.shown_near_miss.index].time_s
     t_viol = lawbreaker_record.scenes[law38.violation.index].time_s
     assert f"{t_viol - t_near:.2f} s later" in prompt.parts.sequence
     assert "violation" in prompt.parts.sequence
+
+
+def test_a_near_miss_within_delta_from_the_start_is_replaced_by_the_documented_rule(prompt, lawbreaker_record, law38):
+    # ρ(law38) <= δ = 15 at scene 0 of the example record: the first picture is not the empty start
+    # of the drive but the start of the final descent (localise.NEAR_MISS_RULES), and the text says so
+    assert law38.near_miss.index == 0 and law38.shown_near_miss.index > 0
+    assert prompt.images[0].scene_index == law38.shown_near_miss.index
+    assert "already within 15 of breaking the rule at the start of the drive" in prompt.parts.sequence
+    assert "the start of the final descent" in prompt.parts.sequence
 
 
 def test_sequence_says_so_when_the_two_moments_coincide(lawbreaker_record, lawbreaker_localised, lawbreaker_spec):

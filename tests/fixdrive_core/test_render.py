@@ -307,3 +307,63 @@ def test_culling_keeps_every_feature_that_reaches_the_picture():
     crowded = np.asarray(render_scene(scene_with(), road_map=RoadMap(junctions=(near_j, corner, *far))))
     assert np.array_equal(alone, crowded)
     assert near(alone[:40, :120], COLOURS["junction"], tol=4).sum() > 50  # the corner one is drawn
+
+
+# ------------------------------------------------------------------ issue 18: what the dashboard says
+
+
+def _braking_record(speeds_mps=(10.0, 9.7, 9.4), dt_s=0.1) -> Record:
+    # the record holds the acceleration's magnitude (LawBreaker's acc): +3 m/s² while braking at 34 %
+    scenes = tuple(
+        Scene(time_s=i * dt_s, ego=Ego(box=Box(100.0, 50.0 + i, math.pi / 2, 4.7, 2.06), speed_mps=v, accel_mps2=3.0, brake_pct=34.0))
+        for i, v in enumerate(speeds_mps)
+    )
+    return Record(scenes, RecordMeta())
+
+
+def test_the_acceleration_shown_is_signed_and_longitudinal():
+    from fixdrive_core.render import longitudinal_accel_mps2
+
+    rec = _braking_record()
+    assert longitudinal_accel_mps2(rec, 1) == pytest.approx(-3.0)
+    assert longitudinal_accel_mps2(rec, 0) == pytest.approx(-3.0)  # one-sided at the ends
+    drawn = np.asarray(render_moment(rec, 1))
+    assert np.array_equal(drawn, np.asarray(render_scene(rec.scenes[1], accel_mps2=-3.0)))
+    assert not np.array_equal(drawn, np.asarray(render_scene(rec.scenes[1], accel_mps2=3.0)))
+
+
+def test_the_text_description_gives_the_signed_acceleration_too():
+    from fixdrive_core.prompt import describe_scene
+    from fixdrive_core.render import longitudinal_accel_mps2
+
+    rec = _braking_record()
+    text = describe_scene(rec.scenes[1], label="violation moment", accel_mps2=longitudinal_accel_mps2(rec, 1))
+    assert "longitudinal acceleration -3.00 m/s^2" in text and "brake 34 %" in text
+    assert "+3.00" not in text
+
+
+@pytest.mark.parametrize(
+    "value, digits, plus, text",
+    [(-0.004, 2, False, "-0.004"), (-0.0, 2, False, "0.00"), (0.0, 1, True, "+0.0"), (-0.04, 1, True, "-0.04"), (1.234, 2, True, "+1.23"), (-2.5, 2, False, "-2.50")],
+)
+def test_numbers_never_read_minus_zero(value, digits, plus, text):
+    from fixdrive_core.render import signed_text
+
+    assert signed_text(value, digits, plus=plus) == text
+
+
+def test_no_light_no_light_icon_and_a_stop_sign_ahead_is_drawn():
+    casing = (40, 42, 46)  # the light icon's body, left of the light's words
+    lit = _panel_top(np.asarray(render_scene(scene_with(light=LightColor.RED))))[:, :70]
+    dark = _panel_top(np.asarray(render_scene(scene_with())))[:, :70]
+    assert near(lit, casing, tol=2).sum() > 1000
+    assert near(dark, casing, tol=2).sum() < 40  # (text antialiasing only)
+    sign = _panel_top(np.asarray(render_scene(scene_with(road=RoadContext(stop_sign_ahead_m=12.0)))))
+    assert near(sign, COLOURS["red"], tol=10).sum() > 600  # the octagon
+
+
+def test_the_legend_names_stop_signs():
+    img = np.asarray(render_scene(scene_with()))
+    legend = img[OPTS.view_px - 60 :, OPTS.view_px :]
+    assert near(legend, COLOURS["red"], tol=10).sum() > 60  # the stop-sign octagon of the legend
+    assert near(legend, COLOURS["stop_line"], tol=8).sum() > 30
