@@ -31,6 +31,7 @@ def scenarios(
     kind: Optional[str] = typer.Option(None, "--kind", help="benchmark or normal (default: both)"),
 ) -> None:
     """List the shipped scenarios: the FixDrive benchmark S1–S8 and the normal regression suite."""
+    from rich import box
     from rich.console import Console
     from rich.table import Table
 
@@ -38,15 +39,33 @@ def scenarios(
 
     if kind not in (None, "benchmark", "normal"):
         _fail(f"unknown kind {kind!r}", "use benchmark or normal")
-    table = Table(title="scenarios")
-    for col in ("name", "id", "kind", "spec", "title"):
-        table.add_column(col)
     names = (benchmark_names() if kind != "normal" else ()) + (normal_names() if kind != "benchmark" else ())
-    for name in names:
-        scen = load(name)
-        laws = scen.spec.strip().splitlines()[-1].removeprefix("trace |=").strip(" ;")
-        table.add_row(name, scen.paper_id or "", scen.kind, laws, scen.title)
-    Console().print(table)
+    loaded = [load(name) for name in names]
+    console = Console()
+    # the names are typed next (fixdrive simulate NAME, --law LAW): never cut or wrapped; a spec
+    # of many laws wraps between law names; the title is prose and is the one left out when the
+    # terminal is too narrow for it to be read
+    name_w = max((len(n) for n in names), default=4)
+    law_w = max((len(w) for scen in loaded for w in _laws_of(scen).split()), default=4)
+    show_title = console.width >= name_w + 2 + 9 + law_w + 16 + 8
+    table = Table(title="scenarios", box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)
+    table.add_column("name", no_wrap=True, min_width=name_w)
+    table.add_column("id", no_wrap=True)
+    table.add_column("kind", no_wrap=True)
+    table.add_column("spec", min_width=law_w, ratio=1)
+    if show_title:
+        table.add_column("title", ratio=2, min_width=16)
+    for name, scen in zip(names, loaded):
+        row = [name, scen.paper_id or "", scen.kind, _laws_of(scen)] + ([scen.title] if show_title else [])
+        table.add_row(*row)
+    console.print(table)
+    if not show_title:
+        console.print(f"(titles left out: the terminal is {console.width} columns wide; they need about {name_w + law_w + 35})")
+
+
+def _laws_of(scen: Any) -> str:
+    """The laws a scenario's spec checks (its ``trace |=`` line)."""
+    return scen.spec.strip().splitlines()[-1].removeprefix("trace |=").strip(" ;")
 
 
 def _read_program(path: Path) -> str:
@@ -77,6 +96,7 @@ def simulate_cmd(
     ),
 ) -> None:
     """Run SCENARIO for several seeds; write the records; print outcomes, verdicts and metrics."""
+    from rich import box
     from rich.console import Console
     from rich.progress import Progress
     from rich.table import Table
@@ -125,14 +145,23 @@ def simulate_cmd(
                 executor.shutdown()
     if output is not None:
         output.mkdir(parents=True, exist_ok=True)
-    table = Table(title=f"{scen.name}" + (f" with {program.name}" if program else " at Apollo 9.0 defaults"))
-    for col in ("seed", "outcome", "ρ", "verdict", "avg km/h", "max km/h", "max |a|", "min gap m", "stop s", "energy kJ"):
-        table.add_column(col, justify="right")
+    table = Table(
+        title=f"{scen.name}" + (f" with {program.name}" if program else " at Apollo 9.0 defaults"),
+        box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True,
+    )
+    # nothing is cut: outcome and verdict are words a reader acts on, and the units go on a
+    # second header line so that the eleven columns fit 80 terminal columns
+    for col, width in (("seed", 4), ("outcome", len("collision")), ("ρ", 5), ("verdict", len("VIOLATED"))):
+        table.add_column(col, justify="right" if col in ("seed", "ρ") else "left", no_wrap=True, min_width=width)
+    for col in ("avg\nkm/h", "max\nkm/h", "max|a|\nm/s²", "gap\nm", "stop\ns", "ΔKE\nkJ", "drive\nkJ"):
+        table.add_column(col, justify="right", no_wrap=True)
     metrics, passes, errors = [], 0, 0
+    failed: list[tuple[int, str]] = []
     for res in results:
         if res.error is not None:
             errors += 1
-            table.add_row(str(res.seed), "error", "", res.error[:60], *[""] * 6)
+            failed.append((res.seed, res.error))
+            table.add_row(str(res.seed), "error", "", "see below", *[""] * 7)
             continue
         rho = spec.robustness(to_trace(res.record))
         ok = rho > 0
@@ -155,9 +184,16 @@ def simulate_cmd(
         gap = "-" if math.isinf(m.min_obstacle_distance_m) else f"{m.min_obstacle_distance_m:.1f}"
         table.add_row(
             str(res.seed), res.outcome, f"{rho:.3g}", "pass" if ok else "VIOLATED", f"{m.avg_speed_mps * 3.6:.1f}", f"{m.max_speed_mps * 3.6:.1f}",
-            f"{m.max_accel_mps2:.2f}", gap, f"{m.stop_time_s:.1f}", f"{m.energy_j / 1000:.1f}",
+            f"{m.max_accel_mps2:.2f}", gap, f"{m.stop_time_s:.1f}", f"{m.energy_j / 1000:.1f}", f"{m.traction_energy_j / 1000:.1f}",
         )
     console.print(table)
+    console.print(
+        "gap m: the smallest distance to another road user; stop s: time below 0.1 m/s; ΔKE kJ: the paper's energy "
+        "Σ ½·m·(v²ₜ₊₁ − v²ₜ), m = 1500 kg, which telescopes to the change in kinetic energy (negative: the run ends "
+        "slower than it started); drive kJ: its positive terms, the energy the drive train supplied"
+    )
+    for seed, error in failed:
+        console.print(f"seed {seed} failed: {error}")
     suite = suite_metrics(metrics)
     console.print(
         f"passed {passes}/{len(results)}; finish rate {suite.finish_rate:.0%}; accidents {suite.accidents}; "
