@@ -346,7 +346,8 @@ class Pipeline:
                     completion_tokens=proposals.completion_tokens, cost_usd=proposals.cost_usd,
                 )
             )
-            proposals_seen.append(proposals.to_dict())
+            # the proposer's own trail (the search's every evaluated candidate) goes into the report
+            proposals_seen.append({**proposals.to_dict(), "trail": [dict(t) for t in proposals.tried]})
             known = {x.text for x in candidates}
             new = [c for c in proposals.candidates if c.text not in known]
             clock = _Clock("verify", self.progress, len(new) * len(seeds))
@@ -373,19 +374,38 @@ class Pipeline:
             reg_seeds = tuple(range(cfg.first_seed, cfg.first_seed + cfg.regression_seeds))
             for i in order[: cfg.max_regression_checks]:
                 pending = sum((n, p, s) not in self.regression_memo for p in (None, candidates[i].text) for n in names for s in reg_seeds)
+                # one step per candidate checked, named after it (the defaults run with the first)
+                defaults_pending = any((n, None, s) not in self.regression_memo for n in names for s in reg_seeds)
                 clock = _Clock("regression", self.progress, pending)
                 reg = regression_check(
                     candidates[i].text, names, seeds=reg_seeds, executor=self.executor, memo=self.regression_memo,
                     on_done=lambda: clock.advance(1, pending), simulator=self.simulator,
                 )
-                steps.append(clock.done(runs=pending))
+                steps.append(clock.done(runs=pending, subject=f"{'the defaults and ' if defaults_pending else ''}candidate {i}"))
                 results[i].regression = reg
                 if reg.ok:
                     chosen = i
                     break
+
+        # 8. robustness over time for the report: the chosen repair on every seed, with records
+        timelines: tuple[Any, ...] = ()
+        if cfg.render:
+            from .timeline import robustness_timelines
+
+            clock = _Clock("robustness over time", self.progress, len(seeds) if chosen is not None else 1)
+            runs_before = verifier.runs
+            after_records: list[Any] = []
+            if chosen is not None:
+                verifier.on_progress = clock.advance
+                after = verifier.evaluate([candidates[chosen].text], seeds, keep_records=True)[0]
+                after_records = [v.record for v in after.verdicts if v.record is not None]
+            timelines = robustness_timelines(
+                spec_obj, record, after_records, seed=_seed_of(record), delta=cfg.delta, mode=cfg.mode, localisation=loc
+            )
+            steps.append(clock.done(runs=verifier.runs - runs_before))
         return report(
             law=moments.law, candidates=tuple(results), chosen=chosen, images=images,
-            proposals=tuple(proposals_seen), proposal_errors=tuple(errors),
+            proposals=tuple(proposals_seen), proposal_errors=tuple(errors), timelines=timelines,
         )
 
 
@@ -435,7 +455,8 @@ def _render(record: Any, moments: Any) -> dict[str, bytes]:
     from .render import render_moment
 
     out: dict[str, bytes] = {}
-    for kind, moment in (("near_miss", moments.near_miss), ("violation", moments.violation)):
+    # the near miss shown follows the documented rule (localise.NEAR_MISS_RULES)
+    for kind, moment in (("near_miss", moments.shown_near_miss), ("violation", moments.violation)):
         if moment is None:
             continue
         try:
