@@ -178,6 +178,16 @@ def _finite(values: Sequence[float]) -> list[float]:
     return [v for v in values if math.isfinite(v)]
 
 
+def _moment_label(x: float, y: float, text: str, colour: str, prefer_left: bool, lo: float, hi: float, font: int) -> str:
+    """A moment's label beside its line: the near miss left of it and the violation right, so
+    that close moments stay legible, unless that side would leave the plot."""
+    width = len(text) * font * 0.56
+    left = prefer_left and x - 6 - width >= lo or not prefer_left and x + 6 + width > hi
+    if left:
+        return f'<text x="{x - 6:.1f}" y="{y}" text-anchor="end" fill="{colour}">{html.escape(text)}</text>'
+    return f'<text x="{x + 6:.1f}" y="{y}" fill="{colour}">{html.escape(text)}</text>'
+
+
 def timeline_svg(tl: LawTimeline, *, width_px: int = 1040, height_px: int = 380, small: bool = False, standalone: bool = False) -> str:
     """One law's timeline as an SVG element (scales to its container's width); ``standalone``
     adds the XML namespace a ``.svg`` file needs (inline in HTML it is implied)."""
@@ -247,7 +257,7 @@ def timeline_svg(tl: LawTimeline, *, width_px: int = 1040, height_px: int = 380,
         f'stroke="#777" stroke-width="1.5" stroke-dasharray="7 5"/>'
     )
     parts.append(f'<text x="{left + 6}" y="{y(0.0) - 4:.1f}">ρ = 0</text>')
-    parts.append(f'<text x="{left + 6}" y="{y(tl.delta) - 4:.1f}" fill="#555">δ = {tl.delta:g}</text>')
+    parts.append(f'<text x="{left + pw - 6}" y="{y(tl.delta) - 4:.1f}" text-anchor="end" fill="#555">δ = {tl.delta:g}</text>')
     if tl.before:
         parts.append(f'<path class="series before" d="{step_path(tl.before_time_s, tl.before)}" fill="none" stroke="{_BEFORE}" stroke-width="2"/>')
     if tl.after:
@@ -266,19 +276,15 @@ def timeline_svg(tl: LawTimeline, *, width_px: int = 1040, height_px: int = 380,
                 if m.kind == "near_miss"
                 else f'<path d="M{mx - r:.1f},{my - r:.1f} L{mx + r:.1f},{my + r:.1f} M{mx - r:.1f},{my + r:.1f} L{mx + r:.1f},{my - r:.1f}" stroke="{colour}" stroke-width="3"/>'
             )
-            # the near miss is labelled left of its line, the violation right: close moments stay legible
-            + (
-                f'<text x="{mx - 6:.1f}" y="{top + 16}" text-anchor="end" fill="{colour}">{label}</text></g>'
-                if m.kind == "near_miss"
-                else f'<text x="{mx + 6:.1f}" y="{top + 16}" fill="{colour}">{label}</text></g>'
-            )
+            + _moment_label(mx, top + 16, label, colour, m.kind == "near_miss", left, left + pw, font)
+            + "</g>"
         )
     # the legend above the plot
     items = [("before (defaults" + ("" if tl.seed is None else f", seed {tl.seed}") + ")", _BEFORE, "line")]
     if tl.after:
         items.append(("after (the repair" + ("" if tl.seed is None else f", seed {tl.seed}") + ")", _AFTER, "line"))
     if tl.band_lo:
-        items.append((f"after, min–max over {tl.band_seeds} seeds", _BAND, "box"))
+        items.append((f"after, min–max over {tl.band_seeds} seed{'s' if tl.band_seeds != 1 else ''}", _BAND, "box"))
     lx = left
     ly = top - 12
     if small:  # the large plot above carries the legend; a small multiple names its law
