@@ -12,6 +12,11 @@ Run: ``python benchmarks/bench_sim.py [--quick]``
    time from submitting to the last result, worker start-up included (the parent compiles
    the kernels before forking); and the same batch serially, wall and CPU time, because
    on a shared machine the CPU time is the repeatable figure. Target: ≤ 15 s on 2 cores.
+3. The regression check of one candidate, as the repair loop runs it: the whole normal
+   suite × 3 seeds at the defaults and with a guarded program (``regression_check`` with
+   a fresh memo), serially, on a warm 2-worker local pool (started and used by a check of
+   another candidate first, as the pipeline keeps it across candidates) and on a local Ray
+   cluster of 2 CPUs when Ray is installed, side by side. Target: ≥ 1.7× serial on 2 workers.
 """
 
 from __future__ import annotations
@@ -99,6 +104,8 @@ def main() -> None:
     same = [(a.outcome, dict(a.metrics)) for a in pooled] == [(b.outcome, dict(b.metrics)) for b in serial]
     errors = sum(r.error is not None for r in pooled)
 
+    reg = regression_side_by_side(quick)
+
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     lines = [
         "## Built-in simulator (`benchmarks/bench_sim.py`)",
@@ -116,11 +123,61 @@ def main() -> None:
         f"| the same batch serially, in this process | {serial_s:.1f} s | {serial_cpu:.1f} s | |",
         "",
         f"Pool and serial results identical: {same}; failed runs: {errors}.",
+        "",
+        f"The regression check of one candidate ({reg['runs']} runs: {reg['scenarios']} normal scenarios × 3 seeds, "
+        "at the defaults and with the program), the workers warm from a check of another candidate:",
+        "",
+        "| executor | wall | speed-up over serial | target |",
+        "|---|---|---|---|",
+        *reg["rows"],
+        "",
+        f"Results identical on every executor: {reg['same']}.",
     ]
     text = "\n".join(lines)
     print(text)
     if not quick:
         write_section("bench_sim", text)
+
+
+REGRESSION_PROGRAM = 'rule "slow near lights" trigger always condition traffic_light_distance_leq(30) then cruise_speed(25) end'
+WARM_PROGRAM = 'rule "warm" trigger always condition is_jam(true) then stop end'
+
+
+def regression_side_by_side(quick: bool) -> dict:
+    """Wall time of one candidate's regression check, serial vs a warm 2-worker pool vs Ray."""
+    from fixdrive_core.pipeline import regression_check
+    from fixdrive_core.scenarios import normal_names
+    from fixdrive_core.verify import warm_up
+
+    names = list(normal_names())[: 24 if quick else None]
+    seeds = (0, 1, 2)
+    warm_up()
+    regression_check(WARM_PROGRAM, names[:2], seeds=(0,))  # this process: kernels compiled
+
+    def timed(executor) -> tuple[float, list]:
+        if executor is not None:  # warm the workers on another candidate, as the pipeline does
+            regression_check(WARM_PROGRAM, names[:8], seeds=(0,), executor=executor, memo={})
+        t0 = time.perf_counter()
+        out = regression_check(REGRESSION_PROGRAM, names, seeds=seeds, executor=executor, memo={})
+        return time.perf_counter() - t0, [(v.outcome, dict(v.metrics)) for v in out.before + out.after]
+
+    serial_s, serial = timed(None)
+    rows = [f"| serial, this process | {serial_s:.1f} s | 1.00× | |"]
+    same = True
+    with LocalExecutor(2) as pool:
+        pool_s, pooled = timed(pool)
+    same = same and pooled == serial
+    rows.append(f"| local pool, 2 warm workers, chunks | {pool_s:.1f} s | {serial_s / pool_s:.2f}× | ≥ 1.7× |")
+    try:
+        from fixdrive_core.sim import RayExecutor
+
+        with RayExecutor(num_cpus=2) as ray_ex:
+            ray_s, rayed = timed(ray_ex)
+        same = same and rayed == serial
+        rows.append(f"| Ray, local cluster of 2 CPUs, chunks | {ray_s:.1f} s | {serial_s / ray_s:.2f}× | ≥ 1.7× |")
+    except Exception as exc:  # noqa: BLE001 - Ray not installed or no cluster: say so in the table
+        rows.append(f"| Ray | not measured ({type(exc).__name__}: {str(exc).splitlines()[0][:80]}) | | |")
+    return {"rows": rows, "same": same, "runs": 2 * len(names) * len(seeds), "scenarios": len(names)}
 
 
 if __name__ == "__main__":

@@ -41,6 +41,9 @@ class BenchmarkRow:
     note: str | None = None
     footprint: float | None = None  # share of normal-suite ticks the chosen repair changes (None: no repair or not checked)
     travel_time_change: float | None = None  # the normal suite's travel time change with the repair, signed share
+    holdout_pass_rate: float | None = None  # Pass on the held-out seeds (None: not measured)
+    scope: str | None = None  # "local" or "global" (chosen only because no local repair passed)
+    nothing_to_repair: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -61,6 +64,9 @@ class BenchmarkRow:
             "note": self.note,
             "footprint": self.footprint,
             "travel_time_change": self.travel_time_change,
+            "holdout_pass_rate": self.holdout_pass_rate,
+            "scope": self.scope,
+            "nothing_to_repair": self.nothing_to_repair,
         }
 
 
@@ -90,13 +96,13 @@ class BenchmarkResult:
 
     def table(self) -> str:
         """The paper's table as measured here (Markdown)."""
-        head = "| S | scenario | law | baseline pass | Fix | Pass | ρ before → after | footprint | travel time | tried | runs | seconds | repaired |"
-        lines = [head, "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        head = "| S | scenario | law | baseline pass | Fix | Pass | held-out Pass | ρ before → after | footprint | travel time | tried | runs | seconds | repaired |"
+        lines = [head, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in self.rows:
             lines.append(
-                f"| {r.paper_id or ''} | {r.scenario} | {r.law or '—'} | {r.baseline_pass_rate:.0%} | {r.fix_rate:.0%} | {r.pass_rate:.0%} | "
+                f"| {r.paper_id or ''} | {r.scenario} | {r.law or '—'} | {r.baseline_pass_rate:.0%} | {r.fix_rate:.0%} | {r.pass_rate:.0%} | {_share(r.holdout_pass_rate)} | "
                 f"{_show(r.robustness_before)} → {_show(r.robustness_after)} | {_share(r.footprint)} | {_share(r.travel_time_change, signed=True)} | {r.candidates_tried} | {r.simulator_runs} | {r.seconds:.1f} | "
-                f"{'yes' if r.repaired else 'no'} |"
+                f"{_repaired(r)} |"
             )
         lines.append(f"\n{self.repaired} of {len(self.rows)} repaired in {self.seconds:.0f} s.")
         if self.suite is not None:
@@ -112,6 +118,14 @@ def _jf(v: Any) -> Any:
     if isinstance(v, float) and math.isinf(v):
         return "inf" if v > 0 else "-inf"
     return v
+
+
+def _repaired(r: BenchmarkRow) -> str:
+    if r.nothing_to_repair:
+        return "nothing to repair"
+    if not r.repaired:
+        return "no"
+    return "yes (global)" if r.scope == "global" else "yes"
 
 
 def _share(v: float | None, *, signed: bool = False) -> str:
@@ -174,6 +188,7 @@ def run_benchmark(
                 candidates_tried=rep.tried, seconds=rep.seconds, simulator_runs=rep.runs,
                 program=None if c is None else c.candidate.text, regressions=rep.regressions, note=rep.note,
                 footprint=None if c is None else c.footprint, travel_time_change=None if c is None else c.travel_time_change,
+                holdout_pass_rate=rep.holdout_pass_rate, scope=rep.scope, nothing_to_repair=rep.nothing_to_repair,
             )
             rows.append(row)
             if on_row is not None:

@@ -2,7 +2,7 @@
 
 Units are in the names. The defaults are the README's main job: the search proposer, 20
 candidates, 20 seeded repetitions, δ = 15 (the paper's threshold study), the regression
-suite checked on one seed per normal scenario. ``SearchConfig`` is the search proposer's
+suite checked on three seeds per normal scenario, Pass measured again on 20 held-out seeds. ``SearchConfig`` is the search proposer's
 budget (``docs/repair.md`` explains each number).
 """
 
@@ -58,10 +58,16 @@ class PipelineConfig(_Frozen):
       a program that parks the car satisfies every speed law;
     * ``feedback_rounds``: extra proposer rounds fed with the verification results when no
       candidate passes every seed (the LLM's second round);
-    * ``regression``: check the chosen repair on the normal suite (``regression_scenarios``,
-      default all, each on ``regression_seeds`` seeds); a repair regresses when a scenario
-      gains a violation or an accident, or the finish rate drops. Up to
-      ``max_regression_checks`` candidates are tried in order of success;
+    * ``regression``: check the candidates that pass on the normal suite
+      (``regression_scenarios``, default all, each on ``regression_seeds`` seeds); a repair
+      regresses when a scenario gains a violation or an accident, stands in a junction,
+      brakes harder or stands still far longer than at the defaults, or the finish rate
+      drops. Up to ``max_regression_checks`` passing candidates are measured; the one with
+      the smallest footprint (then travel-time change) is chosen. One whose footprint is
+      over ``max_footprint`` or whose travel-time change is over ``max_travel_time_change``
+      is chosen only when no other passes, labelled "global";
+    * ``holdout_seeds`` / ``holdout_first_seed``: Pass measured again on seeds the search
+      never saw (default 20 seeds from 1000; 0 switches it off);
     * ``render``: draw the two moments for the report.
     """
 
@@ -78,8 +84,12 @@ class PipelineConfig(_Frozen):
     feedback_rounds: int = Field(1, ge=0, le=5)
     regression: bool = True
     regression_scenarios: tuple[str, ...] | None = None
-    regression_seeds: int = Field(1, ge=1, le=20)
+    regression_seeds: int = Field(3, ge=1, le=20)
     max_regression_checks: int = Field(4, ge=1)
+    max_footprint: float = Field(0.10, ge=0, le=1, description="share of normal-suite ticks a local repair may change")
+    max_travel_time_change: float = Field(0.02, ge=0, description="normal-suite travel-time change a local repair may cost (share)")
+    holdout_seeds: int = Field(20, ge=0, le=1000, description="held-out seeds Pass is measured on as well (0: none)")
+    holdout_first_seed: int = Field(1000, ge=0)
     render: bool = True
     repaired_pass_rate: float = Field(0.95, ge=0, le=1, description="a chosen repair passing this share of the seeds (and not regressing) counts as repaired")
     search: SearchConfig = SearchConfig()
@@ -92,3 +102,8 @@ class PipelineConfig(_Frozen):
 
     def seed_list(self) -> tuple[int, ...]:
         return tuple(range(self.first_seed, self.first_seed + self.seeds))
+
+    def holdout_list(self) -> tuple[int, ...]:
+        """The held-out seeds, less any the verification uses."""
+        used = set(self.seed_list())
+        return tuple(s for s in range(self.holdout_first_seed, self.holdout_first_seed + self.holdout_seeds) if s not in used)

@@ -3,7 +3,10 @@
 For a property φ and a trace π = ⟨π0 … πn⟩, with π^k the prefix ⟨π0 … πk⟩
 (``notes/fixdrive-method.md``, "Pipeline"):
 
-* the **violation moment** is the smallest k with ρ(φ, π^k) ≤ 0;
+* the **violation moment** is the smallest k with ρ(φ, π^k) ≤ 0, when the violation is
+  inevitable there: in ``interval`` mode that is what the upper bound says; in
+  ``truncated`` mode the whole run must violate the law too (ρ(φ, π) ≤ 0), since a prefix
+  that cuts an ``F[a,b]`` window short scores ≤ 0 although the run goes on to satisfy it;
 * the **near-miss moment** is the smallest k with ρ(φ, π^k) ≤ δ (the paper's best δ is 15).
 
 The paper finds them by recomputing robustness for every prefix (134–205 s per trace);
@@ -305,7 +308,13 @@ def localise(
     for name, law_spec in _law_specs(spec, laws):
         prefix = np.asarray(law_spec.prefix_robustness(trace, mode=mode, **extra), dtype=np.float64)
         upper = _upper(prefix)
-        k_violation = _first_at_most(upper, 0.0)
+        # a violation is localised only where it is inevitable: in interval mode the upper
+        # bound ≤ 0 is (no continuation can satisfy the law); a truncated prefix with ρ ≤ 0
+        # may be an eventually whose window the prefix cut off, so its moment counts only when
+        # the whole run confirms it (ρ of the whole trace ≤ 0: the last prefix is the whole trace;
+        # docs/repair.md, "Nothing to repair")
+        whole = float(upper[-1])
+        k_violation = _first_at_most(upper, 0.0) if whole <= 0.0 else None
         k_near = _first_at_most(upper, delta)
         parts: list[tuple[str, Any]] = []
         if sub_rules and (k_violation is not None or k_near is not None):

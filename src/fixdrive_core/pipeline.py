@@ -49,8 +49,9 @@ class _Target:
 def resolve_target(target: Any, spec: str | None = None) -> _Target:
     """A scenario (object, shipped name, JSON file) or a record (object or file) to repair.
 
-    A record is repaired by replaying the scenario it was recorded in (``meta.scenario``), so
-    only records of known scenarios can be verified.
+    A record is repaired by replaying the scenario it was recorded in: the one it carries
+    (a record of a user's scenario file, attribute ``scenario_json``) or the shipped one it
+    names (``meta.scenario``); a record of neither cannot be verified.
     """
     from . import scenarios
     from .scene import Record
@@ -74,13 +75,27 @@ def resolve_target(target: Any, spec: str | None = None) -> _Target:
         source = getattr(target, "name", source)
     if record is not None:
         name = record.meta.scenario
-        if not name:
+        embedded = dict(record.meta.attributes).get("scenario_json")
+        if not name and not embedded:
             raise PipelineError(
                 "this record names no scenario, so a repair cannot be replayed",
                 stage="baseline",
                 hint="repair a shipped scenario (`fixdrive scenarios`) or a record the simulator wrote",
             )
-        scen = scenarios.load(name)
+        if isinstance(embedded, str):
+            # a record of a user's scenario file carries that scenario (sim.simulator._with_scenario)
+            import json
+
+            from .scenarios.catalog import ScenarioError, check_buildable, parse_scenario
+
+            where = f"{source}: meta.attributes.scenario_json"
+            try:
+                data = json.loads(embedded)
+            except json.JSONDecodeError as exc:
+                raise ScenarioError(f"not JSON: {exc.msg}", source=where) from None
+            scen = check_buildable(parse_scenario(data, where), where)
+        else:
+            scen = scenarios.load(name)
     if spec is not None:
         spec_text = Path(spec).read_text(encoding="utf-8") if Path(str(spec)).is_file() else str(spec)
     else:
@@ -89,16 +104,28 @@ def resolve_target(target: Any, spec: str | None = None) -> _Target:
 
 
 def _is_scenario_file(path: Path) -> bool:
+    """A JSON object with top-level ``layout`` and ``ego`` keys, wherever they come in the file
+    (a LawBreaker JSON record has neither at the top level)."""
     if path.suffix != ".json":
         return False
+    import json
+
     try:
-        head = path.read_text(encoding="utf-8")[:4000]
-    except OSError:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
         return False
-    return '"layout"' in head and '"ego"' in head
+    return isinstance(data, dict) and "layout" in data and "ego" in data
 
 
 # ------------------------------------------------------------------ regression
+
+# Stop time (docs/repair.md, "Judging a repair"): a normal run that stands still more than
+# twice as long as at the defaults, plus 5 s (a red light caught instead of a green one),
+# or a suite that stands still half as long again in total, regresses. A repair that stops
+# far before every red light multiplies the stop time without breaking a law.
+STOP_TIME_FACTOR = 2.0
+STOP_TIME_SLACK_S = 5.0
+SUITE_STOP_TIME_FACTOR = 1.5
 
 
 @dataclass(frozen=True)
@@ -182,9 +209,14 @@ def regression_check(
     """Run the normal scenarios ``names`` on ``seeds`` at the defaults and with ``program``.
 
     A regression is a run that gains a violation of its scenario's spec or a collision, or
-    a suite finish rate that drops. ``memo`` (keyed by scenario, program, seed) lets the
-    defaults be run once for many programs.
+    a suite finish rate that drops; and, comparing each run with the defaults' run on the
+    same scenario and seed (``verify.judge_against_defaults``), a run that stands in a
+    junction or brakes harder, a run whose stop time more than doubles (plus
+    ``STOP_TIME_SLACK_S``), or a suite whose total stop time grows by more than half.
+    ``memo`` (keyed by scenario, program, seed) lets the defaults be run once for many programs.
     """
+    from .verify import judge_against_defaults
+
     from . import scenarios
 
     memo = {} if memo is None else memo
@@ -206,6 +238,16 @@ def regression_check(
             regressions.append(f"{n} seed {s}: now collides")
         if a.error and not b.error:
             regressions.append(f"{n} seed {s}: the run failed ({a.error})")
+        for reason in judge_against_defaults(a.metrics, b.metrics):
+            regressions.append(f"{n} seed {s}: {reason}")
+        if a.metrics and b.metrics:
+            stop_a, stop_b = float(a.metrics.get("stop_time_s", 0.0)), float(b.metrics.get("stop_time_s", 0.0))
+            if stop_a > STOP_TIME_FACTOR * stop_b + STOP_TIME_SLACK_S:
+                regressions.append(f"{n} seed {s}: stands still {stop_a:.1f} s (defaults {stop_b:.1f} s)")
+    total_b = sum(float(v.metrics.get("stop_time_s", 0.0)) for v in before if v.metrics)
+    total_a = sum(float(v.metrics.get("stop_time_s", 0.0)) for v in after if v.metrics)
+    if total_a > SUITE_STOP_TIME_FACTOR * total_b + STOP_TIME_SLACK_S:
+        regressions.append(f"the suite's stop time grew from {total_b:.1f} s to {total_a:.1f} s")
     fin_b = sum(v.outcome == "arrived" for v in before)
     fin_a = sum(v.outcome == "arrived" for v in after)
     if fin_a < fin_b:
@@ -271,6 +313,7 @@ class Pipeline:
         self.simulator = simulator
         self._executor = executor
         self._owns_executor = executor is None
+        self._made_executor = False
         self.progress = progress or _quiet
         self._run = run
         self.regression_memo: dict[tuple[str, str | None, int], RunVerdict] = {}
@@ -280,11 +323,13 @@ class Pipeline:
         if self._executor is None and self._owns_executor:
             self._executor = _default_executor(self.config.workers)
             self._owns_executor = False
+            self._made_executor = True
         return self._executor
 
     def close(self) -> None:
+        """Stop the worker processes of the executor this pipeline started (one it was given stays up)."""
         ex = self._executor
-        if ex is not None and hasattr(ex, "close"):
+        if self._made_executor and ex is not None and hasattr(ex, "close"):
             ex.close()
 
     def __enter__(self) -> "Pipeline":
@@ -325,6 +370,7 @@ class Pipeline:
         baseline = verifier.evaluate([None], seeds, keep_records=tgt.record is None)[0]
         steps.append(clock.done(runs=verifier.runs))
         failing = [v for v in baseline.verdicts if not v.passed and v.record is not None]
+
         record = tgt.record if tgt.record is not None else (failing[0].record if failing else baseline.verdicts[0].record)
         if record is None:
             errors = "; ".join(sorted({v.error for v in baseline.verdicts if v.error}))
@@ -338,6 +384,9 @@ class Pipeline:
             raise PipelineError(f"the spec does not compile: {exc}", stage="localise") from exc
         loc, _trace = localise_record(record, spec_obj, delta=cfg.delta, mode=cfg.mode, laws=[cfg.law] if cfg.law else None)
         steps.append(clock.done())
+        if tgt.record is None and baseline.verdicts and all(v.passed for v in baseline.verdicts):
+            # every run satisfies the spec over the whole run (ρ > 0): there is nothing to repair
+            return report(note=f"all {baseline.runs} runs at the defaults satisfy the spec (ρ > 0 over the whole run): nothing to repair")
         if not loc.broken:
             return report(note="the record violates no law of the spec: nothing to repair")
         moments = loc.broken[0]
@@ -392,10 +441,12 @@ class Pipeline:
                 record=record, moments=moments, defaults=APOLLO_9_DEFAULTS, formula=tgt.spec, feedback=_feedback(new, new_summaries)
             )
 
-        # 6. choose the most frequently successful; 7. check it on the regression suite (next one if it regresses)
+        # 6. the candidates that pass; 7. measure each on the regression suite and choose the
+        # smallest footprint, then the smallest travel-time change (docs/repair.md, "The choice")
         results = [CandidateResult(c, s, fixes=_fixes(s, _seed_of(record))) for c, s in zip(candidates, summaries)]
-        order = [i for i in _choose(candidates, summaries) if summaries[i].passes > 0]
+        order = _passing(candidates, summaries, cfg.repaired_pass_rate)
         chosen = order[0] if order and not cfg.regression else None
+        scope = None
         if cfg.regression and order:
             from . import scenarios
 
@@ -410,13 +461,49 @@ class Pipeline:
                 )
                 steps.append(clock.done(runs=pending))
                 results[i].regression = reg
-                if reg.ok:
-                    chosen = i
-                    break
+                results[i].scope = "local" if _is_local(reg, cfg) else "global"
+            chosen, scope = _choose_measured(results, order, cfg)
+        elif chosen is not None:
+            scope = None  # not measured on the normal suite
+        # 8. Pass again on seeds the search never saw
+        holdout = None
+        holdout_seeds = cfg.holdout_list()
+        if chosen is not None and holdout_seeds:
+            clock = _Clock("holdout", self.progress, 2 * len(holdout_seeds))
+            runs_before = verifier.runs
+            verifier.on_progress = clock.advance
+            holdout = verifier.evaluate([candidates[chosen].text], holdout_seeds)[0]
+            steps.append(clock.done(runs=verifier.runs - runs_before))
         return report(
             law=moments.law, candidates=tuple(results), chosen=chosen, images=images,
-            proposals=tuple(proposals_seen), proposal_errors=tuple(errors),
+            proposals=tuple(proposals_seen), proposal_errors=tuple(errors), holdout=holdout, scope=scope,
         )
+
+
+def _passing(candidates: Sequence[RepairCandidate], summaries: Sequence[Summary], rate: float) -> list[int]:
+    """The candidates that pass the scenario (at least ``rate`` of the seeds), in the
+    proposer's order; when none does, the most frequently successful ones (at least one pass)."""
+    good = [i for i in range(len(candidates)) if summaries[i].runs and summaries[i].pass_rate >= rate]
+    if good:
+        return good
+    return [i for i in _choose(candidates, summaries) if summaries[i].passes > 0]
+
+
+def _is_local(reg: RegressionResult, cfg: PipelineConfig) -> bool:
+    return reg.footprint <= cfg.max_footprint and reg.travel_time_change <= cfg.max_travel_time_change
+
+
+def _choose_measured(results: Sequence[Any], order: Sequence[int], cfg: PipelineConfig) -> tuple[int | None, str | None]:
+    """Among the measured candidates without a regression: the local ones (footprint and
+    travel-time change within the limits) by (footprint, travel-time change), else the
+    global ones by the same key; None when every measured candidate regresses."""
+    measured = [i for i in order if results[i].regression is not None and results[i].regression.ok]
+    key = lambda i: (round(results[i].regression.footprint, 9), round(abs(results[i].regression.travel_time_change), 9), order.index(i))  # noqa: E731
+    local = sorted((i for i in measured if results[i].scope == "local"), key=key)
+    if local:
+        return local[0], "local"
+    rest = sorted(measured, key=key)
+    return (rest[0], "global") if rest else (None, None)
 
 
 class _Clock:

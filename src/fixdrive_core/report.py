@@ -67,6 +67,7 @@ class CandidateResult:
     summary: Any  # verify.Summary
     fixes: bool = False
     regression: Any = None  # pipeline.RegressionResult
+    scope: str | None = None  # "local" (footprint and travel-time change within the limits) or "global"; None: not measured
 
     @property
     def footprint(self) -> float | None:
@@ -92,6 +93,7 @@ class CandidateResult:
             **self.candidate.to_dict(),
             "verdict": self.verdict,
             "fixes": self.fixes,
+            "scope": self.scope,
             "footprint": _jf(self.footprint),
             "travel_time_change": _jf(self.travel_time_change),
             "avg_speed_change": None if self.regression is None else _jf(self.regression.avg_speed_change),
@@ -122,6 +124,8 @@ class RepairReport:
     proposal_errors: tuple[dict[str, Any], ...] = ()
     note: str | None = None
     repaired_pass_rate: float = 0.95
+    holdout: Any = None  # verify.Summary of the chosen repair on the held-out seeds (None: not measured)
+    scope: str | None = None  # the chosen repair's scope: "local", "global" (nothing local passed), None (not measured)
 
     # ------------------------------------------------------------------ figures
     @property
@@ -136,6 +140,16 @@ class RepairReport:
     def pass_rate(self) -> float:
         c = self.chosen_result
         return 0.0 if c is None else c.summary.pass_rate
+
+    @property
+    def holdout_pass_rate(self) -> float | None:
+        """Pass on the held-out seeds (seeds neither the search nor the verification saw)."""
+        return None if self.holdout is None else self.holdout.pass_rate
+
+    @property
+    def nothing_to_repair(self) -> bool:
+        """No law was broken: the runs satisfy the spec (the report says why in ``note``)."""
+        return self.law is None and self.note is not None and "nothing to repair" in self.note
 
     @property
     def baseline_pass_rate(self) -> float:
@@ -157,9 +171,14 @@ class RepairReport:
 
     @property
     def repaired(self) -> bool:
-        """A repair was chosen, it passes at least ``repaired_pass_rate`` of the seeds and does not regress."""
+        """A repair was chosen, it passes at least ``repaired_pass_rate`` of the seeds (and of
+        the held-out seeds, when measured) and does not regress."""
         c = self.chosen_result
-        return c is not None and c.summary.pass_rate >= self.repaired_pass_rate and not self.regressions
+        held = self.holdout_pass_rate
+        return (
+            c is not None and c.summary.pass_rate >= self.repaired_pass_rate and not self.regressions
+            and (held is None or held >= self.repaired_pass_rate)
+        )
 
     @property
     def moments(self) -> Any:
@@ -197,6 +216,12 @@ class RepairReport:
             "baseline_pass_rate": self.baseline_pass_rate,
             "fix_rate": self.fix_rate,
             "pass_rate": self.pass_rate,
+            "holdout_pass_rate": self.holdout_pass_rate,
+            "holdout_seeds": None if self.holdout is None else [v.seed for v in self.holdout.verdicts],
+            "nothing_to_repair": self.nothing_to_repair,
+            "scope": self.scope,
+            "footprint": None if self.chosen_result is None else _jf(self.chosen_result.footprint),
+            "travel_time_change": None if self.chosen_result is None else _jf(self.chosen_result.travel_time_change),
             "robustness_before": _jf(self.robustness_before),
             "robustness_after": _jf(self.robustness_after),
             "regressions": list(self.regressions),
@@ -232,7 +257,10 @@ class RepairReport:
         if self.chosen is None:
             return f"no repair found for {self.law}: {len(self.candidates)} candidate(s), none passed a replay without regressions"
         verdict = "repaired" if self.repaired else "partly repaired"
-        return f"{verdict}: {self.law} passes {self.pass_rate:.0%} of {self.chosen_result.summary.runs} seeded replays (at the defaults {self.baseline_pass_rate:.0%})"
+        if self.scope == "global":
+            verdict += " (global: no local repair passed)"
+        held = "" if self.holdout is None else f", {self.holdout_pass_rate:.0%} of {self.holdout.runs} held-out ones"
+        return f"{verdict}: {self.law} passes {self.pass_rate:.0%} of {self.chosen_result.summary.runs} seeded replays{held} (at the defaults {self.baseline_pass_rate:.0%})"
 
     def _regression_rows(self) -> list[tuple[str, Any, Any]]:
         c = self.chosen_result
@@ -262,11 +290,15 @@ class RepairReport:
                 if images and kind in images:
                     lines.append(f"![{kind.replace('_', ' ')} moment]({images[kind]})")
             lines.append("")
+        c0 = self.chosen_result
         lines += ["## Result", "", "| | value |", "|---|---|"]
         lines += [
             f"| baseline pass rate | {self.baseline_pass_rate:.0%} ({self.baseline.passes}/{self.baseline.runs}) |",
             f"| Fix (candidates that repair the violating replay) | {self.fix_rate:.0%} of {len(self.candidates)} |",
             f"| Pass (chosen repair over every seed) | {self.pass_rate:.0%} |",
+            f"| Pass on held-out seeds | {_show_share(self.holdout_pass_rate)} |",
+            f"| footprint on the normal suite (ticks changed) | {_show_share(None if c0 is None else c0.footprint)} |",
+            f"| travel-time change on the normal suite | {_show_share(None if c0 is None else c0.travel_time_change, signed=True)} |",
             f"| robustness before → after (mean over seeds) | {_show(self.robustness_before)} → {_show(self.robustness_after)} |",
             f"| candidates tried | {self.tried} |",
             f"| simulator runs | {self.runs} |",
@@ -341,6 +373,9 @@ class RepairReport:
             ("baseline pass rate", f"{self.baseline_pass_rate:.0%} ({self.baseline.passes}/{self.baseline.runs})"),
             ("Fix (candidates that repair the violating replay)", f"{self.fix_rate:.0%} of {len(self.candidates)}"),
             ("Pass (chosen repair over every seed)", f"{self.pass_rate:.0%}"),
+            ("Pass on held-out seeds", _show_share(self.holdout_pass_rate)),
+            ("footprint on the normal suite (ticks changed)", _show_share(None if c is None else c.footprint)),
+            ("travel-time change on the normal suite", _show_share(None if c is None else c.travel_time_change, signed=True)),
             ("robustness before → after (mean over seeds)", f"{_show(self.robustness_before)} → {_show(self.robustness_after)}"),
             ("candidates tried", str(self.tried)),
             ("simulator runs", str(self.runs)),
@@ -410,6 +445,12 @@ def _mean_rho(verdicts: Any) -> float:
     if len(finite) != len(vals):
         return min(vals) if min(vals) < 0 else max(vals)
     return float(sum(vals) / len(vals))
+
+
+def _show_share(v: float | None, *, signed: bool = False) -> str:
+    if v is None:
+        return "—"
+    return f"{v:+.1%}" if signed else f"{v:.1%}"
 
 
 def _show(v: Any) -> str:

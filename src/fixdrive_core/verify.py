@@ -26,7 +26,21 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["Task", "RunVerdict", "Summary", "Verifier", "judge_record", "run_task", "run_tasks", "summarise"]
+__all__ = [
+    "Task", "RunVerdict", "Summary", "Verifier", "judge_record", "judge_against_defaults", "run_task", "run_tasks", "summarise",
+    "JUNCTION_STOP_TOLERANCE_S", "BRAKE_TOLERANCE_MPS2", "MAX_STOP_DECEL_MPS2",
+]
+
+# The judge's comfort and safety thresholds (docs/repair.md, "Judging a repair"). A run with a
+# program is compared with the run at the defaults on the same scenario and seed:
+# * it stands still inside a junction for more than this longer than the defaults do
+#   (blocking the junction: a car that stops for a red light after it entered the junction);
+JUNCTION_STOP_TOLERANCE_S = 3.0
+# * it brakes harder than the defaults by more than this, and harder than Apollo's
+#   ``max_stop_deceleration`` (4.0 m/s², TrafficLight / Crosswalk deciders: a stop that needs
+#   more is dropped by Apollo itself for comfort), so braking as hard as the defaults do is fine.
+BRAKE_TOLERANCE_MPS2 = 0.5
+MAX_STOP_DECEL_MPS2 = 4.0
 
 
 @dataclass(frozen=True)
@@ -66,6 +80,7 @@ class RunVerdict:
     wall_s: float = 0.0
     error: str | None = None
     record: Any = None  # the Record, when the task asked to keep it
+    unsafe: tuple[str, ...] = ()  # the judge's comfort and safety failures against the defaults' run
 
     @property
     def score(self) -> tuple[float, float, float, float]:
@@ -86,6 +101,7 @@ class RunVerdict:
             "metrics": {k: _jf(v) if isinstance(v, float) else v for k, v in self.metrics.items()},
             "wall_s": round(self.wall_s, 4),
             "error": self.error,
+            "unsafe": list(self.unsafe),
         }
 
 
@@ -165,6 +181,23 @@ def judge_record(
         violation_fraction=v_frac,
         progress=_progress(record),
     )
+
+
+def judge_against_defaults(run: Mapping[str, Any], defaults: Mapping[str, Any]) -> tuple[str, ...]:
+    """The comfort and safety failures of one run (its metrics) against the run at the
+    defaults on the same scenario and seed (thresholds at the top of this module)."""
+    out: list[str] = []
+    if not run or not defaults:
+        return ()
+    stand = float(run.get("junction_stop_time_s", 0.0))
+    stand0 = float(defaults.get("junction_stop_time_s", 0.0))
+    if stand > stand0 + JUNCTION_STOP_TOLERANCE_S:
+        out.append(f"stands {stand:.1f} s inside a junction (defaults {stand0:.1f} s)")
+    brake = float(run.get("max_decel_mps2", 0.0))
+    brake0 = float(defaults.get("max_decel_mps2", 0.0))
+    if brake > brake0 + BRAKE_TOLERANCE_MPS2 and brake > MAX_STOP_DECEL_MPS2:
+        out.append(f"brakes at {brake:.1f} m/s² (defaults {brake0:.1f} m/s²)")
+    return tuple(out)
 
 
 def _progress(record: Any) -> float:
@@ -356,7 +389,9 @@ class Verifier:
         require_not_stuck: bool = True,
         run: Callable[[Task], RunVerdict] = run_task,
         simulator: Any = None,
+        judge_comfort: bool = True,
     ) -> None:
+        self.judge_comfort = judge_comfort
         self.scenario = scenario
         self.simulator = simulator
         self.spec = spec
@@ -383,7 +418,11 @@ class Verifier:
         seeds = self.seeds if seeds is None else tuple(seeds)
         todo: list[Task] = []
         seen: set[tuple[str | None, int]] = set()
-        for p in programs:
+        # a program's run is judged against the defaults' run on the same seed, so those run too
+        wanted = list(programs)
+        if self.judge_comfort and any(p is not None for p in programs) and None not in wanted:
+            wanted.insert(0, None)
+        for p in wanted:
             for s in seeds:
                 key = (p, s)
                 hit = self._memo.get(key)
@@ -408,7 +447,20 @@ class Verifier:
                 self._memo[(verdict.program, verdict.seed)] = verdict
             self.runs += len(todo)
             self.wall_s += time.perf_counter() - t0
-        return [Summary(p, tuple(self._memo[(p, s)] for s in seeds)) for p in programs]
+        return [Summary(p, tuple(self._judged(p, s) for s in seeds)) for p in programs]
+
+    def _judged(self, program: str | None, seed: int) -> RunVerdict:
+        """The memo's verdict, failed when the judge finds the run unsafe against the defaults' run."""
+        verdict = self._memo[(program, seed)]
+        if program is None or not self.judge_comfort:
+            return verdict
+        base = self._memo.get((None, seed))
+        unsafe = judge_against_defaults(verdict.metrics, base.metrics) if base is not None else ()
+        if not unsafe:
+            return verdict
+        from dataclasses import replace
+
+        return replace(verdict, passed=False, unsafe=unsafe)
 
     def cached(self, program: str | None, seed: int) -> RunVerdict | None:
-        return self._memo.get((program, seed))
+        return self._judged(program, seed) if (program, seed) in self._memo else None

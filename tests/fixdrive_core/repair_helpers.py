@@ -13,12 +13,15 @@ REGRESSION_SAMPLE = ("straight_40kmh_1lane", "through_lights_traffic", "followin
 
 
 def small_config(**changes) -> PipelineConfig:
-    """Three seeds, five candidates, a 60-run search, a three-scenario regression sample, serial."""
+    """Three seeds, five candidates, a 60-run search, a three-scenario regression sample on one
+    seed each, three held-out seeds, serial (the full-size checks are the slow tests')."""
     base = dict(
         seeds=3,
         candidates=5,
         workers=1,
         regression_scenarios=REGRESSION_SAMPLE,
+        regression_seeds=1,
+        holdout_seeds=3,
         search=SearchConfig(budget_runs=60, confirm_seeds=3),
     )
     base.update(changes)

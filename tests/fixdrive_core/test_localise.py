@@ -24,11 +24,41 @@ from front_helpers import (  # noqa: F401 (fixtures)
 
 
 def reference_moment(spec, trace, threshold: float) -> int | None:
-    """The definition, literally: recompute ρ of each prefix from scratch (offline engine)."""
+    """The definition, literally: recompute ρ of each prefix from scratch (offline engine).
+    A violation moment (threshold 0) must be confirmed by the whole run (docs/repair.md)."""
+    if threshold == 0.0 and spec.robustness(trace) > 0.0:
+        return None
     for k in range(len(trace)):
         if spec.robustness(trace.prefix(k + 1)) <= threshold:
             return k
     return None
+
+
+def _first_prefix_at_most(spec, trace, threshold: float) -> int | None:
+    for k in range(len(trace)):
+        if spec.robustness(trace.prefix(k + 1)) <= threshold:
+            return k
+    return None
+
+
+def test_issue_14_a_cut_off_eventually_is_no_violation_when_the_whole_run_satisfies_it():
+    # x holds at t = 3 and y follows at t = 5, inside F[0,2]: the run satisfies the law (ρ = 1),
+    # but the truncated prefixes ending at t = 3 and 4 cut the window off and score ρ = -1
+    spec = stlrobust.compile("always ((x > 0) -> eventually[0,2] (y > 0))")
+    x = np.full(10, -1.0)
+    x[3] = 1.0
+    y = np.full(10, -1.0)
+    y[5] = 1.0
+    trace = stlrobust.Trace(np.arange(10.0), {"x": x, "y": y})
+    assert spec.robustness(trace) > 0 and spec.robustness(trace.prefix(4)) <= 0
+    for mode in ("truncated", "interval"):
+        (law,) = localise(spec, trace, delta=0.5, mode=mode).laws
+        assert law.violation is None and not law.violated, mode
+    # the near miss is still reported: the prefix came within δ
+    assert localise(spec, trace, delta=0.5).laws[0].near_miss.index == 3
+    # the same law broken for real (y never follows) is localised where the truncated prefix first fails
+    broken = stlrobust.Trace(np.arange(10.0), {"x": x, "y": np.full(10, -1.0)})
+    assert localise(spec, broken).laws[0].violation.index == 3
 
 
 def test_the_papers_worked_example():
@@ -66,7 +96,7 @@ def test_moments_equal_a_prefix_by_prefix_scan(formula, steps, data, delta):
     spec = stlrobust.compile(formula)
     (law,) = localise(spec, trace, delta=delta).laws
     v = reference_moment(spec, trace, 0.0)
-    nm = reference_moment(spec, trace, delta)
+    nm = reference_moment(spec, trace, delta) if delta > 0 else _first_prefix_at_most(spec, trace, 0.0)
     assert (law.violation.index if law.violation else None) == v
     assert (law.near_miss.index if law.near_miss else None) == nm
     if law.violation is not None:

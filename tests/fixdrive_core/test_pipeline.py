@@ -50,6 +50,111 @@ def test_the_pipeline_repairs_a_record_the_simulator_wrote(tmp_path, s5_report):
     assert rep.record_seed == 1 and rep.law == "law44" and rep.pass_rate == 1.0
 
 
+def test_the_report_holds_pass_on_held_out_seeds_and_the_chosen_repairs_footprint(s5_report):
+    rep = s5_report
+    assert [v.seed for v in rep.holdout.verdicts] == [1000, 1001, 1002]
+    assert rep.holdout_pass_rate == rep.holdout.pass_rate and rep.repaired == (rep.holdout_pass_rate >= 0.95)
+    c = rep.chosen_result
+    assert rep.scope in ("local", "global") and c.scope == rep.scope
+    measured = [r for r in rep.candidates if r.regression is not None and r.regression.ok]
+    # the choice: the smallest footprint among the measured candidates of the chosen scope
+    assert c.footprint == min(r.footprint for r in measured if r.scope == rep.scope)
+    d = rep.to_dict()
+    assert d["holdout_pass_rate"] == rep.holdout_pass_rate and d["footprint"] == pytest.approx(c.footprint)
+    assert all("footprint" in x and "travel_time_change" in x and "scope" in x for x in d["candidates"])
+
+
+def _regression(program, footprints, durations):
+    """A RegressionResult of one normal scenario over len(footprints) seeds, from run metrics."""
+    from fixdrive_core.pipeline import RegressionResult
+    from fixdrive_core.verify import RunVerdict
+
+    def run(seed, ticks, duration):
+        metrics = {"duration_s": duration, "avg_speed_mps": 100.0 / duration, "decision_ticks": ticks, "planned_ticks": 100, "stop_time_s": 0.0}
+        return RunVerdict(seed=seed, program=program, passed=True, outcome="arrived", robustness=1.0, metrics=metrics)
+
+    before = tuple(run(s, 0, 20.0) for s in range(len(footprints)))
+    after = tuple(run(s, int(f * 100), d) for s, (f, d) in enumerate(zip(footprints, durations)))
+    return RegressionResult(program, ("normal",), before, after, ())
+
+
+def test_the_choice_takes_the_smallest_footprint_and_labels_a_global_repair():
+    from fixdrive_core.config import PipelineConfig
+    from fixdrive_core.pipeline import _choose_measured, _is_local
+    from fixdrive_core.report import CandidateResult
+
+    cfg = PipelineConfig()
+    everywhere = _regression("always", [1.0, 1.0], [24.0, 24.0])  # footprint 1, +20 % travel time
+    guarded = _regression("guarded", [0.05, 0.03], [20.2, 20.0])  # 4 % of the ticks, +0.5 %
+    tighter = _regression("tighter", [0.02, 0.02], [20.0, 20.6])  # fewer ticks, but +1.5 %
+    assert everywhere.footprint == 1.0 and everywhere.travel_time_change == pytest.approx(0.2)
+    assert guarded.footprint == pytest.approx(0.04) and guarded.travel_time_change == pytest.approx(0.005)
+    results = []
+    for reg in (everywhere, guarded, tighter):
+        r = CandidateResult(None, None, regression=reg)
+        r.scope = "local" if _is_local(reg, cfg) else "global"
+        results.append(r)
+    assert [r.scope for r in results] == ["global", "local", "local"]
+    assert _choose_measured(results, [0, 1, 2], cfg) == (2, "local")  # smallest footprint first, whatever the order
+    assert _choose_measured(results, [0, 1], cfg) == (1, "local")
+    assert _choose_measured(results, [0], cfg) == (0, "global")  # nothing local passes: chosen, labelled global
+
+
+def test_the_judge_fails_standing_in_a_junction_and_braking_harder_than_the_defaults():
+    from fixdrive_core.verify import judge_against_defaults
+
+    defaults = {"junction_stop_time_s": 0.0, "max_decel_mps2": 2.0}
+    assert judge_against_defaults({"junction_stop_time_s": 2.5, "max_decel_mps2": 3.9}, defaults) == ()
+    (reason,) = judge_against_defaults({"junction_stop_time_s": 30.0, "max_decel_mps2": 2.0}, defaults)
+    assert "inside a junction" in reason
+    (reason,) = judge_against_defaults({"junction_stop_time_s": 0.0, "max_decel_mps2": 6.0}, defaults)
+    assert "brakes at 6.0" in reason
+    # braking as hard as the defaults do is no failure
+    assert judge_against_defaults({"max_decel_mps2": 6.2}, {"max_decel_mps2": 6.0}) == ()
+
+
+def test_a_stop_at_a_red_light_that_brakes_at_6_mps2_is_not_a_pass():
+    s3 = scenarios.load("S3")
+    program = 'rule "red" trigger always condition is_traffic_light(red) then stop end'
+    base, rep = Verifier(s3, s3.spec, seeds=(0,)).evaluate([None, program])
+    (run,) = rep.verdicts
+    assert not run.passed and any("brakes at" in r for r in run.unsafe)
+    assert run.metrics["max_decel_mps2"] > base.verdicts[0].metrics["max_decel_mps2"] + 0.5
+    assert run.to_dict()["unsafe"] == list(run.unsafe)
+
+
+def test_a_users_scenario_file_is_a_scenario_whatever_the_key_order(tmp_path):
+    from fixdrive_core.pipeline import resolve_target
+
+    scen = scenarios.load("S5").model_copy(update={"name": "my_fast_lane"})
+    data = scen.model_dump(mode="json")
+    # the long spec first, then the rest: "layout" and "ego" come after the first 4,000 characters
+    ordered = {"spec": data.pop("spec") + "\n" * 4000, **data}
+    path = tmp_path / "mine.json"
+    path.write_text(json.dumps(ordered))
+    assert path.read_text().index('"layout"') > 4000
+    tgt = resolve_target(str(path))
+    assert tgt.record is None and tgt.scenario.name == "my_fast_lane" and tgt.scenario.layout == scen.layout
+
+
+def test_a_record_of_a_users_scenario_file_replays_that_scenario(tmp_path):
+    from fixdrive_core.pipeline import resolve_target
+    from fixdrive_core.protocols import SimulationRequest
+    from fixdrive_core.records.io import read_record
+
+    scen = scenarios.load("S5").model_copy(update={"name": "my_fast_lane"})
+    path = tmp_path / "mine.json"
+    path.write_text(scen.model_dump_json())
+    result = BuiltinSimulator().run(SimulationRequest(scenarios.load_file(path), 1, keep_record=True))
+    result.record.save(tmp_path / "run.jsonl")
+    tgt = resolve_target(str(tmp_path / "run.jsonl"))
+    assert tgt.scenario == scenarios.load_file(path) and tgt.record is not None
+    assert read_record(tmp_path / "run.jsonl").meta.scenario == "my_fast_lane"
+    # a shipped scenario's record only names it
+    shipped = BuiltinSimulator().run(SimulationRequest(scenarios.load("S5"), 1, keep_record=True)).record
+    assert "scenario_json" not in dict(shipped.meta.attributes)
+
+
 def test_a_record_of_no_known_scenario_cannot_be_verified():
     from fixdrive_core.scene import Record, RecordMeta
 

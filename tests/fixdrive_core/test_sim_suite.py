@@ -18,16 +18,30 @@ from fixdrive_core.sim import BuiltinSimulator, LocalExecutor, SerialExecutor, c
 from fixdrive_core.sim.metrics import VEHICLE_MASS_KG
 
 NORMAL = normal_names()
+FIXED, SAMPLED = normal_names("fixed"), normal_names("sampled")
+# the default run checks the fixed subset and every eighth sampled scenario; the slow tests all of them
+DEFAULT_NORMALS = FIXED + SAMPLED[::8]
 
 
-def test_the_normal_suite_has_at_least_40_scenarios_covering_every_template():
-    assert len(NORMAL) >= 40 and len(set(names())) == len(names())
+def test_the_normal_suite_has_at_least_100_scenarios_covering_every_template():
+    assert len(NORMAL) >= 100 and len(set(names())) == len(names())
+    assert len(FIXED) == 45 and NORMAL == FIXED + SAMPLED and set(FIXED).isdisjoint(SAMPLED)
+    # sampled geometry, speeds and traffic: the sampled scenarios differ from each other and from the fixed ones
+    bodies = {load(n).model_copy(update={"name": ""}).model_dump_json() for n in FIXED + SAMPLED}
+    assert len(bodies) == len(FIXED) + len(SAMPLED)
+    # multi-lane junctions are part of the suite (a red light on a two-lane approach is no law44 violation)
+    assert any(load(n).layout.kind == "four_way" and load(n).layout.lanes >= 2 for n in SAMPLED)
+    from fixdrive_core.scenarios.templates import sampled_suite
+
+    assert tuple(s.name for s in sampled_suite()) == SAMPLED  # deterministic
+    with pytest.raises(ScenarioError, match="unknown normal subset"):
+        normal_names("some")
     for prefix in ("straight_", "through_", "left_", "right_", "t_junction_", "following_", "pass_", "pedestrian_", "fog_", "lane_change_"):
         assert any(n.startswith(prefix) for n in NORMAL), prefix
     assert all(load(n).kind == "normal" for n in NORMAL)
 
 
-@pytest.mark.parametrize("name", NORMAL)
+@pytest.mark.parametrize("name", DEFAULT_NORMALS)
 def test_normal_scenario_finishes_without_a_violation_at_the_defaults(name):
     scen = load(name)
     out = simulate(scen, 0)
@@ -36,6 +50,22 @@ def test_normal_scenario_finishes_without_a_violation_at_the_defaults(name):
     trace = to_trace(out.record)
     worst = {law: s.robustness(trace) for law, s in spec.laws.items()}
     assert min(worst.values()) > 0, worst
+
+
+def test_issue_14_a_stop_at_a_red_light_on_a_two_lane_approach_keeps_law44():
+    # law44 reads speed >= speedLimit.lowerLimit on roads of two or more lanes; a violation is
+    # ρ ≤ 0, so a lower limit of 0 km/h made every stop there a violation at ρ = 0
+    stops = 0
+    for name in [n for n in SAMPLED if n.endswith("_2lane") and "straight" not in n]:
+        scen = load(name)
+        trace = to_trace(simulate(scen, 0).record)
+        assert np.all(np.isneginf(trace["speedLimit.lowerLimit"]))  # no minimum speed is no lower bound
+        assert stl.compile(scen.spec).laws["law44"].robustness(trace) > 0, name
+        stops += bool(((trace["speed"] < 0.5) & (trace["currentLane.number"] >= 2)).any())
+    assert stops  # some of them stand still on the two-lane approach (a light, a stop sign, traffic)
+    # a road with a minimum speed keeps it as the bound (S5's fast lane)
+    s5 = to_trace(simulate(load("S5"), 0).record)
+    assert np.nanmax(s5["speedLimit.lowerLimit"]) == 20.0
 
 
 # ------------------------------------------------------------------ scenario files
@@ -236,9 +266,10 @@ def test_simulated_records_render_with_their_map():
 @pytest.mark.slow
 @pytest.mark.parametrize("name", NORMAL)
 def test_normal_scenarios_pass_on_more_seeds(name):
+    # the regression check runs every normal scenario on seeds 0-2: each must pass there and beyond
     scen = load(name)
     spec = stl.compile(scen.spec)
-    for seed in range(1, 6):
+    for seed in range(0, 6):
         out = simulate(scen, seed)
         assert out.outcome == "arrived"
         assert spec.robustness(to_trace(out.record)) > 0

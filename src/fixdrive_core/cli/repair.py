@@ -106,7 +106,8 @@ def repair(
     workers: Optional[int] = typer.Option(None, "--workers", help="processes for the simulator runs (default: cores, at most 4)"),
     out: Path = typer.Option(Path("fixdrive-report"), "-o", "--out", help="folder for the report"),
     regression: bool = typer.Option(True, "--regression/--no-regression", help="check the chosen repair on the normal suite"),
-    regression_seeds: int = typer.Option(1, "--regression-seeds", help="seeds per normal scenario"),
+    regression_seeds: int = typer.Option(3, "--regression-seeds", help="seeds per normal scenario"),
+    holdout_seeds: int = typer.Option(20, "--holdout-seeds", help="held-out seeds (from 1000) Pass is measured on as well; 0: none"),
     regression_scenario: Optional[list[str]] = typer.Option(None, "--regression-scenario", help="check on these normal scenarios only (repeatable; default: the whole normal suite)"),
     search_budget: Optional[int] = typer.Option(None, "--search-budget", help="simulator runs the search may spend (default 120)"),
     delta: float = typer.Option(15.0, "--delta", help="near-miss threshold δ"),
@@ -121,7 +122,7 @@ def repair(
 
     cfg = _config(
         proposer=proposer, candidates=n, seeds=seeds, workers=_workers(workers), law=law, regression=regression,
-        regression_seeds=regression_seeds, delta=delta, search_budget=search_budget,
+        regression_seeds=regression_seeds, holdout_seeds=holdout_seeds, delta=delta, search_budget=search_budget,
         regression_scenarios=tuple(regression_scenario) if regression_scenario else None,
     )
     prop = _proposer(proposer, model=model, base_url=base_url, text_only=text_only, search_budget=search_budget, config=cfg)
@@ -159,7 +160,8 @@ def benchmark(
     workers: Optional[int] = typer.Option(None, "--workers", help="processes for the simulator runs (default: cores, at most 4)"),
     scenario: Optional[list[str]] = typer.Option(None, "--scenario", help="only these benchmark scenarios (repeatable)"),
     regression: bool = typer.Option(True, "--regression/--no-regression", help="check each chosen repair, and all of them together, on the normal suite"),
-    regression_seeds: int = typer.Option(1, "--regression-seeds", help="seeds per normal scenario"),
+    regression_seeds: int = typer.Option(3, "--regression-seeds", help="seeds per normal scenario"),
+    holdout_seeds: int = typer.Option(20, "--holdout-seeds", help="held-out seeds (from 1000) Pass is measured on as well; 0: none"),
     regression_scenario: Optional[list[str]] = typer.Option(None, "--regression-scenario", help="normal scenarios to check on (repeatable; default: all)"),
     search_budget: Optional[int] = typer.Option(None, "--search-budget", help="simulator runs the search may spend per scenario"),
     model: Optional[str] = typer.Option(None, "--model", help="LLM model (llm proposer)"),
@@ -172,7 +174,7 @@ def benchmark(
 
     cfg = _config(
         proposer=proposer, candidates=n, seeds=seeds, workers=_workers(workers), regression=regression,
-        regression_seeds=regression_seeds, render=False, search_budget=search_budget,
+        regression_seeds=regression_seeds, holdout_seeds=holdout_seeds, render=False, search_budget=search_budget,
         regression_scenarios=tuple(regression_scenario) if regression_scenario else None,
     )
     prop = _proposer(proposer, model=model, base_url=base_url, text_only=False, search_budget=search_budget, config=cfg)

@@ -123,6 +123,8 @@ def simulate_cmd(
         finally:
             if ray:
                 executor.shutdown()
+            else:
+                executor.close()
     if output is not None:
         output.mkdir(parents=True, exist_ok=True)
     table = Table(title=f"{scen.name}" + (f" with {program.name}" if program else " at Apollo 9.0 defaults"))

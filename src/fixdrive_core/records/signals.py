@@ -188,6 +188,10 @@ def _b(flag: bool | None) -> float:
     return 1.0 if flag else 0.0
 
 
+def _no_minimum(kmh: float | None) -> float:
+    return kmh if kmh is not None and kmh > 0 else -math.inf
+
+
 def _or(value: float | None, default: float) -> float:
     return default if value is None else value
 
@@ -238,7 +242,10 @@ def _columns(scenes: Sequence[Scene], profile: str) -> dict[str, np.ndarray]:
         cols["speedLimit.upperLimit"] = const(1000.0)
         cols["honkingAllowed"] = const(1.0)
     else:
-        cols["speedLimit.lowerLimit"] = [_or(r.min_speed_limit_kmh, 0.0) for r in roads]
+        # no minimum speed is no lower bound (-inf), not a bound of 0 km/h: a violation is
+        # ρ ≤ 0 (LawBreaker's ``fitness <= 0``), and law44's ``speed >= speedLimit.lowerLimit``
+        # would sit at ρ = 0 whenever the car stands still on a multi-lane road, a red light included
+        cols["speedLimit.lowerLimit"] = [_no_minimum(r.min_speed_limit_kmh) for r in roads]
         cols["speedLimit.upperLimit"] = [_or(r.speed_limit_kmh, math.inf) for r in roads]
         cols["honkingAllowed"] = [_b(_or(r.honking_allowed, True)) for r in roads]
     cols["crosswalkAhead"] = [feature(r.crosswalk_ahead_m) for r in roads]

@@ -12,7 +12,7 @@ from pydantic import ValidationError
 from ..errors import FixdriveInputError
 from .schema import Scenario
 
-__all__ = ["ScenarioError", "names", "benchmark_names", "normal_names", "load", "load_scenario", "load_file", "parse_scenario", "check_buildable"]
+__all__ = ["ScenarioError", "names", "shipped", "NORMAL_SUBSETS", "benchmark_names", "normal_names", "load", "load_scenario", "load_file", "parse_scenario", "check_buildable"]
 
 
 class ScenarioError(FixdriveInputError):
@@ -61,12 +61,34 @@ def _normals() -> dict[str, Scenario]:
     return {s.name: s for s in normal_suite()}
 
 
+def shipped(scenario: Scenario) -> bool:
+    """Whether ``scenario`` is the shipped scenario of its name (benchmark or normal suite)."""
+    known = _benchmarks().get(scenario.name) or _normals().get(scenario.name)
+    return known is not None and known == scenario
+
+
 def benchmark_names() -> tuple[str, ...]:
     return tuple(sorted(_benchmarks(), key=lambda n: (_benchmarks()[n].paper_id or n)))
 
 
-def normal_names() -> tuple[str, ...]:
-    return tuple(_normals())
+NORMAL_SUBSETS = ("fixed", "sampled")
+
+
+@cache
+def _subset(subset: str) -> tuple[str, ...]:
+    from .templates import fixed_suite, sampled_suite
+
+    return tuple(s.name for s in (fixed_suite() if subset == "fixed" else sampled_suite()))
+
+
+def normal_names(subset: str | None = None) -> tuple[str, ...]:
+    """The normal suite's names: all of them, or the named subset ``"fixed"`` (the 45
+    hand-picked scenarios) or ``"sampled"`` (generated from the templates)."""
+    if subset is None:
+        return tuple(_normals())
+    if subset not in NORMAL_SUBSETS:
+        raise ScenarioError(f"unknown normal subset {subset!r}", hint="one of " + ", ".join(NORMAL_SUBSETS))
+    return _subset(subset)
 
 
 def names() -> tuple[str, ...]:

@@ -55,7 +55,7 @@ def run_request(request: SimulationRequest) -> SimulationResult:
             seed=request.seed,
             outcome=out.outcome,
             metrics=out.metrics.to_dict(),
-            record=out.record if request.keep_record else None,
+            record=_with_scenario(out.record, scenario) if request.keep_record else None,
             wall_time_s=time.perf_counter() - t0,
         )
     except Exception as exc:  # noqa: BLE001 - reported for this run, never raised into the batch
@@ -64,6 +64,23 @@ def run_request(request: SimulationRequest) -> SimulationResult:
         return SimulationResult(
             scenario=name, seed=request.seed, outcome="error", error=f"{type(exc).__name__}: {exc}{where}", wall_time_s=time.perf_counter() - t0
         )
+
+
+SCENARIO_ATTRIBUTE = "scenario_json"
+
+
+def _with_scenario(record: Any, scenario: Any) -> Any:
+    """A record of a scenario that is not shipped (a user's file) carries the scenario itself
+    (attribute ``scenario_json``), so ``fixdrive repair RECORD`` can replay it wherever the
+    file went; a shipped scenario's record names it, as before."""
+    from dataclasses import replace
+
+    from ..scenarios.catalog import shipped
+
+    if shipped(scenario):
+        return record
+    meta = record.meta
+    return replace(record, meta=replace(meta, attributes=(*meta.attributes, (SCENARIO_ATTRIBUTE, scenario.model_dump_json()))))
 
 
 class BuiltinSimulator:
