@@ -89,6 +89,17 @@ class CandidateResult:
     summary: Any  # verify.Summary
     fixes: bool = False
     regression: Any = None  # pipeline.RegressionResult
+    scope: str | None = None  # "local" (footprint and travel-time change within the limits) or "global"; None: not measured
+
+    @property
+    def footprint(self) -> float | None:
+        """Share of the normal suite's ticks at which this candidate's decision differs from the defaults (None: not measured)."""
+        return None if self.regression is None else self.regression.footprint
+
+    @property
+    def travel_time_change(self) -> float | None:
+        """The normal suite's travel time with this candidate, as a signed share of the defaults' (None: not measured)."""
+        return None if self.regression is None else self.regression.travel_time_change
 
     @property
     def regression_checked(self) -> bool:
@@ -112,6 +123,10 @@ class CandidateResult:
             **self.candidate.to_dict(),
             "verdict": self.verdict,
             "fixes": self.fixes,
+            "scope": self.scope,
+            "footprint": _jf(self.footprint),
+            "travel_time_change": _jf(self.travel_time_change),
+            "avg_speed_change": None if self.regression is None else _jf(self.regression.avg_speed_change),
             "verification": self.summary.to_dict(),
             "runs": [v.to_dict() for v in self.summary.verdicts],
             "regression": None if self.regression is None else self.regression.to_dict(),
@@ -140,6 +155,8 @@ class RepairReport:
     note: str | None = None
     repaired_pass_rate: float = 0.95
     timelines: tuple[Any, ...] = ()  # timeline.LawTimeline of every law of the spec
+    holdout: Any = None  # verify.Summary of the chosen repair on the held-out seeds (None: not measured)
+    scope: str | None = None  # the chosen repair's scope: "local", "global" (nothing local passed), None (not measured)
 
     # ------------------------------------------------------------------ figures
     @property
@@ -154,6 +171,16 @@ class RepairReport:
     def pass_rate(self) -> float:
         c = self.chosen_result
         return 0.0 if c is None else c.summary.pass_rate
+
+    @property
+    def holdout_pass_rate(self) -> float | None:
+        """Pass on the held-out seeds (seeds neither the search nor the verification saw)."""
+        return None if self.holdout is None else self.holdout.pass_rate
+
+    @property
+    def nothing_to_repair(self) -> bool:
+        """No law was broken: the runs satisfy the spec (the report says why in ``note``)."""
+        return self.law is None and self.note is not None and "nothing to repair" in self.note
 
     @property
     def baseline_pass_rate(self) -> float:
@@ -175,9 +202,14 @@ class RepairReport:
 
     @property
     def repaired(self) -> bool:
-        """A repair was chosen, it passes at least ``repaired_pass_rate`` of the seeds and does not regress."""
+        """A repair was chosen, it passes at least ``repaired_pass_rate`` of the seeds (and of
+        the held-out seeds, when measured) and does not regress."""
         c = self.chosen_result
-        return c is not None and c.summary.pass_rate >= self.repaired_pass_rate and not self.regressions
+        held = self.holdout_pass_rate
+        return (
+            c is not None and c.summary.pass_rate >= self.repaired_pass_rate and not self.regressions
+            and (held is None or held >= self.repaired_pass_rate)
+        )
 
     @property
     def moments(self) -> Any:
@@ -247,6 +279,12 @@ class RepairReport:
             "baseline_pass_rate": self.baseline_pass_rate,
             "fix_rate": self.fix_rate,
             "pass_rate": self.pass_rate,
+            "holdout_pass_rate": self.holdout_pass_rate,
+            "holdout_seeds": None if self.holdout is None else [v.seed for v in self.holdout.verdicts],
+            "nothing_to_repair": self.nothing_to_repair,
+            "scope": self.scope,
+            "footprint": None if self.chosen_result is None else _jf(self.chosen_result.footprint),
+            "travel_time_change": None if self.chosen_result is None else _jf(self.chosen_result.travel_time_change),
             "robustness_before": _jf(self.robustness_before),
             "robustness_after": _jf(self.robustness_after),
             "regressions": list(self.regressions),
@@ -289,9 +327,12 @@ class RepairReport:
         if self.chosen is None:
             return f"no repair found for {self.law}: {len(self.candidates)} candidate(s), none passed a replay without regressions"
         verdict = "repaired" if self.repaired else "partly repaired"
+        if self.scope == "global":
+            verdict += " (global: no local repair passed)"
+        held = "" if self.holdout is None else f", {self.holdout_pass_rate:.0%} of {self.holdout.runs} held-out ones"
         checked = "" if self.chosen_result.regression_checked else f" ({NOT_CHECKED})"
         return (
-            f"{verdict}: {self.law} passes {self.pass_rate:.0%} of {self.chosen_result.summary.runs} seeded replays "
+            f"{verdict}: {self.law} passes {self.pass_rate:.0%} of {self.chosen_result.summary.runs} seeded replays{held} "
             f"(at the defaults {self.baseline_pass_rate:.0%}){checked}"
         )
 
@@ -319,10 +360,14 @@ class RepairReport:
         )
 
     def _result_rows(self) -> list[tuple[str, str]]:
+        c = self.chosen_result
         return [
             ("baseline pass rate", f"{self.baseline_pass_rate:.0%} ({self.baseline.passes}/{self.baseline.runs})"),
             ("Fix (candidates that repair the violating replay)", f"{self.fix_rate:.0%} of {len(self.candidates)}"),
             ("Pass (chosen repair over every seed)", f"{self.pass_rate:.0%}"),
+            ("Pass on held-out seeds", _show_share(self.holdout_pass_rate)),
+            ("footprint on the normal suite (ticks changed)", _show_share(None if c is None else c.footprint)),
+            ("travel-time change on the normal suite", _show_share(None if c is None else c.travel_time_change, signed=True)),
             ("robustness before → after (mean over seeds)", f"{_show(self.robustness_before)} → {_show(self.robustness_after)}"),
             ("candidates tried", f"{self.tried} ({len(self.candidates)} verified on every seed, {len(self.screened_only)} screened by the proposer only)"
              if self.screened_only else str(self.tried)),
@@ -690,6 +735,12 @@ def _mean_rho(verdicts: Any) -> float:
     if len(finite) != len(vals):
         return min(vals) if min(vals) < 0 else max(vals)
     return float(sum(vals) / len(vals))
+
+
+def _show_share(v: float | None, *, signed: bool = False) -> str:
+    if v is None:
+        return "—"
+    return f"{v:+.1%}" if signed else f"{v:.1%}"
 
 
 def _show(v: Any) -> str:

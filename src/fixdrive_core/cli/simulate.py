@@ -143,6 +143,8 @@ def simulate_cmd(
         finally:
             if ray:
                 executor.shutdown()
+            else:
+                executor.close()
     if output is not None:
         output.mkdir(parents=True, exist_ok=True)
     table = Table(
