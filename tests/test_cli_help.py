@@ -40,18 +40,7 @@ def test_the_scenario_list_at_80_columns_cuts_no_name() -> None:
     result = CliRunner().invoke(fixdrive_app, ["scenarios"], env={"COLUMNS": "80"})
     assert result.exit_code == 0, result.output
     assert "…" not in result.output
-    # rebuild the name column: a row's name may fold over several lines
-    shown, current = [], ""
-    for line in result.output.splitlines():
-        cells = line.split("│")
-        if len(cells) < 3:
-            continue
-        name, scenario_id, kind = (c.strip() for c in cells[1:4])
-        if kind:  # the first line of a row
-            if current:
-                shown.append(current)
-            current = name
-        else:
-            current += name
-    shown.append(current)
-    assert shown == list(names())
+    # every name stands whole at the start of its row (never folded, never cut)
+    starts = [line.split()[0] for line in result.output.splitlines() if line.strip()]
+    for name in names():
+        assert name in starts, f"{name} is not shown whole: {result.output}"
