@@ -7,7 +7,9 @@ robustness on the run's record (per law), the first violation's time, the outcom
 paper's trajectory metrics and whether the run passes.
 
 A run **passes** when every law of the spec holds (ρ > 0) and, unless the configuration
-switches it off, the run neither collides nor ends stuck (``PipelineConfig``).
+switches it off, the run neither collides nor ends stuck (``PipelineConfig``). A run of the
+built-in simulator that drives in an opposite-direction lane outside a lane borrow
+(``Metrics.wrong_way_s`` > 0) never passes; ``violated`` then lists ``wrong_way``.
 
 Tasks go through an executor (anything with ``map(fn, items)``, such as the simulator's
 local process pool), so candidates × seeds run in parallel; a task that raises is a
@@ -26,7 +28,10 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["Task", "RunVerdict", "Summary", "Verifier", "judge_record", "run_task", "run_tasks", "summarise"]
+# the name a run's wrong-way driving is listed under in ``RunVerdict.violated``, beside the spec's laws
+WRONG_WAY = "wrong_way"
+
+__all__ = ["WRONG_WAY", "Task", "RunVerdict", "Summary", "Verifier", "judge_record", "run_task", "run_tasks", "summarise"]
 
 
 @dataclass(frozen=True)
@@ -205,6 +210,10 @@ def run_task(task: Task) -> RunVerdict:
             require_no_collision=task.require_no_collision,
             require_not_stuck=task.require_not_stuck,
         )
+        if float(result.metrics.get("wrong_way_s", 0.0) or 0.0) > 0.0:
+            # driving in an opposite-direction lane outside a lane borrow fails the run whatever the spec says
+            # (docs/simulator.md §5): it is listed beside the laws, so a normal run that gains it is a regression
+            verdict = replace(verdict, passed=False, violated=verdict.violated + (WRONG_WAY,))
         return replace(
             verdict,
             seed=task.seed,

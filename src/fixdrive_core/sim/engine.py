@@ -27,6 +27,7 @@ from .controller import Controller, DefaultController
 from .kernels import ego_gaps, observe, priority_scan
 from .metrics import Metrics, compute_metrics
 from .planner import STOPPED_MPS, AgentView, PlanOutput, Planner
+from .roads import NEIGHBOUR_REVERSE, NEIGHBOUR_REVERSE_SOLID
 from .world import World, build_world
 
 __all__ = ["DT_S", "RunOutput", "run_world", "simulate"]
@@ -125,6 +126,9 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     scenes: list[sc.Scene] = []
     speeds, accels, dists = [], [], []
     stopped_for = 0.0
+    # wrong-way driving: the centre in an opposite-direction lane outside a borrow (the centre line is a reverse neighbour)
+    center_reverse = route.center_code in (NEIGHBOUR_REVERSE, NEIGHBOUR_REVERSE_SOLID)
+    wrong_way_ticks = 0
     outcome = "timeout"
     last_plan: PlanOutput | None = None
     decisions: list[str] = []
@@ -150,7 +154,10 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         front_deg, front_deg_j, back_deg = FRONT_HALF_ANGLE_DEG, JUNCTION_FRONT_HALF_ANGLE_DEG, 180.0 - BACK_HALF_ANGLE_DEG
         sectors_out = np.empty(len(SECTOR_FIELDS))
         # the scene's numbers straight into a SensedState (sensing.sensed_state of this tick's scene, the same state)
-        sense = SensedStateBuilder(weather.rain, weather.snow, weather.fog)
+        from ..sensing import oncoming_vehicle
+
+        sense = SensedStateBuilder(weather.rain, weather.snow, weather.fog, weather.visibility_m)
+        vehicle_l = [int(c) == 0 for c in world.type_codes]  # the scene's AgentType.VEHICLE
     ds_route = float(path.s_m[1] - path.s_m[0])
     # the route's per-sample facts as Python lists: one list index a tick instead of numpy scalars
     last_idx = len(path.s_m) - 1
@@ -220,6 +227,10 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
             crosswalk_ahead = 0.0 if front >= c0 else c0 - front
             break
         n_lanes, lane_idx, _left, _right = planner.lane_facts(s, d)
+        if center_reverse and n_lanes and not planner.borrow_active:
+            home = lane_index_l[ridx]
+            if home + round(d / lane_w) >= n_lanes and home + round(planner.d_target / lane_w) >= n_lanes:
+                wrong_way_ticks += 1
         jam = False
         if n and junction_poly is not None and rear <= j_exit:
             jam = jam_count >= 3  # a Python bool, as the record has always carried
@@ -235,7 +246,8 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         ego_box = box_(ex, ey, heading, L, W)
         agent_objs = ()
         if n:
-            agent_objs = agents_(rows.tolist(), agent_ids, agent_types, length_l, width_l, static_l)
+            rows_l = rows.tolist()
+            agent_objs = agents_(rows_l, agent_ids, agent_types, length_l, width_l, static_l)
         road = road_(
             junction_ahead,
             stop_line_ahead,
@@ -298,12 +310,14 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         # ---------------------------------------------------------------- control and plan
         if step_state is not None:
             # a μDrive program: the sensed state of this scene from the tick's numbers and arrays (the same state)
-            sectors = None
+            sectors = oncoming = None
             if n:
                 sector_scan(ex, ey, heading, front_deg_j if in_junction else front_deg, back_deg, rows, type_codes, static_beh, KMH_PER_MPS, sectors_out)
                 sectors = sectors_out.tolist()
+                oncoming = oncoming_vehicle(ex, ey, heading, [(r[0], r[1], r[2], r[3], r[6]) for r, veh in zip(rows_l, vehicle_l) if veh])
             state = sense(
-                v, abs_acc, in_junction, n_lanes, lane_id, fast_lane, junction_ahead, stop_sign_ahead, crosswalk_ahead, jam, turn, light, sectors
+                v, abs_acc, in_junction, n_lanes, lane_id, fast_lane, junction_ahead, stop_sign_ahead, crosswalk_ahead, jam, turn, light, sectors,
+                oncoming,
             )
             params, requests = step_state(state, t)
         else:
@@ -339,7 +353,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
             attributes=(("seed", world.seed), ("dt_s", dt_s)),
         ),
     )
-    metrics = compute_metrics(np.array(speeds), np.array(accels), np.array(dists), dt_s, outcome)
+    metrics = compute_metrics(np.array(speeds), np.array(accels), np.array(dists), dt_s, outcome, wrong_way_ticks)
     return RunOutput(record, outcome, metrics, len(scenes), tuple(decisions))
 
 

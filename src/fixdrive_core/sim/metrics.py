@@ -6,6 +6,8 @@ nearest other agent, over the ticks with any agent), stop time (ticks below 0.1 
 seconds), and the energy estimate Σ ½·m·(v²ₜ₊₁ − v²ₜ) with m = 1500 kg exactly as the paper
 writes it. That sum telescopes to ½·m·(v²_end − v²_0), so ``traction_energy_j`` also
 reports the sum of the positive terms only (the kinetic energy the drive train supplied).
+``wrong_way_s`` is the time the ego's centre spent in an opposite-direction lane while no lane
+borrow was active and its lateral target lay there too (a return from a borrow is not counted).
 """
 
 from __future__ import annotations
@@ -36,12 +38,14 @@ class Metrics:
     energy_j: float
     traction_energy_j: float
     duration_s: float
+    # seconds the ego's centre drove in an opposite-direction lane outside a lane borrow (wrong-way driving)
+    wrong_way_s: float = 0.0
 
     def to_dict(self) -> dict[str, float | bool]:
         return asdict(self)
 
 
-def compute_metrics(speed_mps: np.ndarray, accel_mps2: np.ndarray, obstacle_m: np.ndarray, dt_s: float, outcome: str) -> Metrics:
+def compute_metrics(speed_mps: np.ndarray, accel_mps2: np.ndarray, obstacle_m: np.ndarray, dt_s: float, outcome: str, wrong_way_ticks: int = 0) -> Metrics:
     speed = np.asarray(speed_mps, dtype=float)
     acc = np.abs(np.asarray(accel_mps2, dtype=float))
     obs = np.asarray(obstacle_m, dtype=float)
@@ -60,6 +64,7 @@ def compute_metrics(speed_mps: np.ndarray, accel_mps2: np.ndarray, obstacle_m: n
         energy_j=float(0.5 * VEHICLE_MASS_KG * dv2.sum()),
         traction_energy_j=float(0.5 * VEHICLE_MASS_KG * dv2[dv2 > 0].sum()),
         duration_s=float(max(len(speed) - 1, 0) * dt_s),
+        wrong_way_s=float(wrong_way_ticks * dt_s),
     )
 
 

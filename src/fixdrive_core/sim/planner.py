@@ -164,6 +164,7 @@ class Planner:
         self.lane_change_pending = 0  # further changes a rule asked for
         self.freeze_until_s = -1.0
         self.borrow_active = False
+        self.borrow_home_d = 0.0  # the lateral target the borrow started from: where it returns to
         self.borrow_clear_cycles = 0
         self.blocking_id = -1
         self.blocking_cycles = 0
@@ -649,8 +650,10 @@ class Planner:
             else:
                 self.borrow_clear_cycles = 0
             if self.borrow_clear_cycles >= BORROW_RETURN_CYCLES and self._self_lane_free(s, agents):
+                # back to the lane the borrow left (Apollo returns to the self-lane reference line, §7.2); the
+                # offset the borrow reached (2.5-2.8 m) rounds to the neighbour lane, so it is not rounded
                 self.borrow_active = False
-                self.d_target = round(d / self._lane_w) * self._lane_w if abs(d) > 0.5 * self._lane_w else 0.0
+                self.d_target = self.borrow_home_d
                 return False
             # the obstacles being passed are beside the planned path, not on it
             fences[:] = [f for f in fences if f[1] != "stop-obstacle" or not self._passing(f, agents, s)]
@@ -691,8 +694,9 @@ class Planner:
             return False
         if forced and agents.es[blocker] - 0.5 * agents.length[blocker] - front > BORROW_RANGE_M:
             return False  # start passing only near the obstacle
-        if side > 0 and self._left_is_reverse(s) and self._oncoming_near(s, v, reach, agents):
-            return False  # the borrowed lane carries oncoming traffic: the speed decider would stop in it
+        if not self._borrow_gap_clear(s, v, blocker, side, params, agents):
+            return False  # the borrowed lane is not free for as long as the pass takes
+        self.borrow_home_d = self.d_target
         offset = agents.el[blocker] + side * (0.5 * (agents.width[blocker] + self.width_m) + max(params.lat_buffer_m, STATIC_NUDGE_L_BUFFER_M) + 0.1)
         self.d_target = float(offset)
         self.borrow_active = True
@@ -712,14 +716,58 @@ class Planner:
     def _left_is_reverse(self, s: float) -> bool:
         return int(self._left[self._idx(s)]) in (NEIGHBOUR_REVERSE, NEIGHBOUR_REVERSE + 1)
 
-    def _oncoming_near(self, s: float, v: float, until_s: float, agents) -> bool:
-        """An oncoming agent in the left neighbour lane that reaches the passing stretch before the ego has passed."""
+    def borrow_plan(self, s: float, v: float, blocker: int, params: PlannerParameters, agents) -> tuple[float, float, float]:
+        """(where the ego centre is back in its lane (m), the seconds it takes to get there, the speed it passes at (m/s)).
+
+        The pass ends when the rear is ``lon_end_buffer_m`` past the obstacle's front (the borrow's
+        return test), plus the 6 clear cycles and half a lane-change length of return. The ego
+        accelerates at 2 m/s² to its cap: the cruise speed, times ``static_nudge_speed_ratio``
+        when the borrow offset leaves less than ``collision_safety_range`` beside the obstacle
+        (§1.2 term 3). So the catalogue's ``back_buffer_dist``, ``lat_buffer_dist``,
+        ``static_obstacle_decrease_ratio`` and ``cruise_speed`` all change how long a pass takes.
+        """
+        L = self.length_m
+        cap = min(params.cruise_speed_mps, params.max_planning_speed_mps)
+        if params.expected_speed_kmh is not None:
+            cap = min(cap, params.expected_speed_kmh / 3.6)
+        lateral_gap = max(params.lat_buffer_m, STATIC_NUDGE_L_BUFFER_M) + 0.1
+        if lateral_gap < COLLISION_SAFETY_RANGE_M:
+            cap *= params.static_nudge_speed_ratio
+        cap = max(cap, 0.5)
+        obs_front = float(agents.es[blocker] + 0.5 * agents.length[blocker])
+        # out of the borrowed lane halfway through the rejoin (the lane-change length, max(8 m, 3 s × v)):
+        # by then the ego's edge has left the neighbour lane's vehicles
+        rejoin = max(8.0, 3.0 * cap)
+        back_s = obs_front + params.lon_end_buffer_m + 0.5 * L + 0.5 * rejoin
+        t_need = _time_to(back_s - s, v, cap) + BORROW_RETURN_CYCLES * 0.1
+        return back_s, t_need, cap
+
+    def _borrow_gap_clear(self, s: float, v: float, blocker: int, side: int, params: PlannerParameters, agents) -> bool:
+        """Gap acceptance in the lane a borrow enters (the simulator's stand-in for the speed decider on the borrow path).
+
+        * An oncoming vehicle in it must still be ``overtake`` gap away from where the ego is back
+          in its lane when the pass ends (``borrow_plan``), its front moving at constant velocity
+          (the prediction's model, §2.4); the gap is ``overtake_min_distance_m`` (``overtake_dist``).
+          Apollo 9.0's lane borrow has no such test (§7.2): its speed decider would STOP for the
+          oncoming vehicle inside the borrowed lane, which here would stand the ego head-on.
+        * A same-direction lane (a right-side borrow on a multi-lane road, or a left one) takes
+          Apollo's lane-change gap test (§7.1): 10 m or 3 s of closing speed, ahead and behind, so
+          a vehicle coming from behind is waited for.
+        """
         if not agents.n:
-            return False
-        lane = (np.abs(agents.el - self._lane_w) < 0.5 * self._lane_w) & (agents.align < -0.7)
-        pass_s = (until_s - s) / max(v, 3.0) + 3.0
-        later = agents.es - agents.v * pass_s
-        return bool((lane & (agents.es > s - 0.5 * (self.length_m + agents.length)) & (later < until_s + 10.0)).any())
+            return True
+        lane_d = self.d_target + side * self._lane_w
+        code = int((self._left if side > 0 else self._right)[self._idx(s)])
+        if code in (NEIGHBOUR_FORWARD, NEIGHBOUR_FORWARD + 1):
+            return self._lane_clear(s, v, lane_d, agents)
+        back_s, t_need, _cap = self.borrow_plan(s, v, blocker, params, agents)
+        lane = (np.abs(agents.el - lane_d) < 0.5 * (self._lane_w + agents.width)) & (agents.align < -0.7)
+        if not lane.any():
+            return True
+        front = agents.es - 0.5 * agents.length  # an oncoming vehicle's front faces the ego
+        not_past = agents.es + 0.5 * agents.length > s - 0.5 * self.length_m
+        arrives = front - np.maximum(agents.v, 0.0) * t_need
+        return not bool((lane & not_past & (arrives < back_s + 0.5 * self.length_m + params.overtake_min_distance_m)).any())
 
     def _passing(self, fence, agents, s) -> bool:
         """A stop fence from a static obstacle the borrow path goes around (it lies beside the target offset)."""
@@ -772,6 +820,19 @@ def _ego_envelope(route) -> np.ndarray:
         _ENVELOPES.clear()
     _ENVELOPES[id(route)] = (route, env)
     return env
+
+
+def _time_to(dist: float, v: float, v_cap: float) -> float:
+    """Seconds to cover ``dist`` m accelerating at MAX_ACCEL from v up to v_cap, then holding it (``_reach`` inverted)."""
+    if dist <= 0:
+        return 0.0
+    if v >= v_cap:
+        return dist / max(v, 1e-3)
+    t_acc = (v_cap - v) / MAX_ACCEL_MPS2
+    d_acc = v * t_acc + 0.5 * MAX_ACCEL_MPS2 * t_acc * t_acc
+    if dist <= d_acc:
+        return (-v + math.sqrt(v * v + 2.0 * MAX_ACCEL_MPS2 * dist)) / MAX_ACCEL_MPS2
+    return t_acc + (dist - d_acc) / v_cap
 
 
 def _reach(v: float, v_cap: float, t: float) -> float:
