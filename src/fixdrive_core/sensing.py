@@ -17,7 +17,13 @@ fixdrive_core). The derivation follows PlanGuard's ``OnLanePlanning::envrionment
   the cross product. Vehicles, pedestrians / cyclists and static obstacles (``is_static``
   or speed 0, any type; a stopped vehicle is both) each get the nearest per sector; the distance is polygon to polygon (or the producer's
   ``distance_to_ego_m``).
-* weather: ``raining`` / ``snowing`` / ``foggy`` when the intensity is > 0.
+* the nearest oncoming vehicle (``oncoming_vehicle``): a vehicle ahead of the ego (its centre
+  in front of the ego's lateral axis), heading against it (within 45° of the reverse heading)
+  and moving (≥ 0.5 m/s, Apollo's ``static_obstacle_speed_threshold``), in any lane: its gap,
+  its speed and gap / speed, the seconds it takes to close the gap (the traffic a left turn
+  yields to; Grammer.txt's ``find_obstacle(vehicle, front, opposite, ...)``);
+* weather: ``raining`` / ``snowing`` / ``foggy`` when the intensity is > 0; ``visibility_m``
+  the scene's visibility.
 """
 
 from __future__ import annotations
@@ -70,6 +76,29 @@ SECTOR_FIELDS: tuple[str, ...] = tuple(
 ) + tuple(f"{side}_static_obstacle_distance_m" for side in ("front", "back", "left", "right"))
 
 
+# an oncoming vehicle heads within 45° of the reverse of the ego's heading and moves (Apollo's
+# static_obstacle_speed_threshold, 0.5 m/s)
+ONCOMING_HEADING_COS = -math.cos(math.radians(45.0))
+ONCOMING_MIN_SPEED_MPS = 0.5
+_NO_ONCOMING = (math.inf, 0.0, math.inf)
+
+
+def oncoming_vehicle(ex: float, ey: float, heading: float, vehicles) -> tuple[float, float, float]:  # type: ignore[no-untyped-def]
+    """(gap m, speed km/h, gap / speed s) of the nearest oncoming vehicle, or (inf, 0, inf).
+
+    ``vehicles``: (x, y, heading, speed m/s, gap m) of every vehicle (see the module
+    docstring for "oncoming"). The simulator passes its per-tick rows, the scene path its agents.
+    """
+    best = _NO_ONCOMING
+    ch, sh = math.cos(heading), math.sin(heading)
+    for x, y, h, v, gap in vehicles:
+        if v < ONCOMING_MIN_SPEED_MPS or (x - ex) * ch + (y - ey) * sh <= 0.0 or math.cos(h - heading) > ONCOMING_HEADING_COS:
+            continue
+        if gap < best[0]:
+            best = (gap, v * KMH_PER_MPS, gap / v)
+    return best
+
+
 def _or_inf(value: float | None) -> float:
     return math.inf if value is None else float(value)
 
@@ -112,6 +141,7 @@ def sensed_state(scene: Scene, agent_values: Mapping[str, float] | None = None) 
         "raining": scene.weather.rain > 0.0,
         "snowing": scene.weather.snow > 0.0,
         "foggy": scene.weather.fog > 0.0,
+        "visibility_m": float(scene.weather.visibility_m),
     }
     known = [tl for tl in scene.traffic_lights if tl.stop_line_distance_m is not None]
     if known:
@@ -121,7 +151,23 @@ def sensed_state(scene: Scene, agent_values: Mapping[str, float] | None = None) 
         values["junction_has_traffic_light"] = True
     if agent_values is not None:
         values.update(agent_values)
-    elif scene.agents:
+    if scene.agents and (agent_values is None or "oncoming_vehicle_distance_m" not in agent_values):
+        ego_poly = None
+        moving = []
+        for agent in scene.agents:
+            if agent.type is not AgentType.VEHICLE:
+                continue
+            box = agent.box
+            if agent.distance_to_ego_m is not None:
+                gap = float(agent.distance_to_ego_m)
+            else:
+                if ego_poly is None:
+                    ego_poly = box_corners(ego.box)
+                gap = float(polygon_distance(ego_poly, box_corners(box)))
+            moving.append((box.x_m, box.y_m, box.heading_rad, agent.speed_mps, gap))
+        found = oncoming_vehicle(ego.box.x_m, ego.box.y_m, ego.box.heading_rad, moving)
+        values["oncoming_vehicle_distance_m"], values["oncoming_vehicle_speed_kmh"], values["oncoming_vehicle_time_s"] = found
+    if agent_values is None and scene.agents:
         ego_box = ego.box
         ego_poly = None  # only for agents without the producer's distance
         ex, ey, eh = ego_box.x_m, ego_box.y_m, ego_box.heading_rad
@@ -210,9 +256,10 @@ class SensedStateBuilder:
 
     __slots__ = ("_template", "_sectors")
 
-    def __init__(self, rain: float = 0.0, snow: float = 0.0, fog: float = 0.0) -> None:
+    def __init__(self, rain: float = 0.0, snow: float = 0.0, fog: float = 0.0, visibility_m: float = 100.0) -> None:
+        # visibility_m: the scene's (``scene.Weather.visibility_m``, 100 m unless the weather limits it)
         defaults = {f.name: f.default for f in dataclasses.fields(SensedState)}
-        defaults.update(raining=rain > 0.0, snowing=snow > 0.0, foggy=fog > 0.0)
+        defaults.update(raining=rain > 0.0, snowing=snow > 0.0, foggy=fog > 0.0, visibility_m=float(visibility_m))
         self._template = [defaults[name] for name in FIELD_NAMES]
         first = _INDEX[SECTOR_FIELDS[0]]
         # the sector fields are contiguous in SensedState: one slice assignment
@@ -234,10 +281,12 @@ class SensedStateBuilder:
         planned_turn: int,
         light: tuple[float, int] | None,
         sectors: Sequence[float] | None,
+        oncoming: tuple[float, float, float] | None = None,
     ) -> SensedState:
         """The state of one tick: the ego's and the road context's fields as ``Scene`` carries them
         (``light`` is the nearest light's (stop-line distance, ``LightColor`` code) or None),
-        ``sectors`` the values of ``SECTOR_FIELDS`` in that order (None: no agents)."""
+        ``sectors`` the values of ``SECTOR_FIELDS`` in that order (None: no agents), ``oncoming``
+        what ``oncoming_vehicle`` found (None: none)."""
         vals = self._template.copy()
         kmh = ego_speed_mps * KMH_PER_MPS
         in_junction = bool(in_junction)
@@ -267,6 +316,9 @@ class SensedStateBuilder:
                 for name, value in zip(SECTOR_FIELDS, sectors):
                     vals[_INDEX[name]] = value
             check = sum(sectors, check)
+        if oncoming is not None and oncoming[0] != math.inf:
+            vals[_I_ONCOMING_M], vals[_I_ONCOMING_KMH], vals[_I_ONCOMING_S] = oncoming
+            check += oncoming[0] + oncoming[2]
         vals[_JAMMED] = bool(is_traffic_jam)
         vals[_STOPPED] = kmh < STOPPED_KMH
         # a sum with a NaN in it is NaN (so is inf - inf, which the simulator's numbers, all >= 0,
@@ -285,11 +337,12 @@ class SensedStateBuilder:
 
 
 (_I_SPEED, _I_ACCEL, _I_IN_LANE, _I_FAST_LANE, _I_IN_JUNCTION, _I_JUNCTION_M, _I_LIGHT_M, _I_LIGHT_COLOR, _I_HAS_LIGHT,
- _I_STOP_SIGN_M, _I_CROSSWALK_M, _I_TURN, _JAMMED, _STOPPED) = (
+ _I_STOP_SIGN_M, _I_CROSSWALK_M, _I_TURN, _JAMMED, _STOPPED, _I_ONCOMING_M, _I_ONCOMING_KMH, _I_ONCOMING_S) = (
     _INDEX[name]
     for name in (
         "ego_speed_kmh", "ego_acceleration_mps2", "in_lane", "in_fast_lane", "in_junction", "junction_distance_m",
         "traffic_light_distance_m", "traffic_light_color", "junction_has_traffic_light", "stop_sign_distance_m",
         "crosswalk_distance_m", "turn_type", "junction_jammed", "ego_stopped",
+        "oncoming_vehicle_distance_m", "oncoming_vehicle_speed_kmh", "oncoming_vehicle_time_s",
     )
 )

@@ -19,7 +19,7 @@ What a record holds:
   is a template over an enum parameter); ``requests`` the manoeuvre; ``apollo`` the Apollo 9.0
   parameter and its default; ``backend`` the ``once.txt`` lines of the Apollo μDrive fork.
 * ``ParamSpec``: type (``number``, ``integer``, ``bool``, ``enum``), unit (``km/h``, ``m``,
-  ``ratio`` (a fraction), ``count``, ``bool``, ``enum``), inclusive range, enum values and
+  ``s``, ``ratio`` (a fraction), ``count``, ``bool``, ``enum``), inclusive range, enum values and
   enum aliases (``r`` = ``right``).
 
 Units: the language's speeds are km/h, distances metres and ratios fractions; the one
@@ -75,7 +75,7 @@ class _Model(BaseModel):
 class ParamSpec(_Model):
     name: str
     type: Literal["number", "integer", "bool", "enum"]
-    unit: Literal["km/h", "m", "ratio", "count", "bool", "enum"]
+    unit: Literal["km/h", "m", "s", "ratio", "count", "bool", "enum"]
     description: str
     min: float | None = None
     max: float | None = None
@@ -91,7 +91,7 @@ class ParamSpec(_Model):
         return self.enum_aliases.get(word)
 
     def range_text(self) -> str:
-        unit = {"km/h": " km/h", "m": " m", "ratio": "", "count": ""}.get(self.unit, "")
+        unit = {"km/h": " km/h", "m": " m", "s": " s", "ratio": "", "count": ""}.get(self.unit, "")
         if self.min is not None and self.max is not None:
             return f"{_num(self.min)}..{_num(self.max)}{unit}"
         if self.min is not None:
@@ -104,7 +104,7 @@ class ParamSpec(_Model):
         """One line for documentation and schema descriptions: meaning, unit, range or values."""
         parts = [self.description]
         if self.type in ("number", "integer"):
-            unit = {"km/h": "km/h", "m": "metres", "ratio": "fraction", "count": "count"}[self.unit]
+            unit = {"km/h": "km/h", "m": "metres", "s": "seconds", "ratio": "fraction", "count": "count"}[self.unit]
             parts.append(f"Unit: {unit}. Range: {self.range_text()} (inclusive).")
         elif self.type == "enum" and self.enum is not None:
             parts.append("One of: " + ", ".join(self.enum) + ".")
@@ -146,7 +146,7 @@ class BackendAtom(_Model):
 class SensedSpec(_Model):
     name: str
     type: Literal["number", "bool", "enum"]
-    unit: Literal["km/h", "m", "bool", "enum"]
+    unit: Literal["km/h", "m", "s", "bool", "enum"]
     description: str
     backend_key: str | None = None
     enum: tuple[str, ...] | None = None

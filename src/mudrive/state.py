@@ -126,6 +126,12 @@ class SensedState:
     back_static_obstacle_distance_m: float = INF
     left_static_obstacle_distance_m: float = INF
     right_static_obstacle_distance_m: float = INF
+    # the nearest oncoming vehicle: ahead (bearing within 90°), heading against the ego (within 45° of
+    # the reverse heading), moving; its gap, speed and the time it takes to close the gap at that speed
+    # (Grammer.txt's find_obstacle(vehicle, front, opposite, ...); the backend has no key for it)
+    oncoming_vehicle_distance_m: float = INF
+    oncoming_vehicle_speed_kmh: float = 0.0
+    oncoming_vehicle_time_s: float = INF
     # the junction is congested (is_jam)
     junction_jammed: bool = False
     # weather (rain, snow, fog, cloud; weather.txt)
@@ -133,6 +139,8 @@ class SensedState:
     snowing: bool = False
     foggy: bool = False
     cloudy: bool = False
+    # how far one sees (the scene's visibility, m); inf when nothing limits it or it is not reported
+    visibility_m: float = INF
     # the planner's own state (FLAGS_is_e_stop, is_change_lane, is_borrow_lane, is_pull_over)
     ego_stopped: bool = False
     lane_following: bool = False
@@ -219,6 +227,7 @@ _NUMBER_FIELDS: tuple[str, ...] = tuple(n for n, k in _KINDS.items() if k == "nu
 SENSED_UNITS: dict[str, str] = {
     name: (
         "km/h" if name.endswith("_kmh") else
+        "s" if name.endswith("_s") else
         "m/s^2" if name.endswith("_mps2") else
         "m" if name.endswith("_m") else
         "enum" if kind == "enum" else
@@ -305,7 +314,8 @@ def lawbreaker_columns(trace: Any, *, none_beyond_m: float | None = None) -> dic
       3.6 × ``NPCAhead.speed`` (m/s in LawBreaker);
     * ``junction_jammed`` = ``isTrafficJam``; ``changing_lane`` = ``isLaneChanging``;
       ``lane_following`` = in a lane and not changing lanes;
-    * ``raining``/``snowing``/``foggy`` = ``rain``/``snow``/``fog`` > 0.
+    * ``raining``/``snowing``/``foggy`` = ``rain``/``snow``/``fog`` > 0; ``visibility_m`` =
+      ``visibility`` when the trace has it.
 
     LawBreaker has no signal for the vehicles beside or behind the ego, for static
     obstacles or pedestrians by sector, or for the fast lane: those fields keep their
@@ -337,7 +347,7 @@ def lawbreaker_columns(trace: Any, *, none_beyond_m: float | None = None) -> dic
     turns = np.array([_LB_TURNS.get(int(c), "none") for c in np.rint(col["direction"]).astype(np.int64)], dtype=object)
     speed = col["speed"].copy()
     changing = col["isLaneChanging"] > 0.5
-    return {
+    out = {
         "ego_speed_kmh": speed,
         "ego_acceleration_mps2": col["acc"].copy(),
         "ego_stopped": speed < LAWBREAKER_STOPPED_KMH,
@@ -359,6 +369,9 @@ def lawbreaker_columns(trace: Any, *, none_beyond_m: float | None = None) -> dic
         "snowing": col["snow"] > 0.0,
         "foggy": col["fog"] > 0.0,
     }
+    if "visibility" in trace:  # optional: LawBreaker's visibility (m), when the trace has it
+        out["visibility_m"] = np.asarray(trace["visibility"], dtype=np.float64).copy()
+    return out
 
 
 def states_from_columns(columns: Mapping[str, Any]) -> tuple[SensedState, ...]:

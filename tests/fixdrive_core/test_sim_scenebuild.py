@@ -167,11 +167,12 @@ _distance = st.one_of(st.floats(0, 500), st.just(math.inf))
     speed=st.floats(0, 40), accel=st.floats(0, 8), in_junction=st.booleans(), lanes=st.integers(0, 3), fast=st.booleans(),
     lane_id=st.one_of(st.none(), st.just("lane_1")), junction=_distance, stop_sign=_distance, crosswalk=_distance, jam=st.booleans(),
     turn=st.sampled_from(list(sc.PlannedTurn)), light=st.one_of(st.none(), st.tuples(st.floats(0, 200), st.sampled_from(list(sc.LightColor)))),
-    weather=st.tuples(st.sampled_from([0.0, 0.5]), st.sampled_from([0.0, 1.0]), st.sampled_from([0.0, 0.2])),
+    weather=st.tuples(st.sampled_from([0.0, 0.5]), st.sampled_from([0.0, 1.0]), st.sampled_from([0.0, 0.2]), st.sampled_from([100.0, 40.0])),
     sectors=st.one_of(st.none(), st.lists(st.one_of(st.floats(0, 80), st.just(math.inf)), min_size=20, max_size=20)),
+    oncoming=st.one_of(st.none(), st.tuples(st.floats(0, 80), st.floats(2, 60), st.floats(0, 30))),
 )
 def test_the_sensed_state_builder_gives_the_state_sensing_derives_from_the_scene(
-    speed, accel, in_junction, lanes, fast, lane_id, junction, stop_sign, crosswalk, jam, turn, light, weather, sectors
+    speed, accel, in_junction, lanes, fast, lane_id, junction, stop_sign, crosswalk, jam, turn, light, weather, sectors, oncoming
 ):
     from fixdrive_core.sensing import SECTOR_FIELDS, SensedStateBuilder, sensed_state
 
@@ -179,13 +180,15 @@ def test_the_sensed_state_builder_gives_the_state_sensing_derives_from_the_scene
     ego = sb.ego(box, speed, accel, 0.0, 1, 0.0, 0.0, False, False, False, False, False, True, sc.TurnSignal.NONE, turn, lane_id, False)
     road = sb.road_context(junction, math.inf, crosswalk, stop_sign, in_junction, lanes, fast, 50.0, jam, 0, 0.0, True, False)
     lights = () if light is None else (sc.TrafficLightState("tl", light[1], False, light[0]),)
-    rain, snow, fog = weather
-    scene = sb.scene(0.0, ego, (), lights, road, sc.Weather(rain=rain, snow=snow, fog=fog), 12.0, 100.0, (), None)
+    rain, snow, fog, visibility = weather
+    scene = sb.scene(0.0, ego, (), lights, road, sc.Weather(rain=rain, snow=snow, fog=fog, visibility_m=visibility), 12.0, 100.0, (), None)
     values = None if sectors is None else dict(zip(SECTOR_FIELDS, sectors))
+    if oncoming is not None:
+        values = {**(values or {}), **dict(zip(("oncoming_vehicle_distance_m", "oncoming_vehicle_speed_kmh", "oncoming_vehicle_time_s"), oncoming))}
     want = sensed_state(scene, values)
-    got = SensedStateBuilder(rain, snow, fog)(
+    got = SensedStateBuilder(rain, snow, fog, visibility)(
         speed, accel, in_junction, lanes, lane_id, fast, junction, stop_sign, crosswalk, jam, int(turn),
-        None if light is None else (light[0], int(light[1])), sectors,
+        None if light is None else (light[0], int(light[1])), sectors, oncoming,
     )
     assert got == want and repr(got) == repr(want)
 
