@@ -30,14 +30,15 @@ class SearchConfig(_Frozen):
     repeats are free); a share is kept for the confirmation.
     """
 
-    budget_runs: int = Field(120, ge=1, description="simulator runs the search may spend (screen, refine, guard, combine, confirm)")
+    budget_runs: int = Field(200, ge=1, description="simulator runs the search may spend (screen, refine, guard, combine, confirm)")
     screen_seeds: int = Field(1, ge=1, le=5, description="runs per candidate while screening (the violating seed first)")
     confirm_seeds: int = Field(5, ge=1, description="runs per finalist before it is returned")
     confirm_top: int = Field(6, ge=1, description="finalists confirmed (at least the candidates asked for)")
     refine_top: int = Field(4, ge=1, description="actions whose values are refined after the screen")
     refine_values: int = Field(4, ge=1, le=12, description="extra values tried per refined action")
     localise_top: int = Field(2, ge=0, description="best unguarded candidates tried again under guards")
-    localise_guards: int = Field(4, ge=1, description="guards tried per localised candidate")
+    localise_guards: int = Field(10, ge=1, description="guards tried per localised candidate")
+    screen_guards: int = Field(4, ge=1, description="guards each manoeuvre is screened under")
     lead_s: float = Field(8.0, ge=0, description="the approach guards read the scene this long before the near miss (Apollo's 8 s trajectory)")
     max_conditions: int = Field(3, ge=0, le=6, description="conditions in one guard")
     max_actions: int = Field(2, ge=1, le=4, description="actions in one rule (combinations)")

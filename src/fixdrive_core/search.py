@@ -69,15 +69,18 @@ LAWBREAKER_SENSED: dict[str, tuple[str, ...]] = {
     "direction": ("turn_type",),
     "NPCAhead": ("front_vehicle_distance_m",),
     "NPCAhead.speed": ("front_vehicle_speed_kmh",),
-    "NearestNPC": ("front_obstacle_distance_m", "front_vehicle_distance_m", "left_vehicle_distance_m", "right_vehicle_distance_m"),
+    "NearestNPC": (
+        "front_obstacle_distance_m", "front_vehicle_distance_m", "left_vehicle_distance_m", "right_vehicle_distance_m",
+        "oncoming_vehicle_distance_m", "oncoming_vehicle_time_s",
+    ),
     "PriorityNPCAhead": ("front_vehicle_distance_m",),
     "PriorityPedsAhead": ("front_obstacle_distance_m",),
     "isTrafficJam": ("junction_jammed",),
     "isLaneChanging": ("changing_lane",),
     "rain": ("raining",),
     "snow": ("snowing",),
-    "fog": ("foggy",),
-    "visibility": ("foggy",),
+    "fog": ("foggy", "visibility_m"),
+    "visibility": ("visibility_m", "foggy"),
     "dest": (),
 }
 
@@ -85,6 +88,10 @@ LAWBREAKER_SENSED: dict[str, tuple[str, ...]] = {
 # say *where* a repair acts, whatever the law reads (the issue: "conditions from the spec's
 # atoms and the scene at the near-miss moment").
 CONTEXT_SENSED: tuple[str, ...] = (
+    # the road users involved: an oncoming vehicle (its gap and time to reach the ego), a static obstacle ahead
+    "oncoming_vehicle_distance_m",
+    "oncoming_vehicle_time_s",
+    "front_static_obstacle_distance_m",
     "turn_type",
     "in_junction",
     "junction_distance_m",
@@ -96,7 +103,13 @@ CONTEXT_SENSED: tuple[str, ...] = (
     "raining",
     "snowing",
     "foggy",
+    "visibility_m",
 )
+
+# the road users among them: a guard pairs one of these with one map condition (an oncoming vehicle
+# while near the junction), so a repair acts only when both the place and the other road user are there
+_EGO_STATE = frozenset({"ego_speed_kmh", "ego_stopped"})
+_ROAD_USERS = frozenset({"oncoming_vehicle_distance_m", "oncoming_vehicle_time_s", "front_static_obstacle_distance_m"})
 
 # the distance a threshold is rounded up to (metres), so guards read like a person wrote them
 _ROUND_M = 5.0
@@ -276,19 +289,49 @@ def conditions_for(
 
 
 def context_conditions(near: Any, violation: Any, catalogue: Any, *, exclude: Sequence[str] = ()) -> tuple[Condition, ...]:
-    """Conditions on the road situation (``CONTEXT_SENSED``) that hold at both moments.
+    """Conditions on the situation (``CONTEXT_SENSED``) valued from the moment ``near``.
 
-    They say where the ego was when things went wrong (turning left, in a junction, near a
-    stop sign), so a repair guarded by them acts only there.
+    They say where the ego was and who was there when things went wrong (turning left, in a
+    junction, near a stop sign, an oncoming vehicle 40 m away), so a repair guarded by them
+    acts only there. A condition on the map or the weather must hold at ``violation`` too
+    (the broken situation); one on a road user need not: at a collision the other vehicle is
+    beside the ego, no longer ahead of it, and a stop behind an obstacle has it closest.
     """
     out = []
-    for c in _conditions_over(CONTEXT_SENSED, near, violation, catalogue):
+    for c in _conditions_over(CONTEXT_SENSED, near, near, catalogue):
         if c.name in exclude:
             continue
-        again = _conditions_over((catalogue.condition(c.name).sensed.sensed,), near, near, catalogue)
-        if any(a.name == c.name and (a.args == c.args or (a.args and isinstance(a.args[0], float))) for a in again):
-            out.append(Condition(c.name, c.args, c.negated, c.why.replace("held at the violation", "held at both moments")))
+        var = catalogue.condition(c.name).sensed.sensed
+        if var not in _ROAD_USERS and not _holds(catalogue, c, violation):
+            continue
+        out.append(Condition(c.name, c.args, c.negated, c.why.replace("at the near miss and", "at the moment, and").replace("held at the violation", "held at the moment")))
     return tuple(out)
+
+
+def _holds(catalogue: Any, cond: Condition, state: Any) -> bool:
+    """Whether a condition built here holds in a sensed state (the catalogue's predicate, evaluated directly)."""
+    spec = catalogue.condition(cond.name)
+    pred = spec.sensed
+    value = getattr(state, pred.sensed)
+    if pred.operand is None:
+        return True
+    operand = pred.operand.const if pred.operand.param is None else (cond.args[0] if cond.args else None)
+    if pred.comparison == "<=":
+        ok = value <= operand
+    elif pred.comparison == ">=":
+        ok = value >= operand
+    else:
+        ok = value == operand
+    return (not ok) if cond.negated else bool(ok)
+
+
+def guard_activity(catalogue: Any, guard: Sequence[Condition], states: Sequence[Any]) -> float:
+    """The share of ``states`` in which every condition of ``guard`` holds (1.0 for ``always``)."""
+    if not guard:
+        return 1.0
+    if not states:
+        return 0.0
+    return sum(all(_holds(catalogue, c, s) for c in guard) for s in states) / len(states)
 
 
 def _conditions_over(wanted: Sequence[str], near: Any, violation: Any, catalogue: Any) -> tuple[Condition, ...]:
@@ -318,6 +361,8 @@ def _instantiate(spec: Any, var: str, near: Any, violation: Any, catalogue: Any)
             return None
         step = _ROUND_M if p.unit == "m" else 5.0
         thr = min(_round_up(max(vals), step), p.max if p.max is not None else math.inf)
+        if max(vals) > thr:
+            return None  # beyond the parameter's range: the condition would not hold
         return Condition(spec.name, (thr,), why=f"{var} was {_fmt(float(v_near))} at the near miss and {_fmt(float(v_now))} at the violation")
     if pred.comparison == ">=" and operand is not None and operand.param is not None and len(params) == 1:
         p = params[0]
@@ -535,6 +580,7 @@ class SearchProposer:
             "context": context,
             "approach": approach,
             "early_index": early_k,
+            "states": states,
             "speed_constants_kmh": tuple(speed_consts),
         }
 
@@ -548,8 +594,18 @@ class SearchProposer:
             conj = tuple(group[: self.config.max_conditions])
             if conj and conj not in out:
                 out.append(conj)
+        # a road user with a place: the oncoming vehicle while near the junction, the obstacle before the light
+        cat = self.catalogue
+        for group in (context, approach):
+            users = [c for c in group if cat.condition(c.name).sensed.sensed in _ROAD_USERS]
+            places = [c for c in group if cat.condition(c.name).sensed.sensed not in _ROAD_USERS]
+            for u in users:
+                for p in places[:2]:
+                    if (u, p) not in out:
+                        out.append((u, p))
         for c in (*conditions, *context, *approach):
-            if (c,) not in out:
+            # the ego's own speed says nothing about the situation: alone it would be a global change
+            if (c,) not in out and cat.condition(c.name).sensed.sensed not in _EGO_STATE:
                 out.append((c,))
         return out
 
@@ -614,7 +670,7 @@ class SearchProposer:
         by_manoeuvre: dict[str, list[Candidate]] = {}
         for a in manoeuvres:
             options = [] if a.name in _HOLDING else [Candidate((((), (a,)),))]
-            options += [Candidate(((g, (a,)),)) for g in guards[: cfg.localise_guards]]
+            options += [Candidate(((g, (a,)),)) for g in guards[: cfg.screen_guards]]
             by_manoeuvre.setdefault(a.name + repr(a.args), []).extend(options)
         # parameter and manoeuvre actions alternate, so a small budget still sees both kinds
         p_lists, m_lists = list(by_param.values()), list(by_manoeuvre.values())
@@ -678,11 +734,23 @@ class SearchProposer:
         passing = [c for c, s in ranked if s.pass_rate == 1.0]
         rest = [c for c, s in ranked if s.pass_rate < 1.0]
         free = [c for c in passing if not any(g for g, _ in c.rules)]
-        guarded = [c for c in passing if any(g for g, _ in c.rules)]
-        if free and guarded and guarded[0].size < free[0].size:
-            free, guarded = guarded, free
-        mixed = [c for pair in zip(free, guarded) for c in pair]
-        mixed += free[len(mixed) // 2 :] + guarded[len(mixed) // 2 :]
+        # situational repairs first: a guard acts only where it holds, so the narrower the guard on the
+        # record (the share of its ticks where it holds), the less the repair touches other driving
+        # (the regression suite measures that; this is the search's own estimate from the scenario)
+        states = sit["states"]
+        guarded = sorted(
+            (c for c in passing if any(g for g, _ in c.rules)),
+            key=lambda c: (round(max(guard_activity(self.catalogue, g, states) for g, _ in c.rules), 2), c.size, c.change),
+        )
+        # one candidate per guard first, then the rest: the finalists differ in where they act, and the
+        # pipeline's footprint on the normal suite tells which place is the right one
+        seen_guards: set[str] = set()
+        firsts, seconds = [], []
+        for c in guarded:
+            key = repr([g for g, _ in c.rules])
+            (seconds if key in seen_guards else firsts).append(c)
+            seen_guards.add(key)
+        mixed = firsts + seconds + free
         # when something passes, only what passes is worth the pipeline's verification
         finalists = (mixed or rest)[: max(n, cfg.confirm_top)]
         confirm = tuple(ver.seeds[: cfg.confirm_seeds]) if ver.seeds else seeds
