@@ -39,6 +39,8 @@ class BenchmarkRow:
     program: str | None
     regressions: tuple[str, ...]
     note: str | None = None
+    footprint: float | None = None  # share of normal-suite ticks the chosen repair changes (None: no repair or not checked)
+    travel_time_change: float | None = None  # the normal suite's travel time change with the repair, signed share
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -57,6 +59,8 @@ class BenchmarkRow:
             "program": self.program,
             "regressions": list(self.regressions),
             "note": self.note,
+            "footprint": self.footprint,
+            "travel_time_change": self.travel_time_change,
         }
 
 
@@ -86,12 +90,12 @@ class BenchmarkResult:
 
     def table(self) -> str:
         """The paper's table as measured here (Markdown)."""
-        head = "| S | scenario | law | baseline pass | Fix | Pass | ρ before → after | tried | runs | seconds | repaired |"
-        lines = [head, "|---|---|---|---|---|---|---|---|---|---|---|"]
+        head = "| S | scenario | law | baseline pass | Fix | Pass | ρ before → after | footprint | travel time | tried | runs | seconds | repaired |"
+        lines = [head, "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in self.rows:
             lines.append(
                 f"| {r.paper_id or ''} | {r.scenario} | {r.law or '—'} | {r.baseline_pass_rate:.0%} | {r.fix_rate:.0%} | {r.pass_rate:.0%} | "
-                f"{_show(r.robustness_before)} → {_show(r.robustness_after)} | {r.candidates_tried} | {r.simulator_runs} | {r.seconds:.1f} | "
+                f"{_show(r.robustness_before)} → {_show(r.robustness_after)} | {_share(r.footprint)} | {_share(r.travel_time_change, signed=True)} | {r.candidates_tried} | {r.simulator_runs} | {r.seconds:.1f} | "
                 f"{'yes' if r.repaired else 'no'} |"
             )
         lines.append(f"\n{self.repaired} of {len(self.rows)} repaired in {self.seconds:.0f} s.")
@@ -108,6 +112,12 @@ def _jf(v: Any) -> Any:
     if isinstance(v, float) and math.isinf(v):
         return "inf" if v > 0 else "-inf"
     return v
+
+
+def _share(v: float | None, *, signed: bool = False) -> str:
+    if v is None:
+        return "—"
+    return f"{v:+.1%}" if signed else f"{v:.1%}"
 
 
 def _show(v: Any) -> str:
@@ -163,6 +173,7 @@ def run_benchmark(
                 robustness_before=rep.robustness_before, robustness_after=rep.robustness_after,
                 candidates_tried=rep.tried, seconds=rep.seconds, simulator_runs=rep.runs,
                 program=None if c is None else c.candidate.text, regressions=rep.regressions, note=rep.note,
+                footprint=None if c is None else c.footprint, travel_time_change=None if c is None else c.travel_time_change,
             )
             rows.append(row)
             if on_row is not None:

@@ -117,18 +117,48 @@ class RegressionResult:
     def ok(self) -> bool:
         return not self.regressions
 
+    @property
+    def footprint(self) -> float:
+        """The share of the normal suite's planned ticks (with the program) at which its
+        decision differs from the defaults' (any parameter or manoeuvre request)."""
+        planned = sum(int(v.metrics.get("planned_ticks", 0)) for v in self.after if v.metrics)
+        return sum(int(v.metrics.get("decision_ticks", 0)) for v in self.after if v.metrics) / planned if planned else 0.0
+
+    @property
+    def travel_time_change(self) -> float:
+        """The normal suite's total travel time with the program over that at the defaults, less 1 (signed share)."""
+        return _change(self.before, self.after, "duration_s")
+
+    @property
+    def avg_speed_change(self) -> float:
+        """The normal suite's mean average speed with the program over that at the defaults, less 1 (signed share)."""
+        return _change(self.before, self.after, "avg_speed_mps")
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "program": self.program,
             "scenarios": list(self.scenarios),
             "runs": len(self.after),
             "ok": self.ok,
+            "footprint": round(self.footprint, 6),
+            "travel_time_change": round(self.travel_time_change, 6),
+            "avg_speed_change": round(self.avg_speed_change, 6),
             "regressions": list(self.regressions),
             "before": self.before_metrics,
             "after": self.after_metrics,
             "violations_before": sum(bool(v.violated) for v in self.before),
             "violations_after": sum(bool(v.violated) for v in self.after),
         }
+
+
+def _change(before: Sequence[RunVerdict], after: Sequence[RunVerdict], key: str) -> float:
+    """Σ after / Σ before − 1 of one per-run metric over the pairs both runs measured (equal
+    counts, so for a per-run average it is the change of the mean; runs that failed to run
+    are regressions of their own and left out of the ratio)."""
+    pairs = [(b.metrics[key], a.metrics[key]) for b, a in zip(before, after) if b.metrics and a.metrics and key in b.metrics and key in a.metrics]
+    total_b = sum(float(b) for b, _ in pairs)
+    total_a = sum(float(a) for _, a in pairs)
+    return total_a / total_b - 1.0 if total_b > 0 else 0.0
 
 
 def _suite_metrics(verdicts: Sequence[RunVerdict]) -> dict[str, Any]:

@@ -69,6 +69,16 @@ class CandidateResult:
     regression: Any = None  # pipeline.RegressionResult
 
     @property
+    def footprint(self) -> float | None:
+        """Share of the normal suite's ticks at which this candidate's decision differs from the defaults (None: not measured)."""
+        return None if self.regression is None else self.regression.footprint
+
+    @property
+    def travel_time_change(self) -> float | None:
+        """The normal suite's travel time with this candidate, as a signed share of the defaults' (None: not measured)."""
+        return None if self.regression is None else self.regression.travel_time_change
+
+    @property
     def verdict(self) -> str:
         s = self.summary
         if s.passes == 0:
@@ -82,6 +92,9 @@ class CandidateResult:
             **self.candidate.to_dict(),
             "verdict": self.verdict,
             "fixes": self.fixes,
+            "footprint": _jf(self.footprint),
+            "travel_time_change": _jf(self.travel_time_change),
+            "avg_speed_change": None if self.regression is None else _jf(self.regression.avg_speed_change),
             "verification": self.summary.to_dict(),
             "runs": [v.to_dict() for v in self.summary.verdicts],
             "regression": None if self.regression is None else self.regression.to_dict(),

@@ -74,6 +74,26 @@ def test_a_regression_is_found_when_a_program_strands_the_car():
     assert harmless.ok, harmless.regressions
 
 
+def test_the_footprint_counts_the_ticks_a_program_changes_and_travel_time_its_cost():
+    names = REGRESSION_SAMPLE[:2]
+    slow = regression_check('rule "slow" trigger always then cruise_speed(20) end', names, seeds=(0,))
+    # every planned tick runs at a lower cruise speed than the defaults': footprint 1, a slower suite
+    assert slow.footprint == 1.0
+    planned = [v.metrics["planned_ticks"] for v in slow.after]
+    assert all(p > 0 for p in planned) and [v.metrics["decision_ticks"] for v in slow.after] == planned
+    before = sum(v.metrics["duration_s"] for v in slow.before)
+    after = sum(v.metrics["duration_s"] for v in slow.after)
+    assert slow.travel_time_change == pytest.approx(after / before - 1) and slow.travel_time_change > 0.02
+    assert slow.avg_speed_change < 0
+    assert all(v.metrics["decision_ticks"] == 0 for v in slow.before)  # the defaults change nothing
+    # a rule whose guard never holds on these roads changes no tick and costs no time
+    idle = regression_check('rule "idle" trigger always condition is_jam(true) then cruise_speed(20) end', names, seeds=(0,))
+    assert idle.footprint == 0.0 and idle.travel_time_change == 0.0
+    d = slow.to_dict()
+    assert d["footprint"] == 1.0 and d["travel_time_change"] == pytest.approx(slow.travel_time_change, abs=1e-6)
+    assert d["after"]["footprint"] == 1.0 and d["before"]["footprint"] == 0.0 and "traction_energy_j" in d["after"]
+
+
 class _CrashingSimulator:
     """A simulator plug-in that fails every run with a program (the outside world misbehaving)."""
 

@@ -89,8 +89,14 @@ def test_metrics_follow_their_definitions():
     assert m.stop_time_s == pytest.approx(0.2)
     assert m.energy_j == pytest.approx(0.5 * VEHICLE_MASS_KG * (0.05**2 - 0.0))  # the paper's sum telescopes
     assert m.traction_energy_j == pytest.approx(0.5 * VEHICLE_MASS_KG * 9.0)
-    s = suite_metrics([m, compute_metrics(v, a, obs, 0.1, "collision")])
-    assert s.runs == 2 and s.finish_rate == 0.5 and s.accidents == 1 and s.min_obstacle_distance_m == 5.0
+    assert m.avg_jerk_mps3 == pytest.approx(np.abs(np.diff(a)).mean() / 0.1) and m.max_jerk_mps3 == pytest.approx(29.5)
+    assert m.max_decel_mps2 == pytest.approx(2.95) and m.junction_stop_time_s == 0.0
+    inside = compute_metrics(v, a, obs, 0.1, "arrived", in_junction=np.array([True, True, False, False, False]), decision_ticks=1, planned_ticks=4)
+    assert inside.junction_stop_time_s == pytest.approx(0.1)  # only the first tick is both stopped and inside
+    s = suite_metrics([m, compute_metrics(v, a, obs, 0.1, "collision"), inside])
+    assert s.runs == 3 and s.finish_rate == pytest.approx(2 / 3) and s.accidents == 1 and s.min_obstacle_distance_m == 5.0
+    assert s.footprint == pytest.approx(1 / 4) and s.travel_time_s == pytest.approx(3 * 0.4)
+    assert s.traction_energy_j == pytest.approx(3 * m.traction_energy_j)
     assert math.isinf(compute_metrics(v, a, np.full(5, np.inf), 0.1, "timeout").min_obstacle_distance_m)
 
 

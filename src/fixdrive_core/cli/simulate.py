@@ -126,7 +126,7 @@ def simulate_cmd(
     if output is not None:
         output.mkdir(parents=True, exist_ok=True)
     table = Table(title=f"{scen.name}" + (f" with {program.name}" if program else " at Apollo 9.0 defaults"))
-    for col in ("seed", "outcome", "ρ", "verdict", "avg km/h", "max km/h", "max |a|", "min gap m", "stop s", "energy kJ"):
+    for col in ("seed", "outcome", "ρ", "verdict", "avg km/h", "max km/h", "max |a|", "min gap m", "stop s", "traction kJ"):
         table.add_column(col, justify="right")
     metrics, passes, errors = [], 0, 0
     for res in results:
@@ -155,7 +155,7 @@ def simulate_cmd(
         gap = "-" if math.isinf(m.min_obstacle_distance_m) else f"{m.min_obstacle_distance_m:.1f}"
         table.add_row(
             str(res.seed), res.outcome, f"{rho:.3g}", "pass" if ok else "VIOLATED", f"{m.avg_speed_mps * 3.6:.1f}", f"{m.max_speed_mps * 3.6:.1f}",
-            f"{m.max_accel_mps2:.2f}", gap, f"{m.stop_time_s:.1f}", f"{m.energy_j / 1000:.1f}",
+            f"{m.max_accel_mps2:.2f}", gap, f"{m.stop_time_s:.1f}", f"{m.traction_energy_j / 1000:.1f}",
         )
     console.print(table)
     suite = suite_metrics(metrics)

@@ -18,6 +18,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from mudrive.parameters import APOLLO_9_DEFAULTS
 
 from .. import scene as sc
 from . import scenebuild as sb
@@ -124,7 +125,10 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     dest_s, route_len, time_of_day_h, stuck_after_s = world.destination_s_m, path.length_m, scen.time_of_day_h, scen.stuck_after_s
     min_speed_kmh, min_zone = route.min_speed_mps * 3.6, route.min_speed_zone_m
     scenes: list[sc.Scene] = []
-    speeds, accels, dists = [], [], []
+    speeds, accels, dists, in_junctions = [], [], [], []
+    # the footprint of a program (docs/repair.md, "Footprint"): planned ticks whose decision
+    # (any parameter or manoeuvre request) differs from the Apollo 9.0 defaults'
+    decision_ticks = 0
     stopped_for = 0.0
     # wrong-way driving: the centre in an opposite-direction lane outside a borrow (the centre line is a reverse neighbour)
     center_reverse = route.center_code in (NEIGHBOUR_REVERSE, NEIGHBOUR_REVERSE_SOLID)
@@ -294,6 +298,7 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         speeds.append(v)
         accels.append(acc)
         dists.append(min_dist)
+        in_junctions.append(in_junction)
         # ---------------------------------------------------------------- outcome
         if n and min_dist <= 0.0:
             outcome = "collision"
@@ -322,6 +327,8 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
             params, requests = step_state(state, t)
         else:
             params, requests = ctrl.step(scene, t)
+        if requests or (params is not APOLLO_9_DEFAULTS and params != APOLLO_9_DEFAULTS):
+            decision_ticks += 1
         plan = planner.step(t, s, v, d, params, tuple(requests), view, colors, dt_s)
         last_plan = plan
         decisions.append(plan.reason)
@@ -353,7 +360,11 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
             attributes=(("seed", world.seed), ("dt_s", dt_s)),
         ),
     )
-    metrics = compute_metrics(np.array(speeds), np.array(accels), np.array(dists), dt_s, outcome, wrong_way_ticks)
+    metrics = compute_metrics(
+        np.array(speeds), np.array(accels), np.array(dists), dt_s, outcome,
+        in_junction=np.array(in_junctions, dtype=bool), decision_ticks=decision_ticks, planned_ticks=len(decisions),
+        wrong_way_ticks=wrong_way_ticks,
+    )
     return RunOutput(record, outcome, metrics, len(scenes), tuple(decisions))
 
 

@@ -1,11 +1,18 @@
-"""The FixDrive paper's trajectory metrics, per run and per suite (notes/fixdrive-method.md, RQ2).
+"""The FixDrive paper's trajectory metrics, per run and per suite (the paper's RQ2), and the judge's.
 
 Per run: finished (arrived), accident (collision), average and max speed, average and max
 acceleration (magnitudes), average and min obstacle distance (polygon distance to the
 nearest other agent, over the ticks with any agent), stop time (ticks below 0.1 m/s, in
 seconds), and the energy estimate Σ ½·m·(v²ₜ₊₁ − v²ₜ) with m = 1500 kg exactly as the paper
 writes it. That sum telescopes to ½·m·(v²_end − v²_0), so ``traction_energy_j`` also
-reports the sum of the positive terms only (the kinetic energy the drive train supplied).
+reports the sum of the positive terms only (the kinetic energy the drive train supplied);
+the suite reports that one.
+
+What the repair judge reads besides (``docs/repair.md``, "Judging a repair"): comfort as
+jerk (the change of acceleration per second, average and max magnitude), the hardest
+braking (``max_decel_mps2``), the time stood still inside a junction, and the footprint
+counts: ``decision_ticks`` planned ticks at which the controller's decision differed from
+the Apollo 9.0 defaults, of ``planned_ticks``.
 ``wrong_way_s`` is the time the ego's centre spent in an opposite-direction lane while no lane
 borrow was active and its lateral target lay there too (a return from a borrow is not counted).
 """
@@ -38,6 +45,12 @@ class Metrics:
     energy_j: float
     traction_energy_j: float
     duration_s: float
+    avg_jerk_mps3: float = 0.0
+    max_jerk_mps3: float = 0.0
+    max_decel_mps2: float = 0.0
+    junction_stop_time_s: float = 0.0
+    decision_ticks: int = 0
+    planned_ticks: int = 0
     # seconds the ego's centre drove in an opposite-direction lane outside a lane borrow (wrong-way driving)
     wrong_way_s: float = 0.0
 
@@ -45,12 +58,29 @@ class Metrics:
         return asdict(self)
 
 
-def compute_metrics(speed_mps: np.ndarray, accel_mps2: np.ndarray, obstacle_m: np.ndarray, dt_s: float, outcome: str, wrong_way_ticks: int = 0) -> Metrics:
+def compute_metrics(
+    speed_mps: np.ndarray,
+    accel_mps2: np.ndarray,
+    obstacle_m: np.ndarray,
+    dt_s: float,
+    outcome: str,
+    *,
+    in_junction: np.ndarray | None = None,
+    decision_ticks: int = 0,
+    planned_ticks: int = 0,
+    wrong_way_ticks: int = 0,
+) -> Metrics:
+    """One run's metrics from its per-tick speed, signed acceleration, obstacle distance and
+    (optionally) whether the ego was inside a junction."""
     speed = np.asarray(speed_mps, dtype=float)
-    acc = np.abs(np.asarray(accel_mps2, dtype=float))
+    signed = np.asarray(accel_mps2, dtype=float)
+    acc = np.abs(signed)
     obs = np.asarray(obstacle_m, dtype=float)
     finite = obs[np.isfinite(obs)]
     dv2 = np.diff(speed**2)
+    jerk = np.abs(np.diff(signed)) / dt_s if len(signed) > 1 else np.zeros(0)
+    stopped = speed < STOPPED_MPS
+    in_j = np.zeros(len(speed), dtype=bool) if in_junction is None else np.asarray(in_junction, dtype=bool)
     return Metrics(
         finished=outcome == "arrived",
         accident=outcome == "collision",
@@ -60,10 +90,16 @@ def compute_metrics(speed_mps: np.ndarray, accel_mps2: np.ndarray, obstacle_m: n
         max_accel_mps2=float(acc.max()) if len(acc) else 0.0,
         avg_obstacle_distance_m=float(finite.mean()) if len(finite) else math.inf,
         min_obstacle_distance_m=float(finite.min()) if len(finite) else math.inf,
-        stop_time_s=float((speed < STOPPED_MPS).sum() * dt_s),
+        stop_time_s=float(stopped.sum() * dt_s),
         energy_j=float(0.5 * VEHICLE_MASS_KG * dv2.sum()),
         traction_energy_j=float(0.5 * VEHICLE_MASS_KG * dv2[dv2 > 0].sum()),
         duration_s=float(max(len(speed) - 1, 0) * dt_s),
+        avg_jerk_mps3=float(jerk.mean()) if len(jerk) else 0.0,
+        max_jerk_mps3=float(jerk.max()) if len(jerk) else 0.0,
+        max_decel_mps2=float(max(0.0, -signed.min())) if len(signed) else 0.0,
+        junction_stop_time_s=float((stopped & in_j).sum() * dt_s),
+        decision_ticks=int(decision_ticks),
+        planned_ticks=int(planned_ticks),
         wrong_way_s=float(wrong_way_ticks * dt_s),
     )
 
@@ -80,17 +116,26 @@ class SuiteMetrics:
     avg_obstacle_distance_m: float
     min_obstacle_distance_m: float
     stop_time_s: float
-    energy_j: float
+    traction_energy_j: float
+    travel_time_s: float
+    avg_jerk_mps3: float
+    max_jerk_mps3: float
+    max_decel_mps2: float
+    junction_stop_time_s: float
+    footprint: float
 
     def to_dict(self) -> dict[str, float | int]:
         return asdict(self)
 
 
 def suite_metrics(runs: Iterable[Metrics]) -> SuiteMetrics:
-    """Aggregate: rates and counts over runs, means of per-run averages, extremes of extremes, totals of stop time and energy."""
+    """Aggregate: rates and counts over runs, means of per-run averages, extremes of extremes,
+    totals of stop time, traction energy and travel time (the runs' durations), and the
+    footprint: decision ticks over planned ticks, over every run."""
     items = list(runs)
     if not items:
-        return SuiteMetrics(0, 0.0, 0, 0.0, 0.0, 0.0, 0.0, math.inf, math.inf, 0.0, 0.0)
+        return SuiteMetrics(0, 0.0, 0, 0.0, 0.0, 0.0, 0.0, math.inf, math.inf, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    planned = sum(m.planned_ticks for m in items)
     finite_avg = [m.avg_obstacle_distance_m for m in items if math.isfinite(m.avg_obstacle_distance_m)]
     return SuiteMetrics(
         runs=len(items),
@@ -103,5 +148,11 @@ def suite_metrics(runs: Iterable[Metrics]) -> SuiteMetrics:
         avg_obstacle_distance_m=float(np.mean(finite_avg)) if finite_avg else math.inf,
         min_obstacle_distance_m=min(m.min_obstacle_distance_m for m in items),
         stop_time_s=float(sum(m.stop_time_s for m in items)),
-        energy_j=float(sum(m.energy_j for m in items)),
+        traction_energy_j=float(sum(m.traction_energy_j for m in items)),
+        travel_time_s=float(sum(m.duration_s for m in items)),
+        avg_jerk_mps3=float(np.mean([m.avg_jerk_mps3 for m in items])),
+        max_jerk_mps3=max(m.max_jerk_mps3 for m in items),
+        max_decel_mps2=max(m.max_decel_mps2 for m in items),
+        junction_stop_time_s=float(sum(m.junction_stop_time_s for m in items)),
+        footprint=sum(m.decision_ticks for m in items) / planned if planned else 0.0,
     )
