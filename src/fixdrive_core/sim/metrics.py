@@ -13,6 +13,8 @@ jerk (the change of acceleration per second, average and max magnitude), the har
 braking (``max_decel_mps2``), the time stood still inside a junction, and the footprint
 counts: ``decision_ticks`` planned ticks at which the controller's decision differed from
 the Apollo 9.0 defaults, of ``planned_ticks``.
+``wrong_way_s`` is the time the ego's centre spent in an opposite-direction lane while no lane
+borrow was active and its lateral target lay there too (a return from a borrow is not counted).
 """
 
 from __future__ import annotations
@@ -49,6 +51,8 @@ class Metrics:
     junction_stop_time_s: float = 0.0
     decision_ticks: int = 0
     planned_ticks: int = 0
+    # seconds the ego's centre drove in an opposite-direction lane outside a lane borrow (wrong-way driving)
+    wrong_way_s: float = 0.0
 
     def to_dict(self) -> dict[str, float | bool]:
         return asdict(self)
@@ -64,6 +68,7 @@ def compute_metrics(
     in_junction: np.ndarray | None = None,
     decision_ticks: int = 0,
     planned_ticks: int = 0,
+    wrong_way_ticks: int = 0,
 ) -> Metrics:
     """One run's metrics from its per-tick speed, signed acceleration, obstacle distance and
     (optionally) whether the ego was inside a junction."""
@@ -95,6 +100,7 @@ def compute_metrics(
         junction_stop_time_s=float((stopped & in_j).sum() * dt_s),
         decision_ticks=int(decision_ticks),
         planned_ticks=int(planned_ticks),
+        wrong_way_s=float(wrong_way_ticks * dt_s),
     )
 
 
