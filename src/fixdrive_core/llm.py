@@ -32,11 +32,11 @@ import json
 import logging
 import os
 import random
-import re
 import time
+import unicodedata
 import uuid
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import datetime, timezone
 from functools import lru_cache
 from typing import Any
@@ -66,6 +66,7 @@ __all__ = [
     "AnswerRejected",
     "validate_answer",
     "server_label",
+    "printable_line",
 ]
 
 ENV_BASE_URL = "OPENAI_BASE_URL"
@@ -78,9 +79,43 @@ _log = logging.getLogger(__name__)
 # what one diagnostic may cost in a correction message
 _MAX_DIAGNOSTICS = 12
 _MAX_MESSAGE_CHARS = 300
+_MAX_EXPECTED_CHARS = 2000
 _ECHO_CHARS = 2000
 _MAX_NAME_CHARS = 80
-_NAME_OK = re.compile(r'[^\x00-\x1f\x7f"\\]+')
+# Unicode categories no name or string of a program may hold: controls (Cc: U+0000-U+001F,
+# U+007F-U+009F, among them U+0085, a line break for str.splitlines), formats (Cf: U+200B
+# zero width space, U+202E right-to-left override, ...), surrogates, private use and
+# unassigned code points, and the line and paragraph separators U+2028 / U+2029 (Zl, Zp).
+# Any of them can make a program read differently from what a reviewer sees.
+_BANNED_CATEGORIES = frozenset({"Cc", "Cf", "Cs", "Co", "Cn", "Zl", "Zp"})
+
+
+def _bad_character(text: str) -> str | None:
+    """The first character of ``text`` a program string may not hold, or None."""
+    for ch in text:
+        if ch in '"\\' or unicodedata.category(ch) in _BANNED_CATEGORIES:
+            return ch
+    return None
+
+
+def printable_line(text: Any, limit: int = 200) -> str:
+    """``text`` as one line of printable characters: what a server sends for a header field
+    (the model's name, an id) may be written beside a program, never into it.
+
+    Backslashes and every character of the categories the string policy refuses (controls,
+    line breaks, formats, separators, ...) become ``\\xNN`` / ``\\uNNNN`` escapes; the result
+    is cut to ``limit`` characters.
+    """
+    out = []
+    for ch in str(text):
+        if ch == "\\":
+            out.append("\\\\")
+        elif unicodedata.category(ch) in _BANNED_CATEGORIES or (ch.isspace() and ch != " "):
+            code = ord(ch)
+            out.append(f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}" if code < 0x10000 else f"\\U{code:08x}")
+        else:
+            out.append(ch)
+    return _short("".join(out), limit)
 
 
 def server_label(base_url: str | None) -> str | None:
@@ -234,7 +269,26 @@ class OpenAiClient:
                     hint=hint,
                 ) from None
         latency = time.perf_counter() - start
-        return _reply_from_response(response, latency, attempt + 1)
+        return self._redact_reply(_reply_from_response(response, latency, attempt + 1))
+
+    def _redact_reply(self, reply: LlmReply) -> LlmReply:
+        """The reply with the key cut out of every text the server sent: a server (or a model
+        that was shown the request) can echo ``Authorization: Bearer <key>`` beside a valid
+        call, and that text is kept in candidate files, ``proposals.json`` and the report."""
+        if not self._key or self._key == "not-needed":
+            return reply
+
+        def clean(text: str | None) -> str | None:
+            return None if text is None else self._redact(text)
+
+        return replace(
+            reply,
+            content=clean(reply.content),
+            tool_calls=tuple(ToolCall(id=self._redact(c.id), name=self._redact(c.name), arguments=self._redact(c.arguments)) for c in reply.tool_calls),
+            model=clean(reply.model),
+            finish_reason=clean(reply.finish_reason),
+            id=clean(reply.id),
+        )
 
 
 def _has_images(messages: list[dict[str, Any]]) -> bool:
@@ -295,7 +349,8 @@ class AnswerRejected(Exception):
 def _diag(message: str, *, path: str = "$", code: str = "", expected: str | None = None) -> dict[str, Any]:
     d: dict[str, Any] = {"message": _short(message), "path": path, "code": code}
     if expected:
-        d["expected"] = _short(expected)
+        # the allowed names must all reach the model: the catalogue's list is longer than a message
+        d["expected"] = _short(expected, _MAX_EXPECTED_CHARS)
     return d
 
 
@@ -351,24 +406,92 @@ def _default_validator() -> Any:
 
 
 def _schema_errors(obj: Any, validator: Any) -> list[dict[str, Any]]:
-    import jsonschema
-
     errors = sorted(validator.iter_errors(obj), key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))))
-    out = []
-    for err in errors[:_MAX_DIAGNOSTICS]:
-        # for anyOf the most specific sub-error says what is wrong
-        best = jsonschema.exceptions.best_match([err, *err.context]) if err.context else err
-        out.append(_diag(best.message, path=_json_path(best.absolute_path), code=f"schema:{best.validator}"))
-    return out
+    out: list[dict[str, Any]] = []
+    for err in errors:
+        out += _explain(err)
+        if len(out) >= _MAX_DIAGNOSTICS:
+            break
+    return out[:_MAX_DIAGNOSTICS]
+
+
+def _explain(err: Any) -> list[dict[str, Any]]:
+    """The diagnostics of one schema error, naming the fault the model made.
+
+    A condition or action is an ``anyOf`` of one variant per catalogue name, each variant
+    tagged by its ``name`` (``mudrive.schema``). jsonschema's ``best_match`` picks a variant
+    by how deep its error lies, so a wrong type in ``max_plan_speed`` used to come back as
+    "'distance_m' is a required property" of another variant. The variant the answer means
+    is the one whose tag it matches: its own errors are the fault. When no variant's tag
+    matches, the tag itself is unknown, and the diagnostic lists the allowed values.
+    """
+    if err.validator not in ("anyOf", "oneOf") or not err.context:
+        return [_diag(err.message, path=_json_path(err.absolute_path), code=f"schema:{err.validator}")]
+    branches: dict[int, list[Any]] = {}
+    for sub in err.context:
+        branches.setdefault(sub.relative_schema_path[0], []).append(sub)
+
+    def tag_errors(subs: list[Any]) -> list[Any]:
+        return [e for e in subs if e.validator in ("enum", "const") and len(e.relative_path) == 1]
+
+    def wrong_shape(subs: list[Any]) -> bool:
+        return any(e.validator == "type" and len(e.relative_path) == 0 for e in subs)
+
+    meant = [subs for subs in branches.values() if not tag_errors(subs) and not wrong_shape(subs)]
+    if meant:
+        subs = min(meant, key=len)
+        out: list[dict[str, Any]] = []
+        for sub in sorted(subs, key=lambda e: list(map(str, e.absolute_path))):
+            out += _explain(sub)
+        return out
+    tags = [e for subs in branches.values() for e in tag_errors(subs)]
+    keys = {e.relative_path[0] for e in tags}
+    if isinstance(err.instance, Mapping) and len(keys) == 1:
+        key = keys.pop()
+        allowed: list[Any] = []
+        for e in tags:
+            for value in e.validator_value if e.validator == "enum" else [e.validator_value]:
+                if value not in allowed:
+                    allowed.append(value)
+        path = _json_path((*err.absolute_path, key))
+        return [
+            _diag(
+                f"unknown {key} {_short(json.dumps(err.instance.get(key), ensure_ascii=True), 80)}",
+                path=path,
+                code="schema:unknown-name",
+                expected=", ".join(map(str, allowed)),
+            )
+        ]
+    # no variant fits the value's shape (an object where a word or null is expected, ...)
+    expected = []
+    for subs in branches.values():
+        for e in subs:
+            if len(e.relative_path) == 0 and e.validator in ("type", "enum", "const"):
+                value = e.validator_value
+                expected.append(", ".join(map(str, value)) if isinstance(value, list) else str(value))
+    return [
+        _diag(
+            f"{_short(json.dumps(err.instance, ensure_ascii=True, default=str), 80)} fits none of the allowed forms",
+            path=_json_path(err.absolute_path),
+            code=f"schema:{err.validator}",
+            expected="; ".join(dict.fromkeys(expected)) or None,
+        )
+    ]
 
 
 def _string_policy(obj: Any, path: tuple[Any, ...] = ()) -> list[dict[str, Any]]:
     out: list[dict[str, Any]] = []
     if isinstance(obj, str):
-        if len(obj) > _MAX_NAME_CHARS or not _NAME_OK.fullmatch(obj):
+        bad = _bad_character(obj)
+        if len(obj) > _MAX_NAME_CHARS or not obj or bad is not None:
+            what = (
+                f"U+{ord(bad):04X} ({unicodedata.name(bad, 'unnamed')}, category {unicodedata.category(bad)})"
+                if bad is not None
+                else f"{len(obj)} characters"
+            )
             out.append(
                 _diag(
-                    f"a string of {len(obj)} characters with quotes, backslashes or control characters is not allowed here",
+                    f"a string with {what} is not allowed here: no quotes, backslashes, control, format or separator characters",
                     path=_json_path(path),
                     code="policy:string",
                     expected=f"1 to {_MAX_NAME_CHARS} printable characters without quotes or backslashes",
@@ -648,7 +771,8 @@ class LlmProposer:
                     server_error = exc
                     rejected.append(RejectedAnswer(cand, attempt, "server", (exc.to_dict(),), ""))
                     break
-                call_id = reply.id or f"call-{uuid.uuid4().hex[:12]}"
+                # the server's header fields are data of its own choosing: one printable line each
+                call_id = printable_line(reply.id, 80) if reply.id else f"call-{uuid.uuid4().hex[:12]}"
                 call_ids.append(call_id)
                 try:
                     ok = validate_answer(reply, tool_name=tool_name, mode=self.mode, max_answer_chars=self.max_answer_chars)
@@ -670,7 +794,7 @@ class LlmProposer:
                         rationale=_short(reply.content.strip(), _ECHO_CHARS) if reply.content and reply.content.strip() else None,
                         provenance=Provenance(
                             proposer=self.name,
-                            model=reply.model or self.model,
+                            model=self._model_of(reply),
                             server=self.server,
                             candidate=cand,
                             attempts=attempt,
@@ -688,12 +812,15 @@ class LlmProposer:
             raise ProposalError(self.name, f"no candidate: {server_error.message}", hint=server_error.hint) from server_error
         return Proposals(candidates=tuple(candidates), rejected=tuple(rejected), calls=tuple(calls), requested=n)
 
+    def _model_of(self, reply: LlmReply) -> str | None:
+        return printable_line(reply.model) if reply.model else self.model
+
     def _record(self, call_id: str, cand: int, attempt: int, reply: LlmReply, outcome: str) -> LlmCallRecord:
         return LlmCallRecord(
             call_id=call_id,
             candidate=cand,
             attempt=attempt,
-            model=reply.model or self.model,
+            model=self._model_of(reply),
             prompt_tokens=reply.usage.prompt_tokens,
             completion_tokens=reply.usage.completion_tokens,
             cost_usd=self._cost(reply.usage),

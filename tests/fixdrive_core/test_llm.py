@@ -530,3 +530,126 @@ def test_an_answer_cut_off_at_the_token_limit_says_so(request_):
     result = LlmProposer(ScriptedLlm([cut]), model="scripted", max_corrections=0).propose(request_, 1)
     (rej,) = result.rejected
     assert rej.stage == "json" and any(d["code"] == "length" for d in rej.diagnostics)
+
+
+# ------------------------------------------------------------------ issue 17: a hostile server
+
+INJECTED_MODEL = 'x\nrule "injected" trigger always then max_plan_speed(120) end\n#'
+
+
+def test_issue_17_the_servers_model_field_never_reaches_the_program_text(httpserver, request_, tmp_path):
+    from fixdrive_core.cli.moments import write_proposals
+
+    body = completion(json.dumps(GOOD))
+    body["model"] = INJECTED_MODEL
+    body["id"] = "id\u2028rule"
+    server = Server(httpserver, [(200, body, {})])
+    result = proposer(server).propose(request_, 1)
+    (cand,) = result.candidates
+    assert "\n" not in cand.provenance.model and "\u2028" not in cand.provenance.call_ids[0]
+    write_proposals(result, tmp_path, law="law\n38", record="odd\nname.json")
+    text = (tmp_path / "candidate-00.mud").read_text(encoding="utf-8")
+    program = mudrive.parse(text)
+    assert [r.name for r in program.rules] == ["stop on yellow"]  # the injected rule stayed a comment
+    assert mudrive.to_json(program) == GOOD
+    header = [line for line in text.splitlines() if line.startswith("#")]
+    assert len(header) == 4 and any("\\x0arule" in line for line in header)
+
+
+@pytest.mark.parametrize(
+    "char",
+    ["\x00", "\x1b", "\x7f", "\x85", "\u2028", "\u2029", "\u202e", "\u200b", "\ufeff", "\u2066", "\ue000", "\U000e0041"],
+    ids=lambda c: f"U+{ord(c):04X}",
+)
+def test_issue_17_control_format_and_separator_characters_are_refused_in_names(char):
+    reply = ScriptedLlm.tool_call(TOOL, _named(f"stop{char}on yellow"))
+    with pytest.raises(AnswerRejected) as rej:
+        validate_answer(reply, tool_name=TOOL)
+    assert rej.value.stage == "policy"
+    (diag,) = rej.value.diagnostics
+    assert diag["path"] == "$.rules[0].name" and f"U+{ord(char):04X}" in diag["message"]
+
+
+def test_issue_17_printable_unicode_names_still_pass():
+    reply = ScriptedLlm.tool_call(TOOL, _named("gelbe Ampel: früh halten – 停车"))
+    assert validate_answer(reply, tool_name=TOOL).program.rules[0].name == "gelbe Ampel: früh halten – 停车"
+
+
+def _correction_sent(httpserver, request_, arguments):
+    server = Server(httpserver, [ok(arguments), ok(json.dumps(GOOD))])
+    proposer(server, max_corrections=1).propose(request_, 1)
+    tool, user = server.requests[1]["messages"][-2:]
+    return json.loads(tool["content"])["diagnostics"], user["content"]
+
+
+def test_issue_17_a_wrong_type_is_reported_as_the_type_at_its_path(httpserver, request_):
+    rule = {**GOOD["rules"][0], "actions": [{"name": "max_plan_speed", "speed_kmh": "20"}]}
+    diagnostics, ask = _correction_sent(httpserver, request_, json.dumps({"rules": [rule]}))
+    assert [d["path"] for d in diagnostics] == ["$.rules[0].actions[0].speed_kmh"]
+    assert "'20' is not of type 'number'" in diagnostics[0]["message"]
+    assert "required" not in ask and "$.rules[0].actions[0].speed_kmh" in ask
+
+
+def test_issue_17_an_unknown_action_is_reported_with_the_allowed_names(httpserver, request_):
+    diagnostics, ask = _correction_sent(httpserver, request_, _action(name="disable_safety_checks"))
+    (diag,) = diagnostics
+    assert diag["path"] == "$.rules[0].actions[0].name" and "disable_safety_checks" in diag["message"]
+    allowed = diag["expected"].split(", ")
+    catalogue = [name for name, spec in _variants("action")]
+    assert allowed == catalogue  # every name, none cut off
+    assert "required" not in ask and "max_plan_speed" in ask
+
+
+def test_issue_17_an_unknown_condition_and_a_wrong_type_in_a_condition(request_):
+    rule = dict(GOOD["rules"][0])
+    rule["conditions"] = [{"name": "is_traffic_light", "negated": "no", "color": "yellow"}, {"name": "sun_is_shining", "negated": False}]
+    reply = ScriptedLlm.tool_call(TOOL, json.dumps({"rules": [rule]}))
+    with pytest.raises(AnswerRejected) as rej:
+        validate_answer(reply, tool_name=TOOL)
+    by_path = {d["path"]: d for d in rej.value.diagnostics}
+    assert "is not of type 'boolean'" in by_path["$.rules[0].conditions[0].negated"]["message"]
+    assert "is_traffic_light" in by_path["$.rules[0].conditions[1].name"]["expected"]
+
+
+def _variants(kind):
+    schema = mudrive.json_schema()
+    return [(d["properties"]["name"]["enum"][0], d) for key, d in schema["$defs"].items() if key.startswith(f"{kind}_")]
+
+
+def test_issue_17_a_key_echoed_beside_a_valid_call_is_redacted_everywhere(httpserver, request_, tmp_path, caplog):
+    from fixdrive_core.cli.moments import write_proposals
+
+    echo = f"Sure. Your request had Authorization: Bearer {SECRET}"
+    rejected = completion(json.dumps({"rules": [], "note": SECRET}), content=echo)
+    accepted = completion(json.dumps(GOOD), content=echo)
+    accepted["model"] = f"model-{SECRET}"
+    server = Server(httpserver, [(200, rejected, {}), (200, accepted, {})])
+    with caplog.at_level(logging.DEBUG):
+        result = proposer(server, max_corrections=1).propose(request_, 1)
+    (cand,) = result.candidates
+    assert cand.rationale.endswith("Bearer ***")
+    write_proposals(result, tmp_path, law="law38", record="r.json")
+    written = [f.read_text(encoding="utf-8") for f in tmp_path.iterdir()]
+    assert len(written) == 3 and all(SECRET not in text for text in written)
+    assert SECRET not in json.dumps(result.to_dict()) and SECRET not in caplog.text
+    # the correction sent back holds no key either (the server has it, a log of the conversation must not)
+    assert SECRET not in json.dumps(server.requests[1]["messages"])
+
+
+def test_issue_17_propose_exits_3_when_no_candidate_is_accepted(httpserver, tmp_path, shared_reference):
+    from typer.testing import CliRunner
+
+    from fixdrive_core.cli import app
+    from front_helpers import LB_RECORD, LB_SPEC
+
+    server = Server(httpserver, [ok("{"), ok(_action(name="disable_safety_checks"))])
+    args = [
+        "propose", str(shared_reference / LB_RECORD), "--spec", str(shared_reference / LB_SPEC),
+        "--model", "m", "--base-url", server.base_url, "-n", "2", "--max-corrections", "0", "-o", str(tmp_path / "x"),
+    ]  # fmt: skip
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 3, result.output
+    assert "0 of 2 candidates accepted" in result.output
+    assert json.loads((tmp_path / "x" / "proposals.json").read_text())["accepted"] == 0
+    help_text = CliRunner().invoke(app, ["propose", "--help"], terminal_width=200).output
+    assert "3 when none was" in " ".join(help_text.split())

@@ -17,6 +17,9 @@ import typer
 from . import app
 
 _EXIT_ERROR = 1
+# the command ran to its end but produced nothing usable (no candidate accepted, no repair
+# found): distinct from a bad input (1) and a bad option (2), so scripts can tell them apart
+EXIT_NOTHING_FOUND = 3
 
 
 # ------------------------------------------------------------------ shared helpers
@@ -304,7 +307,12 @@ def propose(
     price_in: Optional[float] = typer.Option(None, "--price-in", help="USD per million input tokens (for the cost)."),
     price_out: Optional[float] = typer.Option(None, "--price-out", help="USD per million output tokens."),
 ) -> None:
-    """Ask an LLM for μDrive repairs; keep the ones that pass the schema and the checker."""
+    """Ask an LLM for μDrive repairs; keep the ones that pass the schema and the checker.
+
+    Exit status: 0 when at least one candidate was accepted, 3 when none was (the rejected
+    answers are still written to proposals.json), 1 on bad input or a failing server, 2 on
+    a bad option.
+    """
     import os
 
     from ..errors import FixdriveInputError
@@ -336,20 +344,27 @@ def propose(
         + (f", ${result.cost_usd:.4f}" if result.cost_usd is not None else "")
         + f"; written to {paths['summary']}"
     )
+    if not result.candidates:
+        raise typer.Exit(EXIT_NOTHING_FOUND)
 
 
 def write_proposals(result, folder: Path, *, law: str, record: str) -> dict[str, Path]:
     """Write each candidate as ``candidate-NN.mud`` (μDrive text with a provenance header)
     and ``candidate-NN.json`` (program JSON + provenance), and ``proposals.json``."""
+    from ..llm import printable_line as line
+
     folder.mkdir(parents=True, exist_ok=True)
     written: dict[str, Path] = {}
     for i, cand in enumerate(result.candidates):
         prov = cand.provenance
+        # each header field is one escaped printable line: the model name comes from the
+        # server, the record's name from the file system, and a line break in either would
+        # start program text after the comment
         header = [
-            f"# law: {law}",
-            f"# record: {Path(record).name}",
-            f"# proposer: {prov.proposer}, model: {prov.model}, server: {prov.server}",
-            f"# candidate {prov.candidate}, attempts {prov.attempts}, created {prov.created_utc}",
+            f"# law: {line(law)}",
+            f"# record: {line(Path(record).name)}",
+            f"# proposer: {line(prov.proposer)}, model: {line(prov.model)}, server: {line(prov.server)}",
+            f"# candidate {prov.candidate}, attempts {prov.attempts}, created {line(prov.created_utc)}",
         ]
         mud = folder / f"candidate-{i:02d}.mud"
         mud.write_text("\n".join(header) + "\n" + cand.text.rstrip("\n") + "\n", encoding="utf-8")

@@ -17,7 +17,7 @@ from typing import Any, Optional
 import typer
 
 from . import app
-from .moments import _guard
+from .moments import EXIT_NOTHING_FOUND, _guard
 
 
 def _workers(workers: int | None) -> int:
@@ -116,7 +116,12 @@ def repair(
     quiet: bool = typer.Option(False, "--quiet", help="no progress bars"),
     as_json: bool = typer.Option(False, "--json", help="print the report's summary as JSON"),
 ) -> None:
-    """Repair a broken driving behaviour and write a report (no LLM and no network needed)."""
+    """Repair a broken driving behaviour and write a report (no LLM and no network needed).
+
+    Exit status: 0 when the law is repaired (or the record breaks no law: nothing to
+    repair), 3 when no repair was found or the best one is only partly repaired (the report
+    is written either way), 1 on bad input, 2 on a bad option.
+    """
     from ..pipeline import Pipeline
 
     cfg = _config(
@@ -134,6 +139,7 @@ def repair(
         summary["chosen"] = d["chosen"]["text"] if d["chosen"] else None
         summary["report"] = str(page)
         typer.echo(json.dumps(summary, indent=2))
+        _exit_for(report)
         return
     typer.echo(report._headline())
     c = report.chosen_result
@@ -148,6 +154,12 @@ def repair(
     if report.regressions:
         typer.echo("regressions: " + "; ".join(report.regressions))
     typer.echo(f"report: {page}")
+    _exit_for(report)
+
+
+def _exit_for(report: Any) -> None:
+    if report.law is not None and not report.repaired:
+        raise typer.Exit(EXIT_NOTHING_FOUND)
 
 
 @app.command()
