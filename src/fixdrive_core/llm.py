@@ -370,6 +370,12 @@ def _no_constants(name: str) -> Any:
     raise ValueError(f"{name} is not valid JSON (use a number)")
 
 
+def _where(exc: json.JSONDecodeError) -> str:
+    # some of json's messages end in "at" ("Unterminated string starting at")
+    joint = " " if exc.msg.endswith(" at") else " at "
+    return f"{exc.msg}{joint}line {exc.lineno}, column {exc.colno}"
+
+
 def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in pairs:
@@ -384,7 +390,7 @@ def _parse_json(text: str) -> Any:
         return json.loads(text, parse_constant=_no_constants, object_pairs_hook=_no_duplicates)
     except json.JSONDecodeError as exc:
         raise AnswerRejected(
-            "json", [_diag(f"not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}", code="json")]
+            "json", [_diag(f"not valid JSON: {_where(exc)}", code="json")]
         ) from None
     except (ValueError, RecursionError) as exc:
         raise AnswerRejected("json", [_diag(f"not valid JSON: {exc}", code="json")]) from None

@@ -75,6 +75,12 @@ def _reject_constant(name: str) -> Any:
     raise ValueError(f"{name} is not a JSON number")
 
 
+def _where(exc: json.JSONDecodeError) -> str:
+    # some of json's messages end in "at" ("Unterminated string starting at")
+    joint = " " if exc.msg.endswith(" at") else " at "
+    return f"{exc.msg}{joint}line {exc.lineno}, column {exc.colno}"
+
+
 def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in pairs:
@@ -91,7 +97,7 @@ def _loads(text: str | bytes, source_name: str) -> Any:
         raise MudriveSchemaError(
             [
                 Diagnostic(
-                    f"not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}",
+                    f"not valid JSON: {_where(exc)}",
                     JsonPath(),
                     "json",
                     source_name=source_name,

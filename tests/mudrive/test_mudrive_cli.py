@@ -92,3 +92,44 @@ def test_check_reads_markdown_code_blocks_with_the_file_s_line_numbers(shared_re
     units = [d for d in json.loads(result.stdout) if d["code"] == "unit"]
     lines = path.read_text(encoding="utf-8").splitlines()
     assert units and all("ego_speed_leq(0.5)" in lines[d["span"]["line"] - 1] for d in units)
+
+
+# ------------------------------------------------------------------ issue 17: files and paths
+
+PROGRAM = 'rule "slow" trigger always then max_plan_speed(20) end\n'
+
+
+def test_issue_17_compile_refuses_an_output_it_cannot_write_before_compiling(tmp_path: Path) -> None:
+    path = _write(tmp_path, "p.mud", PROGRAM)
+    missing = runner.invoke(app, ["compile", str(path), "-o", str(tmp_path / "missing-dir" / "x.txt")])
+    assert missing.exit_code == 2 and isinstance(missing.exception, SystemExit)
+    assert "missing-dir does not exist" in missing.output
+    folder = runner.invoke(app, ["compile", str(path), "-o", str(tmp_path)])
+    assert folder.exit_code == 2 and "it is a folder" in folder.output
+
+
+def test_issue_17_fmt_write_reports_a_file_it_cannot_write(tmp_path: Path, monkeypatch) -> None:
+    path = _write(tmp_path, "p.mud", 'rule "slow" trigger always then max_plan_speed(20)   end')
+
+    def read_only(self, *args, **kwargs):  # the file system refuses, as for a read-only file
+        raise PermissionError(13, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "write_text", read_only)
+    result = runner.invoke(app, ["fmt", "--write", str(path)])
+    assert result.exit_code == 2 and isinstance(result.exception, SystemExit)
+    assert f"cannot write {path}: Permission denied" in result.output
+
+
+def test_issue_17_replay_takes_the_time_column_of_a_trace_or_names_the_accepted_ones(tmp_path: Path) -> None:
+    program = _write(tmp_path, "p.mud", PROGRAM)
+    trace = _write(tmp_path, "t.csv", "time,ego_speed_kmh\n0,10\n0.1,12\n")
+    ok = runner.invoke(app, ["replay", str(program), str(trace), "--json"])
+    assert ok.exit_code == 0, ok.output
+    timeline = json.loads(ok.stdout)
+    assert timeline["ticks"] == 2 and timeline["segments"][0]["end_s"] == 0.1
+    untimed = runner.invoke(app, ["replay", str(program), str(_write(tmp_path, "u.csv", "t,ego_speed_kmh\n0,10\n"))])
+    assert untimed.exit_code == 1 and "time_s or time" in untimed.output
+    unknown = runner.invoke(app, ["replay", str(program), str(_write(tmp_path, "s.csv", "time,speed\n0,10\n"))])
+    assert unknown.exit_code == 1 and "s.csv: " in unknown.output and "'speed'" in unknown.output
+    plot = runner.invoke(app, ["replay", str(program), str(trace), "--plot", str(tmp_path / "nope" / "p.png")])
+    assert plot.exit_code == 2 and "nope does not exist" in plot.output

@@ -12,7 +12,7 @@ import typer
 from ..ast import Program
 from ..errors import Diagnostic, MudriveError
 
-__all__ = ["read_text", "load_program", "markdown_program_text", "fail", "emit_diagnostics"]
+__all__ = ["read_text", "write_text", "check_output", "load_program", "markdown_program_text", "fail", "emit_diagnostics"]
 
 
 def read_text(path: Path) -> str:
@@ -23,6 +23,27 @@ def read_text(path: Path) -> str:
         return path.read_text(encoding="utf-8-sig")  # tolerate a byte-order mark
     except (OSError, UnicodeDecodeError) as exc:
         typer.echo(f"mudrive: cannot read {path}: {exc}", err=True)
+        raise typer.Exit(2) from None
+
+
+def check_output(path: Path) -> None:
+    """Exit 2 with a message unless ``path`` can be written: checked before any work is done."""
+    parent = path.parent
+    if path.is_dir():
+        typer.echo(f"mudrive: cannot write {path}: it is a folder", err=True)
+        raise typer.Exit(2)
+    if not parent.is_dir():
+        what = "is not a folder" if parent.exists() else "does not exist"
+        typer.echo(f"mudrive: cannot write {path}: the folder {parent} {what}", err=True)
+        raise typer.Exit(2)
+
+
+def write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path``; exit 2 with a message (no traceback) when that fails."""
+    try:
+        path.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        typer.echo(f"mudrive: cannot write {path}: {exc.strerror or exc}", err=True)
         raise typer.Exit(2) from None
 
 

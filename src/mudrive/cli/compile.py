@@ -10,7 +10,7 @@ import typer
 
 from ..errors import MudriveError
 from . import app
-from ._io import emit_diagnostics, fail, load_program
+from ._io import check_output, emit_diagnostics, fail, load_program, write_text
 
 
 class Target(str, Enum):
@@ -23,9 +23,15 @@ def compile_command(
     target: Annotated[Target, typer.Option("--target", "-t", help="the backend")] = Target.apollo,
     output: Annotated[Path | None, typer.Option("--output", "-o", help="write here instead of stdout")] = None,
 ) -> None:
-    """Compile a program for a backend; refuses, with reasons, what the backend cannot express."""
+    """Compile a program for a backend; refuses, with reasons, what the backend cannot express.
+
+    Exit status: 0 on success, 1 on a program the backend refuses, 2 on a file that cannot
+    be read or written.
+    """
     from ..backend_apollo import compile_apollo
 
+    if output is not None:
+        check_output(output)
     try:
         result = compile_apollo(load_program(file))
     except MudriveError as exc:
@@ -34,5 +40,5 @@ def compile_command(
     if output is None:
         typer.echo(result.text)
     else:
-        output.write_text(result.text, encoding="utf-8")
+        write_text(output, result.text)
         typer.echo(f"wrote {output}", err=True)

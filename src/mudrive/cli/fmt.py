@@ -9,7 +9,7 @@ import typer
 
 from ..errors import MudriveError
 from . import app
-from ._io import fail, read_text
+from ._io import fail, read_text, write_text
 
 
 @app.command()
@@ -45,7 +45,7 @@ def fmt(
                 )
                 status = 1
             elif canonical != text:
-                path.write_text(canonical, encoding="utf-8")
+                write_text(path, canonical)
         else:
             typer.echo(canonical, nl=False)
     raise typer.Exit(status)

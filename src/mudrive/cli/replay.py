@@ -28,10 +28,11 @@ import typer
 
 from ..errors import MudriveError
 from . import app
-from ._io import fail, load_program
+from ._io import check_output, fail, load_program
 
 __all__ = ["replay_command", "load_run", "lawbreaker_run", "replay_and_print"]
 
+_TIME_COLUMNS = ("time_s", "time")
 _LAWBREAKER_MARKERS = ("NPCAhead", "trafficLightAhead.color", "currentLane.number")
 
 
@@ -112,17 +113,27 @@ def _rows(path: Path, rows: list[dict[str, Any]]) -> tuple[list[float], list[Any
     times, states, commands = [], [], []
     for i, row in enumerate(rows):
         row = dict(row)
-        if "time_s" not in row:
-            raise MudriveError(f"{path}: row {i} has no time_s", hint="every row needs its time stamp in seconds")
+        # time_s is the sensed states' name; time is the column stlrobust.Trace.to_csv writes
+        key = next((k for k in _TIME_COLUMNS if k in row), None)
+        if key is None:
+            raise MudriveError(
+                f"{path}: row {i} has no time stamp",
+                hint=f"every row needs its time in seconds, in a column named {' or '.join(_TIME_COLUMNS)}",
+            )
         try:
-            times.append(float(row.pop("time_s")))
+            times.append(float(row.pop(key)))
         except (TypeError, ValueError):
-            raise MudriveError(f"{path}: row {i}: time_s is not a number") from None
+            raise MudriveError(f"{path}: row {i}: {key} is not a number") from None
+        if not math.isfinite(times[-1]):
+            raise MudriveError(f"{path}: row {i}: {key} is {times[-1]!r}, not a finite time stamp")
         cmds = row.pop("commands", []) or []
         if isinstance(cmds, str) or not all(isinstance(c, str) for c in cmds):
             raise MudriveError(f"{path}: row {i}: commands must be a list of command event names")
         commands.append(list(cmds))
-        states.append(SensedState.from_mapping(row, index=i))
+        try:
+            states.append(SensedState.from_mapping(row, index=i))
+        except MudriveError as exc:  # name the file: the state's own message knows only the row
+            raise MudriveError(f"{path}: {getattr(exc, 'message', exc)}", hint=getattr(exc, "hint", None)) from None
     if not states:
         raise MudriveError(f"{path}: the trace has no rows")
     return times, states, commands
@@ -236,12 +247,17 @@ def replay_and_print(
     the timeline (a table, or JSON); ``fixdrive replay`` shares it with ``mudrive replay``."""
     from ..replay import replay
 
+    if plot is not None:
+        check_output(plot)
     try:
         prog = load_program(program)
         try:
             times, states, commands = load()
         except MudriveError:
             raise
+        except (OSError, UnicodeDecodeError, csv.Error) as exc:
+            typer.echo(f"mudrive: cannot read {trace}: {getattr(exc, 'strerror', None) or exc}", err=True)
+            raise typer.Exit(2) from None
         except Exception as exc:  # a reader of another package (stlrobust, fixdrive_core) refused the file
             if type(exc).__module__.split(".")[0] in ("stlrobust", "fixdrive_core"):
                 raise MudriveError(f"{source}: {exc}") from None
