@@ -138,8 +138,8 @@ class Conflict:
 def _show(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
-    if isinstance(value, float) and value.is_integer():
-        return str(int(value))
+    if isinstance(value, float):  # numpy's float64 too, whose repr is np.float64(...) under numpy 2
+        return str(int(value)) if value.is_integer() else repr(float(value))
     return repr(value)
 
 
@@ -464,11 +464,11 @@ class Interpreter:
             raise MudriveRuntimeError("time_s must be a non-empty one-dimensional sequence of seconds")
         bad = np.flatnonzero(~np.isfinite(t))
         if bad.size:
-            raise MudriveRuntimeError(f"tick {int(bad[0])}: time {t[bad[0]]!r} s is not finite")
+            raise MudriveRuntimeError(f"tick {int(bad[0])}: time {float(t[bad[0]])!r} s is not finite")
         back = np.flatnonzero(np.diff(t) <= 0)
         if back.size:
             i = int(back[0]) + 1
-            raise MudriveRuntimeError(f"tick {i}: time {t[i]!r} s is not after the previous tick ({t[i - 1]!r} s)")
+            raise MudriveRuntimeError(f"tick {i}: time {float(t[i])!r} s is not after the previous tick ({float(t[i - 1])!r} s)")
         n = t.shape[0]
         given: dict[str, np.ndarray] = {}
         for name, values in (commands or {}).items():

@@ -505,8 +505,10 @@ def first_below(spec: "Spec | ast.Node", trace: "Trace", delta: Any = 0.0, **kwa
     """The smallest prefix index k with ρ(trace[:k+1]) <= δ, or ``None``; a sequence of
     deltas gives a list of answers. A prefix without an answer (NaN) is never below δ. The
     scan stops once every δ is answered."""
+    from .prefix import _delta
+
     many = isinstance(delta, (Sequence, np.ndarray))
-    deltas = [float(d) for d in delta] if many else [float(delta)]
+    deltas = [_delta(d) for d in delta] if many else [_delta(delta)]
     found: list[int | None] = [None] * len(deltas)
     for k, rho in enumerate(_prefixes(spec, trace, kwargs)):
         for j, d in enumerate(deltas):

@@ -113,10 +113,10 @@ class OnlineMonitor:
     def _check_time(self, first: float, index: int) -> None:
         k = self._st.length
         if not math.isfinite(first):
-            raise TraceError(f"time stamp {first!r} of update {index} is not finite", signal="time", index=index)
+            raise TraceError(f"time stamp {float(first)!r} of update {index} is not finite", signal="time", index=index)
         if k and first <= self._st.time[k - 1]:
             raise TraceError(
-                f"time stamp {first!r} of update {index} is not after the previous one ({self._st.time[k - 1]!r})",
+                f"time stamp {float(first)!r} of update {index} is not after the previous one ({float(self._st.time[k - 1])!r})",
                 signal="time",
                 index=index,
             )
@@ -252,12 +252,12 @@ class OnlineMonitor:
         k0 = self._st.length
         bad = np.flatnonzero(~np.isfinite(t))
         if bad.size:
-            raise TraceError(f"time stamp {t[bad[0]]!r} of update {k0 + bad[0]} is not finite", signal="time", index=int(k0 + bad[0]))
+            raise TraceError(f"time stamp {float(t[bad[0]])!r} of update {k0 + bad[0]} is not finite", signal="time", index=int(k0 + bad[0]))
         self._check_time(float(t[0]), k0)
         steps = np.flatnonzero(np.diff(t) <= 0)
         if steps.size:
             i = int(steps[0]) + 1
-            raise TraceError(f"time stamp {t[i]!r} of update {k0 + i} is not after the previous one", signal="time", index=k0 + i)
+            raise TraceError(f"time stamp {float(t[i])!r} of update {k0 + i} is not after the previous one", signal="time", index=k0 + i)
         cols = []
         for name in self.signals:
             if name not in columns:

@@ -24,7 +24,7 @@ import functools
 import importlib.resources
 import math
 import re
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -441,6 +441,28 @@ def _describe(value: Any) -> str:
     return "a formula"
 
 
+# longest chain folded to the left as written (``a & b & c`` = ``(a & b) & c``); a longer one
+# is folded into a balanced tree, whose depth grows with the logarithm of its length. Both
+# mean the same (& and | are associative); only the printed parentheses differ.
+_FLAT_CHAIN = 64
+# the grammars' chain rules (and_op, or_op): the AST class and the word used in messages
+_CHAINS: dict[str, tuple[type, str]] = {"and_op": (ast.And, "'and'"), "or_op": (ast.Or, "'or'")}
+
+
+def _fold(cls: type, operands: list[ast.Node], spans: list[SourceSpan | None]) -> ast.Node:
+    """``operands`` joined by ``cls`` (And or Or); ``spans[i]`` is the span of the chain up to
+    operand ``i + 1``, the span the left fold gives its node ``i``."""
+    if len(operands) <= _FLAT_CHAIN:
+        node = operands[0]
+        for right, span in zip(operands[1:], spans):
+            node = cls(node, right, span=span)
+        return node
+    mid = len(operands) // 2
+    left = _fold(cls, operands[:mid], spans[: mid - 1])
+    right = _fold(cls, operands[mid:], [_join(_span_of(operands[mid]), s) for s in spans[mid:]])
+    return cls(left, right, span=spans[-1])
+
+
 class _Builder:
     """Shared parts of the two surfaces' tree builders: coercions and spans.
 
@@ -460,8 +482,28 @@ class _Builder:
     def transform(self, tree: Any) -> Any:
         if not isinstance(tree, Tree):
             return tree
+        if tree.data in _CHAINS:
+            return self.chain(tree)
         children = [self.transform(c) if isinstance(c, Tree) else c for c in tree.children]
         return getattr(self, str(tree.data))(tree.meta, children)
+
+    def chain(self, tree: Tree, operand: Callable[[Any], ast.Node] | None = None) -> ast.Node:
+        """A chain ``a & b & c ...`` (or ``|``) without recursing along it.
+
+        The grammar's chains are left-recursive, so Lark hands over a tree as deep as the
+        chain is long: a spec of 100,000 laws joined by ``&`` would overflow the stack in
+        every recursive pass. The chain's operands are collected along the left spine in a
+        loop and folded by ``_fold``. ``operand`` builds each operand (default: its formula).
+        """
+        cls, word = _CHAINS[tree.data]
+        spine = [tree]
+        while isinstance(spine[-1].children[0], Tree) and spine[-1].children[0].data == tree.data:
+            spine.append(spine[-1].children[0])
+        spine.reverse()  # innermost (leftmost) node first
+        where = f"the operand of {word}"
+        build = operand or (lambda child: self.as_formula(self.transform(child), where))
+        operands = [build(spine[0].children[0])] + [build(node.children[-1]) for node in spine]
+        return _fold(cls, operands, [_meta_span(node.meta) for node in spine])
 
     # -- errors
     def fail(self, message: str, span: SourceSpan | None, hint: str | None = None) -> StlSyntaxError:
@@ -544,12 +586,6 @@ class _Builder:
     def _binary(self, cls: type, meta: Any, left: Any, right: Any, word: str) -> ast.Node:
         where = f"the operand of {word}"
         return cls(self.as_formula(left, where), self.as_formula(right, where), span=_meta_span(meta))
-
-    def and_op(self, meta: Any, children: list[Any]) -> ast.Node:
-        return self._binary(ast.And, meta, children[0], children[-1], "'and'")
-
-    def or_op(self, meta: Any, children: list[Any]) -> ast.Node:
-        return self._binary(ast.Or, meta, children[0], children[-1], "'or'")
 
     def not_op(self, meta: Any, children: list[Any]) -> ast.Node:
         return ast.Not(self.as_formula(children[-1], "the operand of 'not'"), span=_meta_span(meta))
@@ -949,9 +985,7 @@ def _lawbreaker_document(tree: Tree, text: str, source_name: str) -> Document:
             text, source_name, "no assertion in the file", _span_at(text, max(len(text.rstrip()) - 1, 0)) if text.strip() else None,
             hint="a LawBreaker file states what the trace must satisfy with `trace |= formula;`",
         )
-    formula = assertions[0][2]
-    for _, _, extra, _ in assertions[1:]:
-        formula = ast.And(formula, extra, span=extra.span)
+    formula = _fold(ast.And, [a[2] for a in assertions], [a[2].span for a in assertions[1:]])
     laws: dict[str, ast.Node] = {}
     single_anonymous = len(assertions) == 1 and len(assertions[0][3]) == 1 and assertions[0][3][0][0] is None
     if not single_anonymous:
@@ -990,9 +1024,7 @@ def _assertion(builder: _LawBreakerBuilder, expr: Any, conjuncts: list[tuple[str
     while isinstance(inner, Tree) and inner.data == "paren":
         inner = inner.children[0]
     if isinstance(inner, Tree) and inner.data == "and_op":
-        left = _assertion(builder, inner.children[0], conjuncts)
-        right = _assertion(builder, inner.children[-1], conjuncts)
-        return ast.And(left, right, span=_meta_span(inner.meta))
+        return builder.chain(inner, lambda child: _assertion(builder, child, conjuncts))
     formula = builder.as_formula(builder.transform(expr), "the assertion")
     conjuncts.append((_conjunct_name(inner, builder.env), formula))
     return formula

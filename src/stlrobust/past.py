@@ -408,11 +408,11 @@ class PastMonitor:
         n = t.shape[0]
         bad = np.flatnonzero(~np.isfinite(t))
         if bad.size:
-            raise TraceError(f"time stamp {t[bad[0]]!r} of sample {int(bad[0])} is not finite", signal="time", index=int(bad[0]))
+            raise TraceError(f"time stamp {float(t[bad[0]])!r} of sample {int(bad[0])} is not finite", signal="time", index=int(bad[0]))
         back = np.flatnonzero(np.diff(t) <= 0)
         if back.size:
             i = int(back[0]) + 1
-            raise TraceError(f"time stamp {t[i]!r} of sample {i} is not after the previous one ({t[i - 1]!r})", signal="time", index=i)
+            raise TraceError(f"time stamp {float(t[i])!r} of sample {i} is not after the previous one ({float(t[i - 1])!r})", signal="time", index=i)
         nsig = len(self.signals)
         if isinstance(columns, Mapping):
             xs = np.empty(max(nsig * n, 1))

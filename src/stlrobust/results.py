@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from . import ast
-from .prefix import first_below_array, prefix_robustness
+from .prefix import _delta, first_below_array, prefix_robustness
 from .trace import Trace
 
 __all__ = ["Moment", "RuleResult", "LawResult", "LawReport", "evaluate_laws", "subrules", "split_subrules"]
@@ -200,7 +200,12 @@ def evaluate_laws(
     check_semantics(semantics, {})
     if semantics != "textbook":
         truncated_only(mode, semantics)
-    ds = tuple(float(d) for d in deltas)
+    from .offline import mode_code
+
+    # a NaN threshold would answer "none" for every law (nothing is <= NaN), which reads as
+    # "never violated": refused with the mode, before the first pass
+    ds = tuple(_delta(d) for d in deltas)
+    mode_code(mode)
     laws = dict(spec.laws) or {spec.name or "formula": spec}
     results = []
     for name, law in laws.items():

@@ -56,14 +56,14 @@ class Trace:
         bad = np.flatnonzero(~np.isfinite(t))
         if bad.size:
             i = int(bad[0])
-            raise TraceError(f"time stamp {i} is {t[i]!r}; time stamps must be finite", signal="time", index=i)
+            raise TraceError(f"time stamp {i} is {float(t[i])!r}; time stamps must be finite", signal="time", index=i)
         steps = np.diff(t)
         bad = np.flatnonzero(steps <= 0)
         if bad.size:
             i = int(bad[0]) + 1
             kind = "duplicate" if steps[i - 1] == 0 else "out of order"
             raise TraceError(
-                f"time stamp {i} ({t[i]!r}) is {kind}: it must be greater than stamp {i - 1} ({t[i - 1]!r})",
+                f"time stamp {i} ({float(t[i])!r}) is {kind}: it must be greater than stamp {i - 1} ({float(t[i - 1])!r})",
                 signal="time",
                 index=i,
                 hint="sort the samples by time and drop duplicates before building the trace",

@@ -52,10 +52,10 @@ def evaluate(
     """Robustness of SPEC on TRACE, overall and per law (and the moments with --prefix)."""
     from ..compiler import compile as compile_spec
     from ..errors import StlError
+    from ..prefix import _delta
     from ..results import evaluate_laws
     from ..trace import Trace
 
-    deltas = tuple(delta) or (0.0,)
     try:
         # checked before any work (docs/semantics.md lists the three)
         from ..spec import check_semantics, truncated_only
@@ -65,6 +65,7 @@ def evaluate(
             raise StlError(f"unknown mode {mode!r} (--mode): expected truncated or interval")
         if semantics != "textbook" and prefix:
             truncated_only(mode, semantics)
+        deltas = tuple(_delta(d) for d in delta) or (0.0,)
         if not spec_path.is_file():
             raise StlError(f"{spec_path}: no such spec file")
         spec = compile_spec(spec_path)
