@@ -50,6 +50,8 @@ __all__ = [
     "localise",
     "localise_record",
     "split_sub_rules",
+    "check_options",
+    "check_laws",
     "plot_robustness",
 ]
 
@@ -183,6 +185,27 @@ def split_sub_rules(formula: Any, definitions: Mapping[str, Any], law: str) -> l
 # ------------------------------------------------------------------ localise
 
 
+def check_options(*, delta: float = DEFAULT_DELTA, mode: str = "truncated", semantics: str = "textbook") -> float:
+    """Refuse a bad ``delta``, ``mode`` or ``semantics`` (before any record is read); the delta as a float."""
+    _check_mode(mode)
+    if semantics not in SEMANTICS:
+        raise FixdriveInputError(f"unknown semantics {semantics!r}", hint="use one of: " + ", ".join(SEMANTICS))
+    if semantics != "textbook" and mode != "truncated":
+        raise FixdriveInputError(f"the {semantics} semantics has no interval mode", hint="use --mode truncated")
+    try:
+        value = float(delta)
+    except (TypeError, ValueError):
+        raise FixdriveInputError(f"delta must be a number, got {delta!r}") from None
+    if not math.isfinite(value) or value < 0:
+        raise FixdriveInputError(f"delta must be a finite number >= 0, got {value!r}")
+    return value
+
+
+def check_laws(spec: "Spec", laws: Sequence[str] | None) -> None:
+    """Refuse law names the spec does not have (with the names it has)."""
+    _law_specs(spec, laws)
+
+
 def _check_mode(mode: str) -> None:
     if mode not in MODES:
         raise FixdriveInputError(f"unknown mode {mode!r}", hint="use one of: " + ", ".join(MODES))
@@ -261,15 +284,8 @@ def localise(
     ``semantics="lawbreaker"`` evaluates every prefix as LawBreaker does (rtamt 0.2.8's
     dense-time monitor; quadratic, for LawBreaker-sized records; truncated mode only).
     """
-    _check_mode(mode)
-    if semantics not in SEMANTICS:
-        raise FixdriveInputError(f"unknown semantics {semantics!r}", hint="use one of: " + ", ".join(SEMANTICS))
-    if semantics != "textbook" and mode != "truncated":
-        raise FixdriveInputError(f"the {semantics} semantics has no interval mode", hint="use --mode truncated")
+    delta = check_options(delta=delta, mode=mode, semantics=semantics)
     extra: dict[str, Any] = {"semantics": semantics}
-    delta = float(delta)
-    if not math.isfinite(delta) or delta < 0:
-        raise FixdriveInputError(f"delta must be a finite number >= 0, got {delta!r}")
     results: list[LawMoments] = []
     for name, law_spec in _law_specs(spec, laws):
         prefix = np.asarray(law_spec.prefix_robustness(trace, mode=mode, **extra), dtype=np.float64)

@@ -17,6 +17,7 @@ the replays, and a memo makes every (program, seed) one simulator run.
 from __future__ import annotations
 
 import math
+import re
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -44,15 +45,26 @@ class _Target:
     record: Any | None  # a record given by the user (else the first failing baseline run)
     spec: str
     source: str
+    spec_name: str = "<spec>"  # the spec file's name (or the scenario's), for its diagnostics
 
 
-def resolve_target(target: Any, spec: str | None = None) -> _Target:
+# a spec given as text is a formula; one that reads as a file name (no blank, a file suffix)
+# is a file, and a missing one an error, never a formula over a signal called "nope.txt"
+_SPEC_FILE = re.compile(r"[^\s()&|<>=!~]+\.(txt|stl|spec|lb)")
+
+
+def resolve_target(target: Any, spec: str | Path | None = None) -> _Target:
     """A scenario (object, shipped name, JSON file) or a record (object or file) to repair.
 
     A record is repaired by replaying the scenario it was recorded in (``meta.scenario``), so
-    only records of known scenarios can be verified.
+    only records of known scenarios can be verified. ``spec`` is a spec file (a ``Path``, or
+    a ``str`` naming an existing file or ending in a spec suffix) or the spec's text; it is
+    compiled here, so a bad spec is reported before any run, under its own file name.
     """
+    import stlrobust
+
     from . import scenarios
+    from .errors import FixdriveInputError
     from .scene import Record
 
     record = None
@@ -73,19 +85,37 @@ def resolve_target(target: Any, spec: str | None = None) -> _Target:
         scen = target
         source = getattr(target, "name", source)
     if record is not None:
+        # a record is repaired by replaying its scenario: a record of another program
+        # (LawBreaker's "scenario0", an Apollo drive) names none the simulator has
         name = record.meta.scenario
-        if not name:
+        try:
+            scen = scenarios.load(name) if name else None
+        except FixdriveInputError:
+            scen = None
+        if scen is None:
             raise PipelineError(
-                "this record names no scenario, so a repair cannot be replayed",
+                f"{source}: this {record.meta.source} record "
+                + (f"names the scenario {name!r}, which the built-in simulator does not have" if name else "names no scenario")
+                + ", so a repair cannot be replayed and verified",
                 stage="baseline",
-                hint="repair a shipped scenario (`fixdrive scenarios`) or a record the simulator wrote",
+                hint="repair a shipped scenario (`fixdrive scenarios`), a scenario JSON file or a record of "
+                "`fixdrive simulate -o`; `fixdrive localise|render|prompt|propose RECORD --spec SPEC` take any record",
             )
-        scen = scenarios.load(name)
-    if spec is not None:
-        spec_text = Path(spec).read_text(encoding="utf-8") if Path(str(spec)).is_file() else str(spec)
+    if spec is None:
+        spec_text, spec_name = scen.spec, f"{scen.name}.spec"
+    elif isinstance(spec, Path) or Path(spec).is_file() or _SPEC_FILE.fullmatch(spec.strip()):
+        spec_path = Path(spec)
+        if not spec_path.is_file():
+            raise FixdriveInputError(f"--spec {spec}: " + ("not a file" if spec_path.exists() else "no such file"))
+        try:
+            spec_text = spec_path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise FixdriveInputError(f"--spec {spec}: cannot read it: {getattr(exc, 'strerror', None) or exc}") from None
+        spec_name = str(spec_path)
     else:
-        spec_text = scen.spec
-    return _Target(scen, record, spec_text, source)
+        spec_text, spec_name = str(spec), "<spec>"
+    stlrobust.compile(spec_text, source_name=spec_name)  # its errors carry the file, line and column
+    return _Target(scen, record, spec_text, source, spec_name)
 
 
 def _is_scenario_file(path: Path) -> bool:
@@ -275,6 +305,14 @@ class Pipeline:
         cfg = self.config
         steps: list[Any] = []
         tgt = resolve_target(target, spec)
+        try:
+            spec_obj = stlrobust.compile(tgt.spec, source_name=tgt.spec_name)
+        except stlrobust.StlError as exc:
+            raise PipelineError(f"the spec does not compile: {exc}", stage="localise") from exc
+        if cfg.law is not None:  # before the baseline runs: a wrong name costs nothing
+            from .localise import check_laws
+
+            check_laws(spec_obj, [cfg.law])
         seeds = cfg.seed_list()
         verifier = Verifier(
             tgt.scenario, tgt.spec, law=cfg.law, seeds=seeds, executor=self.executor,
@@ -302,10 +340,6 @@ class Pipeline:
 
         # 2. localise: violation and near-miss moments of the law to repair
         clock = _Clock("localise", self.progress, 1)
-        try:
-            spec_obj = stlrobust.compile(tgt.spec)
-        except stlrobust.StlError as exc:
-            raise PipelineError(f"the spec does not compile: {exc}", stage="localise") from exc
         loc, _trace = localise_record(record, spec_obj, delta=cfg.delta, mode=cfg.mode, laws=[cfg.law] if cfg.law else None)
         steps.append(clock.done())
         if not loc.broken:

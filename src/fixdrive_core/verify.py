@@ -218,6 +218,14 @@ def run_task(task: Task) -> RunVerdict:
 
 
 def _describe(exc: BaseException) -> str:
+    from mudrive.errors import MudriveError
+    from stlrobust.errors import StlError
+
+    from .errors import FixdriveError
+
+    if isinstance(exc, (StlError, MudriveError, FixdriveError)):
+        return str(exc)  # a message for the user, which names its own place (file:line:col)
+    # anything else is a defect: where it happened helps the report of it
     last = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
     where = f" at {last.filename.rsplit('/', 1)[-1]}:{last.lineno}" if last else ""
     return f"{type(exc).__name__}: {exc}{where}"

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import sys
 from pathlib import Path
 from typing import Any, Optional
@@ -25,9 +26,46 @@ EXIT_NOTHING_FOUND = 3
 # ------------------------------------------------------------------ shared helpers
 
 
+# a rendered diagnostic already says "error:" after its place (file:line:col: error: ...)
+_RENDERED = re.compile(r"^[^\n]*?\berror: ")
+
+
 def _fail(exc: Exception) -> None:
-    typer.echo(f"error: {exc}", err=True)
+    text = str(exc)
+    typer.echo(text if _RENDERED.match(text) else f"error: {text}", err=True)
     raise typer.Exit(_EXIT_ERROR)
+
+
+def check_output_file(path: Path, option: str = "-o", suffixes: tuple[str, ...] = (), *, makes_parents: bool = False) -> None:
+    """Refuse, before any work, an output file that cannot be written where asked
+    (``makes_parents``: the command makes missing folders on the way)."""
+    from ..errors import FixdriveInputError
+
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise FixdriveInputError(
+            f"{option} {path}: the command writes {' or '.join(x.lstrip('.').upper() for x in suffixes)}",
+            hint=f"give a file name ending in {' or '.join(suffixes)}",
+        )
+    if path.is_dir():
+        raise FixdriveInputError(f"{option} {path}: is a folder, expected a file name")
+    if makes_parents:
+        check_output_dir(path.parent, option)
+    elif not path.parent.is_dir():
+        what = "is not a folder" if path.parent.exists() else "does not exist"
+        raise FixdriveInputError(f"{option} {path}: the folder {path.parent} {what}")
+
+
+def check_output_dir(path: Path, option: str = "-o") -> None:
+    """Refuse, before any work, an output folder that is a file or cannot be made."""
+    from ..errors import FixdriveInputError
+
+    if path.exists() and not path.is_dir():
+        raise FixdriveInputError(f"{option} {path}: is a file, expected a folder", hint="give the name of a new or existing folder")
+    ancestor = path
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if ancestor.exists() and not ancestor.is_dir():
+        raise FixdriveInputError(f"{option} {path}: {ancestor} is a file, so the folder cannot be made")
 
 
 def _guard(fn):
@@ -47,6 +85,8 @@ def _guard(fn):
             _fail(exc)
         except OSError as exc:
             _fail(OSError(f"{getattr(exc, 'filename', '') or ''}: {exc.strerror or exc}".lstrip(": ")))
+        except RecursionError:
+            _fail(RuntimeError("the input is nested too deeply to read"))
 
     return wrapper
 
@@ -61,7 +101,19 @@ def load_any_record(path: Path, road_map: Path | None = None):
 def _spec(path: Path):
     import stlrobust
 
+    from ..errors import FixdriveInputError
+
+    if not path.is_file():
+        raise FixdriveInputError(f"--spec {path}: no such file" if not path.exists() else f"--spec {path}: not a file")
     return stlrobust.compile(path)
+
+
+def _check_profile(profile: str | None) -> None:
+    from ..errors import FixdriveInputError
+    from ..records.signals import PROFILES
+
+    if profile is not None and profile not in PROFILES:
+        raise FixdriveInputError(f"unknown --profile {profile!r}", hint="use one of: " + ", ".join(PROFILES))
 
 
 def _localise(
@@ -74,10 +126,17 @@ def _localise(
     road_map: Path | None = None,
     semantics: str = "textbook",
 ):
-    from ..localise import localise_record
+    from ..errors import FixdriveInputError
+    from ..localise import check_laws, check_options, localise_record
 
-    record = load_any_record(record_path, road_map)
+    # everything that can be checked is checked before the record is read
+    check_options(delta=delta, mode=mode, semantics=semantics)
+    _check_profile(profile)
     spec = _spec(spec_path)
+    check_laws(spec, laws or None)
+    if not record_path.is_file():
+        raise FixdriveInputError(f"{record_path}: no such file" if not record_path.exists() else f"{record_path}: not a file")
+    record = load_any_record(record_path, road_map)
     loc, trace = localise_record(record, spec, delta=delta, mode=mode, laws=laws or None, profile=profile, semantics=semantics)
     return record, spec, loc, trace
 
@@ -128,6 +187,8 @@ def localise(
     plot: Optional[Path] = typer.Option(None, "--plot", help="Write a robustness-over-time plot (PNG)."),
 ) -> None:
     """The violation (ρ ≤ 0) and near-miss (ρ ≤ δ) moments of every law."""
+    if plot is not None:
+        check_output_file(plot, "--plot", (".png",))
     rec, _spec_obj, loc, _trace = _localise(record, spec, law, delta, mode, profile, road_map, semantics)
     if plot is not None:
         from ..localise import plot_robustness
@@ -219,6 +280,7 @@ def render(
     """Draw one scene of a record: bird's-eye view and dashboard."""
     from ..render import render_moment
 
+    check_output_file(output, "-o", (".png",))
     if spec is None:
         rec = load_any_record(record, road_map)
         index, label = _index_of(rec, at)
@@ -257,6 +319,9 @@ def prompt(
     """Build the six-part multimodal prompt for one broken law."""
     from ..prompt import build_prompt
 
+    check_output_file(output, "-o", (".json",))
+    if images is not None:
+        check_output_dir(images, "--images")
     rec, _s, loc, _t = _localise(record, spec, [law] if law else None, delta, mode, profile, road_map)
     lm = _pick_law(loc, law)
     tools = _tools()
@@ -321,8 +386,10 @@ def propose(
 
     if llm != "openai":
         raise FixdriveInputError(f"unknown --llm {llm!r}", hint="use openai (it covers vLLM, Ollama, llama.cpp, LM Studio)")
-    rec, _s, loc, _t = _localise(record, spec, [law] if law else None, delta, mode, profile, road_map)
-    lm = _pick_law(loc, law)
+    if n < 1:
+        raise FixdriveInputError(f"-n must be at least 1, got {n}")
+    check_output_dir(output)
+    # the proposer checks the model, the key and --structured: before the record is localised
     proposer = LlmProposer(
         model=model,
         base_url=base_url,
@@ -336,6 +403,8 @@ def propose(
         price_in_per_mtok=price_in,
         price_out_per_mtok=price_out,
     )
+    rec, _s, loc, _t = _localise(record, spec, [law] if law else None, delta, mode, profile, road_map)
+    lm = _pick_law(loc, law)
     result = proposer.propose(RepairRequest(record=rec, moments=lm), n)
     paths = write_proposals(result, output, law=lm.law, record=str(record))
     typer.echo(

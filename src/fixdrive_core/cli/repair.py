@@ -17,7 +17,7 @@ from typing import Any, Optional
 import typer
 
 from . import app
-from .moments import EXIT_NOTHING_FOUND, _guard
+from .moments import EXIT_NOTHING_FOUND, _guard, check_output_dir, check_output_file
 
 
 def _workers(workers: int | None) -> int:
@@ -98,7 +98,7 @@ class _Bars:
 @_guard
 def repair(
     target: str = typer.Argument(..., metavar="SCENARIO|RECORD", help="a shipped scenario (`fixdrive scenarios`), a scenario JSON file, or a record the simulator wrote"),
-    spec: Optional[str] = typer.Option(None, "--spec", help="spec file (LawBreaker dialect) to repair against; default: the scenario's own"),
+    spec: Optional[Path] = typer.Option(None, "--spec", help="spec file (LawBreaker dialect) to repair against; default: the scenario's own"),
     law: Optional[str] = typer.Option(None, "--law", help="the law to repair (default: the earliest broken)"),
     proposer: str = typer.Option("search", "--proposer", help="search (no LLM needed) or llm"),
     n: int = typer.Option(20, "-n", "--candidates", help="repairs to ask the proposer for"),
@@ -122,14 +122,16 @@ def repair(
     repair), 3 when no repair was found or the best one is only partly repaired (the report
     is written either way), 1 on bad input, 2 on a bad option.
     """
-    from ..pipeline import Pipeline
+    from ..pipeline import Pipeline, resolve_target
 
+    check_output_dir(out)
     cfg = _config(
         proposer=proposer, candidates=n, seeds=seeds, workers=_workers(workers), law=law, regression=regression,
         regression_seeds=regression_seeds, delta=delta, search_budget=search_budget,
         regression_scenarios=tuple(regression_scenario) if regression_scenario else None,
     )
     prop = _proposer(proposer, model=model, base_url=base_url, text_only=text_only, search_budget=search_budget, config=cfg)
+    resolve_target(target, spec)  # the target and the spec, checked before the progress bars start
     with _Bars(not quiet and not as_json) as bars, Pipeline(proposer=prop, config=cfg, progress=bars) as pipe:
         report = pipe.run(target, spec=spec)
     page = report.save(out)
@@ -182,6 +184,8 @@ def benchmark(
     """Repair all eight benchmark scenarios and print the paper's table as measured here."""
     from ..benchmark import run_benchmark
 
+    if json_out is not None:
+        check_output_file(json_out, "--json", (".json",), makes_parents=True)
     cfg = _config(
         proposer=proposer, candidates=n, seeds=seeds, workers=_workers(workers), regression=regression,
         regression_seeds=regression_seeds, render=False, search_budget=search_budget,

@@ -17,6 +17,7 @@ from typing import Any, Optional
 import typer
 
 from . import app
+from .moments import check_output_dir
 
 _EXIT_ERROR = 1
 
@@ -60,9 +61,10 @@ def _read_program(path: Path) -> str:
     from mudrive.errors import MudriveError
 
     try:
-        mudrive.check(mudrive.parse(text))
-    except MudriveError as exc:
-        _fail(f"{path}: {exc}")
+        mudrive.check(mudrive.parse(text, source_name=str(path)))
+    except MudriveError as exc:  # the diagnostic names the file, line and column itself
+        typer.echo(str(exc), err=True)
+        raise typer.Exit(_EXIT_ERROR) from None
     return text
 
 
@@ -94,6 +96,8 @@ def simulate_cmd(
     from ..sim.simulator import BuiltinSimulator
 
     try:
+        if output is not None:
+            check_output_dir(output)
         scen = load(scenario)
         executor: Any = RayExecutor() if ray else LocalExecutor(workers)
     except FixdriveError as exc:
@@ -126,7 +130,10 @@ def simulate_cmd(
             if ray:
                 executor.shutdown()
     if output is not None:
-        output.mkdir(parents=True, exist_ok=True)
+        try:
+            output.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            _fail(f"-o {output}: cannot make the folder: {exc.strerror or exc}")
     table = Table(title=f"{scen.name}" + (f" with {program.name}" if program else " at Apollo 9.0 defaults"))
     for col in ("seed", "outcome", "ρ", "verdict", "avg km/h", "max km/h", "max |a|", "min gap m", "stop s", "energy kJ"):
         table.add_column(col, justify="right")
@@ -142,7 +149,10 @@ def simulate_cmd(
         m = Metrics(**res.metrics)
         metrics.append(m)
         if output is not None:
-            res.record.save(output / f"{scen.name}_seed{res.seed}.jsonl")
+            try:
+                res.record.save(output / f"{scen.name}_seed{res.seed}.jsonl")
+            except OSError as exc:
+                _fail(f"{output / f'{scen.name}_seed{res.seed}.jsonl'}: cannot write the record: {exc.strerror or exc}")
             if apollo_record:
                 from ..records.apollo_writer import write_apollo_record
                 from ..records.roadmap import save_road_map

@@ -11,6 +11,7 @@ from typing import Optional
 import typer
 
 from . import app
+from .moments import check_output_file
 
 
 @app.command("trace")
@@ -38,6 +39,7 @@ def trace_command(
         suffix = output.suffix.lower()
         if suffix not in (".csv", ".parquet", ".pq"):
             raise typer.BadParameter("the output must end in .csv or .parquet", param_hint="-o")
+        check_output_file(output)
         rec = read_record(record, road_map=road_map, reorder=reorder)
         trace = to_trace(rec, profile=profile)
         if suffix == ".csv":

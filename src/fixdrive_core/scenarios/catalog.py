@@ -87,6 +87,9 @@ def load(name: str) -> Scenario:
         return normals[name]
     if name.endswith(".json") and Path(name).is_file():
         return load_file(name)
+    if name.endswith(".json") or "/" in name or "\\" in name:  # a file name, not a scenario name
+        what = "is not a file" if Path(name).exists() else "no such file"
+        raise ScenarioError(f"{name}: {what}", hint="give a scenario JSON file, or a shipped scenario (`fixdrive scenarios`)")
     close = [n for n in names() if name.lower() in n.lower()][:5]
     raise ScenarioError(f"unknown scenario {name!r}", hint=("did you mean " + ", ".join(close)) if close else "`fixdrive scenarios` lists them")
 

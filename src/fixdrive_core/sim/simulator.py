@@ -59,11 +59,18 @@ def run_request(request: SimulationRequest) -> SimulationResult:
             wall_time_s=time.perf_counter() - t0,
         )
     except Exception as exc:  # noqa: BLE001 - reported for this run, never raised into the batch
-        last = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
-        where = f" ({last.filename.rsplit('/', 1)[-1]}:{last.lineno})" if last else ""
-        return SimulationResult(
-            scenario=name, seed=request.seed, outcome="error", error=f"{type(exc).__name__}: {exc}{where}", wall_time_s=time.perf_counter() - t0
-        )
+        from mudrive.errors import MudriveError
+        from stlrobust.errors import StlError
+
+        from ..errors import FixdriveError
+
+        if isinstance(exc, (StlError, MudriveError, FixdriveError)):
+            error = str(exc)  # a message for the user, which names its own place
+        else:  # a defect: where it happened helps the report of it
+            last = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
+            where = f" ({last.filename.rsplit('/', 1)[-1]}:{last.lineno})" if last else ""
+            error = f"{type(exc).__name__}: {exc}{where}"
+        return SimulationResult(scenario=name, seed=request.seed, outcome="error", error=error, wall_time_s=time.perf_counter() - t0)
 
 
 class BuiltinSimulator:
