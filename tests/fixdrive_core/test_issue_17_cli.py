@@ -138,3 +138,16 @@ def test_issue_17_pipeline_errors_are_fixdrive_errors():
     with pytest.raises(FixdriveError) as err:
         resolve_target("S4", Path(__file__).parent / "no_such_spec.txt")
     assert "no_such_spec.txt" in str(err.value)
+
+
+def test_issue_17_a_scenario_file_with_a_bad_spec_is_reported_at_load(tmp_path):
+    import fixdrive_core.scenarios as scenarios
+
+    data = json.loads((Path(scenarios.__file__).parent / "data" / "s4_passes_on_red.json").read_text())
+    data["spec"] = BAD_SPEC
+    path = tmp_path / "bad_scenario.json"
+    path.write_text(json.dumps(data))
+    for command in ("simulate", "repair"):
+        result = invoke(command, path, "--seeds", "1", *(["-o", tmp_path / "r"] if command == "repair" else []))
+        assert result.exit_code == 1, command
+        assert result.output.startswith(f"{path} (spec):1:18: error: unexpected ')'"), result.output

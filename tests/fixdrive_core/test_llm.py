@@ -653,3 +653,20 @@ def test_issue_17_propose_exits_3_when_no_candidate_is_accepted(httpserver, tmp_
     assert json.loads((tmp_path / "x" / "proposals.json").read_text())["accepted"] == 0
     help_text = CliRunner().invoke(app, ["propose", "--help"], terminal_width=200).output
     assert "3 when none was" in " ".join(help_text.split())
+
+
+def test_issue_17_repair_exits_3_when_no_repair_is_found(httpserver, tmp_path):
+    from typer.testing import CliRunner
+
+    from fixdrive_core.cli import app
+
+    server = Server(httpserver, [ok(_action(name="disable_safety_checks")) for _ in range(40)])
+    out = tmp_path / "report"
+    args = [
+        "repair", "S5", "--proposer", "llm", "--model", "m", "--base-url", server.base_url, "-n", "1",
+        "--seeds", "1", "--workers", "1", "--no-regression", "--quiet", "-o", str(out),
+    ]  # fmt: skip
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 3, result.output
+    assert "no repair found" in result.output and (out / "report.json").is_file()
+    assert json.loads((out / "report.json").read_text())["repaired"] is False

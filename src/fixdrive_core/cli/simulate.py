@@ -17,13 +17,14 @@ from typing import Any, Optional
 import typer
 
 from . import app
-from .moments import check_output_dir
+from .moments import _RENDERED, check_output_dir
 
 _EXIT_ERROR = 1
 
 
 def _fail(message: str, hint: str | None = None) -> None:
-    typer.echo(f"error: {message}" + (f"\nhint: {hint}" if hint else ""), err=True)
+    text = message if _RENDERED.match(message) else f"error: {message}"
+    typer.echo(text + (f"\nhint: {hint}" if hint else ""), err=True)
     raise typer.Exit(_EXIT_ERROR)
 
 

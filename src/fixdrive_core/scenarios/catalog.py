@@ -116,7 +116,14 @@ def load_file(path: str | Path) -> Scenario:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ScenarioError(f"not JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})", source=str(p)) from None
-    return check_buildable(parse_scenario(data, str(p)), str(p))
+    scenario = check_buildable(parse_scenario(data, str(p)), str(p))
+    import stlrobust
+
+    try:  # a spec that does not compile is an error of this file, not of every run
+        stlrobust.compile(scenario.spec, source_name=f"{p} (spec)")
+    except stlrobust.StlError as exc:
+        raise ScenarioError(str(exc)) from None
+    return scenario
 
 
 # the package façade's name for ``load`` (``fixdrive_core.load_scenario``)

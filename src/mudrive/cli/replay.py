@@ -5,7 +5,7 @@ TRACE is one of
 * a table of LawBreaker signals (``.csv`` / ``.parquet`` with a ``time`` column in
   seconds, e.g. written by ``stlrobust.Trace.to_csv`` or ``fixdrive trace``), converted to
   sensed states by ``mudrive.state.lawbreaker_columns``;
-* a table of sensed states (``.csv`` with a ``time_s`` column and ``SensedState`` field
+* a table of sensed states (``.csv`` with a ``time_s`` (or ``time``) column and ``SensedState`` field
   names, or ``.jsonl`` with one ``{"time_s": ..., <field>: ...}`` object per line); an
   optional ``commands`` column/key holds the command events of each tick (``;``-separated
   in a CSV, a list in JSON lines).
