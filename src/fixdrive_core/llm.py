@@ -102,15 +102,14 @@ def printable_line(text: Any, limit: int = 200) -> str:
     """``text`` as one line of printable characters: what a server sends for a header field
     (the model's name, an id) may be written beside a program, never into it.
 
-    Backslashes and every character of the categories the string policy refuses (controls,
-    line breaks, formats, separators, ...) become ``\\xNN`` / ``\\uNNNN`` escapes; the result
-    is cut to ``limit`` characters.
+    Every character of the categories the string policy refuses (controls, line breaks,
+    formats, separators, ...) becomes a ``\\xNN`` / ``\\uNNNN`` escape; the result is cut to
+    ``limit`` characters. The function is idempotent, so a field escaped when it arrived
+    and again when it is written reads the same.
     """
     out = []
     for ch in str(text):
-        if ch == "\\":
-            out.append("\\\\")
-        elif unicodedata.category(ch) in _BANNED_CATEGORIES or (ch.isspace() and ch != " "):
+        if unicodedata.category(ch) in _BANNED_CATEGORIES or (ch.isspace() and ch != " "):
             code = ord(ch)
             out.append(f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}" if code < 0x10000 else f"\\U{code:08x}")
         else:

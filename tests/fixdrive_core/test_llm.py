@@ -553,7 +553,7 @@ def test_issue_17_the_servers_model_field_never_reaches_the_program_text(httpser
     assert [r.name for r in program.rules] == ["stop on yellow"]  # the injected rule stayed a comment
     assert mudrive.to_json(program) == GOOD
     header = [line for line in text.splitlines() if line.startswith("#")]
-    assert len(header) == 4 and any("\\x0arule" in line for line in header)
+    assert len(header) == 4 and any('model: x\\x0arule "injected"' in line for line in header)  # escaped once
 
 
 @pytest.mark.parametrize(

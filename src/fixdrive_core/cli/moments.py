@@ -374,9 +374,7 @@ def propose(
 ) -> None:
     """Ask an LLM for μDrive repairs; keep the ones that pass the schema and the checker.
 
-    Exit status: 0 when at least one candidate was accepted, 3 when none was (the rejected
-    answers are still written to proposals.json), 1 on bad input or a failing server, 2 on
-    a bad option.
+    Exit status: 0 when at least one candidate was accepted, 3 when none was (the rejected answers are still written to proposals.json), 1 on bad input or a failing server, 2 on a bad option.
     """
     import os
 

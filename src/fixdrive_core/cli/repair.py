@@ -118,9 +118,7 @@ def repair(
 ) -> None:
     """Repair a broken driving behaviour and write a report (no LLM and no network needed).
 
-    Exit status: 0 when the law is repaired (or the record breaks no law: nothing to
-    repair), 3 when no repair was found or the best one is only partly repaired (the report
-    is written either way), 1 on bad input, 2 on a bad option.
+    Exit status: 0 when the law is repaired (or the record breaks no law: nothing to repair), 3 when no repair was found or the best one is only partly repaired (the report is written either way), 1 on bad input, 2 on a bad option.
     """
     from ..pipeline import Pipeline, resolve_target
 

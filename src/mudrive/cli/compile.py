@@ -25,8 +25,7 @@ def compile_command(
 ) -> None:
     """Compile a program for a backend; refuses, with reasons, what the backend cannot express.
 
-    Exit status: 0 on success, 1 on a program the backend refuses, 2 on a file that cannot
-    be read or written.
+    Exit status: 0 on success, 1 on a program the backend refuses, 2 on a file that cannot be read or written.
     """
     from ..backend_apollo import compile_apollo
 
