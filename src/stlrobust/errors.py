@@ -157,3 +157,12 @@ class TraceError(StlError, ValueError):
 
 class StlEvaluationError(StlError, ValueError):
     """A request the engine cannot honour (for example an unknown evaluation mode)."""
+
+
+def shown_value(value: object) -> str:
+    """``repr`` of a value for a message, a numpy scalar as the Python value it holds
+    (numpy 2 writes ``np.float64(1.0)`` and ``np.str_('fast')``)."""
+    item = getattr(value, "item", None)
+    if type(value).__module__ == "numpy" and callable(item) and getattr(value, "ndim", None) == 0:
+        value = item()
+    return repr(value)

@@ -16,11 +16,12 @@ from typing import Any
 
 import numpy as np
 
-from .errors import TraceError
+from .errors import TraceError, shown_value as _shown
 from .offline import EngineState, mode_code, program_of
 from .program import NEED_FIRST
 
 __all__ = ["OnlineMonitor"]
+
 
 
 class OnlineMonitor:
@@ -175,7 +176,7 @@ class OnlineMonitor:
                 except KeyError:
                     raise TraceError(f"update {k} has no value for signal {name!r}", signal=name, index=k) from None
                 except (TypeError, ValueError):
-                    raise TraceError(f"update {k}: signal {name!r} is {sample[name]!r}, not a number", signal=name, index=k) from None
+                    raise TraceError(f"update {k}: signal {name!r} is {_shown(sample[name])}, not a number", signal=name, index=k) from None
                 if v != v:
                     raise TraceError(f"update {k}: signal {name!r} is NaN", signal=name, index=k)
                 vals.append(v)
@@ -204,7 +205,7 @@ class OnlineMonitor:
             try:
                 v = float(sample[j])
             except (TypeError, ValueError):
-                raise TraceError(f"update {k}: signal {names[j]!r} is {sample[j]!r}, not a number", signal=names[j], index=k) from None
+                raise TraceError(f"update {k}: signal {names[j]!r} is {_shown(sample[j])}, not a number", signal=names[j], index=k) from None
             if v != v:
                 raise TraceError(f"update {k}: signal {names[j]!r} is NaN", signal=names[j], index=k)
             vals.append(v)

@@ -29,6 +29,7 @@ import numpy as np
 from . import ast
 from . import past_kernels as pk
 from .errors import Diagnostic, StlCheckError, StlError, TraceError
+from .errors import shown_value as _shown
 
 __all__ = ["PastMonitor"]
 
@@ -338,7 +339,7 @@ class PastMonitor:
             try:
                 self._x[j] = values[j]
             except (TypeError, ValueError):
-                raise TraceError(f"update {k}: signal {names[j]!r} is {values[j]!r}, not a number", signal=names[j], index=k) from None
+                raise TraceError(f"update {k}: signal {names[j]!r} is {_shown(values[j])}, not a number", signal=names[j], index=k) from None
 
     def _slow(self, time: Any, values: Any) -> float:
         """The values stored the careful way, and the time stamp as a float."""

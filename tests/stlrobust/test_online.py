@@ -138,7 +138,7 @@ def test_samples_refused_by_the_compiled_step_raise_the_checked_messages():
     spec = stl.compile("always (x > 0 and y < 1)")
     mon = spec.monitor()
     assert mon.update(1.0, (2.0, 0.5)) == 0.5
-    prev = repr(np.float64(1.0))  # the message shows the stored time stamp
+    prev = "1.0"  # the message shows the stored time stamp, as a plain number (issue 17)
     cases = [
         (2.0, {"x": math.nan, "y": 0.0}, "update 1: signal 'x' is NaN", "x"),
         (2.0, (1.0, math.nan), "update 1: signal 'y' is NaN", "y"),
@@ -156,7 +156,7 @@ def test_samples_refused_by_the_compiled_step_raise_the_checked_messages():
         (2.0, [1.0, math.nan], "update 1: signal 'y' is NaN", "y"),
         (2.0, np.array([math.nan, 0.0]), "update 1: signal 'x' is NaN", "x"),
         (2.0, np.array([[1.0, 0.0]]), "update 1: the sample has 1 values, expected 2 (in the order of monitor.signals: x, y)", None),
-        (2.0, np.array(["1.0", "fast"]), f"update 1: signal 'y' is {np.array(['fast'])[0]!r}, not a number", "y"),
+        (2.0, np.array(["1.0", "fast"]), "update 1: signal 'y' is 'fast', not a number", "y"),
         (2.0, MappingProxyType({"x": 1.0, "y": math.nan}), "update 1: signal 'y' is NaN", "y"),
         (2.0, MappingProxyType({"x": 1.0}), "update 1 has no value for signal 'y'", "y"),
         # the time is checked before the values
@@ -214,18 +214,18 @@ def test_bad_chunks_raise_the_checked_messages_and_change_nothing():
     mon = spec.monitor(capacity=16)
     first = mon.update_many([0.0, 1.0], {"x": [1.0, 2.0], "y": [0.0, 0.5]})
     ok = {"x": [1.0, 1.0, 1.0], "y": [0.0, 0.0, 0.0]}
-    prev = repr(np.float64(1.0))
+    prev = "1.0"  # time stamps print as plain numbers, never np.float64(...) (issue 17)
     cases = [
-        ([2.0, math.inf, 4.0], ok, f"time stamp {np.float64(math.inf)!r} of update 3 is not finite"),
-        ([2.0, 3.0, math.nan], ok, f"time stamp {np.float64(math.nan)!r} of update 4 is not finite"),
+        ([2.0, math.inf, 4.0], ok, "time stamp inf of update 3 is not finite"),
+        ([2.0, 3.0, math.nan], ok, "time stamp nan of update 4 is not finite"),
         ([1.0, 3.0, 4.0], ok, f"time stamp 1.0 of update 2 is not after the previous one ({prev})"),
-        ([2.0, 3.0, 3.0], ok, f"time stamp {np.float64(3.0)!r} of update 4 is not after the previous one"),
+        ([2.0, 3.0, 3.0], ok, "time stamp 3.0 of update 4 is not after the previous one"),
         ([2.0, 3.0, 4.0], {"x": [1.0, 1.0, 1.0], "y": [0.0, math.nan, 0.0]}, "signal 'y' is NaN at update 3"),
         ([2.0, 3.0, 4.0], {"x": [1.0, 1.0], "y": [0.0, 0.0, 0.0]}, "column 'x' has shape (2,), expected (3,)"),
         ([2.0, 3.0, 4.0], {"y": [0.0, 0.0, 0.0]}, "the chunk has no column for signal 'x'"),
         ([[2.0, 3.0]], ok, "times must be a one-dimensional sequence"),
         # the times are checked before the columns
-        ([2.0, 2.0, 4.0], {"y": [0.0]}, f"time stamp {np.float64(2.0)!r} of update 3 is not after the previous one"),
+        ([2.0, 2.0, 4.0], {"y": [0.0]}, "time stamp 2.0 of update 3 is not after the previous one"),
     ]
     for times, cols, message in cases:
         with pytest.raises(stl.TraceError) as info:
