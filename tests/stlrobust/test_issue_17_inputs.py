@@ -32,7 +32,7 @@ def test_issue_17_eval_refuses_a_nan_threshold():
     with pytest.raises(StlError, match="NaN"):
         evaluate_laws(spec, _trace(), [0.0, math.nan])
     with pytest.raises(StlError, match="NaN"):
-        spec.first_below(_trace(), math.nan, profile="lawbreaker")
+        spec.first_below(_trace(), math.nan, semantics="lawbreaker")
 
 
 def test_issue_17_eval_checks_the_options_before_the_spec(tmp_path):
