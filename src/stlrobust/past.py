@@ -29,6 +29,7 @@ import numpy as np
 from . import ast
 from . import past_kernels as pk
 from .errors import Diagnostic, StlCheckError, StlError, TraceError
+from .errors import shown_value as _shown
 
 __all__ = ["PastMonitor"]
 
@@ -338,7 +339,7 @@ class PastMonitor:
             try:
                 self._x[j] = values[j]
             except (TypeError, ValueError):
-                raise TraceError(f"update {k}: signal {names[j]!r} is {values[j]!r}, not a number", signal=names[j], index=k) from None
+                raise TraceError(f"update {k}: signal {names[j]!r} is {_shown(values[j])}, not a number", signal=names[j], index=k) from None
 
     def _slow(self, time: Any, values: Any) -> float:
         """The values stored the careful way, and the time stamp as a float."""
@@ -408,11 +409,11 @@ class PastMonitor:
         n = t.shape[0]
         bad = np.flatnonzero(~np.isfinite(t))
         if bad.size:
-            raise TraceError(f"time stamp {t[bad[0]]!r} of sample {int(bad[0])} is not finite", signal="time", index=int(bad[0]))
+            raise TraceError(f"time stamp {float(t[bad[0]])!r} of sample {int(bad[0])} is not finite", signal="time", index=int(bad[0]))
         back = np.flatnonzero(np.diff(t) <= 0)
         if back.size:
             i = int(back[0]) + 1
-            raise TraceError(f"time stamp {t[i]!r} of sample {i} is not after the previous one ({t[i - 1]!r})", signal="time", index=i)
+            raise TraceError(f"time stamp {float(t[i])!r} of sample {i} is not after the previous one ({float(t[i - 1])!r})", signal="time", index=i)
         nsig = len(self.signals)
         if isinstance(columns, Mapping):
             xs = np.empty(max(nsig * n, 1))

@@ -109,6 +109,9 @@ def load(name: str) -> Scenario:
         return normals[name]
     if name.endswith(".json") and Path(name).is_file():
         return load_file(name)
+    if name.endswith(".json") or "/" in name or "\\" in name:  # a file name, not a scenario name
+        what = "is not a file" if Path(name).exists() else "no such file"
+        raise ScenarioError(f"{name}: {what}", hint="give a scenario JSON file, or a shipped scenario (`fixdrive scenarios`)")
     close = [n for n in names() if name.lower() in n.lower()][:5]
     raise ScenarioError(f"unknown scenario {name!r}", hint=("did you mean " + ", ".join(close)) if close else "`fixdrive scenarios` lists them")
 
@@ -135,7 +138,14 @@ def load_file(path: str | Path) -> Scenario:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ScenarioError(f"not JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})", source=str(p)) from None
-    return check_buildable(parse_scenario(data, str(p)), str(p))
+    scenario = check_buildable(parse_scenario(data, str(p)), str(p))
+    import stlrobust
+
+    try:  # a spec that does not compile is an error of this file, not of every run
+        stlrobust.compile(scenario.spec, source_name=f"{p} (spec)")
+    except stlrobust.StlError as exc:
+        raise ScenarioError(str(exc)) from None
+    return scenario
 
 
 # the package façade's name for ``load`` (``fixdrive_core.load_scenario``)
