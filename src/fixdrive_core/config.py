@@ -62,7 +62,9 @@ class PipelineConfig(_Frozen):
       default all, each on ``regression_seeds`` seeds); a repair regresses when a scenario
       gains a violation or an accident, or the finish rate drops. Up to
       ``max_regression_checks`` candidates are tried in order of success;
-    * ``render``: draw the two moments for the report.
+    * ``render``: draw the two moments for the report;
+    * ``simulator``: where every run is made: ``builtin`` (``fixdrive_core.sim``) or ``sumo``
+      (Eclipse SUMO through libsumo, the ``sumo`` extra; ``docs/simulator.md``).
     """
 
     proposer: Literal["search", "llm"] = "search"
@@ -83,6 +85,7 @@ class PipelineConfig(_Frozen):
     render: bool = True
     repaired_pass_rate: float = Field(0.95, ge=0, le=1, description="a chosen repair passing this share of the seeds (and not regressing) counts as repaired")
     search: SearchConfig = SearchConfig()
+    simulator: Literal["builtin", "sumo"] = Field("builtin", description="the simulator every run is made in (sumo: the sumo extra)")
 
     @model_validator(mode="after")
     def _check(self) -> "PipelineConfig":

@@ -213,8 +213,8 @@ def _feedback(candidates: Sequence[RepairCandidate], summaries: Sequence[Summary
 class Pipeline:
     """The repair loop. ``proposer``: a ``RepairProposer`` (default: ``SearchProposer``, or an
     ``LlmProposer`` configured from the environment when ``config.proposer == "llm"``);
-    ``simulator``: a picklable ``fixdrive_core.protocols.Simulator`` (default: the built-in
-    one); ``executor``: a ``fixdrive_core.protocols.Executor`` (default: the simulator's local
+    ``simulator``: a picklable ``fixdrive_core.protocols.Simulator`` (default: the one
+    ``config.simulator`` names, the built-in one unless it says ``sumo``); ``executor``: a ``fixdrive_core.protocols.Executor`` (default: the simulator's local
     process pool of ``config.workers``); ``progress(step, advance, total)`` drives progress bars.
     """
 
@@ -238,6 +238,10 @@ class Pipeline:
 
             proposer = SearchProposer(config=self.config.search)
         self.proposer = proposer
+        if simulator is None and self.config.simulator != "builtin":
+            from .sim.simulator import simulator_named
+
+            simulator = simulator_named(self.config.simulator)
         self.simulator = simulator
         self._executor = executor
         self._owns_executor = executor is None

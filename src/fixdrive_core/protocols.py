@@ -303,7 +303,11 @@ class SimulationRequest:
 
 @dataclass(frozen=True)
 class SimulationResult:
-    """What one run produced. ``error`` is set (and ``outcome`` is ``"error"``) when the run failed."""
+    """What one run produced. ``error`` is set (and ``outcome`` is ``"error"``) when the run failed.
+
+    ``notes`` says what of the scenario the simulator could not do as written and what it
+    did instead (SUMO has no weather, for example); empty when it did everything.
+    """
 
     scenario: str
     seed: int
@@ -312,6 +316,7 @@ class SimulationResult:
     record: "Record | None" = None
     error: str | None = None
     wall_time_s: float = 0.0
+    notes: tuple[str, ...] = ()
 
     @property
     def ok(self) -> bool:

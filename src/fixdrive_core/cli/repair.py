@@ -114,6 +114,7 @@ def repair(
     base_url: Optional[str] = typer.Option(None, "--base-url", help="OpenAI-compatible server (llm proposer; or OPENAI_BASE_URL)"),
     text_only: bool = typer.Option(False, "--text-only", help="llm proposer: describe the moments in text instead of pictures"),
     quiet: bool = typer.Option(False, "--quiet", help="no progress bars"),
+    simulator: str = typer.Option("builtin", "--simulator", help="builtin, or sumo (Eclipse SUMO through libsumo; extra `sumo`)"),
     as_json: bool = typer.Option(False, "--json", help="print the report's summary as JSON"),
 ) -> None:
     """Repair a broken driving behaviour and write a report (no LLM and no network needed)."""
@@ -122,7 +123,7 @@ def repair(
     cfg = _config(
         proposer=proposer, candidates=n, seeds=seeds, workers=_workers(workers), law=law, regression=regression,
         regression_seeds=regression_seeds, delta=delta, search_budget=search_budget,
-        regression_scenarios=tuple(regression_scenario) if regression_scenario else None,
+        regression_scenarios=tuple(regression_scenario) if regression_scenario else None, simulator=simulator,
     )
     prop = _proposer(proposer, model=model, base_url=base_url, text_only=text_only, search_budget=search_budget, config=cfg)
     with _Bars(not quiet and not as_json) as bars, Pipeline(proposer=prop, config=cfg, progress=bars) as pipe:
@@ -166,6 +167,7 @@ def benchmark(
     base_url: Optional[str] = typer.Option(None, "--base-url", help="OpenAI-compatible server (llm proposer)"),
     json_out: Optional[Path] = typer.Option(None, "--json", help="write the results as JSON to this file"),
     quiet: bool = typer.Option(False, "--quiet", help="no progress bars"),
+    simulator: str = typer.Option("builtin", "--simulator", help="builtin, or sumo (Eclipse SUMO through libsumo; extra `sumo`)"),
 ) -> None:
     """Repair all eight benchmark scenarios and print the paper's table as measured here."""
     from ..benchmark import run_benchmark
@@ -173,7 +175,7 @@ def benchmark(
     cfg = _config(
         proposer=proposer, candidates=n, seeds=seeds, workers=_workers(workers), regression=regression,
         regression_seeds=regression_seeds, render=False, search_budget=search_budget,
-        regression_scenarios=tuple(regression_scenario) if regression_scenario else None,
+        regression_scenarios=tuple(regression_scenario) if regression_scenario else None, simulator=simulator,
     )
     prop = _proposer(proposer, model=model, base_url=base_url, text_only=False, search_budget=search_budget, config=cfg)
     with _Bars(not quiet) as bars:

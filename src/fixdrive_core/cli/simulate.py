@@ -72,6 +72,7 @@ def simulate_cmd(
     workers: int = typer.Option(1, "--workers", "-w", min=1, help="local worker processes"),
     output: Optional[Path] = typer.Option(None, "--output", "-o", help="write the records into this folder"),
     ray: bool = typer.Option(False, "--ray", help="run on Ray (extra `ray`) instead of a local process pool"),
+    simulator: str = typer.Option("builtin", "--simulator", help="builtin, or sumo (Eclipse SUMO through libsumo; extra `sumo`)"),
     apollo_record: bool = typer.Option(
         False, "--apollo-record", help="also write each run as an Apollo cyber record DIR/<name>.record, and the map as DIR/<scenario>.map.json (extra `apollo`; needs -o)"
     ),
@@ -89,9 +90,10 @@ def simulate_cmd(
     from ..scenarios import load
     from ..sim.executor import LocalExecutor, RayExecutor
     from ..sim.metrics import Metrics, suite_metrics
-    from ..sim.simulator import BuiltinSimulator
+    from ..sim.simulator import simulator_named
 
     try:
+        sim = simulator_named(simulator)
         scen = load(scenario)
         executor: Any = RayExecutor() if ray else LocalExecutor(workers)
     except FixdriveError as exc:
@@ -119,13 +121,13 @@ def simulate_cmd(
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task(f"simulating {scen.name}", total=len(requests))
         try:
-            results = BuiltinSimulator().run_many(requests, executor, progress=lambda done, total: bar.update(task, completed=done))
+            results = sim.run_many(requests, executor, progress=lambda done, total: bar.update(task, completed=done))
         finally:
             if ray:
                 executor.shutdown()
     if output is not None:
         output.mkdir(parents=True, exist_ok=True)
-    table = Table(title=f"{scen.name}" + (f" with {program.name}" if program else " at Apollo 9.0 defaults"))
+    table = Table(title=f"{scen.name}" + (f" with {program.name}" if program else " at Apollo 9.0 defaults") + ("" if simulator == "builtin" else f" in {simulator}"))
     for col in ("seed", "outcome", "ρ", "verdict", "avg km/h", "max km/h", "max |a|", "min gap m", "stop s", "energy kJ"):
         table.add_column(col, justify="right")
     metrics, passes, errors = [], 0, 0
@@ -158,6 +160,9 @@ def simulate_cmd(
             f"{m.max_accel_mps2:.2f}", gap, f"{m.stop_time_s:.1f}", f"{m.energy_j / 1000:.1f}",
         )
     console.print(table)
+    # what the simulator could not do as the scenario says, once (the same for every seed)
+    for note in dict.fromkeys(n for res in results for n in res.notes):
+        console.print(f"{simulator}: {note}")
     suite = suite_metrics(metrics)
     console.print(
         f"passed {passes}/{len(results)}; finish rate {suite.finish_rate:.0%}; accidents {suite.accidents}; "

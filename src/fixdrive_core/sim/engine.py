@@ -70,21 +70,28 @@ def simulate(
     return run_world(build_world(scenario, seed), controller, dt_s=dt_s)
 
 
-def run_world(world: World, controller: Controller | None = None, *, dt_s: float = DT_S, deadline_s: float | None = None) -> RunOutput:
+def run_world(
+    world: World, controller: Controller | None = None, *, dt_s: float = DT_S, deadline_s: float | None = None, agent_state=None
+) -> RunOutput:
     """Run ``world`` to its outcome. ``deadline_s`` (a ``time.perf_counter()`` value) raises
-    ``SimulationTimeout`` when the run is still going then."""
+    ``SimulationTimeout`` when the run is still going then.
+
+    ``agent_state(world)`` builds the other road users' state (default: ``AgentState``, the
+    built-in models). One with ``advance(t, ego_s, x, y, heading, v, ego_gap, colors, dt_s, g)``
+    is moved by an outside simulator (``fixdrive_core.sim.sumo``) once a tick instead of the
+    built-in models, and one with ``light_colors(t)`` gives the lights' colours."""
     # A run allocates thousands of small acyclic objects (the scenes); the cyclic collector
     # would rescan all of them again and again (it tripled the run time), so it pauses.
     was_enabled = gc.isenabled()
     gc.disable()
     try:
-        return _run(world, controller, dt_s, deadline_s)
+        return _run(world, controller, dt_s, deadline_s, agent_state)
     finally:
         if was_enabled:
             gc.enable()
 
 
-def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: float | None) -> RunOutput:
+def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: float | None, agent_state=None) -> RunOutput:
     ctrl = controller or DefaultController()
     ctrl.reset()
     scen = world.scenario
@@ -93,7 +100,9 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     route = world.ego_route
     path = route.path
     planner = Planner(world, L, W)
-    agents = AgentState(world)
+    agents = AgentState(world) if agent_state is None else agent_state(world)
+    advance = getattr(agents, "advance", None)
+    light_colors = getattr(agents, "light_colors", None)
     view = AgentView(world)
     n = world.n_agents
     conf_agent = world.conf_agent
@@ -176,7 +185,10 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         ex -= d * math.sin(eh)
         ey += d * math.cos(eh)
         heading = eh + math.atan2(d_dot, max(v, 0.5))
-        colors = {lid: light.color(t) for lid, light in lights_l} if lights_l else {}
+        if light_colors is not None:
+            colors = light_colors(t)
+        else:
+            colors = {lid: light.color(t) for lid, light in lights_l} if lights_l else {}
         ridx = min(int(s / ds_route + 0.5), last_idx)
         turn = turn_l[ridx]
         if n:
@@ -312,7 +324,9 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
         last_plan = plan
         decisions.append(plan.reason)
         # ---------------------------------------------------------------- agents
-        if n:
+        if advance is not None:
+            advance(t, s, ex, ey, heading, v, ego_gap, colors, dt_s, g)
+        elif n:
             agents.accelerations(t, s, ego_gap, v, colors, dt_s, g)
             agents.integrate(dt_s)
         # ---------------------------------------------------------------- ego integration

@@ -14,7 +14,10 @@ from typing import Any
 
 from ..protocols import SimulationRequest, SimulationResult
 
-__all__ = ["BuiltinSimulator", "run_request", "SimulationTimeout"]
+__all__ = ["BuiltinSimulator", "run_request", "SimulationTimeout", "SIMULATORS", "simulator_named"]
+
+# the simulators a configuration or the command line names (``PipelineConfig.simulator``, ``--simulator``)
+SIMULATORS = ("builtin", "sumo")
 
 
 class SimulationTimeout(RuntimeError):
@@ -83,3 +86,16 @@ class BuiltinSimulator:
 
 def _error_result(request: SimulationRequest, exc: BaseException) -> SimulationResult:
     return SimulationResult(scenario=str(getattr(request.scenario, "name", request.scenario)), seed=request.seed, outcome="error", error=f"{type(exc).__name__}: {exc}")
+
+
+def simulator_named(name: str) -> Any:
+    """The simulator called ``name`` (``SIMULATORS``): the built-in one, or SUMO (the ``sumo`` extra)."""
+    if name == "builtin":
+        return BuiltinSimulator()
+    if name == "sumo":
+        from .sumo import SumoSimulator
+
+        return SumoSimulator()
+    from ..errors import FixdriveInputError
+
+    raise FixdriveInputError(f"unknown simulator {name!r}", hint=f"use one of: {', '.join(SIMULATORS)}")

@@ -1,0 +1,232 @@
+"""A scenario's road layout as an Eclipse SUMO network (plain XML through ``netconvert``).
+
+The network repeats the built-in simulator's geometry (``fixdrive_core.sim.roads``) in the
+same coordinates, so a SUMO position projects onto the same route tables:
+
+* a straight road is one edge ``fwd`` from (0, 0) to (length, 0) and, with opposite lanes,
+  one edge ``opp`` back; SUMO places lanes to the right of the edge line and numbers them
+  from the right (lane 0 = rightmost), the scenario's convention;
+* a 4-way or T junction is a node ``C`` at the origin whose shape is the junction square
+  ``|x|, |y| ≤ h`` (``roads.JUNCTION_MARGIN_M``), and per arm an edge ``{arm}_in`` towards it
+  and ``{arm}_out`` away from it, ``arm_length_m`` long. The node type carries the
+  right-of-way: ``traffic_light`` when an approach has a light (the programme is set at run
+  time from the scenario's phases, ``traffic_light_phases``), ``allway_stop`` when every
+  approach has a stop sign, ``priority_stop`` with the signed arms at a lower edge priority
+  when some have, ``priority`` otherwise (SUMO's netconvert rules pick the major road).
+
+``netconvert`` comes with the ``eclipse-sumo`` package; a built network is kept per
+geometry in one temporary folder per process.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..scenarios import schema as S
+from .roads import ARM_ROTATION, JUNCTION_MARGIN_M, _exit_arm
+
+__all__ = ["SumoNetwork", "build_network", "netconvert_binary", "route_edges", "traffic_light_phases", "ARMS"]
+
+ARMS = ("south", "east", "north", "west")
+_CACHE: dict[str, "SumoNetwork"] = {}
+_DIR: list[str] = []
+
+
+@dataclass(frozen=True)
+class SumoNetwork:
+    """A built network: the ``.net.xml`` file and what the run needs to know about it."""
+
+    net_file: str
+    kind: str  # "straight" | "four_way" | "t_junction"
+    node_type: str  # the junction's SUMO type ("" on a straight road)
+    arms: tuple[str, ...]
+    tls_id: str | None  # the junction's traffic-light id when it has lights
+
+
+def netconvert_binary() -> str:
+    """The ``netconvert`` of the ``eclipse-sumo`` package (or ``$SUMO_HOME/bin``)."""
+    try:
+        import sumo  # eclipse-sumo
+
+        home = sumo.SUMO_HOME
+    except ImportError:
+        home = os.environ.get("SUMO_HOME", "")
+    exe = Path(home) / "bin" / "netconvert"
+    if not exe.exists():
+        raise FileNotFoundError(
+            "netconvert was not found: install the sumo extra (pip install -e \".[sumo]\", which brings eclipse-sumo) or set SUMO_HOME"
+        )
+    return str(exe)
+
+
+def _rot(x: float, y: float, angle: float) -> tuple[float, float]:
+    c, s = math.cos(angle), math.sin(angle)
+    return (x * c - y * s, x * s + y * c)
+
+
+def _fmt(p: tuple[float, float]) -> str:
+    return f"{p[0]:.3f},{p[1]:.3f}"
+
+
+def _plain_xml(lay: S.StraightLayout | S.JunctionLayout) -> tuple[str, str, str, tuple[str, ...], str]:
+    """(nodes, edges, node type, arms, junction id) of the layout's plain-XML network."""
+    speed = lay.speed_limit_kmh / 3.6
+    w = lay.lane_width_m
+    if isinstance(lay, S.StraightLayout):
+        nodes = ['<node id="w" x="0" y="0" type="priority"/>', f'<node id="e" x="{lay.length_m:.3f}" y="0" type="priority"/>']
+        edges = [f'<edge id="fwd" from="w" to="e" numLanes="{lay.lanes}" speed="{speed:.4f}" width="{w:.3f}"/>']
+        if lay.opposite_lanes:
+            edges.append(f'<edge id="opp" from="e" to="w" numLanes="{lay.opposite_lanes}" speed="{speed:.4f}" width="{w:.3f}"/>')
+        return "\n".join(nodes), "\n".join(edges), "", (), ""
+    h = lay.lanes * w + JUNCTION_MARGIN_M
+    arms = tuple(a for a in ARMS if not (lay.kind == "t_junction" and a == lay.missing_arm))
+    present_signs = [a for a in arms if a in lay.stop_signs]
+    if any(a in lay.lights for a in arms):
+        node_type = "traffic_light"
+    elif present_signs and len(present_signs) == len(arms):
+        node_type = "allway_stop"
+    elif present_signs:
+        node_type = "priority_stop"
+    else:
+        node_type = "priority"
+    square = " ".join(_fmt(p) for p in ((-h, -h), (h, -h), (h, h), (-h, h)))
+    nodes = [f'<node id="C" x="0" y="0" type="{node_type}" shape="{square}"/>']
+    edges = []
+    for arm in arms:
+        end = _rot(0.0, -h - lay.arm_length_m, ARM_ROTATION[arm])
+        edge_end = _rot(0.0, -h, ARM_ROTATION[arm])
+        nodes.append(f'<node id="{arm}_end" x="{end[0]:.3f}" y="{end[1]:.3f}" type="dead_end"/>')
+        prio = 1 if (node_type == "priority_stop" and arm in lay.stop_signs) else 2
+        # the edge's own shape stops at the junction square, so SUMO's lane is the arm exactly
+        edges.append(
+            f'<edge id="{arm}_in" from="{arm}_end" to="C" numLanes="{lay.lanes}" speed="{speed:.4f}" width="{w:.3f}" priority="{prio}" '
+            f'shape="{_fmt(end)} {_fmt(edge_end)}"/>'
+        )
+        edges.append(
+            f'<edge id="{arm}_out" from="C" to="{arm}_end" numLanes="{lay.lanes}" speed="{speed:.4f}" width="{w:.3f}" priority="{prio}" '
+            f'shape="{_fmt(edge_end)} {_fmt(end)}"/>'
+        )
+    return "\n".join(nodes), "\n".join(edges), node_type, arms, "C"
+
+
+def _connections(lay: S.StraightLayout | S.JunctionLayout, arms: tuple[str, ...]) -> str:
+    """Lane k turns into lane k of the exit arm (``roads._junction_route``'s turns), every movement from every lane."""
+    if isinstance(lay, S.StraightLayout):
+        return ""
+    out = []
+    for arm in arms:
+        for movement in ("right", "straight", "left"):
+            exit_arm = _exit_arm(arm, movement)
+            if exit_arm not in arms:
+                continue
+            for k in range(lay.lanes):
+                out.append(f'<connection from="{arm}_in" to="{exit_arm}_out" fromLane="{k}" toLane="{k}"/>')
+    return "\n".join(out)
+
+
+def work_dir() -> Path:
+    """This process's folder for networks and demand files (a temporary folder, made once)."""
+    if not _DIR:
+        _DIR.append(tempfile.mkdtemp(prefix="fixdrive-sumo-"))
+    return Path(_DIR[0])
+
+
+def build_network(lay: S.StraightLayout | S.JunctionLayout) -> SumoNetwork:
+    """The layout's ``.net.xml`` (built with netconvert once per geometry and process)."""
+    key = hashlib.sha256(lay.model_dump_json().encode()).hexdigest()[:16]
+    hit = _CACHE.get(key)
+    if hit is not None and os.path.exists(hit.net_file):
+        return hit
+    folder = work_dir()
+    nodes, edges, node_type, arms, jid = _plain_xml(lay)
+    (folder / f"{key}.nod.xml").write_text(f"<nodes>\n{nodes}\n</nodes>\n")
+    (folder / f"{key}.edg.xml").write_text(f'<edges spreadType="right">\n{edges}\n</edges>\n')
+    (folder / f"{key}.con.xml").write_text(f"<connections>\n{_connections(lay, arms)}\n</connections>\n")
+    net = folder / f"{key}.net.xml"
+    cmd = [
+        netconvert_binary(),
+        "--node-files", str(folder / f"{key}.nod.xml"),
+        "--edge-files", str(folder / f"{key}.edg.xml"),
+        "--connection-files", str(folder / f"{key}.con.xml"),
+        "--output-file", str(net),
+        # the scenario's coordinates as they are (netconvert would move the network to the origin)
+        "--offset.disable-normalization", "true",
+        "--no-turnarounds", "true",
+        "--tls.default-type", "static",
+        "--default.lanewidth", f"{lay.lane_width_m:.3f}",
+        "--junctions.corner-detail", "8",
+        "--no-warnings", "true",
+        "--seed", "0",
+    ]
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if done.returncode != 0 or not net.exists():
+        raise RuntimeError(f"netconvert failed for the {lay.kind} layout: {done.stderr.strip()[:800]}")
+    kind = "straight" if isinstance(lay, S.StraightLayout) else lay.kind
+    result = SumoNetwork(str(net), kind, node_type, arms, jid if node_type == "traffic_light" else None)
+    _CACHE[key] = result
+    return result
+
+
+def route_edges(lay: S.StraightLayout | S.JunctionLayout, route: S.Route) -> tuple[str, ...] | None:
+    """The SUMO edges a road route drives (``None``: a crossing, which is no vehicle route)."""
+    if route.crossing or route.crossing_m is not None:
+        return None
+    if isinstance(lay, S.StraightLayout):
+        return ("opp",) if route.opposite else ("fwd",)
+    return (f"{route.arm}_in", f"{_exit_arm(route.arm, route.movement)}_out")
+
+
+def traffic_light_phases(links: list[tuple[str, str]], colour_at, horizon_s: float, step_s: float = 0.1) -> list[tuple[float, str]]:
+    """SUMO phases ``(duration_s, state)`` that repeat the scenario's per-arm light plans up to ``horizon_s``.
+
+    ``links``: per SUMO link index, its (approach arm, movement); ``colour_at(arm, t)`` the
+    arm's colour name at ``t`` (``None`` for an arm without a light). The arms' plans may have
+    different cycles, so the programme is not a cycle but the run's whole sequence: one
+    phase between consecutive colour changes of any arm (times on SUMO's step). Green is
+    ``G`` (priority), except a left turn facing a green oncoming arm, which is ``g`` (green,
+    yield: SUMO's permissive left); an arm without a light is ``o`` (no signal, yield).
+    """
+    n_steps = int(math.ceil(horizon_s / step_s)) + 1
+    phases: list[tuple[float, str]] = []
+    last = None
+    count = 0
+    for k in range(n_steps):
+        t = k * step_s
+        state = _link_state(links, colour_at, t)
+        if state != last and last is not None:
+            phases.append((count * step_s, last))
+            count = 0
+        last = state
+        count += 1
+    phases.append((count * step_s + 3600.0, last))  # the last one holds past the run's end
+    # SUMO drops a vehicle at insertion when its link "never switches to green" (a light red for
+    # the whole run, S1's cross street): a green phase after the run's end, never reached, keeps it
+    if any(c in "ry" for c in last):
+        phases.append((1.0, "G" * len(last)))
+    return phases
+
+
+_OPPOSITE = {"south": "north", "north": "south", "east": "west", "west": "east"}
+
+
+def _link_state(links, colour_at, t: float) -> str:
+    chars = []
+    for arm, movement in links:
+        c = colour_at(arm, t)
+        if c is None:
+            chars.append("o")
+        elif c == "green":
+            chars.append("g" if movement == "left" and colour_at(_OPPOSITE[arm], t) == "green" else "G")
+        elif c == "yellow":
+            chars.append("y")
+        elif c == "red":
+            chars.append("r")
+        else:  # black / unknown: the light is out
+            chars.append("o")
+    return "".join(chars)
