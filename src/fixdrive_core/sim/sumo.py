@@ -21,8 +21,10 @@ moves in SUMO through ``libsumo`` (in-process, headless), one SUMO step per 0.1 
 What SUMO does not model is kept and said (``SimulationResult.notes`` and the record's
 ``sumo_unsupported`` attribute), never dropped: the weather (SUMO's vehicles
 drive as in clear weather; the ego's scene still carries the scenario's weather), and
-pedestrians, which move by the built-in scripts because the network has no sidewalks or
-crossings (SUMO's vehicles do not see them; the ego does).
+pedestrians away from a crosswalk, which move by the built-in scripts (SUMO's people walk
+on sidewalks and crossings only). Pedestrians on crosswalks are SUMO people: they walk
+from one sidewalk over the crossing to the other at the scripted speed, and SUMO's
+vehicles give way to them.
 
 libsumo holds one simulation per process: runs in one process are sequential (a lock), and
 the process pool or Ray run one per worker. A run is deterministic: SUMO's ``--seed`` is the
@@ -47,7 +49,7 @@ from ..scenarios import schema as S
 from .agents import IDM_A_MPS2, IDM_B_MPS2, IDM_S0_M, IDM_T_S, AgentState
 from .lights import COLOR_CODES
 from .roads import _exit_arm
-from .sumo_net import SumoNetwork, build_network, route_edges, traffic_light_phases
+from .sumo_net import SumoNetwork, build_network, traffic_light_phases
 from .world import BEHAVIOUR_IDM, BEHAVIOUR_SCRIPTED, BEHAVIOUR_STATIC, World
 
 __all__ = ["SumoSimulator", "SumoAgents", "run_request", "sumo_available", "unsupported_features"]
@@ -87,14 +89,19 @@ def sumo_available() -> str | None:
     return None
 
 
-def unsupported_features(scenario: S.Scenario) -> tuple[str, ...]:
+def _has_walkers(scenario: S.Scenario) -> bool:
+    return any(a.type == "pedestrian" or a.route.crossing or a.route.crossing_m is not None for a in scenario.agents)
+
+
+def unsupported_features(scenario: S.Scenario, network: SumoNetwork | None = None) -> tuple[str, ...]:
     """What of ``scenario`` SUMO does not simulate (and how the run handles it instead)."""
     out = []
     w = scenario.weather
     if w.rain or w.fog or w.snow or w.wetness or w.visibility_m < 100.0:
         out.append("weather: SUMO has none; its vehicles drive as in clear weather (the ego's scene carries the scenario's weather)")
-    if any(a.type == "pedestrian" or a.route.crossing or a.route.crossing_m is not None for a in scenario.agents):
-        out.append("pedestrians: moved by the built-in scripts (the SUMO network has no sidewalks or crossings); SUMO's vehicles do not see them")
+    walkers = network is not None and network.walkers
+    if any((a.type == "pedestrian" or a.route.crossing or a.route.crossing_m is not None) and not (walkers and (a.route.crossing or a.route.crossing_m is not None)) for a in scenario.agents):
+        out.append("pedestrians off a crosswalk: moved by the built-in scripts (SUMO people walk on sidewalks and crossings only); SUMO's vehicles do not see them")
     if any(a.behaviour == "static" and a.lateral_offset_m for a in scenario.agents):
         out.append("lateral offsets of static agents: SUMO places vehicles on lane centres; the scene keeps the scenario's offset")
     return tuple(out)
@@ -130,19 +137,26 @@ class SumoAgents:
         self._gone = np.zeros(self.n, dtype=bool)
         self._seen = np.zeros(self.n, dtype=bool)
         self._keep_lane: list[str] = []
-        types, vehicles = [], []
+        self._walkers: list[tuple[int, str]] = []
+        self._is_person = np.zeros(self.n, dtype=bool)
+        types, vehicles, persons = [], [], []
         for i, (spec, ag) in enumerate(zip(scen.agents, world.agents)):
-            edges = route_edges(lay, spec.route)
-            if edges is None or spec.type == "pedestrian":
-                continue
+            edges = network.edges(spec.route)
             sid = f"a{i}_{spec.id}"
-            vt, veh = self._vehicle(i, sid, spec, ag, edges)
-            types.append(vt)
-            vehicles.append(veh)
+            if edges is None or spec.type == "pedestrian":
+                if not network.walkers or edges is not None:
+                    continue  # a pedestrian on a road (no crosswalk): the built-in scripts move it
+                persons.append(self._person(i, sid, spec, ag))
+                self._walkers.append((i, sid))
+                self._is_person[i] = True
+            else:
+                vt, veh = self._vehicle(i, sid, spec, ag, edges)
+                types.append(vt)
+                vehicles.append(veh)
             self._in_sumo.append(i)
             self._ids.append(sid)
-        vt, veh = self._ego(scen, route_edges(lay, scen.ego.route) or ("fwd",))
-        demand = "<routes>\n" + "\n".join([vt, *types, veh, *vehicles]) + "\n</routes>\n"
+        vt, veh = self._ego(scen, network.edges(scen.ego.route) or network.edges(S.Route()))
+        demand = "<routes>\n" + "\n".join([vt, *types, veh, *vehicles, *persons]) + "\n</routes>\n"
         _start_sumo(network, demand, world.seed, dt_s)
         if network.tls_id is not None:
             self._set_programme(network.tls_id)
@@ -159,6 +173,8 @@ class SumoAgents:
             traci.vehicle.setSpeed(sid, 0.0)
         traci.vehicle.setSpeedMode(EGO_ID, 0)
         traci.vehicle.setLaneChangeMode(EGO_ID, 0)
+        for i, pid in self._walkers:
+            traci.person.setSpeed(pid, float(self.inner.v[i]))
         self._read()
 
     # ------------------------------------------------------------------ the engine's view
@@ -190,13 +206,27 @@ class SumoAgents:
         """The route's edges from where the agent starts and its SUMO depart position (the front bumper)."""
         lay = self.world.scenario.layout
         front = s0_m + 0.5 * length_m
-        if isinstance(lay, S.StraightLayout) or len(edges) == 1:
-            return edges, min(front, ag.route.path.length_m - 0.1)
-        approach = lay.arm_length_m
-        if front <= approach:
+        if isinstance(lay, S.StraightLayout):
+            return self.network.straight_start(edges, min(front, ag.route.path.length_m - 0.1), spec.route.opposite)
+        net = self.network
+        approach_m = net.arm_edge_m(spec.route.arm)
+        if front <= approach_m:
             return edges, front
-        exit_start = ag.route.path.length_m - lay.arm_length_m
-        return edges[1:], min(max(front - exit_start, 0.1), lay.arm_length_m - 0.1)
+        exit_arm = edges[1].rsplit("_", 1)[0]
+        exit_m = net.arm_edge_m(exit_arm)
+        # the exit edge starts where the route's last exit_m metres do
+        exit_start = ag.route.path.length_m - exit_m
+        return edges[1:], min(max(front - exit_start, 0.1), exit_m - 0.1)
+
+    def _person(self, i: int, pid: str, spec: S.AgentSpec, ag) -> str:
+        """A pedestrian on a crosswalk: a SUMO person walking from one sidewalk over the crossing to the other."""
+        lay = self.world.scenario.layout
+        a, a_pos, b, b_pos = self.network.walk(spec.route, lay.lanes)
+        # the scripted walking speed is set every tick (a standing person has speed 0)
+        return (
+            f'<person id="{pid}" depart="0" departPos="{a_pos:.3f}" speed="{max(float(self.world.start_speed_mps[i]), 0.0):.3f}">'
+            f'<walk from="{a}" to="{b}" arrivalPos="{b_pos:.3f}"/></person>'
+        )
 
     def _vehicle(self, i: int, sid: str, spec: S.AgentSpec, ag, edges: tuple[str, ...]) -> tuple[str, str]:
         w = self.world
@@ -214,7 +244,7 @@ class SumoAgents:
         # insertionChecks none: every road user is where the scenario puts it at t = 0, even a car
         # that cannot brake for a red light any more (SUMO would hold it back otherwise)
         return vtype, (
-            f'<vehicle id="{sid}" type="t_{sid}" depart="0" departLane="{spec.route.lane}" departPos="{pos:.3f}" '
+            f'<vehicle id="{sid}" type="t_{sid}" depart="0" departLane="{spec.route.lane + self.network.lane_shift}" departPos="{pos:.3f}" '
             f'departSpeed="{float(w.start_speed_mps[i]):.3f}" arrivalPos="max" insertionChecks="none"><route edges="{" ".join(route)}"/></vehicle>'
         )
 
@@ -222,10 +252,12 @@ class SumoAgents:
         ego = scen.ego
         route = self.world.ego_route
         vtype = self._vtype("t_ego", ego.length_m, ego.width_m, 60.0, float(route.speed_limit_mps[0]))
-        lane = 0 if ego.route.crossing else ego.route.lane
-        pos = min(self.world.ego_start_s_m + 0.5 * ego.length_m, route.path.length_m - 0.1)
-        if not isinstance(scen.layout, S.StraightLayout):
-            pos = min(pos, scen.layout.arm_length_m - 0.1)
+        lane = (0 if ego.route.crossing else ego.route.lane) + self.network.lane_shift
+        front = min(self.world.ego_start_s_m + 0.5 * ego.length_m, route.path.length_m - 0.1)
+        if isinstance(scen.layout, S.StraightLayout):
+            edges, pos = self.network.straight_start(edges, front, ego.route.opposite)
+        else:
+            pos = min(front, self.network.arm_edge_m(ego.route.arm) - 0.1)
         return vtype, (
             f'<vehicle id="{EGO_ID}" type="t_ego" depart="0" departLane="{lane}" departPos="{pos:.3f}" '
             f'departSpeed="{self.world.ego_start_speed_mps:.3f}" insertionChecks="none"><route edges="{" ".join(edges)}"/></vehicle>'
@@ -237,18 +269,24 @@ class SumoAgents:
         arms_moves = []
         for group in links:
             in_lane, out_lane, _via = group[0]
+            if "_in_" not in in_lane:  # a crossing: its people may always go (the scenario's pedestrians are scripted)
+                arms_moves.append((None, "crossing"))
+                continue
             arm = in_lane.split("_in_")[0]
             exit_arm = out_lane.split("_out_")[0]
             movement = next(m for m in ("straight", "left", "right") if _exit_arm(arm, m) == exit_arm)
             arms_moves.append((arm, movement))
-        self._link_arm = [a for a, _ in arms_moves]
         self._arm_link = {}
         for k, (arm, movement) in enumerate(arms_moves):
+            if arm is None:
+                continue
             if movement == "straight" or arm not in self._arm_link:
                 self._arm_link[arm] = k
         lights = self.world.lights
 
-        def colour_at(arm: str, t: float) -> str | None:
+        def colour_at(arm: str | None, t: float) -> str | None:
+            if arm is None:
+                return "green"
             plan = lights.get(f"light_{arm}")
             return None if plan is None else _COLOUR_NAMES[plan.color(t)]
 
@@ -280,6 +318,9 @@ class SumoAgents:
             for i, sid in self._scripted:
                 if not self._gone[i]:
                     traci.vehicle.setSpeed(sid, max(0.0, float(inner.v[i] + inner.a[i] * dt_s)))
+            for i, pid in self._walkers:
+                if not self._gone[i]:
+                    traci.person.setSpeed(pid, max(0.0, float(inner.v[i] + inner.a[i] * dt_s)))
         half = 0.5 * self.world.scenario.ego.length_m
         fx, fy = ex + half * math.cos(heading), ey + half * math.sin(heading)
         # keepRoute 1: on the ego's own route, so SUMO's vehicles see it in the lane it drives
@@ -294,6 +335,8 @@ class SumoAgents:
         inner = self.inner
         w = self.world
         present = set(traci.vehicle.getIDList())
+        if self._walkers:
+            present.update(traci.person.getIDList())
         for i, sid in zip(self._in_sumo, self._ids):
             ag = w.agents[i]
             path = ag.route.path
@@ -306,15 +349,20 @@ class SumoAgents:
                     inner.v[i] = 0.0
                 continue
             self._seen[i] = True
-            fx, fy = traci.vehicle.getPosition(sid)
-            h = _sumo_heading(traci.vehicle.getAngle(sid))
-            half = 0.5 * ag.length_m
-            x, y = fx - half * math.cos(h), fy - half * math.sin(h)
+            if self._is_person[i]:
+                x, y = traci.person.getPosition(sid)
+                speed = traci.person.getSpeed(sid)
+            else:
+                fx, fy = traci.vehicle.getPosition(sid)
+                h = _sumo_heading(traci.vehicle.getAngle(sid))
+                half = 0.5 * ag.length_m
+                x, y = fx - half * math.cos(h), fy - half * math.sin(h)
+                speed = traci.vehicle.getSpeed(sid)
             xs, ys = self._xy[i]
             s, lat, k = _project(xs, ys, path, x, y, self._k[i])
             self._k[i] = k
             inner.s[i] = s
-            inner.v[i] = traci.vehicle.getSpeed(sid)
+            inner.v[i] = speed
             inner.lat[i] = w.start_lat_m[i] if ag.behaviour == BEHAVIOUR_STATIC else lat
 
     def close(self) -> None:
@@ -387,8 +435,8 @@ def run_request(request: SimulationRequest) -> SimulationResult:
         scenario = _scenario(request.scenario)
         name = scenario.name
         world = build_world(scenario, request.seed)
-        network = build_network(scenario.layout)
-        unsupported = unsupported_features(scenario)
+        network = build_network(scenario.layout, walkers=_has_walkers(scenario))
+        unsupported = unsupported_features(scenario, network)
         holder: list[SumoAgents] = []
 
         def make(w: World) -> SumoAgents:
