@@ -160,9 +160,9 @@ def machine() -> str:
     return f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}{load}"
 
 
-def write_section(name: str, body: str) -> None:
-    """Replace the section ``name`` of docs/benchmarks.md (markers created if missing)."""
-    path = ROOT / "docs" / "benchmarks.md"
+def write_section(name: str, body: str, doc: Path | None = None) -> None:
+    """Replace the section ``name`` of docs/benchmarks.md, or of ``doc`` (markers created if missing)."""
+    path = doc or ROOT / "docs" / "benchmarks.md"
     text = path.read_text(encoding="utf-8") if path.exists() else "# Benchmarks\n\n"
     begin, end = f"<!-- BEGIN {name} -->", f"<!-- END {name} -->"
     block = f"{begin}\n{body.rstrip()}\n{end}"

@@ -60,6 +60,7 @@ _EXPORTS: dict[str, str] = {
     # the built-in simulator and its scenarios
     "simulate": "fixdrive_core.sim.engine",
     "BuiltinSimulator": "fixdrive_core.sim.simulator",
+    "SumoSimulator": "fixdrive_core.sim.sumo",
     "Simulator": "fixdrive_core.protocols",
     "SimulationRequest": "fixdrive_core.protocols",
     "SimulationResult": "fixdrive_core.protocols",

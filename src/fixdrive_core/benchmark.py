@@ -171,7 +171,9 @@ def run_benchmark(
         if chosen and cfg.regression:
             normal = list(cfg.regression_scenarios or catalog.normal_names())
             seeds = tuple(range(cfg.first_seed, cfg.first_seed + cfg.regression_seeds))
-            suite = regression_check(combine_programs(chosen), normal, seeds=seeds, executor=pipe.executor, memo=pipe.regression_memo)
+            suite = regression_check(
+                combine_programs(chosen), normal, seeds=seeds, executor=pipe.executor, memo=pipe.regression_memo, simulator=pipe.simulator
+            )
     finally:
         pipe.close()
     return BenchmarkResult(tuple(rows), suite, time.perf_counter() - t0, cfg.model_dump(mode="json"), cfg.workers)

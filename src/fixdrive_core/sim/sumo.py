@@ -127,7 +127,6 @@ class SumoAgents:
         self.n = world.n_agents
         self.network = network
         scen = world.scenario
-        lay = scen.layout
         self._in_sumo: list[int] = []
         self._ids: list[str] = []
         self._scripted: list[tuple[int, str]] = []
@@ -364,9 +363,6 @@ class SumoAgents:
             inner.s[i] = s
             inner.v[i] = speed
             inner.lat[i] = w.start_lat_m[i] if ag.behaviour == BEHAVIOUR_STATIC else lat
-
-    def close(self) -> None:
-        self._traci.close()
 
 
 def _project(xs: list[float], ys: list[float], path, x: float, y: float, k: int) -> tuple[float, float, int]:

@@ -1,0 +1,177 @@
+"""The same scenarios in Eclipse SUMO (writes its table in docs/simulator.md and its figures in docs/benchmarks.md).
+
+Run: ``python benchmarks/bench_sumo.py [--quick] [--workers N]`` (the ``sumo`` extra).
+
+1. S1–S8 at Apollo 9.0's defaults on 20 seeds in SUMO and in the built-in simulator: the
+   violation rate (runs whose record breaks the scenario's spec, ρ ≤ 0) and the outcomes.
+2. ``fixdrive benchmark`` in the built-in simulator (the search proposer at its defaults);
+   every chosen repair replayed in SUMO on the same 20 seeds (its pass rate there, with the
+   pipeline's pass rule: the spec holds, no collision, not stuck).
+3. ``fixdrive benchmark --simulator sumo``: ``fixdrive repair --simulator sumo`` on each of
+   S1–S8 (search, verification and the regression check all in SUMO).
+4. The 45-scenario normal suite at the defaults in SUMO (one seed each, as the regression
+   check runs it): finish rate and accidents, beside the built-in simulator's.
+5. Speed: the 60 s, 10-agent run of ``bench_sim.py`` in SUMO beside the built-in
+   simulator (best of repeated runs after a warm-up, wall and CPU). Target: ≤ 1 s per run.
+
+``--quick`` runs 5 seeds and skips the repairs (2, 3), writing nothing.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import sys
+import time
+
+from common import ROOT, write_section  # common puts src/ on sys.path
+
+import stlrobust as stl
+from bench_sim import _cpu_timed, ten_agent_scenario
+from fixdrive_core.config import PipelineConfig
+from fixdrive_core.protocols import SimulationRequest
+from fixdrive_core.records.signals import to_trace
+from fixdrive_core.scenarios import benchmark_names, load, normal_names
+from fixdrive_core.sim import BuiltinSimulator, LocalExecutor
+from fixdrive_core.sim.metrics import Metrics, suite_metrics
+from fixdrive_core.sim.sumo import SumoSimulator, run_request
+from fixdrive_core.verify import Verifier
+
+
+def _violations(sim, names, seeds, executor):
+    out = {}
+    requests = [SimulationRequest(scenario=n, seed=s) for n in names for s in range(seeds)]
+    results = sim.run_many(requests, executor)
+    for n in names:
+        spec = stl.compile(load(n).spec)
+        rows = [r for r in results if r.scenario == n]
+        errors = [r.error for r in rows if r.error]
+        broken = sum(spec.robustness(to_trace(r.record)) <= 0 for r in rows if r.error is None)
+        outcomes: dict[str, int] = {}
+        for r in rows:
+            outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1
+        out[n] = {"rate": broken / max(1, len(rows) - len(errors)), "outcomes": outcomes, "errors": errors, "notes": rows[0].notes if rows else ()}
+    return out
+
+
+def _outcomes(o: dict[str, int]) -> str:
+    return ", ".join(f"{k} {v}" for k, v in sorted(o.items(), key=lambda kv: -kv[1]))
+
+
+def _suite(sim, executor):
+    results = sim.run_many([SimulationRequest(scenario=n, seed=0, keep_record=False) for n in normal_names()], executor)
+    ok = [Metrics(**r.metrics) for r in results if r.error is None]
+    return suite_metrics(ok), sum(r.error is not None for r in results)
+
+
+def main() -> None:
+    quick = "--quick" in sys.argv
+    workers = int(sys.argv[sys.argv.index("--workers") + 1]) if "--workers" in sys.argv else 2
+    seeds = 5 if quick else 20
+    names = benchmark_names()
+    executor = LocalExecutor(workers)
+    load_before = os.getloadavg()[0]
+    t_start = time.perf_counter()
+    sumo, builtin = SumoSimulator(), BuiltinSimulator()
+
+    # 5. speed first, while nothing else of this script runs
+    scen = ten_agent_scenario()
+    request = SimulationRequest(scenario=scen, seed=1)
+    warm = run_request(SimulationRequest(scenario=scen, seed=0))
+    assert warm.error is None, warm.error
+    repeat = 3 if quick else 10
+    sumo_t = _cpu_timed(lambda: run_request(request), repeat)
+    builtin.run(request)
+    builtin_t = _cpu_timed(lambda: builtin.run(request), repeat)
+    ticks = len(warm.record.scenes)
+
+    # 1. violation rates
+    v_sumo = _violations(sumo, names, seeds, executor)
+    v_builtin = _violations(builtin, names, seeds, executor)
+
+    # 2. and 3. the repairs
+    rows_b, rows_s, reverify = {}, {}, {}
+    if not quick:
+        from fixdrive_core.benchmark import run_benchmark
+
+        res_b = run_benchmark(config=PipelineConfig(candidates=5, seeds=seeds, workers=workers, render=False))
+        rows_b = {r.scenario: r for r in res_b.rows}
+        for r in res_b.rows:
+            if r.program is None:
+                continue
+            scen_r = load(r.scenario)
+            ver = Verifier(scen_r, scen_r.spec, law=r.law, seeds=range(seeds), executor=executor, simulator=sumo)
+            reverify[r.scenario] = ver.evaluate([r.program])[0].pass_rate
+        res_s = run_benchmark(config=PipelineConfig(candidates=5, seeds=seeds, workers=workers, render=False, simulator="sumo"))
+        rows_s = {r.scenario: r for r in res_s.rows}
+
+    # 4. the normal suite
+    suite_s, err_s = _suite(sumo, executor)
+    suite_b, err_b = _suite(builtin, executor)
+    load_after = os.getloadavg()[0]
+    minutes = (time.perf_counter() - t_start) / 60
+
+    lines = [
+        "<!-- written by `python benchmarks/bench_sumo.py`; do not edit by hand -->",
+        "",
+        f"S1–S8 at Apollo 9.0's defaults, {seeds} seeds each; `fixdrive benchmark` (search proposer, 5 candidates, "
+        f"{seeds} seeds, regression check on the normal suite) in each simulator. "
+        f"Machine: {platform.machine()}, {os.cpu_count()} cores, {workers} workers; load average {load_before:.1f} before "
+        f"and {load_after:.1f} after ({minutes:.0f} min; the cores are shared).",
+        "",
+        "| | violation rate, built-in | violation rate, SUMO | outcomes in SUMO | built-in repair: Pass in built-in → in SUMO | `repair --simulator sumo`: repaired, Pass |",
+        "|---|---|---|---|---|---|",
+    ]
+    for n in names:
+        sid = load(n).paper_id or n
+        b, s = v_builtin[n], v_sumo[n]
+        rb, rs = rows_b.get(n), rows_s.get(n)
+        if rb is None:
+            rep_b = "—"
+        elif rb.program is None:
+            rep_b = f"no repair chosen (Pass {rb.pass_rate:.0%})"
+        else:
+            rep_b = f"{rb.pass_rate:.0%} → {reverify[n]:.0%}"
+        rep_s = "—" if rs is None else f"{'yes' if rs.repaired else 'no'}, {rs.pass_rate:.0%}" + (f" (regressions: {'; '.join(rs.regressions)})" if rs.regressions else "")
+        err = f" ({len(s['errors'])} runs failed: {s['errors'][0][:80]})" if s["errors"] else ""
+        lines.append(f"| {sid} | {b['rate']:.0%} | {s['rate']:.0%}{err} | {_outcomes(s['outcomes'])} | {rep_b} | {rep_s} |")
+    notes = sorted({note for n in names for note in v_sumo[n]["notes"]})
+    lines += [
+        "",
+        f"Normal suite at the defaults ({suite_s.runs} runs, seed 0): SUMO finish rate {suite_s.finish_rate:.0%}, accidents "
+        f"{suite_s.accidents}{f', {err_s} runs failed' if err_s else ''}; built-in finish rate {suite_b.finish_rate:.0%}, accidents "
+        f"{suite_b.accidents}{f', {err_b} runs failed' if err_b else ''}.",
+    ]
+    if notes:
+        lines += ["", "What SUMO did not do as S1–S8 say (the runs' `notes`): " + "; ".join(notes) + "."]
+    table = "\n".join(lines)
+
+    speed = "\n".join(
+        [
+            "## SUMO simulator (`benchmarks/bench_sumo.py`)",
+            "",
+            f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; load average "
+            f"{load_before:.1f} when the runs were timed (the cores are shared). The best of {repeat} runs after a warm-up, "
+            "the median in brackets; a SUMO run includes starting libsumo on the network (built once per process by "
+            "netconvert) and the demand file.",
+            "",
+            "| 60 s run, 10 agents, record included, Apollo defaults | wall | CPU | target |",
+            "|---|---|---|---|",
+            f"| SUMO (`SumoSimulator`), {ticks} ticks | {_ms(sumo_t, 'wall')} | {_ms(sumo_t, 'cpu')} | ≤ 1 s |",
+            f"| built-in (`BuiltinSimulator`), the same scenario and seed | {_ms(builtin_t, 'wall')} | {_ms(builtin_t, 'cpu')} | |",
+        ]
+    )
+    print(table)
+    print()
+    print(speed)
+    if not quick:
+        write_section("bench_sumo", speed)
+        write_section("sumo_table", table, doc=ROOT / "docs" / "simulator.md")
+
+
+def _ms(x: dict[str, float], key: str) -> str:
+    return f"{x[key] * 1000:.0f} ms (median {x[key + '_median'] * 1000:.0f})"
+
+
+if __name__ == "__main__":
+    main()
