@@ -1,6 +1,7 @@
 """The same scenarios in Eclipse SUMO (writes its table in docs/simulator.md and its figures in docs/benchmarks.md).
 
-Run: ``python benchmarks/bench_sumo.py [--quick] [--workers N]`` (the ``sumo`` extra).
+Run: ``python benchmarks/bench_sumo.py [--quick] [--workers N] [--repair-seeds N] [--repair-budget N]``
+(the ``sumo`` extra; the last two shrink step 3, the repairs made in SUMO).
 
 1. S1–S8 at Apollo 9.0's defaults on 20 seeds in SUMO and in the built-in simulator: the
    violation rate (runs whose record breaks the scenario's spec, ρ ≤ 0) and the outcomes.
@@ -68,6 +69,9 @@ def main() -> None:
     quick = "--quick" in sys.argv
     workers = int(sys.argv[sys.argv.index("--workers") + 1]) if "--workers" in sys.argv else 2
     seeds = 5 if quick else 20
+    # the repairs in SUMO may be run on fewer seeds and a smaller search budget (the table says so)
+    repair_seeds = int(sys.argv[sys.argv.index("--repair-seeds") + 1]) if "--repair-seeds" in sys.argv else seeds
+    budget = int(sys.argv[sys.argv.index("--repair-budget") + 1]) if "--repair-budget" in sys.argv else None
     names = benchmark_names()
     executor = LocalExecutor(workers)
     load_before = os.getloadavg()[0]
@@ -102,7 +106,10 @@ def main() -> None:
             scen_r = load(r.scenario)
             ver = Verifier(scen_r, scen_r.spec, law=r.law, seeds=range(seeds), executor=executor, simulator=sumo)
             reverify[r.scenario] = ver.evaluate([r.program])[0].pass_rate
-        res_s = run_benchmark(config=PipelineConfig(candidates=5, seeds=seeds, workers=workers, render=False, simulator="sumo"))
+        from fixdrive_core.config import SearchConfig
+
+        search = SearchConfig() if budget is None else SearchConfig(budget_runs=budget)
+        res_s = run_benchmark(config=PipelineConfig(candidates=5, seeds=repair_seeds, workers=workers, render=False, simulator="sumo", search=search))
         rows_s = {r.scenario: r for r in res_s.rows}
 
     # 4. the normal suite
@@ -114,8 +121,10 @@ def main() -> None:
     lines = [
         "<!-- written by `python benchmarks/bench_sumo.py`; do not edit by hand -->",
         "",
-        f"S1–S8 at Apollo 9.0's defaults, {seeds} seeds each; `fixdrive benchmark` (search proposer, 5 candidates, "
-        f"{seeds} seeds, regression check on the normal suite) in each simulator. "
+        f"S1–S8 at Apollo 9.0's defaults, {seeds} seeds each. The built-in repairs: `fixdrive benchmark --workers {workers} "
+        f"--seeds {seeds} -n 5` (search proposer, regression check on the normal suite), each chosen program replayed in SUMO "
+        f"on the same {seeds} seeds. The SUMO repairs: `fixdrive benchmark --simulator sumo --workers {workers} --seeds {repair_seeds} -n 5"
+        + (f" --search-budget {budget}" if budget is not None else "") + "` (everything in SUMO). "
         f"Machine: {platform.machine()}, {os.cpu_count()} cores, {workers} workers; load average {load_before:.1f} before "
         f"and {load_after:.1f} after ({minutes:.0f} min; the cores are shared).",
         "",

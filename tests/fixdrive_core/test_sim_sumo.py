@@ -219,3 +219,20 @@ def test_cli_simulate_in_sumo(tmp_path) -> None:
     assert len(list(tmp_path.glob("*_seed0.jsonl"))) == 1
     bad = CliRunner().invoke(app, ["simulate", "S6", "--seeds", "1", "--simulator", "carla"])
     assert bad.exit_code != 0 and "unknown simulator" in bad.output
+
+
+def test_a_process_pool_runs_one_sumo_per_worker_and_agrees_with_serial_runs() -> None:
+    from fixdrive_core.sim import LocalExecutor
+
+    # a geometry no earlier test built, so the workers build its network at the same time
+    scen = _scenario(
+        {"kind": "straight", "length_m": 420, "lanes": 2, "opposite_lanes": 1, "speed_limit_kmh": 50},
+        {"route": {"lane": 0}, "start_s_m": 10, "start_speed_kmh": 20},
+        [{"id": "lead", "behaviour": "idm", "route": {"lane": 0}, "start_s_m": 60, "speed_kmh": 30, "mobil": True}],
+        duration_s=20,
+    )
+    requests = [SimulationRequest(scenario=scen, seed=s, time_budget_s=None) for s in range(4)]
+    pooled = _sim().run_many(requests, LocalExecutor(2))
+    serial = _sim().run_many(requests)
+    assert [r.error for r in pooled] == [None] * 4
+    assert [r.record for r in pooled] == [r.record for r in serial]

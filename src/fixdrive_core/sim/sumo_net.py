@@ -24,9 +24,11 @@ geometry in one temporary folder per process.
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import math
 import os
+import shutil
 import subprocess
 import tempfile
 from dataclasses import dataclass
@@ -39,8 +41,8 @@ __all__ = ["SumoNetwork", "build_network", "netconvert_binary", "traffic_light_p
 
 ARMS = ("south", "east", "north", "west")
 SIDEWALK_WIDTH_M = 2.0
-_CACHE: dict[str, "SumoNetwork"] = {}
-_DIR: list[str] = []
+_CACHE: dict[tuple[int, str], "SumoNetwork"] = {}
+_DIR: dict[int, str] = {}
 
 
 @dataclass(frozen=True)
@@ -210,10 +212,14 @@ def _connections(lay: S.StraightLayout | S.JunctionLayout, arms: tuple[str, ...]
 
 
 def work_dir() -> Path:
-    """This process's folder for networks and demand files (a temporary folder, made once)."""
-    if not _DIR:
-        _DIR.append(tempfile.mkdtemp(prefix="fixdrive-sumo-"))
-    return Path(_DIR[0])
+    """This process's folder for networks and demand files (a temporary folder, made once per
+    process: forked pool workers must not write into their parent's, or two of them would
+    build the same network file at once and one would read it half-written)."""
+    pid = os.getpid()
+    if pid not in _DIR:
+        _DIR[pid] = tempfile.mkdtemp(prefix=f"fixdrive-sumo-{pid}-")
+        atexit.register(shutil.rmtree, _DIR[pid], True)
+    return Path(_DIR[pid])
 
 
 def build_network(lay: S.StraightLayout | S.JunctionLayout, walkers: bool = False) -> SumoNetwork:
@@ -221,7 +227,7 @@ def build_network(lay: S.StraightLayout | S.JunctionLayout, walkers: bool = Fals
     ``walkers``: with sidewalks and the crosswalks as crossings."""
     walkers = walkers and bool(lay.crosswalks_m if isinstance(lay, S.StraightLayout) else lay.crosswalks)
     key = hashlib.sha256((lay.model_dump_json() + str(walkers)).encode()).hexdigest()[:16]
-    hit = _CACHE.get(key)
+    hit = _CACHE.get((os.getpid(), key))
     if hit is not None and os.path.exists(hit.net_file):
         return hit
     folder = work_dir()
@@ -252,7 +258,7 @@ def build_network(lay: S.StraightLayout | S.JunctionLayout, walkers: bool = Fals
     length = lay.length_m if isinstance(lay, S.StraightLayout) else lay.arm_length_m
     setback = () if isinstance(lay, S.StraightLayout) else tuple((a, crosswalk_setback(lay, a, walkers)) for a in arms)
     result = SumoNetwork(str(net), kind, node_type, arms, jid if node_type == "traffic_light" else None, walkers, cuts, length, setback)
-    _CACHE[key] = result
+    _CACHE[(os.getpid(), key)] = result
     return result
 
 
