@@ -80,8 +80,9 @@ def main() -> None:
 
     # 5. speed first, while nothing else of this script runs
     scen = ten_agent_scenario()
-    request = SimulationRequest(scenario=scen, seed=1)
-    warm = run_request(SimulationRequest(scenario=scen, seed=0))
+    request = SimulationRequest(scenario=scen, seed=1, time_budget_s=None)
+    # the warm-up pays numba's compilation (unbounded: on a loaded machine it can take a minute)
+    warm = run_request(SimulationRequest(scenario=scen, seed=0, time_budget_s=None))
     assert warm.error is None, warm.error
     repeat = 3 if quick else 10
     sumo_t = _cpu_timed(lambda: run_request(request), repeat)
