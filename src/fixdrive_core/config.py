@@ -69,7 +69,9 @@ class PipelineConfig(_Frozen):
       is chosen only when no other passes, labelled "global";
     * ``holdout_seeds`` / ``holdout_first_seed``: Pass measured again on seeds the search
       never saw (default 20 seeds from 1000; 0 switches it off);
-    * ``render``: draw the two moments for the report.
+    * ``render``: draw the two moments for the report;
+    * ``simulator``: where every run is made: ``builtin`` (``fixdrive_core.sim``) or ``sumo``
+      (Eclipse SUMO through libsumo, the ``sumo`` extra; ``docs/simulator.md``).
     """
 
     proposer: Literal["search", "llm"] = "search"
@@ -94,6 +96,7 @@ class PipelineConfig(_Frozen):
     render: bool = True
     repaired_pass_rate: float = Field(0.95, ge=0, le=1, description="a chosen repair passing this share of the seeds (and not regressing) counts as repaired")
     search: SearchConfig = SearchConfig()
+    simulator: Literal["builtin", "sumo"] = Field("builtin", description="the simulator every run is made in (sumo: the sumo extra)")
 
     @model_validator(mode="after")
     def _check(self) -> "PipelineConfig":
