@@ -615,6 +615,9 @@ class _FirstChoice:
     def pick(self, m: int) -> int:
         return 0
 
+    def order_edges(self, m: int) -> Sequence[int]:
+        return range(m)
+
 
 _INTS: dict[int, st.SearchStrategy] = {}
 
@@ -639,6 +642,16 @@ class _DrawnChoice:
 
     def pick(self, m: int) -> int:
         return 0 if m <= 1 else self._int(m)
+
+    def order_edges(self, m: int) -> Sequence[int]:
+        # a window's samples, edges first: the far edge, the near edge and the samples
+        # between are drawn as three equally likely cases, so a long window's edges are
+        # not drowned by its middle
+        if m <= 3:
+            return self.order(m)
+        case = self._int(3)
+        k = case if case < 2 else 2 + self._int(m - 2)
+        return [k, *(j for j in range(m) if j != k)]
 
 
 _GOAL, _ANY = 0, 1
@@ -730,7 +743,8 @@ class _Solver:
 
     # -------------------------------------------------------------- the search
     def expand(self, node: ast.Node, i: int, g: str) -> Any:
-        """True / False, ("all", items) or ("any", [items, ...]) for ``node`` meeting ``g`` at i."""
+        """True / False, ("all", items), or ("any" | "edge", [items, ...]) for ``node``
+        meeting ``g`` at i ("edge": one of a window's samples, ordered edges first)."""
         kind = type(node)
         if kind is ast.Compare:
             return self.post_atom(node, i, g)
@@ -763,8 +777,8 @@ class _Solver:
             order = self._edge_first(window, backward=kind in (ast.Historically, ast.Once), bounded=bounded)
             if g == ZERO:
                 other = NONNEG if is_min else NONPOS
-                return ("any", [[(_GOAL, arg, j, ZERO)] + [(_GOAL, arg, m, other) for m in window if m != j] for j in order])
-            return ("any", [[(_GOAL, arg, j, g)] for j in order])
+                return ("edge", [[(_GOAL, arg, j, ZERO)] + [(_GOAL, arg, m, other) for m in window if m != j] for j in order])
+            return ("edge", [[(_GOAL, arg, j, g)] for j in order])
         if kind in (ast.Next, ast.Previous):
             j = i + 1 if kind is ast.Next else i - 1
             if 0 <= j < self.n:
@@ -787,13 +801,13 @@ class _Solver:
             if g in _UP:
                 if not window:
                     return False
-                return ("any", [one(j, g, g) for j in self._edge_first(window, backward=since, bounded=bounded)])
+                return ("edge", [one(j, g, g) for j in self._edge_first(window, backward=since, bounded=bounded)])
             if g in _DOWN:
                 return ("all", [none(j, g) for j in window]) if window else True
             if not window:
                 return False
-            return ("any", [one(j, ZERO, NONNEG) + [none(m, NONPOS) for m in window if m != j]
-                            for j in self._edge_first(window, backward=since, bounded=bounded)])
+            return ("edge", [one(j, ZERO, NONNEG) + [none(m, NONPOS) for m in window if m != j]
+                             for j in self._edge_first(window, backward=since, bounded=bounded)])
         raise _Unsupported(kind.__name__)
 
     def _edge_first(self, window: range, backward: bool, bounded: bool = True) -> list[int]:
@@ -844,7 +858,8 @@ class _Solver:
                 for p in reversed(parts):
                     agenda = (p, agenda)
                 continue
-            for k in self.chooser.order(len(parts)):
+            order = self.chooser.order_edges(len(parts)) if how == "edge" else self.chooser.order(len(parts))
+            for k in order:
                 mark = self.mark()
                 branch = agenda
                 for p in reversed(parts[k]):
