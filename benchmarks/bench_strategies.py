@@ -5,7 +5,7 @@ the reference data sits beside the repository, LawBreaker's law47 and law51 (the
 a window reaching back and windows in the premise) from ``input-test.txt``. For each law
 and strategy, one Hypothesis run of 200 examples (generation only: no shrinking, no
 database, the default health checks) with a test body that does nothing: the rate a
-user's property test pays for its inputs. CPU time (``time.process_time``), best of 3.
+user's property test pays for its inputs. CPU time (``time.process_time``), best of 2.
 
 For comparison, the share of random traces (``strategies.traces`` over the law's signals,
 the filtering the strategies replace) that have the sign asked for.
@@ -24,7 +24,7 @@ from hypothesis import Phase, given, settings
 import stlrobust as stl
 from stlrobust import strategies as sts
 
-EXAMPLES, REPEAT = 200, 3
+EXAMPLES, REPEAT = 200, 2
 STRATEGIES = {
     "satisfying": (sts.satisfying_traces, lambda rho: rho > 0),
     "violating": (sts.violating_traces, lambda rho: rho <= 0),
