@@ -134,9 +134,11 @@ def test_public_names_resolve() -> None:
             assert getattr(pkg, name) is not None, f"{pkg.__name__}.{name}"
 
 
-def test_commands_that_compute_no_robustness_never_import_numba(tmp_path) -> None:
+def test_commands_that_compute_no_robustness_never_import_numba(tmp_path, monkeypatch) -> None:
     # parsing, checking, formatting, schema export and listing scenarios need no kernels:
     # importing numba alone costs more than the whole of such a command
+    # an empty cache (a first run after the install: the parser tables are written) and a full one
+    monkeypatch.setenv("STLROBUST_CACHE_DIR", str(tmp_path / "cache"))
     program = tmp_path / "p.mud"
     program.write_text('rule "slow" trigger always then cruise_speed(30) end\n')
     from pathlib import Path
@@ -150,7 +152,7 @@ def test_commands_that_compute_no_robustness_never_import_numba(tmp_path) -> Non
         ("mudrive", ["compile", str(program), "--target", "apollo"]),
         ("fixdrive_core", ["scenarios"]),
     ]
-    for package, args in commands:
+    for package, args in commands * 2:
         proc = _run(
             f"""
             import atexit, sys

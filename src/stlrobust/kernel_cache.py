@@ -156,17 +156,19 @@ _numba_classes: dict[str, Any] = {}
 _dir_state: dict[Path, bool] = {}  # directory -> usable (created and writable)
 
 
-def _usable(directory: Path) -> bool:
-    """Create ``directory`` and check that a file can be written there (once per process)."""
+def _usable(directory: Path, *, stamp: bool = True) -> bool:
+    """Create ``directory`` and check that a file can be written there (once per process);
+    a kernel namespace's directory gets a stamp naming the versions it was made with (the
+    parser tables' directory does not: writing it would import numba)."""
     if directory not in _dir_state:
         try:
             directory.mkdir(parents=True, exist_ok=True)
             probe = directory / f".probe-{uuid.uuid4().hex[:12]}"
             probe.write_bytes(b"")
             probe.unlink()
-            stamp = directory / _STAMP_NAME
-            if not stamp.exists():
-                _atomic_write(stamp, (_versions() + "\n").encode())
+            stamp_file = directory / _STAMP_NAME
+            if stamp and not stamp_file.exists():
+                _atomic_write(stamp_file, (_versions() + "\n").encode())
             _dir_state[directory] = True
         except OSError as exc:
             _warn_once(f"dir:{directory}", f"cannot write to {directory} ({exc.strerror or exc})")
@@ -389,7 +391,7 @@ def lark_parser(grammar: str, **options: Any) -> Any:
     path = directory / f"lalr-{digest}.lark"
     if path.is_file():
         return lark.Lark(grammar, cache=str(path), **options)
-    if not _usable(directory):
+    if not _usable(directory, stamp=False):
         return lark.Lark(grammar, **options)
     tmp = path.with_name(f"{path.name}.tmp.{uuid.uuid4().hex[:16]}")
     parser = lark.Lark(grammar, cache=str(tmp), **options)
