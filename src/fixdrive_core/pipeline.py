@@ -588,13 +588,10 @@ class _Clock:
 
 
 def _seed_of(record: Any) -> int | None:
-    for key, value in getattr(record.meta, "attributes", ()):
-        if key == "seed":
-            try:
-                return int(value)
-            except (TypeError, ValueError):
-                return None
-    return None
+    """The seed a simulated record was made with (its ``seed`` attribute), or None."""
+    from .timeline import record_seed
+
+    return record_seed(record)
 
 
 def _fixes(summary: Summary, seed: int | None) -> bool:

@@ -106,16 +106,6 @@ class CandidateResult:
         return self.regression is not None
 
     @property
-    def footprint(self) -> float | None:
-        """Share of the normal suite's ticks at which this candidate's decision differs from the defaults (None: not measured)."""
-        return None if self.regression is None else self.regression.footprint
-
-    @property
-    def travel_time_change(self) -> float | None:
-        """The normal suite's travel time with this candidate, as a signed share of the defaults' (None: not measured)."""
-        return None if self.regression is None else self.regression.travel_time_change
-
-    @property
     def verdict(self) -> str:
         """One of ``VERDICTS``."""
         s = self.summary

@@ -125,7 +125,7 @@ def robustness_timelines(
     if localisation is not None:
         before_laws = {**before_laws, **{lm.law: lm for lm in localisation.laws}}
     after = [_series(r, spec, delta, mode) for r in after_records if r is not None]
-    seeds = [_seed(r) for r in after_records if r is not None]
+    seeds = [record_seed(r) for r in after_records if r is not None]
     pick = seeds.index(seed) if seed in seeds else 0
     out = []
     for law, lm in before_laws.items():
@@ -155,7 +155,8 @@ def robustness_timelines(
     return tuple(out)
 
 
-def _seed(record: Any) -> int | None:
+def record_seed(record: Any) -> int | None:
+    """The seed a simulated record was made with (its ``seed`` attribute), or None."""
     for key, value in getattr(record.meta, "attributes", ()):
         if key == "seed":
             try:
