@@ -33,14 +33,16 @@ This module imports numba only when a kernel module asks for a cached kernel (``
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import os
+import pickle
 import shutil
 import sys
 import threading
 import uuid
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -241,8 +243,6 @@ def _classes() -> Any:
                 _warn_once(f"read:{self._directory}", f"cannot read {path.name} ({exc.strerror or exc})")
                 return None
             try:
-                import pickle
-
                 stored_key, data = pickle.loads(raw)
             except Exception as exc:  # a truncated or foreign file: never fatal
                 _warn_once(f"corrupt:{self._directory}", f"ignoring the corrupt entry {path} ({type(exc).__name__})")
@@ -344,17 +344,14 @@ def cfunc(namespace: Namespace, signature: Any, **options: Any) -> Any:
     from numba.core.ccallback import CFunc
 
     def decorate(py_func: Callable) -> Callable[[], Any]:
-        made: list[Any] = []
-
+        @functools.cache
         def get() -> Any:
-            if not made:
-                callback = CFunc(py_func, sigutils.normalize_signature(signature), locals={}, options=options)
-                cache = _attach(py_func, namespace)
-                if cache is not None:
-                    callback._cache = cache  # what ``CFunc.enable_caching`` does
-                callback.compile()
-                made.append(callback)
-            return made[0]
+            callback = CFunc(py_func, sigutils.normalize_signature(signature), locals={}, options=options)
+            cache = _attach(py_func, namespace)
+            if cache is not None:
+                callback._cache = cache  # what ``CFunc.enable_caching`` does
+            callback.compile()
+            return callback
 
         return get
 

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from . import ast
+from . import ast, kernels, tier
 from .errors import TraceError
 from .offline import program_of, signal_matrix
 from .program import Shape, _lower, decompose, merge_shapes
@@ -236,7 +236,6 @@ def _shape_prefix(shape: Shape, trace: Any, mode: int, vals: dict[int, np.ndarra
     """Every-prefix values ((n, planes) array) of one law conjunct G (A | op[a,b] B).
     ``work``: scratch buffers shared by the conjuncts of one evaluation (fresh pages cost
     more than the kernel on a long trace)."""
-    from . import kernels, tier
     from .kernels import FB_COLS, LF_ROWS, LI_ROWS, T_COLS, law_state_init
 
     n = len(trace)
@@ -291,7 +290,6 @@ def _tail_prefix(plan: TailPlan, conjunct: ast.Node, trace: Any, vals: dict[int,
     """Every-prefix values ((n, 1) array, truncated mode) of a conjunct ``G body`` with a
     tail plan: ``kernels.tail_skip`` gives the prefixes whose value is the minimum over the
     final samples, the incremental evaluator the others (docs/engine.md §3b)."""
-    from . import kernels, tier
     from .offline import EngineState
     from .program import NEED_FIRST
 

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from . import ast
+from . import ast, kernels, tier
 from .errors import StlEvaluationError, TraceError
 from .program import NEED_ALL, NEED_FIRST, OP_G, Program, compile_program
 from .trace import Trace
@@ -217,8 +217,6 @@ class EngineState:
 
     def run(self, sig: np.ndarray, time: np.ndarray, k0: int, k1: int, out: np.ndarray) -> None:
         """Steps k0 .. k1 - 1 (kernels.run_packed); out[k - k0] = the root at the first sample."""
-        from . import kernels, tier
-
         work = max(k1 - k0, 1) * len(self.prog) * self.nplanes
         tier.call(work, kernels, "run_packed", self.packed_int, self.packed_float, sig, time, k0, k1, out)
 

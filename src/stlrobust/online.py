@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from . import kernels, tier
 from .errors import TraceError, shown_value as _shown
 from .offline import EngineState, mode_code, program_of
 from .program import NEED_FIRST
@@ -56,6 +57,7 @@ class OnlineMonitor:
             self._pick = None
             self.update = self._update_checked  # type: ignore[method-assign]
         self._step: Any = self._first_step  # compiled on the first update, not here
+        self._engine = 0  # the evaluator's address once the compiled step is bound (kernels.PH_ENGINE)
         self._cap0 = max(int(capacity), 16)
         self.reset()
 
@@ -76,15 +78,13 @@ class OnlineMonitor:
         from .kernels import PH_ENGINE, PO_OUT
 
         self._hi_at = int(self._I[PO_OUT]) + 1  # the upper bound of an interval (plane 1)
-        # the evaluator's address in this process (kernels.fast_step), once the step is bound
-        self._I[PH_ENGINE] = getattr(self, "_engine", 0)
+        # the evaluator's address in this process (_native.fast_step), once the step is bound
+        self._I[PH_ENGINE] = self._engine
 
     def __len__(self) -> int:
         return self._st.length
 
     def _first_step(self, I: np.ndarray, F: np.ndarray, time: Any, vals: tuple) -> float:
-        from . import tier
-
         if not tier.use_compiled(len(self._prog)):
             self._step = self._python_step
             return self._python_step(I, F, time, vals)
@@ -95,8 +95,6 @@ class OnlineMonitor:
     def _python_step(self, I: np.ndarray, F: np.ndarray, time: Any, vals: tuple) -> float:
         """``kernels.step`` in the Python tier (tier.py), until the process has spent its
         Python budget; then the compiled step takes over, on the same state."""
-        from . import kernels, tier
-
         if tier.use_compiled(len(self._prog)):
             return self._first_step(I, F, time, vals)
         return float(tier.python_call(kernels.step, I, F, time, vals))
@@ -213,7 +211,6 @@ class OnlineMonitor:
 
     def update_many(self, times: Sequence[float] | np.ndarray, columns: Mapping[str, Any]) -> np.ndarray:
         """Add a chunk of samples; return ρ after each one ((m,) or (m, 2) array)."""
-        from . import kernels, tier
 
         t = np.asarray(times, dtype=np.float64)
         m = t.shape[0] if t.ndim == 1 else 0
@@ -283,13 +280,11 @@ class OnlineMonitor:
 
 def _step_entry(nsig: int) -> tuple[Any, int]:
     """``kernels.step`` compiled for a sample of ``nsig`` floats, as the compiled function's
-    own entry point (``kernels.fast_step``): calling it skips numba's dispatch by argument
+    own entry point (``_native.fast_step``): calling it skips numba's dispatch by argument
     types (about 0.1 µs a call). The entry point converts each value as ``float()`` does
     and raises TypeError / ValueError for a value it cannot convert or a tuple of another
     length. Returned with the address the state must hold in I[PH_ENGINE]. Without the JIT
     (NUMBA_DISABLE_JIT=1) it is the plain function."""
-    from . import kernels, tier
-
     tier.activate()
     if getattr(kernels.step, "compile", None) is None:
         step = kernels.step

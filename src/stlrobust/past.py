@@ -28,6 +28,7 @@ import numpy as np
 
 from . import ast
 from . import past_kernels as pk
+from . import tier
 from .errors import Diagnostic, StlCheckError, StlError, TraceError
 from .errors import shown_value as _shown
 
@@ -305,8 +306,6 @@ class PastMonitor:
         return I2, F2
 
     def _first_update(self, I: np.ndarray, F: np.ndarray, tk: float) -> int:
-        from . import tier
-
         if tier.use_compiled(self._nodes):
             self._update = pk.update  # the dispatcher, now that the compiled tier is active
             return self._update(I, F, tk)
@@ -437,8 +436,6 @@ class PastMonitor:
             raise TraceError(f"signal {self.signals[j]!r} is NaN at sample {i}", signal=self.signals[j], index=i)
         out = np.empty((n, len(self.formulas)))
         I, F = self._fresh(_MIN_RING)
-        from . import tier
-
         while tier.call(n * self._nodes, pk, "run", I, F, xs, _in_place(t), n, n, out) < n:
             I, F = self._grown(I, F)
         return out

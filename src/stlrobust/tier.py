@@ -123,16 +123,10 @@ def activate() -> None:
     with _lock:
         if _active:
             return
-        from numba import njit
-
         from .kernel_cache import jit as cached_jit
 
-        made: dict[int, Any] = {}
-        for module_name, _name, fn, namespace, options in _REGISTRY:
-            if options.get("inline", "never") == "never":
-                made[id(fn)] = cached_jit(namespace, **options)(fn)
-            else:  # inlined into its callers: no cache entry of its own
-                made[id(fn)] = njit(**options)(fn)
+        # (an inlined kernel gets no cache entry of its own: kernel_cache.jit leaves it uncached)
+        made = {id(fn): cached_jit(namespace, **options)(fn) for _module, _name, fn, namespace, options in _REGISTRY}
         # every module that holds a recorded function under any name (the kernel modules
         # and those importing their helpers) gets the dispatcher in its place
         modules = {module_name for module_name, *_ in _REGISTRY}
