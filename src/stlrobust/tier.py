@@ -42,8 +42,13 @@ __all__ = ["kernel", "activate", "active", "use_compiled", "call", "python_call"
 ENV_TIER = "STLROBUST_TIER"
 ENV_BUDGET = "STLROBUST_PYTHON_BUDGET"
 # node-samples the Python tier may take in one process before the compiled tier is
-# activated: at 0.3-1 µs per node-sample in CPython, about 0.1-0.5 s of Python
+# activated: at about 1.6 µs per node-sample of an offline evaluation in CPython, about 0.6 s
 PYTHON_BUDGET = int(os.environ.get(ENV_BUDGET) or 400_000)
+# what every call into the kernels costs in the Python tier beyond its node-samples, in the
+# same unit: an online update of a 3-node program takes about 90 µs there (the step walks
+# the whole state), some 56 node-samples' worth, whatever the size of the program; without
+# it a monitor stayed in the Python tier for ~130,000 updates (10 s) before moving
+CALL_WORK = 64
 
 # (module name, function name, Python function, namespace, numba options)
 _REGISTRY: list[tuple[str, str, Callable, Namespace, dict[str, Any]]] = []
@@ -78,7 +83,8 @@ def active() -> bool:
 
 
 def use_compiled(work: int) -> bool:
-    """Should a call of about ``work`` node-samples run compiled? Activates the compiled
+    """Should a call of about ``work`` node-samples (plus ``CALL_WORK``, the cost of any call)
+    run compiled? Activates the compiled
     tier when it should and is not active yet."""
     global _spent
     if _active:
@@ -88,8 +94,8 @@ def use_compiled(work: int) -> bool:
         return False
     if m == "auto":
         with _lock:
-            if _spent + work <= PYTHON_BUDGET:
-                _spent += work
+            if _spent + CALL_WORK + work <= PYTHON_BUDGET:
+                _spent += CALL_WORK + work
                 return False
     activate()
     return True

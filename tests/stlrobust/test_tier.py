@@ -101,3 +101,23 @@ def test_the_python_tier_equals_the_compiled_engine_on_generated_specs_and_trace
     got = _in_subprocess(cases, STLROBUST_TIER="python")
     assert got["numba"] is False
     assert got["results"] == evaluate(cases)
+
+
+def test_a_long_online_run_leaves_the_python_tier_after_a_bounded_number_of_updates() -> None:
+    # every update pays the Python tier's fixed cost of a call (~90 µs): a planner's monitor
+    # must move to the compiled step within the budget's seconds, not after minutes
+    job = (
+        "import sys, stlrobust as stl\n"
+        "mon = stl.compile('always((dist > 5) or eventually[0,200](speed > 0.5))').monitor()\n"
+        "for k in range(20000):\n"
+        "    mon.update(float(k), {'speed': 1.0, 'dist': 7.0})\n"
+        "    if 'numba' in sys.modules:\n"
+        "        print(k)\n"
+        "        break\n"
+    )
+    env = {k: v for k, v in os.environ.items() if not k.startswith("STLROBUST_TIER")}
+    env["PYTHONPATH"] = str(SRC)
+    proc = subprocess.run([sys.executable, "-c", job], capture_output=True, text=True, env=env, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    moved_at = int(proc.stdout)  # empty (a ValueError) when it never moved
+    assert 1000 < moved_at < 10_000
