@@ -18,6 +18,7 @@
 from __future__ import annotations
 
 import math
+import os
 import statistics
 import sys
 import time
@@ -29,6 +30,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
+# the benchmarks measure the compiled engine against its peers (a short job's Python tier is
+# bench_startup.py's subject, which sets the tier of each process it starts itself)
+os.environ.setdefault("STLROBUST_TIER", "compiled")
 
 from stlrobust import Trace  # noqa: E402
 from stlrobust.signals import LAWBREAKER_SIGNALS  # noqa: E402
