@@ -195,6 +195,11 @@ class NoTraceError(StlError, ValueError):
 # What a sub-formula's robustness must be at a sample (the proof obligations).
 POS, NONNEG, NEG, NONPOS, ZERO = "ρ > 0", "ρ ≥ 0", "ρ < 0", "ρ ≤ 0", "ρ = 0"
 _FLIP = {POS: NEG, NEG: POS, NONNEG: NONPOS, NONPOS: NONNEG, ZERO: ZERO}
+# just outside a window that holds everywhere inside: the least that changes the operator's
+# value if a monitor reads that sample too (ρ ≥ 0 after ρ < 0 inside: an `==` atom, at best
+# 0, can still be the witness)
+_PAST = {POS: NONPOS, NEG: NONNEG, NONNEG: NEG, NONPOS: POS, ZERO: NEG}
+_STRICT = {NONPOS: NEG, NONNEG: POS}
 _UP = (POS, NONNEG)  # a minimum needs every operand, a maximum one
 _DOWN = (NEG, NONPOS)
 
@@ -408,10 +413,21 @@ class _Plan:
     thresholds: dict[str, list[float]] = field(default_factory=dict)
     min_size: dict[tuple[str, float], int] = field(default_factory=dict)
     fallback: str | None = None  # why the construction does not apply (an unknown operator)
+    windowed: dict[int, bool] = field(default_factory=dict)
     _candidates: dict[tuple[str, Region, float], list[float]] = field(default_factory=dict)
 
     def __repr__(self) -> str:  # what Hypothesis prints for the strategy
         return f"<traces of {self.name}>"
+
+    def has_window(self, node: ast.Node) -> bool:
+        """Whether ``node`` holds a bounded window (memoised by node)."""
+        hit = self.windowed.get(id(node))
+        if hit is None:
+            iv = getattr(node, "interval", None)
+            hit = (iv is not None and math.isfinite(iv.hi)) or any(
+                self.has_window(c) for c in ast.children(node) if not isinstance(c, ast.TERM_NODES))
+            self.windowed[id(node)] = hit
+        return hit
 
     def atom(self, node: ast.Compare) -> _Atom:
         hit = self.atoms.get(id(node))
@@ -755,9 +771,18 @@ class _Solver:
         if kind in (ast.And, ast.Or):
             meet = g in _UP if kind is ast.And else g in _DOWN
             l, r = node.left, node.right
+            # where one operand decides (or is the tie), the one with a bounded window first:
+            # the first option is what Hypothesis starts from and shrinks toward, so
+            # `not premise or F[a,b] q` is first met by its consequent, not vacuously
+            if not meet and self.plan.has_window(r) and not self.plan.has_window(l):
+                l, r = r, l
             if g == ZERO:
-                other = NONNEG if kind is ast.And else NONPOS
-                return ("any", [[(_GOAL, l, i, ZERO), (_GOAL, r, i, other)], [(_GOAL, l, i, other), (_GOAL, r, i, ZERO)]])
+                # the tie on one side, the other side strictly away from it first (the tie is
+                # then the operator's value alone, so a monitor that misreads that side's
+                # windows gives another number), then merely not past it
+                strict, other = (POS, NONNEG) if kind is ast.And else (NEG, NONPOS)
+                return ("any", [[(_GOAL, l, i, ZERO), (_GOAL, r, i, strict)], [(_GOAL, l, i, strict), (_GOAL, r, i, ZERO)],
+                                [(_GOAL, l, i, ZERO), (_GOAL, r, i, other)], [(_GOAL, l, i, other), (_GOAL, r, i, ZERO)]])
             if meet:
                 return ("all", [(_GOAL, l, i, g), (_GOAL, r, i, g)])
             return ("any", [[(_GOAL, l, i, g)], [(_GOAL, r, i, g)]])
@@ -766,19 +791,36 @@ class _Solver:
             is_min = kind in (ast.Always, ast.Historically)
             every = g in _UP if is_min else g in _DOWN
             arg = node.arg
+            bounded = node.interval is not None and math.isfinite(node.interval.hi)
             if every:
                 items: list = [(_GOAL, arg, j, g) for j in window]
-                if window and node.interval is not None and math.isfinite(node.interval.hi):
-                    items += self._near_misses(arg, window, g)
-                return ("all", items) if items else True
+                if not (window and bounded):
+                    return ("all", items) if items else True
+                loose = items + self._near_misses(arg, window, g)
+                strict = _STRICT.get(g)
+                if strict is None:
+                    return ("all", loose)
+                # a non-strict goal (ρ ≤ 0) held by every sample: also as strictly inside,
+                # so the sample just outside can be the tie (an `==` atom's best) that a
+                # window one sample too long would read
+                return ("any", [loose, [(_GOAL, arg, j, strict) for j in window] + self._near_misses(arg, window, strict)])
             if not window:
                 return False
-            bounded = node.interval is not None and math.isfinite(node.interval.hi)
             order = self._edge_first(window, backward=kind in (ast.Historically, ast.Once), bounded=bounded)
             if g == ZERO:
                 other = NONNEG if is_min else NONPOS
-                return ("edge", [[(_GOAL, arg, j, ZERO)] + [(_GOAL, arg, m, other) for m in window if m != j] for j in order])
-            return ("edge", [[(_GOAL, arg, j, g)] for j in order])
+                options = [[(_GOAL, arg, j, ZERO)] + [(_GOAL, arg, m, other) for m in window if m != j] for j in order]
+            else:
+                options = [[(_GOAL, arg, j, g)] for j in order]
+            if bounded and len(window) > 1:
+                # first, the far edge as the window's only witness (every other sample strictly
+                # on the other side): the trace a window cut short by one sample misjudges;
+                # the same edge without the others' constraint stays last, for the search to
+                # fall back on
+                strict = POS if is_min else NEG
+                far = order[0]
+                options = [options[0][:1] + [(_GOAL, arg, m, strict) for m in window if m != far], *options[1:], options[0]]
+            return ("edge", options)
         if kind in (ast.Next, ast.Previous):
             j = i + 1 if kind is ast.Next else i - 1
             if 0 <= j < self.n:
@@ -829,7 +871,7 @@ class _Solver:
         out = []
         for j in (window[-1] + 1, window[0] - 1):
             if 0 <= j < self.n:
-                out.append((_ANY, [[], [(_GOAL, arg, j, _FLIP[g] if g != ZERO else NEG)]]))
+                out.append((_ANY, [[], [(_GOAL, arg, j, _PAST[g])]]))
         return out
 
     def run(self, agenda: Any) -> bool:
@@ -1043,18 +1085,24 @@ def _construct(draw: Any, plan: _Plan, goal: str, eps: float) -> Trace:
             plan.fallback = str(exc)
     if plan.fallback is not None:
         return _draw_filtered(draw, plan, goal, eps)
+    # a violation (ρ ≤ 0) is drawn as strict (ρ < 0) half of the time: below the root every
+    # goal is then strict, so a window's sample just outside it may be a tie (ρ = 0) that a
+    # monitor reading one sample too many turns into another value; ρ ≤ 0 stays the fallback
+    # (and the shrink target) for specs whose violations are all ties
+    goals = (NEG, goal) if goal == NONPOS and draw(st.booleans()) else (goal,)
     for _ in range(3):
         time = _grid(draw, plan, min_size)
-        solver = _Solver(plan, time, _DrawnChoice(draw), eps, _BUDGET)
-        try:
-            if solver.run(((_GOAL, plan.kernel, 0, goal), None)):
-                assert solver.columns is not None
-                return _trace(plan, time, solver.columns)
-        except _OutOfBudget:
-            pass
-        except _Unsupported as exc:
-            plan.fallback = str(exc)
-            return _draw_filtered(draw, plan, goal, eps)
+        for root in goals:
+            solver = _Solver(plan, time, _DrawnChoice(draw), eps, _BUDGET)
+            try:
+                if solver.run(((_GOAL, plan.kernel, 0, root), None)):
+                    assert solver.columns is not None
+                    return _trace(plan, time, solver.columns)
+            except _OutOfBudget:
+                pass
+            except _Unsupported as exc:
+                plan.fallback = str(exc)
+                return _draw_filtered(draw, plan, goal, eps)
     reject()  # no trace on three drawn grids (rare: the search above found one)
     raise AssertionError("unreachable")  # pragma: no cover
 

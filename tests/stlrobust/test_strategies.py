@@ -473,10 +473,63 @@ def _caught_by_any(spec: stl.Spec, variant: str) -> list[str]:
     return out
 
 
-# Not caught within 100 examples (docs/stlrobust.md says so): law47, whose consequent holds
-# at best with ρ = 0 (`turnSignal == 1 and ...`) and whose windows reach back (F[-1,2]),
-# and law59's window cut short (a window nested in a window in the consequent).
-NOT_CAUGHT = {("law47", "short"), ("law47", "long"), ("law59", "short")}
+def _sign_bound(node: ast.Node) -> int:
+    """+1 when ρ(node) ≥ 0 on every trace, -1 when ρ(node) ≤ 0 on every trace, 0 when it can
+    be either (from the equations of docs/semantics.md: `x == c` is -|x - c|, at best 0)."""
+    if isinstance(node, ast.Compare):
+        return -1 if node.op == "==" else (1 if node.op == "!=" else 0)
+    if isinstance(node, ast.BoolConst):
+        return 1 if node.value else -1
+    if isinstance(node, ast.Not):
+        return -_sign_bound(node.arg)
+    if isinstance(node, (ast.And, ast.Or)):
+        l, r = _sign_bound(node.left), _sign_bound(node.right)
+        if isinstance(node, ast.And):  # a minimum is ≤ 0 if one side is, ≥ 0 if both are
+            return -1 if -1 in (l, r) else (1 if l == r == 1 else 0)
+        return 1 if 1 in (l, r) else (-1 if l == r == -1 else 0)
+    if isinstance(node, (ast.Always, ast.Eventually)):
+        return _sign_bound(node.arg)
+    return 0
+
+
+def _windows_seen(node: ast.Node) -> bool:
+    """Whether some bounded window of ``node`` can change its ρ: not when every one lies in
+    an operand that never decides its `or` (max(a, b) = a when a ≥ 0 ≥ b on every trace)
+    or its `and` (min(a, b) = a when a ≤ 0 ≤ b)."""
+    if isinstance(node, (ast.Always, ast.Eventually)):
+        iv = node.interval
+        return (iv is not None and math.isfinite(iv.hi)) or _windows_seen(node.arg)
+    if isinstance(node, ast.Not):
+        return _windows_seen(node.arg)
+    if isinstance(node, (ast.And, ast.Or)):
+        l, r = _sign_bound(node.left), _sign_bound(node.right)
+        hides = 1 if isinstance(node, ast.Or) else -1
+        if l == hides and r == -hides:
+            return _windows_seen(node.left)
+        if r == hides and l == -hides:
+            return _windows_seen(node.right)
+        return _windows_seen(node.left) or _windows_seen(node.right)
+    return False
+
+
+def test_which_laws_cannot_see_their_windows() -> None:
+    # law47: the premise's negation is ≥ 0 (`not (isOverTaking == 1)`) and the consequent ≤ 0
+    # (`turnSignal == 1 and ...`), so ρ = min over t of |isOverTaking - 1|, whatever the windows
+    law47 = dict(lawbreaker_laws())["law47"] if SHARED.is_dir() else None
+    if law47 is not None:
+        assert not _windows_seen(law47.kernel)
+    hidden = normalize(stl.parse("always (not (a == 1) or (b == 1 and eventually[0, 2] (c == 1)))"))
+    assert not _windows_seen(hidden)
+    # a consequent of either sign: its window decides ρ on some traces
+    seen = normalize(stl.parse("always (not (a == 1) or eventually[0, 2] (c > 1))"))
+    assert _windows_seen(seen)
+    assert _windows_seen(normalize(stl.parse("always (not (a > 1) or (b == 1 and eventually[0, 2] (c == 1)))")))
+    trace = stl.Trace([0, 1, 2], {"a": [1, 1, 1], "b": [1, 1, 1], "c": [0, 0, 2]})
+    assert _rho(seen, trace) != broken_robustness(seen, trace, "short")
+    # and where the analysis says hidden, the broken monitor agrees on the laws' own traces
+    for tr in [stl.Trace([0, 1, 2], {"a": [1, 1, 1], "b": [1, 1, 1], "c": [0, 0, 1]}),
+               stl.Trace([0, 1, 2], {"a": [1, 0.5, 1], "b": [1, 1, 0], "c": [1, 0, 1]})]:
+        assert _rho(hidden, tr) == broken_robustness(hidden, tr, "short") == broken_robustness(hidden, tr, "long")
 
 
 @pytest.mark.slow
@@ -488,7 +541,12 @@ def test_off_by_one_monitor_caught_for_every_law_shape() -> None:
         for variant in ("short", "long"):
             if not _caught_by_any(spec, variant):
                 missed.add((name, variant))
-    assert missed <= NOT_CAUGHT, sorted(missed - NOT_CAUGHT)
+    # a law none of whose windows can change its ρ (law47) shows no monitor's windows: the
+    # broken one cannot be caught there by any trace, only on its sub-laws (their shapes are
+    # in the table); every other law shape is caught both ways
+    unseen = {(name, v) for name, spec in table.values() if not _windows_seen(spec.kernel) for v in ("short", "long")}
+    assert missed <= unseen, sorted(missed - unseen)
+    assert any(name.startswith("law47_") for name, _ in table.values()) or not SHARED.is_dir()
 
 
 def test_the_law_shapes() -> None:
