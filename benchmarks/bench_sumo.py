@@ -1,7 +1,10 @@
 """The same scenarios in Eclipse SUMO (writes its table in docs/simulator.md and its figures in docs/benchmarks.md).
 
-Run: ``python benchmarks/bench_sumo.py [--quick] [--workers N] [--repair-seeds N] [--repair-budget N]``
-(the ``sumo`` extra; the last two shrink step 3, the repairs made in SUMO).
+Run: ``python benchmarks/bench_sumo.py [--quick] [--workers N] [--repair-seeds N] [--repair-budget N]
+[--builtin-json PATH]`` (the ``sumo`` extra; ``--repair-seeds`` and ``--repair-budget`` shrink
+step 3, the repairs made in SUMO; ``--builtin-json`` takes step 2's chosen repairs from the
+file ``fixdrive benchmark --json`` (or ``benchmarks/bench_repair.py --json``) wrote instead of
+running the built-in benchmark again — the table then names the file).
 
 1. S1–S8 at Apollo 9.0's defaults on 20 seeds in SUMO and in the built-in simulator: the
    violation rate (runs whose record breaks the scenario's spec, ρ ≤ 0) and the outcomes.
@@ -20,10 +23,13 @@ Run: ``python benchmarks/bench_sumo.py [--quick] [--workers N] [--repair-seeds N
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 import sys
 import time
+from dataclasses import dataclass
+from pathlib import Path
 
 from common import ROOT, write_section  # common puts src/ on sys.path
 
@@ -72,6 +78,7 @@ def main() -> None:
     # the repairs in SUMO may be run on fewer seeds and a smaller search budget (the table says so)
     repair_seeds = int(sys.argv[sys.argv.index("--repair-seeds") + 1]) if "--repair-seeds" in sys.argv else seeds
     budget = int(sys.argv[sys.argv.index("--repair-budget") + 1]) if "--repair-budget" in sys.argv else None
+    builtin_json = Path(sys.argv[sys.argv.index("--builtin-json") + 1]) if "--builtin-json" in sys.argv else None
     names = benchmark_names()
     executor = LocalExecutor(workers)
     load_before = os.getloadavg()[0]
@@ -99,9 +106,11 @@ def main() -> None:
     if not quick:
         from fixdrive_core.benchmark import run_benchmark
 
-        res_b = run_benchmark(config=PipelineConfig(candidates=5, seeds=seeds, workers=workers, render=False))
-        rows_b = {r.scenario: r for r in res_b.rows}
-        for r in res_b.rows:
+        if builtin_json is None:
+            rows_b = {r.scenario: r for r in run_benchmark(config=PipelineConfig(candidates=5, seeds=seeds, workers=workers, render=False)).rows}
+        else:
+            rows_b = {r.scenario: r for r in _rows_from_json(builtin_json)}
+        for r in rows_b.values():
             if r.program is None:
                 continue
             scen_r = load(r.scenario)
@@ -122,9 +131,10 @@ def main() -> None:
     lines = [
         "<!-- written by `python benchmarks/bench_sumo.py`; do not edit by hand -->",
         "",
-        f"S1–S8 at Apollo 9.0's defaults, {seeds} seeds each. The built-in repairs: `fixdrive benchmark --workers {workers} "
-        f"--seeds {seeds} -n 5` (search proposer, regression check on the normal suite), each chosen program replayed in SUMO "
-        f"on the same {seeds} seeds. The SUMO repairs: `fixdrive benchmark --simulator sumo --workers {workers} --seeds {repair_seeds} -n 5"
+        f"S1–S8 at Apollo 9.0's defaults, {seeds} seeds each. The built-in repairs: "
+        + (f"`fixdrive benchmark --workers {workers} --seeds {seeds} -n 5` (search proposer, regression check on the normal suite)"
+           if builtin_json is None else f"the chosen repairs of a `fixdrive benchmark --json` run ({builtin_json.name}, {_json_command(builtin_json)})")
+        + f", each chosen program replayed in SUMO on the same {seeds} seeds. The SUMO repairs: `fixdrive benchmark --simulator sumo --workers {workers} --seeds {repair_seeds} -n 5"
         + (f" --search-budget {budget}" if budget is not None else "") + "` (everything in SUMO). "
         f"Machine: {platform.machine()}, {os.cpu_count()} cores, {workers} workers; load average {load_before:.1f} before "
         f"and {load_after:.1f} after ({minutes:.0f} min; the cores are shared).",
@@ -177,6 +187,35 @@ def main() -> None:
     if not quick:
         write_section("bench_sumo", speed)
         write_section("sumo_table", table, doc=ROOT / "docs" / "simulator.md")
+
+
+@dataclass(frozen=True)
+class _Row:
+    """What step 2 reads of a built-in benchmark row."""
+
+    scenario: str
+    law: str
+    program: str | None
+    pass_rate: float
+
+
+def _rows_from_json(path: Path) -> list[_Row]:
+    data = json.loads(path.read_text(encoding="utf-8"))
+    if not isinstance(data, dict) or not isinstance(data.get("rows"), list):
+        raise SystemExit(f"{path}: expected the JSON `fixdrive benchmark --json` writes (an object with a list `rows`)")
+    out = []
+    for k, row in enumerate(data["rows"]):
+        try:
+            out.append(_Row(str(row["scenario"]), str(row["law"]), row.get("program"), float(row["pass_rate"])))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise SystemExit(f"{path}: $.rows[{k}]: expected scenario, law, program and pass_rate ({exc})") from None
+    return out
+
+
+def _json_command(path: Path) -> str:
+    config = json.loads(path.read_text(encoding="utf-8")).get("config") or {}
+    shown = ", ".join(f"{k} {config[k]}" for k in ("candidates", "seeds", "workers") if k in config)
+    return shown or "its configuration not recorded"
 
 
 def _ms(x: dict[str, float], key: str) -> str:
