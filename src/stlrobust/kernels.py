@@ -48,6 +48,9 @@ from .program import (
     OP_G,
     OP_H,
     OP_LAW,
+    LAW_F,
+    LAW_U,
+    LAW_U_RTAMT,
     OP_NOT,
     OP_O,
     OP_OR,
@@ -94,11 +97,19 @@ PH_SIZE = PH_SIZES + 13
 # the int node table T (one row per node): program, needs, the bulk flag (a pointwise row
 # read at every sample), frontiers, and the scalars of a fused law row (law_chunk)
 (TC_OP, TC_C1, TC_C2, TC_FLAG, TC_NEED, TC_TS, TC_TE, TC_AUX, TC_LAW, TC_BULK, TC_FIN, TC_AUXFIN, TC_FOLDPOS,
- LS_FIRST, LS_LAST, LS_SPLIT, LS_DLB, LS_DLUPTO, LS_DPH, LS_DPT, LS_PLO, LS_PHI, LS_C) = range(23)
-T_COLS = 23
+ LS_FIRST, LS_LAST, LS_SPLIT, LS_DLB, LS_DLUPTO, LS_DPH, LS_DPT, LS_PLO, LS_PHI, LS_C, TC_C3) = range(24)
+# TC_C3: the left operand's row of an until law (OP_LAW with flag LAW_U / LAW_U_RTAMT)
+# TC_SS + SS_COLS * p + SS_*: the window state of a bounded since row in plane p, kept
+# between steps (_window_until): candidate deque slots, gap deque slots, the window's near
+# and far ends, the farthest candidate not pushed yet, the next sample to resume at
+TC_SS = 24
+SS_H, SS_TL, SS_DH, SS_DT, SS_NR, SS_FR, SS_PB, SS_NEXT = range(8)
+SS_COLS = 8
+T_COLS = TC_SS + 2 * SS_COLS
 # the float node table FB: interval bounds, a law row's minimum over its final samples,
 # the first-sample fold of plane p at FC_FOLD + 2p (best) and FC_FOLD + 2p + 1 (U's m1),
-# a law row's running minimum of A over the newest samples of its left-most block
+# a law row's running minimum of A over the newest samples of its left-most block; an
+# until law row (one plane) keeps its clamp (until_fold) in FC_FOLD (H) and FC_FOLD + 1 (L)
 FC_LO, FC_HI, FC_FINALS, FC_FOLD, FC_BACK = 0, 1, 2, 3, 7
 FB_COLS = 8
 
@@ -508,8 +519,11 @@ def run_packed(I, F, sig, t, k0, k1, out):
                             tmp = F[I[PO_TMP]: I[PO_TMP] + cap + 2]
                             _until_unbounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, open_pad, tmp, T[nd, TC_FLAG])
                         else:
-                            tmp = F[I[PO_TMP]: I[PO_TMP] + 4 * (cap + 2)]
-                            _until_bounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, b, open_pad, T[nd, TC_FLAG], tmp)
+                            m = cap + 2
+                            t0 = I[PO_TMP]
+                            _window_until(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, b, open_pad, T[nd, TC_FLAG], False,
+                                          F[t0: t0 + m], F[t0 + m: t0 + 2 * m], F[t0 + 2 * m: t0 + 3 * m],
+                                          F[t0 + 3 * m: t0 + 4 * m], T, -1, 0)
                 elif o == OP_O or o == OP_H:
                     is_max = o == OP_O
                     if b == INF:
@@ -534,9 +548,15 @@ def run_packed(I, F, sig, t, k0, k1, out):
                             _since_unbounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, T[nd, TC_AUXFIN], aux[p, r], T[nd, TC_FLAG])
                         T[nd, TC_AUXFIN] = min(T[ca, TC_FIN], T[cb, TC_FIN], k + 1)
                     else:
+                        # the window state persists in the row's three auxiliary rows and
+                        # its T columns, so that an online step resumes it (_window_until)
+                        r = T[nd, TC_AUX]
+                        aux = _aux_view(I, F)
+                        t0 = I[PO_TMP]
                         for p in range(nplanes):
-                            tmp = F[I[PO_TMP]: I[PO_TMP] + 4 * (cap + 2)]
-                            _since_bounded(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, b, T[nd, TC_FLAG], tmp)
+                            _window_until(W, p, ca, cb, nd, t, k, lo_i, hi_i, a, b, False, T[nd, TC_FLAG], True,
+                                          aux[p, r], aux[p, r + 1], aux[p, r + 2], F[t0: t0 + cap + 2], T, nd,
+                                          TC_SS + SS_COLS * p)
             # advance the finality frontier
             if o == OP_BOOL or o == OP_CMP:
                 T[nd, TC_FIN] = k + 1 if not first else 1
@@ -659,8 +679,14 @@ def _law_rows(I, F, T, FB, W0, t, k0, k1):
     LF = _cube(F, I[PO_LF], nlaw, LF_ROWS, lcap)
     for nd in range(I[PH_NN]):
         if T[nd, TC_OP] == OP_LAW:
+            flag = T[nd, TC_FLAG]
+            # an until law G (A | L U[0,b] B) runs the law kernel of F[0,b] B, then its clamp
+            # fold (docs/engine.md §3a)
             law_chunk(W0, T[nd, TC_C1], W0, T[nd, TC_C2], t, k0, k1, FB[nd, FC_LO], FB[nd, FC_HI],
-                      T[nd, TC_FLAG] == 1, LI, LF, T[nd, TC_LAW], T, nd, FB, nd, W0, nd)
+                      flag >= LAW_F, LI, LF, T[nd, TC_LAW], T, nd, FB, nd, W0, nd)
+            if flag >= LAW_U:
+                until_fold(W0, T[nd, TC_C3], W0, T[nd, TC_C2], W0, T[nd, TC_C1], k0, k1, flag == LAW_U_RTAMT,
+                           FB, nd, W0, nd)
 
 
 @_inline
@@ -721,103 +747,162 @@ def _fold_first(o, ca, cb, nd, a, t, k, W, T, FB, mode, nplanes, rtamt):
 
 
 @_jit
-def _until_bounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, b, open_pad, rtamt, tmp):
-    """eq. 13 (rtamt: eq. 13r) for I = [a, b] at samples hi_i down to lo_i, prefix end k, in
-    O(hi_i - lo_i + window) time whatever the window's length: the streaming maximum of
-    Donzé, Ferrère and Maler ("Efficient Robust Monitoring for STL", CAV 2013) on samples.
+def _window_until(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, b, open_pad, rtamt, past, V, X, D, NW, S, srow, so):
+    """Bounded until (eq. 13; rtamt: eq. 13r) or, ``past``, bounded since (eq. 17; rtamt:
+    eq. 17r) for I = [a, b] at samples lo_i .. hi_i, prefix end k, in O(hi_i - lo_i +
+    window) time whatever the window's length: the streaming maximum of Donzé, Ferrère and
+    Maler ("Efficient Robust Monitoring for STL", CAV 2013) on samples. One implementation
+    serves both: since is until with time and index order mirrored.
 
-    Going down from i + 1 to i, every candidate t1 = j of the window keeps the value
-    v_j = min(ρψ(j), min ρφ over [i, j]) (over [i, j) for rtamt), so all of them are capped
-    by ρφ(i) at once; candidates enter at the window's start st(i) (their min of ρφ over
-    [i, st(i)) from a monotone min-deque over that span) and leave at its end e(i). The
-    candidates are kept in a deque of strictly increasing values (index order): a candidate
-    is dropped once a smaller index (one that stays longer) has a value at least as large,
-    the cap merges the values it reaches into the one with the smallest index, and the
-    window's maximum is the last candidate. Every sample enters and leaves each deque once.
-    ``tmp`` is scratch for 4 (k + 2) floats (indices are stored as floats, exact below
-    2^53). The comparisons with the window ends are the scan's (t[j] >= t[i] + a,
-    t[j] <= t[i] + b)."""
-    m = k + 2
-    # candidates: values tmp[0:m], indices tmp[m:2m], slots [ch, ct), front = smallest index
-    # min-deque of rho-phi over [i, st(i)): indices tmp[2m:3m], slots [ph, pt)
-    # new candidates' values: tmp[3m:4m]
-    ch = m
-    ct = m
-    ph = 2 * m + m
-    pt = 2 * m + m
-    tb0 = t[hi_i] + b
-    e = upper_bound(t, tb0, hi_i, k) - 1  # the last sample of the first window
-    st = lower_bound(t, t[hi_i] + a, hi_i, k)
-    nxt = e + 1  # the candidates [nxt, e] are in (or were dropped from) the deque
-    # the min-deque starts with rho-phi over (hi_i, st(hi_i)); hi_i joins in the loop
-    for j in range(min(st, k + 1) - 1, hi_i, -1):
-        v = W[p, i1, j]
-        while pt > ph and W[p, i1, np.int64(tmp[ph])] >= v:
-            ph += 1
-        ph -= 1
-        tmp[ph] = j
-    # the open window's pad (eq. 20): min rho-phi over [i, k]
+    The samples are visited in *processing order*: until from hi_i down to lo_i, since from
+    lo_i up to hi_i, so that the window of the current sample i always lies among the
+    samples already passed (behind i), at a time distance in [a, b]. Its *near* end (the
+    window sample closest to i) and its *far* end move forward with i. Every candidate
+    t1 = j of the window keeps v_j = min(ρψ(j), min ρφ between i and j, both included)
+    (rtamt: j excluded), so moving on to the next i caps all of them by ρφ(i) at once.
+    Candidates enter at the near end (their min of ρφ over the gap between i and the near
+    end comes from a monotone min-deque over the gap) and leave at the far end. They sit in
+    a deque of values increasing from near to far: a candidate goes once a nearer one
+    (which stays longer) is at least as large, the cap merges the values it reaches into
+    the nearest of them, and the window's maximum is the farthest. Every sample enters and
+    leaves each deque once.
+
+    Buffers: V, X the candidates' values and indices (slots [h, tl), far end first), D the
+    gap deque's indices (slots [dh, dt), far end first), NW scratch for one batch of new
+    candidates; each holds k + 1 entries (indices are stored as floats, exact below 2^53).
+    ``S[srow, so + SS_*]`` (srow >= 0, since only) keeps the scalars between calls: a call that starts
+    where the previous one ended (lo_i = the stored next sample, which the caller ensures
+    only when the previous samples are final) resumes instead of rebuilding the window, so
+    an online step costs O(1) amortised. The comparisons with the window ends are the
+    scan's (t[j] >= t[i] + a, t[j] <= t[i] + b; since: t[j] <= t[i] - a, t[j] >= t[i] - b):
+    with u = -t for until, both read u[j] <= u[i] - a and u[j] >= u[i] - b, and negation
+    is exact (rounding is symmetric)."""
+    # d: the index step of the processing order; sg: the sign making times increase along it
+    if past:
+        d = 1
+        sg = 1.0
+        i = lo_i
+        n_i = hi_i - lo_i + 1
+    else:
+        d = -1
+        sg = -1.0
+        i = hi_i
+        n_i = hi_i - lo_i + 1
+    resume = srow >= 0 and S[srow, so + SS_NEXT] == lo_i and past
+    if resume:
+        h = S[srow, so + SS_H]
+        tl = S[srow, so + SS_TL]
+        dh = S[srow, so + SS_DH]
+        dt = S[srow, so + SS_DT]
+        nr = S[srow, so + SS_NR]
+        fr = S[srow, so + SS_FR]
+        pb = S[srow, so + SS_PB]
+    else:
+        h = 0
+        tl = 0
+        dh = 0
+        dt = 0
+        if past:
+            nr = upper_bound(t, t[i] - a, 0, i) - 1  # the window's last sample, or -1
+            fr = lower_bound(t, t[i] - b, 0, i)
+            pb = fr  # the farthest candidate not pushed yet
+            j0 = max(nr + 1, 0)
+        else:
+            nr = lower_bound(t, t[i] + a, i, k)  # the window's first sample, or k + 1
+            fr = upper_bound(t, t[i] + b, i, k) - 1
+            pb = fr
+            j0 = min(nr, k + 1) - 1
+        # the gap deque starts with rho-phi over the gap, i excluded (it joins in the loop),
+        # pushed from the far end to the near one
+        j = j0
+        while j * d < i * d:
+            v = W[p, i1, j]
+            while dt > dh and W[p, i1, np.int64(D[dt - 1])] >= v:
+                dt -= 1
+            D[dt] = j
+            dt += 1
+            j += d
+    # the open window's pad (eq. 20, until in interval mode): min rho-phi over [i, k]
     suf = INF
     if open_pad:
         for j in range(hi_i, k + 1):
             v = W[p, i1, j]
             suf = v if v < suf else suf
-    first = True
-    for i in range(hi_i, lo_i - 1, -1):
+    first = not resume
+    for _ in range(n_i):
         phi_i = W[p, i1, i]
-        ta = t[i] + a
-        tb = t[i] + b
+        ui = sg * t[i]
+        ua = ui - a
+        ub = ui - b
         if not first:
-            # 1. every candidate's min of rho-phi now starts at i
-            if ct > ch and tmp[ct - 1] >= phi_i:
-                while ct > ch and tmp[ct - 1] >= phi_i:
-                    ct -= 1
-                ct += 1  # the smallest index of the capped ones keeps their common value
-                tmp[ct - 1] = phi_i
+            # 1. every candidate's min of rho-phi now reaches i
+            if tl > h and V[h] >= phi_i:
+                while tl > h and V[h] >= phi_i:
+                    h += 1
+                h -= 1  # the nearest of the capped ones keeps their common value
+                V[h] = phi_i
             if open_pad:
                 suf = phi_i if phi_i < suf else suf
-            while st - 1 >= i and t[st - 1] >= ta:
-                st -= 1
-            while e >= i and t[e] > tb:
-                e -= 1
+            # the near and far ends move forward (never past i)
+            while (i - nr - d) * d >= 0 and sg * t[nr + d] <= ua:
+                nr += d
+            while (i - fr) * d >= 0 and sg * t[fr] < ub:
+                fr += d
         first = False
-        # 2. rho-phi(i) joins the min-deque over [i, st(i)); samples from st(i) on leave it
-        if i < st:
-            while pt > ph and W[p, i1, np.int64(tmp[ph])] >= phi_i:
-                ph += 1
-            ph -= 1
-            tmp[ph] = i
-        while pt > ph and np.int64(tmp[pt - 1]) >= st:
-            pt -= 1
-        mi = W[p, i1, np.int64(tmp[pt - 1])] if pt > ph else INF  # min rho-phi over [i, st(i))
-        # 3. the window's new candidates [st(i), nxt), values in index order, pushed from the back
-        if st < nxt:
+        # 2. rho-phi(i) joins the gap deque; samples from the near end on leave it
+        while dt > dh and W[p, i1, np.int64(D[dt - 1])] >= phi_i:
+            dt -= 1
+        D[dt] = i
+        dt += 1
+        while dt > dh and (np.int64(D[dh]) - nr) * d <= 0:
+            dh += 1
+        mi = W[p, i1, np.int64(D[dh])] if dt > dh else INF  # min rho-phi over the gap
+        # 3. the window's new candidates, from the farthest not pushed (or the far end) to
+        # the near end: values computed from the near end outwards, pushed far to near
+        jf = pb if (pb - fr) * d >= 0 else fr
+        if (nr - jf) * d >= 0:
             r = mi
-            for j in range(st, nxt):
+            c = 0
+            j = nr
+            while True:
                 v = W[p, i1, j]
+                x = W[p, i2, j]
                 if rtamt:
-                    x = W[p, i2, j]
-                    tmp[3 * m + j - st] = x if x < r else r
+                    NW[c] = x if x < r else r
                     r = v if v < r else r
                 else:
                     r = v if v < r else r
-                    x = W[p, i2, j]
-                    tmp[3 * m + j - st] = x if x < r else r
-            for j in range(nxt - 1, st - 1, -1):
-                x = tmp[3 * m + j - st]
-                while ct > ch and tmp[ch] <= x:
-                    ch += 1
-                ch -= 1
-                tmp[ch] = x
-                tmp[m + ch] = j
-            nxt = st
-        # 4. candidates past the window's end leave
-        while ct > ch and np.int64(tmp[m + ct - 1]) > e:
-            ct -= 1
-        best = tmp[ct - 1] if ct > ch else -INF
-        if open_pad and tb > t[k]:
+                    NW[c] = x if x < r else r
+                c += 1
+                if j == jf:
+                    break
+                j -= d
+            for q in range(c - 1, -1, -1):
+                x = NW[q]
+                while tl > h and V[tl - 1] <= x:
+                    tl -= 1
+                V[tl] = x
+                X[tl] = j
+                tl += 1
+                j += d
+            pb = nr + d
+        # 4. candidates beyond the far end leave
+        while tl > h and (np.int64(X[h]) - fr) * d < 0:
+            h += 1
+        best = V[h] if tl > h else -INF
+        if open_pad and -ub > t[k]:
             best = best if best > suf else suf
         W[p, nd, i] = best
+        i += d
+    if srow >= 0:
+        S[srow, so + SS_H] = h
+        S[srow, so + SS_TL] = tl
+        S[srow, so + SS_DH] = dh
+        S[srow, so + SS_DT] = dt
+        S[srow, so + SS_NR] = nr
+        S[srow, so + SS_FR] = fr
+        S[srow, so + SS_PB] = pb
+        S[srow, so + SS_NEXT] = hi_i + 1
 
 
 @_jit
@@ -843,85 +928,6 @@ def _until_unbounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, open_pad, tmp, rtamt
         for j in range(i, st):
             m1 = min(m1, W[p, i1, j])
         W[p, nd, i] = min(m1, tmp[st])
-
-
-@_jit
-def _since_bounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, b, rtamt, tmp):
-    """eq. 17 (rtamt: eq. 17r) for I = [a, b] at samples lo_i up to hi_i, in
-    O(hi_i - lo_i + window) time whatever the window's length: ``_until_bounded`` mirrored
-    (Donzé, Ferrère, Maler, CAV 2013). Going up from i - 1 to i, every candidate t1 = j
-    keeps v_j = min(ρψ(j), min ρφ over [j, i]) (over (j, i] for rtamt), so all are capped by
-    ρφ(i); candidates enter at the window's end en(i) (their min of ρφ over (en(i), i]
-    from a monotone min-deque) and leave at its start. The candidate deque holds strictly
-    decreasing values in index order (a larger index stays longer); its front is the
-    window's maximum. ``tmp``: scratch for 4 (k + 2) floats."""
-    m = k + 2
-    # candidates: values tmp[0:m], indices tmp[m:2m], slots [ch, ct), front = smallest index
-    # min-deque of rho-phi over (en(i), i]: indices tmp[2m:3m]; new values tmp[3m:4m]
-    ch = 0
-    ct = 0
-    ph = 2 * m
-    pt = 2 * m
-    en = upper_bound(t, t[lo_i] - a, 0, lo_i) - 1  # the last sample of the first window
-    sb = lower_bound(t, t[lo_i] - b, 0, lo_i)
-    lo_new = sb  # the first candidate not yet pushed
-    for j in range(max(en + 1, 0), lo_i):
-        v = W[p, i1, j]
-        while pt > ph and W[p, i1, np.int64(tmp[pt - 1])] >= v:
-            pt -= 1
-        tmp[pt] = j
-        pt += 1
-    first = True
-    for i in range(lo_i, hi_i + 1):
-        phi_i = W[p, i1, i]
-        if not first:
-            # 1. every candidate's min of rho-phi now ends at i
-            if ct > ch and tmp[ch] >= phi_i:
-                while ct > ch and tmp[ch] >= phi_i:
-                    ch += 1
-                ch -= 1  # the largest index of the capped ones keeps their common value
-                tmp[ch] = phi_i
-            ta = t[i] - b
-            tb = t[i] - a
-            while en + 1 <= i and t[en + 1] <= tb:
-                en += 1
-            while sb <= i and t[sb] < ta:
-                sb += 1
-        first = False
-        # 2. rho-phi(i) joins the min-deque over (en(i), i]; samples up to en(i) leave it
-        while pt > ph and W[p, i1, np.int64(tmp[pt - 1])] >= phi_i:
-            pt -= 1
-        tmp[pt] = i
-        pt += 1
-        while pt > ph and np.int64(tmp[ph]) <= en:
-            ph += 1
-        mi = W[p, i1, np.int64(tmp[ph])] if pt > ph else INF  # min rho-phi over (en(i), i]
-        # 3. the window's new candidates [max(lo_new, sb), en], values from the top down
-        j0 = max(lo_new, sb)
-        if j0 <= en:
-            r = mi
-            for j in range(en, j0 - 1, -1):
-                v = W[p, i1, j]
-                if rtamt:
-                    x = W[p, i2, j]
-                    tmp[3 * m + j - j0] = x if x < r else r
-                    r = v if v < r else r
-                else:
-                    r = v if v < r else r
-                    x = W[p, i2, j]
-                    tmp[3 * m + j - j0] = x if x < r else r
-            for j in range(j0, en + 1):
-                x = tmp[3 * m + j - j0]
-                while ct > ch and tmp[ct - 1] <= x:
-                    ct -= 1
-                tmp[ct] = x
-                tmp[m + ct] = j
-                ct += 1
-            lo_new = en + 1
-        # 4. candidates before the window's start leave
-        while ct > ch and np.int64(tmp[m + ch]) < sb:
-            ch += 1
-        W[p, nd, i] = tmp[ch] if ct > ch else -INF
 
 
 @_jit
@@ -1144,6 +1150,50 @@ def law_chunk(A, ia, B, ib, t, k0, k1, a, b, is_max, LI, LF, r, S, srow, FS, fro
     S[srow, LS_PHI] = p_hi
     S[srow, LS_C] = c
     FS[frow, FC_FINALS] = finals
+
+
+@_jit
+def until_fold(L, il, B, ib, A, ia, k0, k1, rtamt, FS, frow, out, io):
+    """The second half of the every-prefix robustness of an until law G (A | L U[0,b] B)
+    (truncated mode, pointwise A, L, B; docs/engine.md §3a): out[io, k] = min(out[io, k],
+    Q_k) for k = k0 .. k1 - 1, where out[io, k] holds the law kernel's value of
+    G (A | F[0,b] B) on prefix k and Q_k = min over i <= k of max(A_i, (L U B)_k(i)), the
+    unbounded until on the prefix k.
+
+    Why this is the until law: on every prefix, L U[0,b] B = min(F[0,b] B, L U B) (the
+    earliest sample j >= i where B holds comes no later than any j in the window and has L
+    at least as long; Donzé, Ferrère and Maler, "Efficient Robust Monitoring for STL",
+    CAV 2013, on samples), and max(A, min(x, y)) = min(max(A, x), max(A, y)).
+    The unbounded until on the prefix k is a chain of clamps: (L U B)_k(i) =
+    g_i((L U B)_k(i + 1)), (L U B)_k(k + 1) = -inf, with g_i(x) = min(L_i, max(B_i, x))
+    (eq. 13a; rtamt's eq. 13r: g_i(x) = max(B_i, min(L_i, x))). So
+    Φ_k(x) = min over i <= k of max(A_i, g_i ∘ ... ∘ g_k(x)) is a lattice polynomial in x,
+    a clamp min(H, max(Lo, x)), and Φ_k = (y -> min(Φ_{k-1}(y), max(A_k, y))) ∘ g_k: two
+    numbers per step, Q_k = Φ_k(-inf) = min(H, Lo). min and max select one of their
+    arguments, so the values are those of the literal evaluation. State: H in
+    FS[frow, FC_FOLD], Lo in FS[frow, FC_FOLD + 1] (both +inf: Φ_{-1} = +inf)."""
+    h = FS[frow, FC_FOLD]
+    lo = FS[frow, FC_FOLD + 1]
+    for k in range(k0, k1):
+        # y -> min(Φ_{k-1}(y), max(A_k, y)) = min(h, max(min(lo, A_k), y))
+        x = A[ia, k]
+        lo = x if x < lo else lo
+        # g_k as a clamp min(hg, max(lg, x))
+        bk = B[ib, k]
+        lk = L[il, k]
+        if rtamt:
+            hg = lk if lk > bk else bk
+        else:
+            hg = lk
+        # compose: min(h, max(lo, hg)), max(lo, bk)
+        m = lo if lo > hg else hg
+        h = m if m < h else h
+        lo = lo if lo > bk else bk
+        q = h if h < lo else lo
+        r = out[io, k]
+        out[io, k] = q if q < r else r
+    FS[frow, FC_FOLD] = h
+    FS[frow, FC_FOLD + 1] = lo
 
 
 @_jit_alloc

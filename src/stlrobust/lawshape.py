@@ -31,31 +31,32 @@ from .trace import Trace
 __all__ = ["prefix_by_shape", "Shape", "decompose"]
 
 
-_DECOMP: dict[int, tuple[ast.Node, Any, Any, Any]] = {}
+_DECOMP: dict[tuple[int, bool], tuple[ast.Node, Any, Any, Any]] = {}
 
 
 def _decomposition(formula: ast.Node) -> Any:
     return _analysis(formula)[0]
 
 
-def _analysis(formula: ast.Node) -> tuple[Any, dict[int, "TailPlan"], list[Shape]]:
+def _analysis(formula: ast.Node, rtamt: bool = False) -> tuple[Any, dict[int, "TailPlan"], list[Shape]]:
     """The conjuncts of ``formula`` (``decompose``), the tail plans of the conjuncts that
     are not law shapes (keyed by the conjunct's position) and the law-shaped conjuncts
-    merged (``merge_shapes``), cached per formula object."""
-    hit = _DECOMP.get(id(formula))
+    merged (``merge_shapes``), cached per formula object and semantics."""
+    key = (id(formula), rtamt)
+    hit = _DECOMP.get(key)
     if hit is not None and hit[0] is formula:
         return hit[1], hit[2], hit[3]
-    parts = decompose(formula)
+    parts = decompose(formula, rtamt)
     plans: dict[int, TailPlan] = {}
     for pos, (shape, conj) in enumerate(parts or ()):
         if shape is None:
-            plan = tail_plan(conj.arg)  # type: ignore[attr-defined]
+            plan = tail_plan(conj.arg, rtamt)  # type: ignore[attr-defined]
             if plan is not None:
                 plans[pos] = plan
     merged = merge_shapes([shape for shape, _ in parts or () if shape is not None])
     if len(_DECOMP) > 256:
         _DECOMP.clear()
-    _DECOMP[id(formula)] = (formula, parts, plans, merged)
+    _DECOMP[key] = (formula, parts, plans, merged)
     return parts, plans, merged
 
 
@@ -84,21 +85,40 @@ def _causal(node: ast.Node, arg: ast.Node, lo: float, hi: float, empty: bool) ->
     return type(node)(arg, ast.Interval(lo, min(hi, 0.0)))
 
 
-def _bounds(node: ast.Node) -> tuple[ast.Node, ast.Node, float] | None:
+_PAST = (ast.Once, ast.Historically, ast.Since, ast.Previous)
+_POINTWISE = (ast.Compare, ast.BoolConst, ast.Not, ast.And, ast.Or, ast.Implies, ast.Iff, ast.Xor)
+
+
+def _reads_no_future(node: ast.Node) -> bool:
+    """Does ``node`` read no sample after t_i (atoms, connectives, past operators)? Its
+    truncated value at sample i is then the same on every prefix k >= i."""
+    stack = [node]
+    while stack:
+        n = stack.pop()
+        if not isinstance(n, _PAST + _POINTWISE):
+            return False
+        stack.extend(c for c in ast.children(n) if isinstance(c, ast.FORMULA_NODES))
+    return True
+
+
+def _bounds(node: ast.Node, rtamt: bool = False) -> tuple[ast.Node, ast.Node, float] | None:
     """(lower, upper, reach): formulas whose offline values bound ``node``'s truncated value
     at sample i on every prefix k >= i, and its look-ahead; None outside bounded F / G,
-    connectives and atoms. Truncation at k only removes window samples after t_k, so an
-    F over a cut window lies between F over the window's part at or before t_i and F over the
-    whole window (G the other way round); not swaps the bounds (eq. 5), and / or are
-    monotone (eq. 6)."""
-    node = _lower(node)  # implies / iff (eqs. 7-8)
+    connectives, atoms and past-time sub-formulas. Truncation at k only removes window
+    samples after t_k, so an F over a cut window lies between F over the window's part at
+    or before t_i and F over the whole window (G the other way round); not swaps the bounds
+    (eq. 5), and / or are monotone (eq. 6); a past-time sub-formula reads nothing after
+    t_i: its offline value is its value on every prefix (both bounds, reach 0)."""
+    if _reads_no_future(node):
+        return node, node, 0.0
+    node = _lower(node, rtamt)  # implies / iff (eqs. 7-8); rtamt's iff / xor stay
     if isinstance(node, (ast.Compare, ast.BoolConst)):
         return node, node, 0.0
     if isinstance(node, ast.Not):
-        r = _bounds(node.arg)
+        r = _bounds(node.arg, rtamt)
         return None if r is None else (ast.Not(r[1]), ast.Not(r[0]), r[2])
     if isinstance(node, (ast.And, ast.Or)):
-        r1, r2 = _bounds(node.left), _bounds(node.right)
+        r1, r2 = _bounds(node.left, rtamt), _bounds(node.right, rtamt)
         if r1 is None or r2 is None:
             return None
         c = type(node)
@@ -107,7 +127,7 @@ def _bounds(node: ast.Node) -> tuple[ast.Node, ast.Node, float] | None:
         iv = node.interval
         if iv is None or not math.isfinite(iv.hi) or not math.isfinite(iv.lo) or iv.lo > iv.hi:
             return None
-        r = _bounds(node.arg)
+        r = _bounds(node.arg, rtamt)
         if r is None:
             return None
         lo, hi = float(iv.lo), float(iv.hi)
@@ -120,13 +140,17 @@ def _bounds(node: ast.Node) -> tuple[ast.Node, ast.Node, float] | None:
     return None
 
 
-def tail_plan(body: ast.Node) -> TailPlan | None:
+def tail_plan(body: ast.Node, rtamt: bool = False) -> TailPlan | None:
     """The ``TailPlan`` of ``G body``, or None when body is not built from bounded F / G,
-    connectives and atoms (or is pointwise: a law shape)."""
-    r = _bounds(body)
-    ext = _extent(body)
-    if r is None or ext is None:
+    connectives, atoms and past-time sub-formulas (or is pointwise: a law shape)."""
+    r = _bounds(body, rtamt)
+    if r is None:
         return None
+    ext = _extent(body, rtamt)
+    if ext is None:
+        # a past-time body with an unbounded or sample-counted window (previous): every
+        # prefix is the running minimum of its offline values, no chunk runs on a slice
+        return TailPlan(body, r[0], r[2]) if r[2] == 0.0 and r[0] is body else None
     back = ext[0]
     # a slice's first covered sample is cut after its start: more than body looks back,
     # by a margin far above the rounding of t_i + lo (checked against the trace's time
@@ -136,25 +160,27 @@ def tail_plan(body: ast.Node) -> TailPlan | None:
     return TailPlan(body, r[0], r[2], back, ast.Always(body, ast.Interval(cut, math.inf)), cut, margin)
 
 
-def _pointwise_signals(shapes: list[Shape], trace: Any, plans: dict[int, TailPlan] | None = None) -> dict[int, np.ndarray]:
-    """Offline values of every A and B of the law shapes, and of the body and lower bound
-    of every tail plan, from one program (shared atoms are computed once)."""
+def _pointwise_signals(shapes: list[Shape], trace: Any, plans: dict[int, TailPlan] | None = None,
+                       rtamt: bool = False) -> dict[int, np.ndarray]:
+    """Offline values of every A, B (and an until's left operand) of the law shapes, and of
+    the body and lower bound of every tail plan, from one program (shared atoms are
+    computed once)."""
     from .offline import evaluate_all
     from .program import compile_many
 
     nodes: list[ast.Node] = []
     for shape in shapes:
-        nodes += [x for x in (shape.a_node, shape.b_node) if x is not None]
+        nodes += [x for x in (shape.a_node, shape.b_node, shape.u_node) if x is not None]
     for plan in (plans or {}).values():
         nodes += [plan.body, plan.lower]
     if not nodes:
         return {}
-    key = tuple(id(x) for x in nodes)
+    key = (rtamt, *(id(x) for x in nodes))
     hit = _MANY.get(key)
     if hit is None or any(a is not b for a, b in zip(hit[0], nodes)):
-        ext = [_extent(x) for x in nodes]
+        ext = [_extent(x, rtamt) for x in nodes]
         extent = None if any(x is None for x in ext) else (max(x[0] for x in ext), max(x[1] for x in ext))  # type: ignore[index]
-        hit = (nodes, *compile_many(nodes), extent)
+        hit = (nodes, *compile_many(nodes, rtamt), extent)
         _MANY.clear()
         _MANY[key] = hit
     _, prog, rows, extent = hit
@@ -165,30 +191,38 @@ def _pointwise_signals(shapes: list[Shape], trace: Any, plans: dict[int, TailPla
     return {id(x): out[j] for j, x in enumerate(nodes)}
 
 
-_MANY: dict[tuple[int, ...], Any] = {}
+_MANY: dict[tuple[Any, ...], Any] = {}
 
 
-def _extent(node: ast.Node) -> tuple[float, float] | None:
+def _extent(node: ast.Node, rtamt: bool = False) -> tuple[float, float] | None:
     """(back, ahead): ``node``'s offline value at sample i reads only the samples with
     t_i - back <= t_j <= t_i + ahead; None for unbounded windows and operators other than
-    F / G, connectives and atoms."""
-    node = _lower(node)
+    F / G, once / historically / since, connectives and atoms."""
+    node = _lower(node, rtamt)
     if isinstance(node, (ast.Compare, ast.BoolConst)):
         return 0.0, 0.0
     if isinstance(node, ast.Not):
-        return _extent(node.arg)
-    if isinstance(node, (ast.And, ast.Or)):
-        r1, r2 = _extent(node.left), _extent(node.right)
+        return _extent(node.arg, rtamt)
+    if isinstance(node, (ast.And, ast.Or, ast.Iff, ast.Xor)):
+        r1, r2 = _extent(node.left, rtamt), _extent(node.right, rtamt)
         if r1 is None or r2 is None:
             return None
         return max(r1[0], r2[0]), max(r1[1], r2[1])
-    if isinstance(node, (ast.Eventually, ast.Always)):
+    if isinstance(node, (ast.Eventually, ast.Always, ast.Once, ast.Historically, ast.Since)):
         iv = node.interval
         if iv is None or not (math.isfinite(iv.lo) and math.isfinite(iv.hi)):
             return None
-        r = _extent(node.arg)
+        if isinstance(node, ast.Since):
+            r1, r2 = _extent(node.left, rtamt), _extent(node.right, rtamt)
+            if r1 is None or r2 is None:
+                return None
+            # the left operand over [t_j, t_i], the right one at t_j in [t_i - b, t_i - a]
+            return max(r1[0] + float(iv.hi), r2[0] + float(iv.hi)), max(r1[1], r2[1] - float(iv.lo), 0.0)
+        r = _extent(node.arg, rtamt)
         if r is None:
             return None
+        if isinstance(node, (ast.Once, ast.Historically)):  # the window [t_i - b, t_i - a]
+            return max(0.0, r[0] + float(iv.hi)), max(0.0, r[1] - float(iv.lo))
         return max(0.0, r[0] - float(iv.lo)), max(0.0, float(iv.hi) + r[1])
     return None
 
@@ -236,7 +270,7 @@ def _shape_prefix(shape: Shape, trace: Any, mode: int, vals: dict[int, np.ndarra
     """Every-prefix values ((n, planes) array) of one law conjunct G (A | op[a,b] B).
     ``work``: scratch buffers shared by the conjuncts of one evaluation (fresh pages cost
     more than the kernel on a long trace)."""
-    from .kernels import FB_COLS, LF_ROWS, LI_ROWS, T_COLS, law_state_init
+    from .kernels import FB_COLS, FC_FOLD, LF_ROWS, LI_ROWS, T_COLS, law_state_init
 
     n = len(trace)
     t = trace.time
@@ -266,13 +300,18 @@ def _shape_prefix(shape: Shape, trace: Any, mode: int, vals: dict[int, np.ndarra
     S = np.empty((1, T_COLS), dtype=np.int64)
     FS = np.empty((1, FB_COLS))
     law_state_init(S, FS)
+    FS[0, FC_FOLD] = FS[0, FC_FOLD + 1] = np.inf  # an until law's clamp (kernels.until_fold)
     work = {} if work is None else work
     if "LI" not in work:
         work["LI"] = np.empty((1, LI_ROWS, n + 1), dtype=np.int64)
         work["LF"] = np.empty((1, LF_ROWS, n + 1))
     LI, LF = work["LI"], work["LF"]
     tier.call(n, kernels, "law_chunk", a_vals[None, :], 0, b_vals[None, :], 0, t, 0, n, shape.lo, shape.hi,
-              shape.inner == "F", LI, LF, 0, S, 0, FS, 0, res, 0)
+              shape.inner != "G", LI, LF, 0, S, 0, FS, 0, res, 0)
+    if shape.inner == "U":
+        # G (A | L U[0,b] B) = min(G (A | F[0,b] B), the clamp fold) (docs/engine.md §3a)
+        tier.call(n, kernels, "until_fold", vals[id(shape.u_node)][None, :], 0, b_vals[None, :], 0, a_vals[None, :], 0,
+                  0, n, shape.rtamt, FS, 0, res, 0)
     out[:, -1] = res[0]
     return out
 
@@ -286,7 +325,7 @@ _MERGE_GAP = 32
 _SLICE_GAP = 1024
 
 
-def _tail_prefix(plan: TailPlan, conjunct: ast.Node, trace: Any, vals: dict[int, np.ndarray]) -> np.ndarray:
+def _tail_prefix(plan: TailPlan, conjunct: ast.Node, trace: Any, vals: dict[int, np.ndarray], rtamt: bool = False) -> np.ndarray:
     """Every-prefix values ((n, 1) array, truncated mode) of a conjunct ``G body`` with a
     tail plan: ``kernels.tail_skip`` gives the prefixes whose value is the minimum over the
     final samples, the incremental evaluator the others (docs/engine.md §3b)."""
@@ -306,7 +345,7 @@ def _tail_prefix(plan: TailPlan, conjunct: ast.Node, trace: Any, vals: dict[int,
     cuts = np.flatnonzero(np.diff(ks) > _MERGE_GAP) + 1
     starts = np.concatenate([[ks[0]], ks[cuts]])
     ends = np.concatenate([ks[cuts - 1], [ks[-1]]]) + 1
-    prog = program_of(conjunct, fused=True)
+    prog = _program(conjunct, True, rtamt)
     sig = signal_matrix(prog, trace)
     # A chunk far from the start runs on a slice [s, k1) of the trace with the conjunct
     # G[c, inf) body (plan.late): it covers the slice samples at or after t_s + c, whose
@@ -325,7 +364,7 @@ def _tail_prefix(plan: TailPlan, conjunct: ast.Node, trace: Any, vals: dict[int,
         if start <= 0 or k0 - (head[-1][1] if head else 0) <= _SLICE_GAP:
             head.append((k0, k1))
             continue
-        late = program_of(plan.late, fused=True)
+        late = _program(plan.late, True, rtamt)
         lsig = np.ascontiguousarray(signal_matrix(late, trace)[:, start:k1])
         st = EngineState.allocate(late, k1 - start, root_need=NEED_FIRST, mode=0)
         buf = np.empty((k1 - k0, 1))
@@ -344,23 +383,48 @@ def _tail_prefix(plan: TailPlan, conjunct: ast.Node, trace: Any, vals: dict[int,
     return out
 
 
-def prefix_by_shape(spec: Any, trace: Any, mode: int) -> np.ndarray | None:
+def _program(node: ast.Node, fused: bool, rtamt: bool) -> Any:
+    """The (cached) program of a conjunct under the spec's semantics."""
+    if rtamt:
+        return program_of(_rtamt_kernel(node), fused=fused)
+    return program_of(node, fused=fused)
+
+
+def _rtamt_kernel(node: ast.Node) -> Any:
+    from .offline import RtamtKernel
+
+    hit = _RTAMT_KERNELS.get(id(node))
+    if hit is None or hit.kernel is not node:
+        if len(_RTAMT_KERNELS) > 256:
+            _RTAMT_KERNELS.clear()
+        hit = _RTAMT_KERNELS[id(node)] = RtamtKernel(node, None)
+    return hit
+
+
+_RTAMT_KERNELS: dict[int, Any] = {}
+
+
+def prefix_by_shape(spec: Any, trace: Any, mode: int, rtamt: bool = False) -> np.ndarray | None:
     """Every-prefix robustness ((n, planes) array) by conjuncts, or None when the spec is
     not a conjunction of unbounded ``always`` formulas with a law-shaped conjunct (the
-    caller then runs the incremental evaluator on the whole formula)."""
+    caller then runs the incremental evaluator on the whole formula). ``rtamt``: the
+    kernel is evaluated under ``semantics="rtamt"`` (truncated mode)."""
     from .prefix import _generic
 
     formula = getattr(spec, "kernel", spec)
-    parts, plans, merged = _analysis(formula)
-    if parts is None or all(shape is None for shape, _ in parts) and not (plans and mode == 0):
+    parts, plans, merged = _analysis(formula, rtamt)
+    if mode != 0:
+        # interval mode: the until laws and the tail plans run the incremental evaluator
+        plans = {}
+        merged = [shape for shape in merged if shape.inner != "U"]
+        parts = None if parts is None else [(None if s is not None and s.inner == "U" else s, c) for s, c in parts]
+    if parts is None or all(shape is None for shape, _ in parts) and not plans:
         return None
-    whole = program_of(formula)  # the usual errors for ill-formed intervals
+    whole = _program(formula, False, rtamt)  # the usual errors for ill-formed intervals
     if not isinstance(trace, Trace):
         raise TraceError(f"expected a stlrobust.Trace, got {type(trace).__name__}")
     trace.require(whole.signals)  # the usual errors for missing signals, once
-    if mode != 0:
-        plans = {}
-    vals = _pointwise_signals(merged, trace, plans)
+    vals = _pointwise_signals(merged, trace, plans, rtamt)
     acc: np.ndarray | None = None
     work: dict = {}
     for shape in merged:
@@ -370,9 +434,9 @@ def prefix_by_shape(spec: Any, trace: Any, mode: int) -> np.ndarray | None:
         if shape is not None:
             continue
         if pos in plans:
-            part = _tail_prefix(plans[pos], conjunct, trace, vals)
+            part = _tail_prefix(plans[pos], conjunct, trace, vals, rtamt)
         else:
-            part = _generic(program_of(conjunct, fused=mode == 0), trace, mode)
+            part = _generic(_program(conjunct, mode == 0, rtamt), trace, mode)
         acc = _meet(acc, part)
     return acc
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from . import ast, kernels, tier
 from .errors import StlEvaluationError, TraceError
-from .program import NEED_ALL, NEED_FIRST, OP_G, Program, compile_program
+from .program import NEED_ALL, NEED_FIRST, OP_G, OP_LAW, Program, compile_program
 from .trace import Trace
 
 __all__ = ["robustness", "robustness_signal", "program_of", "rtamt_view", "RtamtKernel", "EngineState"]
@@ -327,6 +327,9 @@ def _build_template(prog: Program, cap: int, nplanes: int, mode: int, root_need:
     T[:, K.TC_TE] = prog.tend + I[K.PO_TCODE]
     T[:, K.TC_AUX] = prog.auxrow
     T[:, K.TC_LAW] = prog.lawrow
+    T[:, K.TC_C3] = prog.c3
+    for p in range(2):
+        T[:, K.TC_SS + K.SS_COLS * p + K.SS_NEXT] = -1  # no since window to resume
     st.tcode[:] = prog.tcode
     st.targ[:] = prog.targ
     # offline: every row at every sample (a program may hold several formulas)
@@ -340,6 +343,10 @@ def _build_template(prog: Program, cap: int, nplanes: int, mode: int, root_need:
     for p in range(nplanes):
         FB[:, K.FC_FOLD + 2 * p] = np.where(prog.op == OP_G, np.inf, -np.inf)
         FB[:, K.FC_FOLD + 2 * p + 1] = np.inf
+    # an until law row's clamp starts as the constant +inf (kernels.until_fold)
+    law = prog.op == OP_LAW
+    FB[law, K.FC_FOLD] = np.inf
+    FB[law, K.FC_FOLD + 1] = np.inf
     ihead = I[: int(I[K.PO_LI])].copy()
     fhead = Fb[: int(I[K.PO_W])].copy()
     ihead.setflags(write=False)

@@ -53,9 +53,9 @@ def prefix_robustness(spec: Any, trace: Trace, mode: str = "truncated", **kwargs
     code = mode_code(mode)
     from .lawshape import prefix_by_shape
 
-    # the law-shape paths compile their conjuncts with the textbook until and since; an
-    # rtamt kernel (semantics="rtamt") runs the incremental evaluator on the whole formula
-    out = None if getattr(spec, "rtamt", False) else prefix_by_shape(spec, trace, code)
+    # the law-shape paths compile their conjuncts under the spec's semantics (an rtamt
+    # kernel, semantics="rtamt", takes rtamt's until, since, iff and xor)
+    out = prefix_by_shape(spec, trace, code, bool(getattr(spec, "rtamt", False)))
     if out is None:
         out = _generic(program_of(spec, fused=code == 0), trace, code)
     return out[:, 0].copy() if code == 0 else out

@@ -25,9 +25,11 @@ __all__ = ["OpSpec", "OPS", "Program", "compile_program", "NEED_ALL", "NEED_FIRS
 
 # opcodes (kernels.py switches on these; keep the two lists in step)
 OP_BOOL, OP_CMP, OP_NOT, OP_AND, OP_OR, OP_F, OP_G, OP_X, OP_U, OP_O, OP_H, OP_Y, OP_S = range(13)
-# a fused law conjunct G (A | F[a,b] B) / G (A | G[a,b] B), read at the first sample only
-# (every-prefix and online evaluation, truncated mode; docs/engine.md §3)
+# a fused law conjunct G (A | F[a,b] B) / G (A | G[a,b] B) / G (A | L U[0,b] B), read at the
+# first sample only (every-prefix and online evaluation, truncated mode; docs/engine.md §3, §3a)
 OP_LAW = 13
+# the flag of an OP_LAW row: its inner operator (an until's left operand L is the row's c3)
+LAW_G, LAW_F, LAW_U, LAW_U_RTAMT = 0, 1, 2, 3
 # rtamt 0.4.10's iff / xor (semantics="rtamt", docs/semantics.md §6): -|a - b| (flag 0) and
 # |a - b| (flag 1), pointwise
 OP_ADIFF = 14
@@ -112,7 +114,8 @@ class Program:
     ``flag`` (comparison code of an atom; 1 for a strong next / previous), ``tstart``/``tend``
     the atom's slice of the postfix term code ``tcode``/``targ``, ``auxrow`` the row of the
     auxiliary prefix-aggregate buffer used by unbounded past operators (-1 if none),
-    ``lawrow`` the state row of a fused law conjunct (``OP_LAW``, -1 otherwise).
+    ``lawrow`` the state row of a fused law conjunct (``OP_LAW``, -1 otherwise), ``c3``
+    the row of an until law's left operand (-1 otherwise).
     """
 
     nodes: tuple[ast.Node, ...]
@@ -131,6 +134,7 @@ class Program:
     naux: int
     lawrow: np.ndarray
     nlaw: int
+    c3: np.ndarray
 
     def __len__(self) -> int:
         return len(self.nodes)
@@ -149,7 +153,7 @@ class Program:
         need[self.root] = root_need
         for i in range(self.root, -1, -1):
             pass_down = need[i] if self.op[i] in POINTWISE_CONNECTIVES else NEED_ALL
-            for c in (self.c1[i], self.c2[i]):
+            for c in (self.c1[i], self.c2[i], self.c3[i]):
                 if c >= 0 and pass_down == NEED_ALL:
                     need[c] = NEED_ALL
         return need
@@ -271,23 +275,29 @@ class _Builder:
         if code in (OP_O, OP_H, OP_S) and math.isinf(hi):
             aux = self.naux
             self.naux += 1
+        elif code == OP_S:
+            # a bounded since keeps its window between steps: candidates' values and
+            # indices, the gap deque (kernels._window_until)
+            aux = self.naux
+            self.naux += 3
         self.nodes.append(node)
-        self.rows.append((code, c1, c2, lo, hi, flag, ts, te, aux, -1))
+        self.rows.append((code, c1, c2, lo, hi, flag, ts, te, aux, -1, -1))
         return len(self.nodes) - 1
 
     def law(self, shape: "Shape", node: ast.Node) -> int:
         # no pointwise disjunct: A is false (-inf), the neutral element of max
         c1 = self.formula(shape.a_node if shape.a_node is not None else ast.BoolConst(False))
         c2 = self.formula(shape.b_node)  # type: ignore[arg-type]
+        c3 = self.formula(shape.u_node) if shape.u_node is not None else -1
         self.nodes.append(node)
-        flag = 1 if shape.inner == "F" else 0
-        self.rows.append((OP_LAW, c1, c2, shape.lo, shape.hi, flag, 0, 0, -1, self.nlaw))
+        flag = _LAW_FLAGS[shape.inner, shape.rtamt]  # type: ignore[index]
+        self.rows.append((OP_LAW, c1, c2, shape.lo, shape.hi, flag, 0, 0, -1, self.nlaw, c3))
         self.nlaw += 1
         return len(self.nodes) - 1
 
     def fused(self, formula: ast.Node) -> int:
         """The root of an every-prefix / online program: law conjuncts fused (OP_LAW)."""
-        parts = decompose(formula)
+        parts = decompose(formula, self.rtamt)
         if parts is None or all(shape is None or shape.inner is None for shape, _ in parts):
             return self.formula(formula)
         # law conjuncts sharing inner operator, interval and B run as one (merge_shapes)
@@ -295,7 +305,7 @@ class _Builder:
         items: list[tuple[Shape | None, ast.Node]] = []
         for shape, conj in parts:
             if shape is not None and shape.inner is not None:
-                key = (shape.inner, shape.lo, shape.hi, shape.b_node)
+                key = shape.group_key
                 if key not in groups:
                     groups[key] = []
                     items.append((shape, conj))  # a placeholder, replaced below
@@ -306,7 +316,7 @@ class _Builder:
         root_node: ast.Node | None = None
         for shape, conj in items:
             if shape is not None:
-                members = groups[(shape.inner, shape.lo, shape.hi, shape.b_node)]
+                members = groups[shape.group_key]
                 label = members[0][1]
                 for _, other in members[1:]:
                     label = ast.And(label, other)
@@ -319,15 +329,16 @@ class _Builder:
             else:
                 root_node = ast.And(root_node, conj)  # type: ignore[arg-type]
                 self.nodes.append(root_node)
-                self.rows.append((OP_AND, root, row, 0.0, 0.0, 0, 0, 0, -1, -1))
+                self.rows.append((OP_AND, root, row, 0.0, 0.0, 0, 0, 0, -1, -1, -1))
                 root = len(self.nodes) - 1
         return root
 
 
-def compile_many(formulas: list[ast.Node]) -> tuple[Program, list[int]]:
+def compile_many(formulas: list[ast.Node], rtamt: bool = False) -> tuple[Program, list[int]]:
     """One program holding several formulas (the root is the last one); also returns the
-    row of each formula, so one offline pass gives every formula's signal."""
-    b = _Builder()
+    row of each formula, so one offline pass gives every formula's signal. ``rtamt``: as
+    for ``compile_program``."""
+    b = _Builder(rtamt)
     rows = [b.formula(f) for f in formulas]
     return _finish(b), rows
 
@@ -383,6 +394,7 @@ def _finish(b: _Builder) -> Program:
         naux=b.naux,
         lawrow=col(9, np.int64),
         nlaw=b.nlaw,
+        c3=col(10, np.int64),
     )
 
 
@@ -391,13 +403,25 @@ def _finish(b: _Builder) -> Program:
 
 @dataclass(frozen=True)
 class Shape:
-    """One conjunct ``G (A | op[a,b] B)``: ``inner`` is "F", "G" or None (``G A``)."""
+    """One conjunct ``G (A | op[a,b] B)``: ``inner`` is "F", "G" or None (``G A``), or "U"
+    for ``G (A | L U[0,b] B)`` (``u_node`` = L; ``rtamt``: rtamt's until, eq. 13r)."""
 
     a_node: ast.Node | None  # pointwise A (None: -inf, i.e. no pointwise disjunct)
     inner: str | None
     b_node: ast.Node | None
     lo: float
     hi: float
+    u_node: ast.Node | None = None
+    rtamt: bool = False
+
+    @property
+    def group_key(self) -> tuple:
+        """Conjuncts with the same key differ in A only and merge (``merge_shapes``)."""
+        return (self.inner, self.lo, self.hi, self.b_node, self.u_node, self.rtamt)
+
+
+_LAW_FLAGS = {("G", False): LAW_G, ("G", True): LAW_G, ("F", False): LAW_F, ("F", True): LAW_F,
+              ("U", False): LAW_U, ("U", True): LAW_U_RTAMT}
 
 
 def _pointwise(node: ast.Node) -> bool:
@@ -405,7 +429,7 @@ def _pointwise(node: ast.Node) -> bool:
         return True
     if isinstance(node, ast.Not):
         return _pointwise(node.arg)
-    if isinstance(node, (ast.And, ast.Or, ast.Implies, ast.Iff)):
+    if isinstance(node, (ast.And, ast.Or, ast.Implies, ast.Iff, ast.Xor)):
         return _pointwise(node.left) and _pointwise(node.right)
     return False
 
@@ -422,7 +446,7 @@ def _unbounded(interval: ast.Interval | None) -> bool:
     return interval is None or (interval.lo == 0 and math.isinf(interval.hi))
 
 
-def _body_shape(body: ast.Node) -> Shape | None:
+def _body_shape(body: ast.Node, rtamt: bool = False) -> Shape | None:
     pointwise: list[ast.Node] = []
     temporal: list[ast.Node] = []
     for d in _flatten(body, ast.Or):
@@ -435,6 +459,13 @@ def _body_shape(body: ast.Node) -> Shape | None:
     if len(temporal) != 1:
         return None
     d = temporal[0]
+    if isinstance(d, ast.Until) and _pointwise(d.left) and _pointwise(d.right):
+        # G (A | L U[0,b] B): the law kernel of F[0,b] B and the clamp fold of
+        # docs/engine.md §3a; a window starting later (a > 0) runs the generic evaluator
+        lo, hi = (0.0, math.inf) if d.interval is None else (float(d.interval.lo), float(d.interval.hi))
+        if lo != 0 or lo > hi:
+            return None
+        return Shape(a_node, "U", d.right, lo, hi, d.left, rtamt)
     if isinstance(d, ast.Not) and isinstance(d.arg, (ast.Eventually, ast.Always)):
         dual = ast.Always if isinstance(d.arg, ast.Eventually) else ast.Eventually
         d = dual(ast.Not(d.arg.arg), d.arg.interval)
@@ -446,16 +477,17 @@ def _body_shape(body: ast.Node) -> Shape | None:
     return Shape(a_node, "F" if isinstance(d, ast.Eventually) else "G", d.arg, lo, hi)
 
 
-def decompose(formula: ast.Node) -> list[tuple[Shape | None, ast.Node]] | None:
+def decompose(formula: ast.Node, rtamt: bool = False) -> list[tuple[Shape | None, ast.Node]] | None:
     """Split a kernel formula into law-shaped conjuncts; None if its root is not a
     conjunction of unbounded ``always`` formulas. A conjunct that is not a law shape comes
-    back as ``(None, conjunct)``."""
+    back as ``(None, conjunct)``. ``rtamt``: the formula is evaluated under
+    ``semantics="rtamt"`` (an until conjunct takes rtamt's until)."""
     out: list[tuple[Shape | None, ast.Node]] = []
     for c in _flatten(formula, ast.And):
         if not isinstance(c, ast.Always) or not _unbounded(c.interval):
             return None
         for body in _flatten(c.arg, ast.And):
-            shape = _body_shape(body)
+            shape = _body_shape(body, rtamt)
             out.append((shape, ast.Always(body)))
     return out
 
@@ -470,12 +502,12 @@ def merge_shapes(shapes: list[Shape]) -> list[Shape]:
     24 law conjuncts in 4 groups (docs/engine.md §3)."""
     groups: dict[tuple, list[ast.Node | None]] = {}
     for shape in shapes:
-        groups.setdefault((shape.inner, shape.lo, shape.hi, shape.b_node), []).append(shape.a_node)
+        groups.setdefault(shape.group_key, []).append(shape.a_node)
     out = []
-    for (inner, lo, hi, b_node), a_nodes in groups.items():
+    for (inner, lo, hi, b_node, u_node, rtamt), a_nodes in groups.items():
         a_node: ast.Node | None = None
         if all(a is not None for a in a_nodes):  # a missing A is -inf, absorbing for min
             for a in a_nodes:
                 a_node = a if a_node is None else ast.And(a_node, a)
-        out.append(Shape(a_node, inner, b_node, lo, hi))
+        out.append(Shape(a_node, inner, b_node, lo, hi, u_node, rtamt))
     return out

@@ -234,3 +234,57 @@ def test_law_conjuncts_sharing_b_are_merged_and_equal_reference(trace, mode):
     # the online monitor fuses the merged groups (truncated mode)
     if mode == "truncated":
         np.testing.assert_array_equal(spec.monitor(capacity=16).update_many(trace.time, signals), expected)
+
+
+# --- until laws G (A | L U[0,b] B) (kernels.until_fold) and since conjuncts -------------
+_until_iv = st.one_of(st.none(), st.builds(lambda w: ast.Interval(0.0, w), st.sampled_from([0.0, 0.5, 1.0, 2.5, 6.0, math.inf])))
+_until_law = st.builds(
+    lambda a, l, b, iv: ast.Always(ast.Implies(a, ast.Until(l, b, iv)) if a is not None else ast.Until(l, b, iv)),
+    st.one_of(st.none(), _pw), _pw, _pw, _until_iv,
+)
+_since_law = st.builds(
+    lambda a, l, b, iv: ast.Always(ast.Or(a, ast.Since(l, b, iv))),
+    _pw, _pw, _pw, st.builds(lambda lo, w: ast.Interval(lo, lo + w), st.sampled_from([0.0, 0.5, 1.0]), st.sampled_from([0.0, 1.0, 3.0, math.inf])),
+)
+_zeros = st.sampled_from([-2.0, -1.0, -0.0, 0.0, 0.5, 1.0, 2.0, math.inf, -math.inf])
+
+
+@settings(max_examples=150)
+@given(st.one_of(_until_law, _since_law, st.builds(ast.And, _until_law, _law), st.builds(ast.And, _until_law, _since_law)),
+       sts.traces(("x", "y"), max_size=30, values=_zeros, steps=(0.25, 0.5, 1.0)), st.booleans())
+def test_until_laws_and_since_conjuncts_equal_reference_on_every_prefix_and_online(phi, trace, rtamt):
+    # G (A | L U[0,b] B) runs the law kernel of F[0,b] B and the clamp fold (docs/engine.md
+    # §3a), a since conjunct the running minimum of its offline values (§3b), in O(n)
+    # whatever the window; the online monitor fuses the until laws and resumes the since
+    # windows, one sample per update
+    from stlrobust import offline
+    from stlrobust.lawshape import _analysis
+    from stlrobust.spec import evaluate
+
+    semantics = "rtamt" if rtamt else "textbook"
+    view = offline.rtamt_view(phi) if rtamt else phi
+    kernel = getattr(view, "kernel", view)
+    parts, plans, merged = _analysis(kernel, rtamt)
+    assert parts is not None and all(shape is not None or pos in plans for pos, (shape, _) in enumerate(parts))
+    signals = {n: trace[n] for n in trace.names}
+    expected = reference.prefix_values(kernel, trace.time, signals, rtamt=rtamt)
+    np.testing.assert_array_equal(evaluate("prefix_robustness", phi, trace, semantics, {}), expected)
+    mon = stl.OnlineMonitor(view, capacity=16)
+    names = mon.signals
+    one = [mon.update(float(t), tuple(float(signals[n][i]) for n in names)) for i, t in enumerate(trace.time)]
+    np.testing.assert_array_equal(one, expected)
+    mon.reset()
+    half = len(trace) // 2
+    got = [mon.update_many(trace.time[:half], {n: v[:half] for n, v in signals.items()}),
+           mon.update_many(trace.time[half:], {n: v[half:] for n, v in signals.items()})]
+    np.testing.assert_array_equal(np.concatenate(got), expected)
+
+
+def test_until_law_is_fused_online_and_its_window_starting_later_is_not():
+    from stlrobust.program import LAW_U, OP_LAW
+
+    spec = stl.compile("always ((x > 0) -> (y > 0) until[0, 3] (x > 1))")
+    prog = spec.monitor()._prog
+    assert [int(f) for o, f in zip(prog.op, prog.flag) if o == OP_LAW] == [LAW_U]
+    later = stl.compile("always ((y > 0) until[1, 3] (x > 1))").monitor()._prog
+    assert OP_LAW not in later.op.tolist()

@@ -165,7 +165,7 @@ def test_rtamt_semantics_equals_reference_offline_every_prefix_and_online(phi, t
     _same(mon.update_many(trace.time, sig), expected)
 
 
-# the streaming windows of bounded until / since (kernels._until_bounded, _since_bounded):
+# the streaming windows of bounded until / since (kernels._window_until, one kernel for both):
 # long traces with dense stamps, so that windows hold many samples and a > 0 leaves a gap
 _wide = st.builds(
     lambda lo, w: ast.Interval(lo, lo + w), st.sampled_from([0.0, 0.25, 1.0, 2.5]), st.sampled_from([0.0, 0.5, 3.0, 6.0])
@@ -193,3 +193,11 @@ def test_bounded_until_and_since_over_long_windows_equal_reference(phi, trace, r
             prefix.prefix_robustness(wrapped, short, mode="interval"),
             reference.prefix_values(wrapped, short.time, _sig(short), "interval"),
         )
+    # online, one sample per update: the since window is resumed from the previous step
+    # (kernels._window_until), the until row recomputed over its non-final tail
+    nested = ast.Eventually(phi, ast.Interval(0.0, 1.0))
+    view = offline.rtamt_view(nested) if rtamt else nested
+    mon = OnlineMonitor(view, capacity=16)
+    names = mon.signals
+    got = [mon.update(float(t), tuple(float(short[n][i]) for n in names)) for i, t in enumerate(short.time)]
+    _same(got, reference.prefix_values(getattr(view, "kernel", view), short.time, _sig(short), rtamt=rtamt))
