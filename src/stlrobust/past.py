@@ -29,7 +29,7 @@ import numpy as np
 from . import ast
 from . import past_kernels as pk
 from . import tier
-from .errors import Diagnostic, StlCheckError, StlError, TraceError
+from .errors import Diagnostic, StlCheckError, StlError, StlEvaluationError, TraceError
 from .errors import shown_value as _shown
 
 __all__ = ["PastMonitor"]
@@ -38,18 +38,41 @@ _FUTURE = {ast.Always: "always", ast.Eventually: "eventually", ast.Next: "next",
 _MIN_RING = 8  # samples kept per node at first (a power of two; grows by doubling)
 
 
-def _formula(item: Any, index: int) -> ast.Node:
-    """A formula, a ``Spec`` or formula text -> the formula the monitor evaluates."""
+def _formula(item: Any, index: int, rtamt: bool = False) -> ast.Node:
+    """A formula, a ``Spec`` or formula text -> the formula the monitor evaluates (under
+    ``rtamt``: ``normalize(formula, "rtamt")``, which keeps iff and xor)."""
+    if isinstance(item, str):
+        from .compiler import compile as stl_compile
+
+        item = stl_compile(item, dialect="plain", source_name=f"<formula {index}>")
+    if rtamt and (isinstance(item, ast.Node) or isinstance(getattr(item, "formula", None), ast.Node)):
+        from .offline import rtamt_view
+
+        view = rtamt_view(item)
+        return getattr(view, "kernel", view)
     if isinstance(item, ast.Node):
         return item
     kernel = getattr(item, "kernel", None)
     if isinstance(kernel, ast.Node):
         return kernel
-    if isinstance(item, str):
-        from .compiler import compile as stl_compile
-
-        return stl_compile(item, dialect="plain", source_name=f"<formula {index}>").kernel
     raise TypeError(f"PastMonitor: formula {index} is a {type(item).__name__}; expected an stlrobust formula, Spec or text")
+
+
+def _semantics(semantics: Any) -> bool:
+    """True for semantics="rtamt"; an error naming the keyword for anything else than
+    "textbook" and "rtamt"."""
+    if semantics == "textbook":
+        return False
+    if semantics == "rtamt":
+        return True
+    if semantics == "lawbreaker":
+        raise StlEvaluationError(
+            "PastMonitor(semantics='lawbreaker'): the lawbreaker semantics has no past-time monitor "
+            "(rtamt 0.2.8's dense-time numbers are computed over a whole record)",
+            hint="use semantics='textbook' or 'rtamt', or spec.robustness_signal(trace, semantics='lawbreaker')",
+        )
+    raise StlEvaluationError(f"PastMonitor(semantics={semantics!r}): unknown semantics",
+                             hint="use semantics='textbook' (the default) or 'rtamt'")
 
 
 def _in_place(arr: np.ndarray) -> np.ndarray:
@@ -99,22 +122,29 @@ class PastMonitor:
     ρ. ``evaluate(times, columns)`` gives the (n, len(formulas)) values of a whole run,
     independent of the online state. ``reset()`` starts a new run.
 
+        semantics: "textbook" (default, eqs. 1-17 of docs/semantics.md) or "rtamt" (rtamt
+            0.4.10's since over (t1, t] and iff -|a - b|, xor |a - b|: eqs. 17r, 8r).
+
     Memory is bounded by the windows: each node keeps the samples its windows still
     reach (plus a ring of 8), not the whole run.
     """
 
-    def __init__(self, formulas: Sequence[Any], *, signals: Sequence[str] | None = None) -> None:
-        from .program import OP_AND, OP_BOOL, OP_CMP, OP_H, OP_NOT, OP_O, OP_OR, OP_S, OP_Y, T_CONST, T_SIG, T_SUB, compile_many
+    def __init__(self, formulas: Sequence[Any], *, signals: Sequence[str] | None = None,
+                 semantics: str = "textbook") -> None:
+        from .program import (OP_ADIFF, OP_AND, OP_BOOL, OP_CMP, OP_H, OP_NOT, OP_O, OP_OR, OP_S, OP_Y, T_CONST, T_SIG,
+                              T_SUB, compile_many)
 
+        rtamt = _semantics(semantics)
+        self.semantics = semantics
         if isinstance(formulas, (str, ast.Node)) or not isinstance(formulas, Sequence):
             formulas = [formulas]
-        nodes = [_formula(f, i) for i, f in enumerate(formulas)]
+        nodes = [_formula(f, i, rtamt) for i, f in enumerate(formulas)]
         if not nodes:
             raise StlError("PastMonitor needs at least one formula")
         for i, node in enumerate(nodes):
             _reject_future(node, i, node)
         self.formulas: tuple[ast.Node, ...] = tuple(nodes)
-        prog, rows = compile_many(nodes)
+        prog, rows = compile_many(nodes, rtamt)
         if signals is None:
             order = tuple(prog.signals)
         else:
@@ -163,6 +193,9 @@ class PastMonitor:
                     stack = max(stack, te - ts)
             elif o in (OP_NOT, OP_AND, OP_OR):
                 ni[pk.N_OP] = {OP_NOT: pk.P_NOT, OP_AND: pk.P_AND, OP_OR: pk.P_OR}[o]
+            elif o == OP_ADIFF:
+                ni[pk.N_OP] = pk.P_ADIFF
+                ni[pk.N_FLAG] = int(prog.flag[i])  # 0 iff, 1 xor
             elif o == OP_Y:
                 ni[pk.N_OP] = pk.P_Y
                 ni[pk.N_FLAG] = int(prog.flag[i])
@@ -177,6 +210,7 @@ class PastMonitor:
                     nq += 1
             elif o == OP_S:
                 nf[pk.N_ACC] = -math.inf
+                ni[pk.N_FLAG] = int(prog.flag[i])  # 1: rtamt's since (eq. 17r)
                 if math.isinf(b) and a == 0.0:
                     ni[pk.N_OP] = pk.P_S0
                 elif math.isinf(b):

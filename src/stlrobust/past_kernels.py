@@ -20,7 +20,10 @@ of its own (docs/past.md §2):
   min φ over (pe(k), k] from a monotone deque;
 * ``since`` over [a, b]: a deque of capped candidates c_j = min(ψ_j, min φ over [j, pe(k)])
   (every candidate is capped by the same φ when pe advances, so only the head can exceed
-  the cap: amortised O(1)), combined with min φ over (pe(k), k].
+  the cap: amortised O(1)), combined with min φ over (pe(k), k];
+* ``semantics="rtamt"`` (docs/semantics.md §6): since takes φ over (t1, t] (eq. 17r: the
+  candidate j enters uncapped by φ_j, S(k) = max(ψ_k, min(φ_k, S(k-1)))), iff and xor are
+  -|a - b| and |a - b| (eq. 8r, scored as the atoms == and !=).
 
 Every operation is a min or max of values that the offline engine also combines, so the
 results are bit for bit those of ``Spec.robustness_signal`` (up to the sign of a zero).
@@ -33,6 +36,7 @@ from __future__ import annotations
 import numpy as np
 from .kernel_cache import STLROBUST
 from .kernels import apply_binary, apply_function, score_difference
+from .program import C_EQ, C_NE
 from .tier import kernel
 
 __all__ = ["update", "run"]
@@ -42,6 +46,8 @@ INF = np.inf
 # node opcodes of the past-time monitor (past.py maps stlrobust.program's onto these)
 P_CONST, P_ATOM, P_ATOM_SC, P_NOT, P_AND, P_OR, P_Y = range(7)
 P_O_UNB, P_H_UNB, P_O_WIN, P_H_WIN, P_S0, P_S_UNB, P_S_WIN = range(7, 14)
+# rtamt's iff (flag 0) and xor (flag 1), eq. 8r; a since node's flag 1 is rtamt's since (eq. 17r)
+P_ADIFF = 14
 # postfix term codes: the same numbers as stlrobust.program (the comparison codes are
 # scored by kernels.score_difference)
 T_CONST, T_SIG, T_ADD, T_SUB, T_MUL, T_DIV, T_NEG, T_ABS = range(8)
@@ -133,11 +139,19 @@ def _step(I, F, xs, xbase, xstride, tk):
             else:
                 v = F[prv + I[ib + N_C1]]
         elif o == P_S0:
-            # eq. 17a with I = [0, inf): S(k) = max(min(psi, phi), min(phi, S(k-1)))
+            # eq. 17a with I = [0, inf): S(k) = max(min(psi, phi), min(phi, S(k-1)));
+            # rtamt (eq. 17r): S(k) = max(psi, min(phi, S(k-1)))
             r1 = F[cur + I[ib + N_C1]]
             fa = fb + nd * NF + N_ACC
-            v = max(min(F[cur + I[ib + N_C2]], r1), min(r1, F[fa]))
+            if I[ib + N_FLAG] == 1:
+                v = max(F[cur + I[ib + N_C2]], min(r1, F[fa]))
+            else:
+                v = max(min(F[cur + I[ib + N_C2]], r1), min(r1, F[fa]))
             F[fa] = v
+        elif o == P_ADIFF:
+            # eq. 8r: rtamt's iff -|a - b| / xor |a - b|, scored as the atoms == / != (eq. 4)
+            d = F[cur + I[ib + N_C1]] - F[cur + I[ib + N_C2]]
+            v = score_difference(d, C_NE if I[ib + N_FLAG] == 1 else C_EQ)
         elif o == P_CONST:
             v = F[fb + nd * NF + N_A]
         elif o == P_ATOM:
@@ -210,10 +224,14 @@ def _step(I, F, xs, xbase, xstride, tk):
             lim = tk - F[fb + nd * NF + N_A]
             pend = I[ib + N_PEND]
             s0 = F[fa]
+            rt = I[ib + N_FLAG] == 1
             while pend <= k and F[tr + (pend & mask)] <= lim:
                 row = vb + (pend & mask) * nn
                 r1 = F[row + c1]
-                s0 = max(min(F[row + c2], r1), min(r1, s0))
+                if rt:
+                    s0 = max(F[row + c2], min(r1, s0))
+                else:
+                    s0 = max(min(F[row + c2], r1), min(r1, s0))
                 pend += 1
             while head < tail and I[qb + (head & mask)] < pend:
                 head += 1
@@ -248,6 +266,7 @@ def _step(I, F, xs, xbase, xstride, tk):
             lim = tk - F[fb + nd * NF + N_A]
             pend = I[ib + N_PEND]
             qv = dv + I[ib + N_Q1] * C
+            rt = I[ib + N_FLAG] == 1
             while pend <= k and F[tr + (pend & mask)] <= lim:
                 row = vb + (pend & mask) * nn
                 r1 = F[row + c1]
@@ -258,7 +277,8 @@ def _step(I, F, xs, xbase, xstride, tk):
                 if tail > head:
                     hv = qv + (head & mask)
                     F[hv] = min(F[hv], r1)
-                cj = min(F[row + c2], r1)
+                # rtamt: phi over (j, pe], so the new candidate is not capped by its own phi
+                cj = F[row + c2] if rt else min(F[row + c2], r1)
                 while tail > head and F[qv + ((tail - 1) & mask)] <= cj:
                     tail -= 1
                 I[qb + (tail & mask)] = pend

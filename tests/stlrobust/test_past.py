@@ -188,3 +188,72 @@ def test_evaluate_rejects_bad_batches():
         mon.evaluate([0.0, 1.0, 2.0], {"x": [0.0, 1.0, math.nan]})
     with pytest.raises(stl.TraceError, match="shape"):
         mon.evaluate([0.0, 1.0], np.zeros((2, 2)))
+
+
+# semantics="rtamt" (docs/semantics.md §6): since over (t1, t] (eq. 17r), iff -|a - b| and
+# xor |a - b| (eq. 8r); against the literal reference evaluator (and against rtamt 0.4.10
+# in test_rtamt.py)
+def _rtamt_past(max_depth: int = 4) -> st.SearchStrategy:
+    leaf = sts.atoms(("x", "y"))
+    if max_depth <= 1:
+        return leaf
+    sub = _rtamt_past(max_depth - 1)
+    return st.deferred(
+        lambda: st.one_of(
+            leaf,
+            st.builds(ast.Not, sub),
+            st.builds(ast.And, sub, sub),
+            st.builds(ast.Or, sub, sub),
+            st.builds(ast.Iff, sub, sub),
+            st.builds(ast.Xor, sub, sub),
+            st.builds(ast.Once, sub, sts.intervals()),
+            st.builds(ast.Historically, sub, sts.intervals()),
+            st.builds(ast.Previous, sub, st.booleans()),
+            st.builds(ast.Since, sub, sub, sts.intervals()),
+            st.builds(ast.Rise, sub),
+        )
+    )
+
+
+@settings(max_examples=150)
+@given(st.lists(_rtamt_past(), min_size=1, max_size=3), sts.traces(max_size=16, steps=(0.25, 0.5, 1.0, 1.5)))
+def test_rtamt_semantics_equals_the_reference_online_and_batch(formulas, trace):
+    import reference
+    from stlrobust import offline
+
+    mon = stl.PastMonitor(formulas, semantics="rtamt")
+    assert mon.semantics == "rtamt"
+    cols = [trace[name] for name in mon.signals]
+    online = np.array([mon.update(t, [c[k] for c in cols]) for k, t in enumerate(trace.time)])
+    batch = mon.evaluate(trace.time, {name: trace[name] for name in mon.signals})
+    signals = {n: trace[n] for n in trace.names}
+    for j, f in enumerate(formulas):
+        view = offline.rtamt_view(f)
+        expected = reference.signal_at(getattr(view, "kernel", view), trace.time, signals, rtamt=True)
+        np.testing.assert_array_equal(online[:, j], expected, err_msg=f"online, formula {j}: {f}")
+        np.testing.assert_array_equal(batch[:, j], expected, err_msg=f"batch, formula {j}: {f}")
+
+
+def test_rtamt_since_and_iff_differ_from_the_textbook_as_documented():
+    # x since[0, 1] y at t = 1: y holds only at t1 = 0, where x is false; the textbook takes
+    # x over [t1, t] = {0, 1}, rtamt over (t1, t] = {1}
+    texts = ["(x > 0) since[0, 1] (y > 0)", "(x > 0) <-> (y > 0)"]
+    sample = [(0.0, [-1.0, 1.0]), (1.0, [1.0, -1.0])]
+    textbook, rtamt = stl.PastMonitor(texts), stl.PastMonitor(texts, semantics="rtamt")
+    for t, values in sample:
+        a, b = textbook.update(t, values), rtamt.update(t, values)
+    assert a[0] == -1.0 and b[0] == 1.0
+    # iff at t = 1: textbook min(max(-x, y), max(x, -y)) = -1, rtamt -|x - y| = -2
+    assert a[1] == -1.0 and b[1] == -2.0
+    # a spec compiled from text keeps its iff under rtamt (normalize(formula, "rtamt"))
+    spec = stl.compile(texts[1])
+    mon = stl.PastMonitor([spec], semantics="rtamt")
+    assert mon.update(0.0, [3.0, 1.0])[0] == -2.0
+
+
+def test_a_bad_semantics_is_an_error_naming_the_keyword():
+    with pytest.raises(stl.StlEvaluationError, match=r"PastMonitor\(semantics='dense'\): unknown semantics") as err:
+        stl.PastMonitor(["x > 0"], semantics="dense")
+    assert "'textbook'" in str(err.value) and "'rtamt'" in str(err.value)
+    with pytest.raises(stl.StlEvaluationError, match="no past-time monitor"):
+        stl.PastMonitor(["x > 0"], semantics="lawbreaker")

@@ -200,3 +200,33 @@ def test_until_differs_from_rtamt_as_documented():
     spec.parse()
     theirs = spec.evaluate({"time": [0, 1, 2], "x": xs, "y": ys})[0][1]
     assert theirs == 1.0 and not math.isclose(theirs, -1.0)
+
+
+# the past-time monitor under semantics="rtamt" against rtamt 0.4.10's discrete monitor
+def _past_formula(depth: int) -> st.SearchStrategy:
+    if depth <= 1:
+        return _atom
+    sub = _past_formula(depth - 1)
+    return st.one_of(
+        _atom,
+        st.builds(ast.Not, sub),
+        st.builds(ast.And, sub, sub),
+        st.builds(ast.Or, sub, sub),
+        st.builds(ast.Iff, sub, sub),
+        st.builds(ast.Xor, sub, sub),
+        st.builds(ast.Since, sub, sub, _iv),
+        st.builds(ast.Once, sub, _iv),
+        st.builds(ast.Historically, sub, _iv),
+    )
+
+
+@settings(max_examples=100)
+@given(_past_formula(4), st.data())
+def test_past_monitor_rtamt_semantics_equals_rtamt_discrete(formula, data):
+    import stlrobust as stl
+
+    xs = data.draw(_values)
+    ys = data.draw(st.lists(st.sampled_from([-2.0, -1.0, 0.0, 0.5, 1.0, 2.0]), min_size=len(xs), max_size=len(xs)))
+    mon = stl.PastMonitor([formula], signals=SIGNALS, semantics="rtamt")
+    ours = np.array([mon.update(float(k), [xs[k], ys[k]])[0] for k in range(len(xs))])
+    _close(ours, rtamt_signal(formula, {"x": xs, "y": ys}), to_rtamt(formula))
