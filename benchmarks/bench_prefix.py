@@ -93,10 +93,11 @@ def main() -> None:
         out(f"| {w} | {fmt(best)} | {fmt(g_best)} |")
     out("")
     out(f"Law kernel time ratio w = 2000 / w = 200: {law_times[2000] / law_times[200]:.2f} (the generic path grows with w).")
-    # bounded until / since: the streaming window maximum (docs/engine.md §2)
+    # bounded until / since: the streaming window maximum offline (docs/engine.md §2), the
+    # until law's clamp fold and the since conjunct's running minimum on every prefix (§3a, §3b)
     out("")
-    out("| formula, window w | offline ρ(t) at every sample, best | every prefix, best |")
-    out("|---|---|---|")
+    out("| formula, window w | offline ρ(t) at every sample, best | every prefix, best | every prefix, `semantics=\"rtamt\"`, best |")
+    out("|---|---|---|---|")
     window_times: dict[tuple[str, str], dict[int, float]] = {}
     for label, template in (
         ("until", "always((dist > 5) until[0,{w}] (speed > 0.5))"),
@@ -106,17 +107,24 @@ def main() -> None:
             spec = stl.compile(template.format(w=w))
             inner = spec.kernel.arg
             o_best, _, signal = runs(lambda: offline.robustness_signal(inner, trace), 5)
-            p_best, _, values = runs(lambda: spec.prefix_robustness(trace), 3)
+            spec.prefix_robustness(trace, semantics="rtamt")
+            p_best, _, values = runs(lambda: spec.prefix_robustness(trace), 5)
+            r_best, _, r_values = runs(lambda: spec.prefix_robustness(trace, semantics="rtamt"), 5)
             assert values[-1] == signal.min()  # the last prefix is the whole trace
+            assert r_values[-1] == offline.robustness_signal(offline.rtamt_view(inner), trace).min()
             window_times.setdefault((label, "offline"), {})[w] = o_best
-            window_times.setdefault((label, "prefix"), {})[w] = p_best
-            out(f"| `{template.format(w=w)}` | {fmt(o_best)} | {fmt(p_best)} |")
+            window_times.setdefault((label, "every prefix"), {})[w] = p_best
+            window_times.setdefault((label, "every prefix rtamt"), {})[w] = r_best
+            out(f"| `{template.format(w=w)}` | {fmt(o_best)} | {fmt(p_best)} | {fmt(r_best)} |")
     out("")
     ratios = ", ".join(
         f"{label} {kind} {times[2000] / times[200]:.2f}" for (label, kind), times in window_times.items()
     )
-    out(f"Time ratio w = 2000 / w = 200: {ratios}. Offline the cost does not depend on the window; every prefix "
-        "recomputes the until row's non-final tail (about one window) per step.")
+    out(f"Time ratio w = 2000 / w = 200 (target ≤ 1.3): {ratios}. None of them depends on the window: offline the "
+        "streaming window maximum, every prefix the until law's clamp fold beside the law kernel of F[0,w] and the since "
+        "conjunct's running minimum of its offline values (docs/engine.md §3a, §3b). The online monitor's figures are in "
+        "the online section. Before (the until row's non-final tail recomputed per step): 0.49 / 5.16 s for until, "
+        "0.10 / 0.88 s for since, at load 14.")
     # the 13-law file on the synthetic LawBreaker trace
     path = lawbreaker_spec_path()
     laws = stl.compile(path)

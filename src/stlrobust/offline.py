@@ -3,7 +3,7 @@
 The whole trace is one prefix (k = n - 1), so offline evaluation is a single step of the
 incremental evaluator of ``kernels`` with nothing final yet: every node is computed over
 all samples, children first, in O(n) per node (bounded until and since included: the
-streaming window maximum of ``kernels._until_bounded``).
+streaming window maximum of ``kernels._window_until``).
 """
 
 from __future__ import annotations

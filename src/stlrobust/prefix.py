@@ -5,15 +5,17 @@ trace ended there. ``interval``: the robust satisfaction interval [lo, hi] of ea
 over every continuation. See docs/engine.md for the algorithms and their cost:
 
 * the incremental evaluator ``kernels.run_packed`` recomputes only the non-final samples of each
-  node per prefix (a bounded until / since row: its tail plus one window per step):
-  O(n · window) in total for bounded formulas under a top-level
-  always / eventually / until;
-* the law shapes ``G (A | F[a,b] B)``, ``G (A | G[a,b] B)`` (``->`` included), and
-  conjunctions of them, with A, B pointwise, run ``kernels.law_chunk`` per conjunct
-  (``lawshape``): O(n) amortised in total, independent of the window;
-* a conjunct ``G ψ`` with bounded F / G inside ψ (temporal operators in the premise) runs
-  ``kernels.tail_skip``: O(n) plus the evaluator on the prefixes whose non-final tail can
-  undercut the minimum over the final samples.
+  node per prefix (a bounded until row: its tail plus one window per step; a bounded since
+  row resumes its window): O(n · window) in total for bounded future formulas under a
+  top-level always / eventually / until;
+* the law shapes ``G (A | F[a,b] B)``, ``G (A | G[a,b] B)``, ``G (A | L U[0,b] B)``
+  (``->`` included), and conjunctions of them, with A, L, B pointwise, run
+  ``kernels.law_chunk`` per conjunct (an until law also ``kernels.until_fold``;
+  ``lawshape``): O(n) amortised in total, independent of the window;
+* a conjunct ``G ψ`` with bounded F / G or past-time sub-formulas inside ψ (temporal
+  operators in the premise, ``G (A | L S[a,b] B)``) runs ``kernels.tail_skip``: O(n) plus
+  the evaluator on the prefixes whose non-final tail can undercut the minimum over the
+  final samples (none for a past-time ψ).
 """
 
 from __future__ import annotations

@@ -25,6 +25,7 @@ _FORMULAS = (
     "always(speed < 60) and eventually(speed > 1)",
     "(speed > 1) until[0,5] (dist < 3)",
     "(speed > 1) until (dist < 3)",
+    "always((speed > 2) -> (speed > 1) until[0,5] (dist < 3))",
     "always[0,4](abs(speed - dist) <= 2 * speed + 1)",
     "historically[0,3](speed > 0) and once(dist < 2) and ((speed > 0) since[0,4] (dist > 1))",
     "(speed > 0) since (dist > 1) and previous(speed > 2)",
