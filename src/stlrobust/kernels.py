@@ -98,11 +98,13 @@ PH_SIZE = PH_SIZES + 13
 # read at every sample), frontiers, and the scalars of a fused law row (law_chunk)
 (TC_OP, TC_C1, TC_C2, TC_FLAG, TC_NEED, TC_TS, TC_TE, TC_AUX, TC_LAW, TC_BULK, TC_FIN, TC_AUXFIN, TC_FOLDPOS,
  LS_FIRST, LS_LAST, LS_SPLIT, LS_DLB, LS_DLUPTO, LS_DPH, LS_DPT, LS_PLO, LS_PHI, LS_C, TC_C3) = range(24)
-# TC_C3: the left operand's row of an until law (OP_LAW with flag LAW_U / LAW_U_RTAMT)
+# TC_C3: the left operand's row of an until law (OP_LAW with flag LAW_U / LAW_U_RTAMT);
+# LS_UG, LS_UH, LS_UT: its last sample whose window has started, the slots of its gap deque
+LS_UG, LS_UH, LS_UT = 24, 25, 26
 # TC_SS + SS_COLS * p + SS_*: the window state of a bounded since row in plane p, kept
 # between steps (_window_until): candidate deque slots, gap deque slots, the window's near
 # and far ends, the farthest candidate not pushed yet, the next sample to resume at
-TC_SS = 24
+TC_SS = 27
 SS_H, SS_TL, SS_DH, SS_DT, SS_NR, SS_FR, SS_PB, SS_NEXT = range(8)
 SS_COLS = 8
 T_COLS = TC_SS + 2 * SS_COLS
@@ -680,13 +682,13 @@ def _law_rows(I, F, T, FB, W0, t, k0, k1):
     for nd in range(I[PH_NN]):
         if T[nd, TC_OP] == OP_LAW:
             flag = T[nd, TC_FLAG]
-            # an until law G (A | L U[0,b] B) runs the law kernel of F[0,b] B, then its clamp
+            # an until law G (A | L U[a,b] B) runs the law kernel of F[a,b] B, then its clamp
             # fold (docs/engine.md §3a)
             law_chunk(W0, T[nd, TC_C1], W0, T[nd, TC_C2], t, k0, k1, FB[nd, FC_LO], FB[nd, FC_HI],
                       flag >= LAW_F, LI, LF, T[nd, TC_LAW], T, nd, FB, nd, W0, nd)
             if flag >= LAW_U:
-                until_fold(W0, T[nd, TC_C3], W0, T[nd, TC_C2], W0, T[nd, TC_C1], k0, k1, flag == LAW_U_RTAMT,
-                           FB, nd, W0, nd)
+                until_fold(W0, T[nd, TC_C3], W0, T[nd, TC_C2], W0, T[nd, TC_C1], t, k0, k1, FB[nd, FC_LO],
+                           flag == LAW_U_RTAMT, FB, nd, T, nd, LI, T[nd, TC_LAW], W0, nd)
 
 
 @_inline
@@ -964,7 +966,8 @@ def _since_unbounded(W, p, i1, i2, nd, t, k, lo_i, hi_i, a, start, acc, rtamt):
 # LF[r, LF_*, g] (r = the conjunct's law row); its scalars in the columns LS_* of its row
 # of the int node table and the minimum over its final samples in FB[row, FC_FINALS]
 LI_LO, LI_HI, LI_DP = 0, 1, 2  # per block: sample range; the pending samples' deque
-LI_ROWS = 3
+LI_GAP = 3  # per sample: an until law's min-deque of L over the gap before the window start
+LI_ROWS = 4
 LF_VAL, LF_MINA, LF_V, LF_CUMF, LF_CUMB = 0, 1, 2, 3, 4  # per block
 LF_SUF = 5  # per sample: suffix minima of A over the older part of the left-most block
 LF_ROWS = 6
@@ -979,6 +982,9 @@ def law_state_init(S, FS):
     FS[:, FC_BACK] = np.inf
     S[:, LS_PHI] = -1
     FS[:, FC_FINALS] = np.inf
+    S[:, LS_UG] = -1
+    S[:, LS_UH] = 0
+    S[:, LS_UT] = 0
 
 
 @_jit
@@ -1153,47 +1159,90 @@ def law_chunk(A, ia, B, ib, t, k0, k1, a, b, is_max, LI, LF, r, S, srow, FS, fro
 
 
 @_jit
-def until_fold(L, il, B, ib, A, ia, k0, k1, rtamt, FS, frow, out, io):
-    """The second half of the every-prefix robustness of an until law G (A | L U[0,b] B)
+def until_fold(L, il, B, ib, A, ia, t, k0, k1, a, rtamt, FS, frow, S, srow, LI, r, out, io):
+    """The second half of the every-prefix robustness of an until law G (A | L U[a,b] B)
     (truncated mode, pointwise A, L, B; docs/engine.md §3a): out[io, k] = min(out[io, k],
     Q_k) for k = k0 .. k1 - 1, where out[io, k] holds the law kernel's value of
-    G (A | F[0,b] B) on prefix k and Q_k = min over i <= k of max(A_i, (L U B)_k(i)), the
-    unbounded until on the prefix k.
+    G (A | F[a,b] B) on prefix k and Q_k = min over the samples i whose window has started
+    (s_i <= k, s_i the first sample with t_i + a <= t_s) of
+    max(A_i, min(P_i, (L U B)_k(s_i))), P_i = min L over [i, s_i), (L U B)_k the unbounded
+    until on the prefix k.
 
-    Why this is the until law: on every prefix, L U[0,b] B = min(F[0,b] B, L U B) (the
-    earliest sample j >= i where B holds comes no later than any j in the window and has L
-    at least as long; Donzé, Ferrère and Maler, "Efficient Robust Monitoring for STL",
-    CAV 2013, on samples), and max(A, min(x, y)) = min(max(A, x), max(A, y)).
-    The unbounded until on the prefix k is a chain of clamps: (L U B)_k(i) =
-    g_i((L U B)_k(i + 1)), (L U B)_k(k + 1) = -inf, with g_i(x) = min(L_i, max(B_i, x))
-    (eq. 13a; rtamt's eq. 13r: g_i(x) = max(B_i, min(L_i, x))). So
-    Φ_k(x) = min over i <= k of max(A_i, g_i ∘ ... ∘ g_k(x)) is a lattice polynomial in x,
-    a clamp min(H, max(Lo, x)), and Φ_k = (y -> min(Φ_{k-1}(y), max(A_k, y))) ∘ g_k: two
-    numbers per step, Q_k = Φ_k(-inf) = min(H, Lo). min and max select one of their
-    arguments, so the values are those of the literal evaluation. State: H in
-    FS[frow, FC_FOLD], Lo in FS[frow, FC_FOLD + 1] (both +inf: Φ_{-1} = +inf)."""
+    Why this is the until law: on every prefix, L U[a,b] B at i is
+    min(P_i, F[a,b] B, (L U B)(s_i)) (the earliest sample j >= s_i where B holds comes no
+    later than any j in the window and has L at least as long; Donzé, Ferrère and Maler,
+    "Efficient Robust Monitoring for STL", CAV 2013, on samples; rtamt's eq. 13r likewise),
+    max(A, min(x, y)) = min(max(A, x), max(A, y)), and a sample whose window has not started
+    contributes A_i to the law kernel's half. The unbounded until is a chain of clamps:
+    (L U B)_k(s) = g_s((L U B)_k(s + 1)), (L U B)_k(k + 1) = -inf, with
+    g_s(x) = min(L_s, max(B_s, x)) (eq. 13a; rtamt, eq. 13r: max(B_s, min(L_s, x))). So
+    Φ_k(x) = min over the started i of max(A_i, min(P_i, g_{s_i} ∘ ... ∘ g_k(x))) is a
+    lattice polynomial in x, a clamp min(H, max(Lo, x)), and
+    Φ_k = (y -> min(Φ_{k-1}(y), h_k(y))) ∘ g_k with h_k(y) = min over the samples whose
+    window starts at k of max(A_i, min(P_i, y)) = min(min max(A_i, P_i), max(min A_i, y)):
+    two numbers per step, Q_k = Φ_k(-inf) = min(H, Lo). P_i is min L over [i, g1] (the
+    group of samples starting at k, g1 its last) and over (g1, k), a monotone min-deque
+    LI[r, LI_GAP] (both ends move forward). min and max select one of their arguments, so
+    the values are those of the literal evaluation. State: H, Lo in FS[frow, FC_FOLD],
+    FS[frow, FC_FOLD + 1] (both +inf: Φ_{-1} = +inf); g1 and the deque's slots in
+    S[srow, LS_UG / LS_UH / LS_UT]. O(1) amortised per sample."""
     h = FS[frow, FC_FOLD]
     lo = FS[frow, FC_FOLD + 1]
+    g1 = S[srow, LS_UG]
+    dh = S[srow, LS_UH]
+    dt = S[srow, LS_UT]
     for k in range(k0, k1):
-        # y -> min(Φ_{k-1}(y), max(A_k, y)) = min(h, max(min(lo, A_k), y))
-        x = A[ia, k]
-        lo = x if x < lo else lo
-        # g_k as a clamp min(hg, max(lg, x))
+        tk = t[k]
+        if a > 0:
+            # sample k - 1 joins the gap deque (min L over (g1, k)); then the samples whose
+            # window starts at k form the group (g0, g1]
+            if k >= 1:
+                v = L[il, k - 1]
+                while dt > dh and L[il, LI[r, LI_GAP, dt - 1]] >= v:
+                    dt -= 1
+                LI[r, LI_GAP, dt] = k - 1
+                dt += 1
+            g0 = g1
+            while g1 + 1 <= k and t[g1 + 1] + a <= tk:
+                g1 += 1
+            while dh < dt and LI[r, LI_GAP, dh] <= g1:
+                dh += 1
+            if g1 > g0:
+                m = L[il, LI[r, LI_GAP, dh]] if dt > dh else INF  # min L over (g1, k)
+                hh = INF
+                la = INF
+                for i in range(g1, g0, -1):
+                    # P_i = min L over [i, k): sample k itself only when t_k + a rounds to t_k
+                    x = L[il, i] if i < k else INF
+                    m = x if x < m else m
+                    c = A[ia, i]
+                    e = c if c > m else m
+                    hh = e if e < hh else hh
+                    la = c if c < la else la
+                h = hh if hh < h else h
+                lo = la if la < lo else lo
+        else:
+            # a = 0: sample k alone starts at k, P_k = +inf: h_k(y) = max(A_k, y)
+            x = A[ia, k]
+            lo = x if x < lo else lo
+        # compose with g_k, a clamp min(hg, max(B_k, x)): min(h, max(lo, hg)), max(lo, B_k)
         bk = B[ib, k]
         lk = L[il, k]
         if rtamt:
             hg = lk if lk > bk else bk
         else:
             hg = lk
-        # compose: min(h, max(lo, hg)), max(lo, bk)
-        m = lo if lo > hg else hg
-        h = m if m < h else h
+        m2 = lo if lo > hg else hg
+        h = m2 if m2 < h else h
         lo = lo if lo > bk else bk
         q = h if h < lo else lo
-        r = out[io, k]
-        out[io, k] = q if q < r else r
+        rr = out[io, k]
+        out[io, k] = q if q < rr else rr
     FS[frow, FC_FOLD] = h
     FS[frow, FC_FOLD + 1] = lo
+    S[srow, LS_UG] = g1
+    S[srow, LS_UH] = dh
+    S[srow, LS_UT] = dt
 
 
 @_jit_alloc

@@ -309,9 +309,9 @@ def _shape_prefix(shape: Shape, trace: Any, mode: int, vals: dict[int, np.ndarra
     tier.call(n, kernels, "law_chunk", a_vals[None, :], 0, b_vals[None, :], 0, t, 0, n, shape.lo, shape.hi,
               shape.inner != "G", LI, LF, 0, S, 0, FS, 0, res, 0)
     if shape.inner == "U":
-        # G (A | L U[0,b] B) = min(G (A | F[0,b] B), the clamp fold) (docs/engine.md §3a)
+        # G (A | L U[a,b] B) = min(G (A | F[a,b] B), the clamp fold) (docs/engine.md §3a)
         tier.call(n, kernels, "until_fold", vals[id(shape.u_node)][None, :], 0, b_vals[None, :], 0, a_vals[None, :], 0,
-                  0, n, shape.rtamt, FS, 0, res, 0)
+                  t, 0, n, shape.lo, shape.rtamt, FS, 0, S, 0, LI, 0, res, 0)
     out[:, -1] = res[0]
     return out
 

@@ -8,7 +8,7 @@ over every continuation. See docs/engine.md for the algorithms and their cost:
   node per prefix (a bounded until row: its tail plus one window per step; a bounded since
   row resumes its window): O(n · window) in total for bounded future formulas under a
   top-level always / eventually / until;
-* the law shapes ``G (A | F[a,b] B)``, ``G (A | G[a,b] B)``, ``G (A | L U[0,b] B)``
+* the law shapes ``G (A | F[a,b] B)``, ``G (A | G[a,b] B)``, ``G (A | L U[a,b] B)``
   (``->`` included), and conjunctions of them, with A, L, B pointwise, run
   ``kernels.law_chunk`` per conjunct (an until law also ``kernels.until_fold``;
   ``lawshape``): O(n) amortised in total, independent of the window;

@@ -25,7 +25,7 @@ __all__ = ["OpSpec", "OPS", "Program", "compile_program", "NEED_ALL", "NEED_FIRS
 
 # opcodes (kernels.py switches on these; keep the two lists in step)
 OP_BOOL, OP_CMP, OP_NOT, OP_AND, OP_OR, OP_F, OP_G, OP_X, OP_U, OP_O, OP_H, OP_Y, OP_S = range(13)
-# a fused law conjunct G (A | F[a,b] B) / G (A | G[a,b] B) / G (A | L U[0,b] B), read at the
+# a fused law conjunct G (A | F[a,b] B) / G (A | G[a,b] B) / G (A | L U[a,b] B), read at the
 # first sample only (every-prefix and online evaluation, truncated mode; docs/engine.md §3, §3a)
 OP_LAW = 13
 # the flag of an OP_LAW row: its inner operator (an until's left operand L is the row's c3)
@@ -404,7 +404,7 @@ def _finish(b: _Builder) -> Program:
 @dataclass(frozen=True)
 class Shape:
     """One conjunct ``G (A | op[a,b] B)``: ``inner`` is "F", "G" or None (``G A``), or "U"
-    for ``G (A | L U[0,b] B)`` (``u_node`` = L; ``rtamt``: rtamt's until, eq. 13r)."""
+    for ``G (A | L U[a,b] B)`` (``u_node`` = L; ``rtamt``: rtamt's until, eq. 13r)."""
 
     a_node: ast.Node | None  # pointwise A (None: -inf, i.e. no pointwise disjunct)
     inner: str | None
@@ -460,10 +460,10 @@ def _body_shape(body: ast.Node, rtamt: bool = False) -> Shape | None:
         return None
     d = temporal[0]
     if isinstance(d, ast.Until) and _pointwise(d.left) and _pointwise(d.right):
-        # G (A | L U[0,b] B): the law kernel of F[0,b] B and the clamp fold of
-        # docs/engine.md §3a; a window starting later (a > 0) runs the generic evaluator
+        # G (A | L U[a,b] B): the law kernel of F[a,b] B and the clamp fold of
+        # docs/engine.md §3a
         lo, hi = (0.0, math.inf) if d.interval is None else (float(d.interval.lo), float(d.interval.hi))
-        if lo != 0 or lo > hi:
+        if lo < 0 or lo > hi:
             return None
         return Shape(a_node, "U", d.right, lo, hi, d.left, rtamt)
     if isinstance(d, ast.Not) and isinstance(d.arg, (ast.Eventually, ast.Always)):

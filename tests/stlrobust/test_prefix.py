@@ -236,8 +236,9 @@ def test_law_conjuncts_sharing_b_are_merged_and_equal_reference(trace, mode):
         np.testing.assert_array_equal(spec.monitor(capacity=16).update_many(trace.time, signals), expected)
 
 
-# --- until laws G (A | L U[0,b] B) (kernels.until_fold) and since conjuncts -------------
-_until_iv = st.one_of(st.none(), st.builds(lambda w: ast.Interval(0.0, w), st.sampled_from([0.0, 0.5, 1.0, 2.5, 6.0, math.inf])))
+# --- until laws G (A | L U[a,b] B) (kernels.until_fold) and since conjuncts -------------
+_until_iv = st.one_of(st.none(), st.builds(lambda lo, w: ast.Interval(lo, lo + w), st.sampled_from([0.0, 0.0, 0.25, 0.5, 1.0, 2.0]),
+                                           st.sampled_from([0.0, 0.5, 1.0, 2.5, 6.0, math.inf])))
 _until_law = st.builds(
     lambda a, l, b, iv: ast.Always(ast.Implies(a, ast.Until(l, b, iv)) if a is not None else ast.Until(l, b, iv)),
     st.one_of(st.none(), _pw), _pw, _pw, _until_iv,
@@ -253,7 +254,7 @@ _zeros = st.sampled_from([-2.0, -1.0, -0.0, 0.0, 0.5, 1.0, 2.0, math.inf, -math.
 @given(st.one_of(_until_law, _since_law, st.builds(ast.And, _until_law, _law), st.builds(ast.And, _until_law, _since_law)),
        sts.traces(("x", "y"), max_size=30, values=_zeros, steps=(0.25, 0.5, 1.0)), st.booleans())
 def test_until_laws_and_since_conjuncts_equal_reference_on_every_prefix_and_online(phi, trace, rtamt):
-    # G (A | L U[0,b] B) runs the law kernel of F[0,b] B and the clamp fold (docs/engine.md
+    # G (A | L U[a,b] B) runs the law kernel of F[a,b] B and the clamp fold (docs/engine.md
     # §3a), a since conjunct the running minimum of its offline values (§3b), in O(n)
     # whatever the window; the online monitor fuses the until laws and resumes the since
     # windows, one sample per update
@@ -280,11 +281,24 @@ def test_until_laws_and_since_conjuncts_equal_reference_on_every_prefix_and_onli
     np.testing.assert_array_equal(np.concatenate(got), expected)
 
 
-def test_until_law_is_fused_online_and_its_window_starting_later_is_not():
-    from stlrobust.program import LAW_U, OP_LAW
+def test_until_laws_are_fused_online_and_merge_when_l_b_and_window_agree():
+    from stlrobust.program import LAW_U, LAW_U_RTAMT, OP_LAW
 
-    spec = stl.compile("always ((x > 0) -> (y > 0) until[0, 3] (x > 1))")
+    spec = stl.compile("always ((x > 0) -> (y > 0) until[1, 3] (x > 1)) and always ((x < 2) -> (y > 0) until[1, 3] (x > 1))"
+                       " and always ((y > 0) until[0, 3] (x > 1))")
     prog = spec.monitor()._prog
-    assert [int(f) for o, f in zip(prog.op, prog.flag) if o == OP_LAW] == [LAW_U]
-    later = stl.compile("always ((y > 0) until[1, 3] (x > 1))").monitor()._prog
-    assert OP_LAW not in later.op.tolist()
+    assert [int(f) for o, f in zip(prog.op, prog.flag) if o == OP_LAW] == [LAW_U, LAW_U]
+    prog = spec.monitor(semantics="rtamt")._prog
+    assert [int(f) for o, f in zip(prog.op, prog.flag) if o == OP_LAW] == [LAW_U_RTAMT, LAW_U_RTAMT]
+
+
+def test_until_law_with_a_window_start_below_the_time_stamps_spacing():
+    # t_k + a rounds to t_k: sample k lies in its own window, so the left operand before
+    # the window start is empty for it (eq. 13 read literally, as the reference does)
+    time = np.array([1e16, 1e16 + 2, 1e16 + 4, 1e16 + 6])
+    signals = {"x": np.array([1.0, -1.0, 2.0, 0.5]), "y": np.array([-1.0, 2.0, -2.0, 1.0])}
+    phi = stl.compile("always ((x > 0) until[0.5, 3] (y > 0))")
+    expected = reference.prefix_values(phi.kernel, time, signals)
+    trace = stl.Trace(time, signals)
+    np.testing.assert_array_equal(phi.prefix_robustness(trace), expected)
+    np.testing.assert_array_equal(phi.monitor().update_many(time, signals), expected)
