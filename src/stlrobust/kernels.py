@@ -127,13 +127,18 @@ _inline = kernel(STLROBUST, error_model="numpy", nogil=True, inline="always", _n
 _jit_alloc = kernel(STLROBUST, error_model="numpy", nogil=True)
 
 
-@_inline
+# views of the packed buffers: a reshape in the Python tier; compiled, the same view built
+# directly (``_views``: a compiled reshape calls numba's runtime for every view)
+_view = kernel(STLROBUST, compiled_by="stlrobust._views")
+
+
+@_view
 def _table(buf, at, n0, n1):
     """buf[at : at + n0 * n1] as an (n0, n1) array."""
     return buf[at: at + n0 * n1].reshape((n0, n1))
 
 
-@_inline
+@_view
 def _cube(buf, at, n0, n1, n2):
     """buf[at : at + n0 * n1 * n2] as an (n0, n1, n2) array."""
     return buf[at: at + n0 * n1 * n2].reshape((n0, n1, n2))

@@ -29,6 +29,7 @@ and traces (tests/stlrobust/test_tier.py), the tiers run in separate processes.
 
 from __future__ import annotations
 
+import importlib
 import os
 import sys
 import threading
@@ -60,7 +61,8 @@ _spent = 0
 def kernel(namespace: Namespace, **options: Any) -> Callable[[Callable], Callable]:
     """Mark a function as a kernel of ``namespace`` compiled with ``numba.njit(**options)``
     once the compiled tier is active; until then (and in the Python tier) it is the function
-    itself."""
+    itself. ``compiled_by="package.module"``: in the compiled tier the function of the same
+    name in that module (a numba intrinsic doing the same) takes its place instead."""
 
     def mark(fn: Callable) -> Callable:
         _REGISTRY.append((fn.__module__, fn.__name__, fn, namespace, dict(options)))
@@ -131,8 +133,18 @@ def activate() -> None:
             return
         from .kernel_cache import jit as cached_jit
 
-        # (an inlined kernel gets no cache entry of its own: kernel_cache.jit leaves it uncached)
-        made = {id(fn): cached_jit(namespace, **options)(fn) for _module, _name, fn, namespace, options in _REGISTRY}
+        # (an inlined kernel gets no cache entry of its own: kernel_cache.jit leaves it uncached;
+        # a kernel marked compiled_by="module" is replaced by that module's function of the
+        # same name, a numba intrinsic the Python tier cannot run)
+        from .kernel_cache import _jit_disabled
+
+        made = {}
+        for _module, name, fn, namespace, options in _REGISTRY:
+            if "compiled_by" in options:
+                # (with NUMBA_DISABLE_JIT=1 the kernels run as Python: they keep the function)
+                made[id(fn)] = fn if _jit_disabled() else getattr(importlib.import_module(options["compiled_by"]), name)
+            else:
+                made[id(fn)] = cached_jit(namespace, **options)(fn)
         # every module that holds a recorded function under any name (the kernel modules
         # and those importing their helpers) gets the dispatcher in its place
         modules = {module_name for module_name, *_ in _REGISTRY}

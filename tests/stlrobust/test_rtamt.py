@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from stlrobust import ast, offline
@@ -177,8 +177,29 @@ def test_rtamt_semantics_equals_rtamt_discrete_on_until_since_iff_xor_unless(for
     xs = data.draw(_values)
     ys = data.draw(st.lists(st.sampled_from([-2.0, -1.0, 0.0, 0.5, 1.0, 2.0]), min_size=len(xs), max_size=len(xs)))
     trace = Trace(np.arange(len(xs), dtype=float), {"x": xs, "y": ys})
+    # rtamt's NaN for an iff / xor of two equal infinities (the documented departure) also
+    # spreads through the operators above it, where stlrobust's 0 does not: such inputs
+    # are left out here (the departure itself is checked by _close at the top)
+    assume(not _equal_infinities_under_iff(formula, trace))
     ours = stl.compile(formula).robustness_signal(trace, semantics="rtamt")
     _close(ours, rtamt_signal(formula, {"x": xs, "y": ys}), to_rtamt(formula))
+
+
+def _equal_infinities_under_iff(formula: ast.Node, trace: Trace) -> bool:
+    """Does an iff / xor below the root of ``formula`` meet two equal infinite operands at a
+    sample? (the root's own is what ``_close`` accepts)"""
+    import stlrobust as stl
+
+    stack = [c for c in ast.children(formula) if isinstance(c, ast.FORMULA_NODES)]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, (ast.Iff, ast.Xor)):
+            a = stl.compile(node.left).robustness_signal(trace, semantics="rtamt")
+            b = stl.compile(node.right).robustness_signal(trace, semantics="rtamt")
+            if np.any(np.isinf(a) & (a == b)):
+                return True
+        stack.extend(c for c in ast.children(node) if isinstance(c, ast.FORMULA_NODES))
+    return False
 
 
 def test_until_differs_from_rtamt_as_documented():
