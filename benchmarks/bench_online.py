@@ -165,9 +165,9 @@ def main() -> None:
             "update() computes the exact truncated prefix robustness of eq. 18 (the fused law rows of docs/engine.md §3); "
             "sentil answers the interval in which the final robustness lies (the interval-mode column is our equivalent). "
             "Of update()'s time above the floor, the Python layer (sample checks, the tuple, the NaN test) is the difference "
-            "between the update() and compiled-step columns, the rest is the compiled step: a fixed part per call (the "
-            "views of the packed state, the evaluator's C callback; docs/engine.md §5) and the formula's own work, which "
-            "update_many shows per sample.")
+            "between the update() and compiled-step columns, the rest is the compiled step: a fixed part per call (storing "
+            "and checking the sample, the evaluator's C callback, the per-row loops; docs/engine.md §4-5) and the formula's "
+            "own work, which update_many shows per sample.")
     # bounded until / since online: window-independent (docs/engine.md §3a, §4)
     out("")
     out("| formula, window w | update() per call | update_many per sample |")
