@@ -27,7 +27,11 @@ from .tier import activate
 activate()  # the kernels this module calls must be dispatchers before it compiles anything
 _store = _kernels._store
 _run_stored = _kernels._run_stored
-_jit = cached_jit(STLROBUST, error_model="numpy", nogil=True, _nrt=False)
+# the online step keeps the GIL: releasing and taking it back around a call of a few hundred
+# nanoseconds cost more than the step's own work (about 0.26 µs a call at load 8, a bare
+# compiled call with the GIL held about 0.2 µs; docs/engine.md §4), and one sample leaves
+# nothing for another thread to overlap with
+_jit = cached_jit(STLROBUST, error_model="numpy", _nrt=False)
 
 _ENGINE_SIG = types.int64(types.CPointer(types.int64), types.CPointer(types.float64), types.int64, types.int64)
 

@@ -71,6 +71,9 @@ _inline = kernel(STLROBUST, error_model="numpy", nogil=True, inline="always")
 # _step is compiled once and called by both update and run (one call per sample costs a
 # few ns; inlining it into both would compile the largest function twice)
 _jit = kernel(STLROBUST, error_model="numpy", nogil=True)
+# one sample per call keeps the GIL: releasing and taking it back costs more than a
+# sample's work (docs/engine.md §4); the batch ``run`` releases it
+_jit_sample = kernel(STLROBUST, error_model="numpy")
 
 
 @_inline
@@ -310,7 +313,7 @@ def _step(I, F, xs, xbase, xstride, tk):
     return 1 if oldest < k + 2 - C else 0
 
 
-@_jit
+@_jit_sample
 def update(I, F, tk):
     """One sample: its signal values are in F[I[H_X]:], its time is tk. Returns a status
     (S_OK, S_GROW, or an input error that leaves the state untouched)."""
