@@ -27,13 +27,14 @@ def per_update(fn, count):
 
 def floor_entry(nsig: int):
     """The floor of a call from Python into compiled code with update()'s arguments: the
-    entry point of a numba function that does nothing, compiled for the same types as the
-    monitor's step (two C arrays, a float, a tuple of nsig floats) and called the same way
-    (``Dispatcher.compile`` returns the entry point: no dispatch by argument types)."""
+    entry point of a numba function that does nothing, compiled for the same types and
+    options as the monitor's step (two C arrays, a float, a tuple of nsig floats; the GIL
+    kept) and called the same way (``Dispatcher.compile`` returns the entry point: no
+    dispatch by argument types)."""
     import numba
     from numba import types
 
-    @numba.njit(nogil=True, _nrt=False)
+    @numba.njit(_nrt=False)
     def noop(I, F, t, vals):
         return F[0]
 
@@ -80,7 +81,8 @@ def main() -> None:
             for i in range(n):
                 got[i] = mon.update(times[i], rows[i])
 
-        best_one = min(per_update(lambda: (mon.reset(), one_by_one()), n) for _ in range(3))
+        # best of 9: a run lasts ~30 ms, short enough to be preempted on a loaded machine
+        best_one = min(per_update(lambda: (mon.reset(), one_by_one()), n) for _ in range(9))
         assert np.array_equal(got, expected)
         # the sample as a tuple in the order of mon.signals (no name look-ups)
         tuples = [tuple(r[k] for k in mon.signals) for r in rows]
@@ -89,28 +91,30 @@ def main() -> None:
             for i in range(n):
                 got[i] = mon.update(times[i], tuples[i])
 
-        best_tuple = min(per_update(lambda: (mon.reset(), by_position()), n) for _ in range(3))
+        best_tuple = min(per_update(lambda: (mon.reset(), by_position()), n) for _ in range(9))
         assert np.array_equal(got, expected)
         positional.append(f"{label} {fmt(best_tuple)}")
         # the floor and the compiled step alone, side by side with update() (tuples)
         noop = floor_entry(len(mon.signals))
         I, F = mon._I, mon._F
 
+        # every loop stores its result as by_position does (a numpy store is ~50 ns of each)
         def bare_calls():
             for i in range(n):
-                noop(I, F, times[i], tuples[i])
+                got[i] = noop(I, F, times[i], tuples[i])
 
         def step_only():
             step, I2, F2 = mon._step, mon._I, mon._F
             for i in range(n):
-                step(I2, F2, times[i], tuples[i])
+                got[i] = step(I2, F2, times[i], tuples[i])
 
         def empty_loop():
             for i in range(n):
-                times[i], tuples[i]
+                got[i] = times[i]
+                tuples[i]
 
         best = {"floor": 1.0, "step": 1.0, "update": 1.0, "loop": 1.0}
-        for _ in range(7):
+        for _ in range(9):
             best["floor"] = min(best["floor"], per_update(bare_calls, n))
             best["step"] = min(best["step"], per_update(lambda: (mon.reset(), step_only()), n))
             best["update"] = min(best["update"], per_update(lambda: (mon.reset(), by_position()), n))
@@ -137,7 +141,7 @@ def main() -> None:
                 for i in range(n):
                     smon.update(times[i], rows[i])
 
-            s_per = min(per_update(sentil_run, n) for _ in range(3))
+            s_per = min(per_update(sentil_run, n) for _ in range(9))
             cells += [fmt(s_per) + " (an interval, not the prefix value)", f"{s_per / best_one:.2f}×"]
             verdicts.append(
                 f"{label}: 1.5× faster than sentil is {fmt(s_per / 1.5)} per update; the floor alone is "
@@ -149,7 +153,8 @@ def main() -> None:
     out("")
     out("update(t, values) with the sample as a tuple in the order of `monitor.signals`: " + ", ".join(positional) + " per call.")
     out("")
-    out("Where an update's time goes (tuples, best of 7, side by side in this process): the Python loop alone; the "
+    out("Where an update's time goes (tuples, best of 9, side by side in this process; every loop stores each result "
+        "into a numpy array): the Python loop alone; the "
         "floor, a call from Python into a compiled function that does nothing, with update()'s arguments (two arrays, "
         "the time, the tuple) through its entry point as update() calls its step; the compiled step alone (store, check, "
         "evaluate); update() itself; and update() of the interval mode, the robust satisfaction interval of the prefix, "
