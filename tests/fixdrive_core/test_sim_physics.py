@@ -11,7 +11,7 @@ from fixdrive_core.scenarios import load
 from fixdrive_core.scenarios.schema import Scenario
 from fixdrive_core.sim import FixedController, simulate
 from fixdrive_core.sim.engine import DT_S, WHEELBASE_M
-from fixdrive_core.sim.planner import CENTRIPETAL_MPS2, MAX_ACCEL_MPS2, MAX_DECEL_MPS2
+from fixdrive_core.sim.planner import CENTRIPETAL_MPS2, COMFORT_DECEL_MPS2, MAX_ACCEL_MPS2, MAX_DECEL_MPS2
 from mudrive.parameters import APOLLO_9_DEFAULTS
 
 SAMPLE = ["S1", "S3", "S5", "S7", "left_lights_traffic", "lane_change_right_traffic2", "pedestrian_crossing_right_50", "pass_stopped_vehicle_120m"]
@@ -101,6 +101,22 @@ def test_max_planning_speed_caps_the_speed():
     out = simulate(load("straight_60kmh_1lane_oncoming"), 0, FixedController(params))
     assert out.metrics.max_speed_mps * 3.6 <= 25.0 + 1e-6
     assert out.metrics.max_speed_mps * 3.6 > 24.0
+
+
+@pytest.mark.parametrize("field", ["cruise_speed_kmh", "max_planning_speed_kmh", "expected_speed_kmh"])
+def test_a_lowered_speed_reference_is_reached_at_the_comfortable_deceleration(field):
+    # a rule that lowers the cruise speed from 40 to 20 km/h while the car drives at 40: the car slows
+    # at the comfortable deceleration (Apollo's speed optimiser weighs the reference speed, it does not
+    # brake at the vehicle's maximum for it), so the judge's harder-braking test does not reject it
+    scen = load("straight_40kmh_1lane")
+    scen = scen.model_copy(update={"ego": scen.ego.model_copy(update={"start_speed_kmh": 40.0})})
+    out = simulate(scen, 0, FixedController(APOLLO_9_DEFAULTS.replace(**{field: 20.0})))
+    speeds = np.array([sc.ego.speed_mps for sc in out.record.scenes])
+    assert speeds[0] * 3.6 > 35.0
+    times = np.array([sc.time_s for sc in out.record.scenes])
+    half = len(speeds) // 2  # the first half: the slow-down, not the stop at the destination
+    assert (np.diff(speeds[:half]) / np.diff(times[:half])).min() >= -COMFORT_DECEL_MPS2 - 1e-6
+    assert abs(speeds[half] * 3.6 - 20.0) < 1.0
 
 
 def test_a_collision_ends_the_run_with_the_boxes_touching():

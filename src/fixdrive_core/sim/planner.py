@@ -43,7 +43,9 @@ One tick (10 Hz, §10) does, in order:
     borrow; ``lane_follow`` forbids one.
 
 Longitudinal control tracks the limited speed and brakes for each fence at exactly the
-deceleration it needs once that reaches 2 m/s²; accelerations are bounded to
+deceleration it needs once that reaches 2 m/s²; a cruise, expected or planning speed that a
+rule lowers below the car's speed is reached at that comfortable 2 m/s² (the speed
+optimiser's reference is a cost, not a bound); accelerations are bounded to
 [−6, +2] m/s² (Apollo's vehicle ``max_deceleration`` / ``max_acceleration``).
 """
 
@@ -376,6 +378,11 @@ class Planner:
 
         # longitudinal control
         acc = SPEED_GAIN_PER_S * (v_target - v) + (feed if v_target >= v_env - 1e-9 else 0.0)
+        if v_target >= cap - 1e-9 and v_target < v_env - 1e-9:
+            # the cruise speed is the speed optimiser's reference, a cost and not a bound (Apollo's
+            # piecewise-jerk speed optimiser weighs it with `ref_v_weight`): a rule that lowers it is
+            # reached at the comfortable deceleration, not by braking at the vehicle's maximum
+            acc = max(acc, -COMFORT_DECEL_MPS2)
         if follow is not None:
             g, vl = follow
             desired = max(params.follow_time_buffer_s * v, params.follow_min_distance_m)
