@@ -109,6 +109,7 @@ CONTEXT_SENSED: tuple[str, ...] = (
 # the road users among them: a guard pairs one of these with one map condition (an oncoming vehicle
 # while near the junction), so a repair acts only when both the place and the other road user are there
 _EGO_STATE = frozenset({"ego_speed_kmh", "ego_stopped"})
+_MANOEUVRE = frozenset({"turn_type"})
 _ROAD_USERS = frozenset({"oncoming_vehicle_distance_m", "oncoming_vehicle_time_s", "front_static_obstacle_distance_m"})
 
 # the distance a threshold is rounded up to (metres), so guards read like a person wrote them
@@ -288,7 +289,9 @@ def conditions_for(
     return _conditions_over(wanted, near, violation, catalogue)
 
 
-def context_conditions(near: Any, violation: Any, catalogue: Any, *, exclude: Sequence[str] = ()) -> tuple[Condition, ...]:
+def context_conditions(
+    near: Any, violation: Any, catalogue: Any, *, exclude: Sequence[str] = (), at_violation: bool = True
+) -> tuple[Condition, ...]:
     """Conditions on the situation (``CONTEXT_SENSED``) valued from the moment ``near``.
 
     They say where the ego was and who was there when things went wrong (turning left, in a
@@ -298,13 +301,24 @@ def context_conditions(near: Any, violation: Any, catalogue: Any, *, exclude: Se
     beside the ego, no longer ahead of it, and a stop behind an obstacle has it closest.
     """
     out = []
-    for c in _conditions_over(CONTEXT_SENSED, near, near, catalogue):
+    found = _conditions_over(CONTEXT_SENSED, near, near, catalogue)
+    for c in found:
         if c.name in exclude:
             continue
         var = catalogue.condition(c.name).sensed.sensed
         if var not in _ROAD_USERS and not _holds(catalogue, c, violation):
             continue
         out.append(Condition(c.name, c.args, c.negated, c.why.replace("at the near miss and", "at the moment, and").replace("held at the violation", "held at the moment")))
+    if not at_violation:
+        return tuple(out)
+    # the manoeuvre and the place at the violation itself where the moment had none: a left turn is
+    # planned only inside the junction, which the car may enter after the near miss. (A road user's
+    # value at the violation says nothing: at a collision the other vehicle is beside the ego.)
+    have = {catalogue.condition(c.name).sensed.sensed for c in found}
+    late = [v for v in CONTEXT_SENSED if v not in have and v not in _ROAD_USERS]
+    for c in _conditions_over(late, violation, violation, catalogue):
+        if c.name not in exclude and all(c.name != o.name for o in out):
+            out.append(c)
     return tuple(out)
 
 
@@ -558,7 +572,7 @@ class SearchProposer:
         approach_list: list[Condition] = []
         for k in (far_k, early_k):
             lead = scenes_time(request.record, near_k) - scenes_time(request.record, k)
-            for c in context_conditions(states[k], viol, self.catalogue, exclude=[c.name for c in conditions]):
+            for c in context_conditions(states[k], viol, self.catalogue, exclude=[c.name for c in conditions], at_violation=False):
                 if c not in context and c.name not in {a.name for a in approach_list}:
                     why = c.why.replace("at the near miss", f"{lead:.0f} s before the near miss")
                     approach_list.append(Condition(c.name, c.args, c.negated, why))
@@ -596,9 +610,13 @@ class SearchProposer:
                 out.append(conj)
         # a road user with a place: the oncoming vehicle while near the junction, the obstacle before the light
         cat = self.catalogue
+        law_users = [c for c in conditions if cat.condition(c.name).sensed.sensed in _ROAD_USERS]
         for group in (context, approach):
-            users = [c for c in group if cat.condition(c.name).sensed.sensed in _ROAD_USERS]
+            # the road users the law reads (the oncoming vehicle of a collision) pair with the places too
+            users = law_users + [c for c in group if cat.condition(c.name).sensed.sensed in _ROAD_USERS]
             places = [c for c in group if cat.condition(c.name).sensed.sensed not in _ROAD_USERS]
+            # the manoeuvre first (a left turn while the oncoming vehicle is near), then the places
+            places.sort(key=lambda c: cat.condition(c.name).sensed.sensed not in _MANOEUVRE)
             for u in users:
                 for p in places[:2]:
                     if (u, p) not in out:
@@ -677,9 +695,17 @@ class SearchProposer:
         lists = [x for pair in zip(p_lists, m_lists) for x in pair]
         lists += p_lists[len(lists) // 2 :] + m_lists[len(lists) // 2 :]
         screen = [v[r] for r in range(max((len(v) for v in lists), default=0)) for v in lists if r < len(v)]
+        def situational() -> int:
+            return sum(s.pass_rate == 1.0 and any(g for g, _ in c.rules) for c, s in trail.items)
+
         for k in range(0, len(screen), _CHUNK):
             evaluate(screen[k : k + _CHUNK], seeds, search_budget)
-            if passing() >= cfg.stop_after_passing or spent() >= search_budget:
+            # passes under `always` end the screen only once half its budget is spent: the pipeline
+            # prefers a repair that acts in the situation only, and the manoeuvres under their guards
+            # come in the later rounds (the rest of the budget is the refine and localise stages')
+            if situational() >= cfg.stop_after_passing or spent() >= search_budget:
+                break
+            if passing() >= cfg.stop_after_passing and spent() >= search_budget // 2:
                 break
 
         # 2. refine the values of the actions that helped most
@@ -703,6 +729,19 @@ class SearchProposer:
         ranked = self._ranked(trail, base_score)
         localise = []
         for c, s in [cs for cs in ranked if not cs[0].rules[0][0]][: cfg.localise_top]:
+            for g in guards[: cfg.localise_guards]:
+                localise.append(Candidate(((g, c.rules[0][1]),), "localise"))
+        # and the manoeuvres that helped under the guard they were screened with (a `wait` that held
+        # the car where it must not stop for long) under the other guards: the screen may have stopped
+        # on unguarded passes before it reached the guard where the manoeuvre belongs
+        moves: list[Candidate] = []
+        for c, s in ranked:
+            if len(c.rules) == 1 and c.rules[0][0] and len(c.rules[0][1]) == 1 and c.rules[0][1][0].manoeuvre and s.score > base_score:
+                if all(m.rules[0][1] != c.rules[0][1] for m in moves):
+                    moves.append(c)
+            if len(moves) >= cfg.localise_top:
+                break
+        for c in moves:
             for g in guards[: cfg.localise_guards]:
                 localise.append(Candidate(((g, c.rules[0][1]),), "localise"))
         evaluate(localise, seeds, search_budget)

@@ -135,3 +135,50 @@ def test_search_ignores_the_scenario_name_description_and_hints(fog_search):
     ver = Verifier(renamed, renamed.spec, law=request.law, seeds=(0, 1, 2))
     again = SearchProposer(ver, config=SearchConfig(budget_runs=50, confirm_seeds=3)).propose(request, 4)
     assert [c.text for c in again.candidates] == [c.text for c in proposals.candidates]
+
+
+def test_context_takes_the_manoeuvre_at_the_violation_when_the_moment_had_none():
+    # a left turn is planned only inside the junction: at the near miss the car has not turned yet
+    from fixdrive_core.search import context_conditions
+
+    cat = mudrive.default_catalogue()
+    near = SensedState(junction_distance_m=3.0, turn_type="none", oncoming_vehicle_distance_m=22.0)
+    viol = SensedState(junction_distance_m=0.0, in_junction=True, turn_type="left", oncoming_vehicle_distance_m=0.0)
+    texts = [c.text() for c in context_conditions(near, viol, cat)]
+    assert "turning(left)" in texts and "in_junction" in texts
+    # the road user is valued at the moment only (at a collision the other vehicle is no longer ahead)
+    assert "oncoming_vehicle_dist_leq(25)" in texts
+    # the approach reads the moment alone
+    late = [c.text() for c in context_conditions(near, viol, cat, at_violation=False)]
+    assert "turning(left)" not in late and "in_junction" not in late
+
+
+@pytest.fixture(scope="module")
+def left_turn_search():
+    scen = scenarios.load("S1")
+    request, _ = _request(scen, seed=0)
+    ver = Verifier(scen, scen.spec, law=request.law, seeds=tuple(range(5)))
+    prop = SearchProposer(ver)
+    return request, ver, prop, prop.propose(request, 4)
+
+
+def test_the_law_s_road_user_is_paired_with_the_manoeuvre_at_the_violation(left_turn_search):
+    request, _, prop, _ = left_turn_search
+    sit = prop.situation(request)
+    cat = prop.catalogue
+    users = [c for c in sit["conditions"] if cat.condition(c.name).sensed.sensed == "oncoming_vehicle_distance_m"]
+    turns = [c for c in sit["context"] if c.name == "turning"]
+    assert users and turns and turns[0].args == (sit["violation"].turn_type,)
+    assert (users[0], turns[0]) in prop.guards(sit["conditions"], sit["context"], sit["approach"])
+
+
+def test_a_collision_at_a_left_turn_is_repaired_where_the_oncoming_vehicle_is(left_turn_search):
+    # passes under `always` (a slower car everywhere) do not end the screen early: the guarded
+    # manoeuvres come in its later rounds, and the search returns a situational repair first
+    request, ver, _, proposals = left_turn_search
+    best = proposals.candidates[0]
+    (rule,) = best.program.rules
+    sensed = {mudrive.default_catalogue().condition(c.name).sensed.sensed for c in rule.conditions}
+    assert "oncoming_vehicle_distance_m" in sensed or "oncoming_vehicle_time_s" in sensed
+    summary = ver.evaluate([best.text])[0]
+    assert summary.passes == summary.runs == 5
