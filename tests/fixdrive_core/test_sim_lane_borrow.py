@@ -69,6 +69,30 @@ def test_issue_14_wrong_way_driving_is_listed_and_fails_the_run():
     assert verdict.passed and WRONG_WAY not in verdict.violated and verdict.metrics["wrong_way_s"] == 0.0
 
 
+def test_issue_14_the_wrong_way_judge_fires_on_a_run_that_stays_in_the_opposite_lane(monkeypatch):
+    # the planner as the issue found it: at the end of a borrow it rounded the offset it had reached
+    # (2.5-2.8 m) to a lane, ``d_target = round(d / lane_w) * lane_w``, and so "returned" into the
+    # opposite lane; the run is real (the built-in simulator end to end), only that return is the old one
+    from fixdrive_core.sim.planner import Planner
+
+    fixed = Planner._lane_borrow
+
+    def old_return(self, s, v, d, params, kinds, agents, fences):
+        was = self.borrow_active
+        out = fixed(self, s, v, d, params, kinds, agents, fences)
+        if was and not self.borrow_active:
+            self.d_target = round(d / self._lane_w) * self._lane_w
+        return out
+
+    monkeypatch.setattr(Planner, "_lane_borrow", old_return)
+    scen = load("pass_stopped_vehicle_120m")
+    verdict = run_task(Task(scen, 0, None, scen.spec))
+    assert verdict.metrics["wrong_way_s"] > 1.0
+    assert not verdict.passed and WRONG_WAY in verdict.violated
+    # the spec alone would have passed it: the record names the ego's own lane throughout
+    assert all(v > 0 for _, v in verdict.laws)
+
+
 def test_the_oncoming_vehicle_of_the_left_turn_is_sensed_with_its_gap_and_time():
     out = simulate(load("S1"), 0)
     states = [sensed_state(s) for s in out.record.scenes]
