@@ -110,6 +110,7 @@ CONTEXT_SENSED: tuple[str, ...] = (
 # while near the junction), so a repair acts only when both the place and the other road user are there
 _EGO_STATE = frozenset({"ego_speed_kmh", "ego_stopped"})
 _MANOEUVRE = frozenset({"turn_type"})
+_WEATHER = ("foggy", "raining", "snowing")
 _ROAD_USERS = frozenset({"oncoming_vehicle_distance_m", "oncoming_vehicle_time_s", "front_static_obstacle_distance_m"})
 
 # the distance a threshold is rounded up to (metres), so guards read like a person wrote them
@@ -364,6 +365,8 @@ def _conditions_over(wanted: Sequence[str], near: Any, violation: Any, catalogue
 
 def _instantiate(spec: Any, var: str, near: Any, violation: Any, catalogue: Any) -> Condition | None:
     pred = spec.sensed
+    if var == "visibility_m" and not any(getattr(st, w) for st in (near, violation) for w in _WEATHER):
+        return None  # clear weather reports its nominal visibility: a guard on it would hold everywhere
     v_now = getattr(violation, var)
     v_near = getattr(near, var)
     params = spec.params

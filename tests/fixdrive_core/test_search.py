@@ -182,3 +182,14 @@ def test_a_collision_at_a_left_turn_is_repaired_where_the_oncoming_vehicle_is(le
     assert "oncoming_vehicle_distance_m" in sensed or "oncoming_vehicle_time_s" in sensed
     summary = ver.evaluate([best.text])[0]
     assert summary.passes == summary.runs == 5
+
+
+def test_visibility_guards_only_weather_that_limits_it():
+    # clear weather reports its nominal visibility (100 m): `visibility_leq(105)` would hold everywhere
+    cat = mudrive.default_catalogue()
+    atoms = (("visibility", 50.0),)
+    clear = SensedState(visibility_m=100.0)
+    assert "visibility_leq" not in {c.name for c in conditions_for(atoms, clear, clear, cat)}
+    fog = SensedState(visibility_m=40.0, foggy=True)
+    conds = {c.name: c for c in conditions_for(atoms, fog, fog, cat)}
+    assert conds["visibility_leq"].args == (45.0,) and "is_foggy" in conds
