@@ -130,6 +130,16 @@ def test_metrics_follow_their_definitions():
     assert math.isinf(compute_metrics(v, a, np.full(5, np.inf), 0.1, "timeout").min_obstacle_distance_m)
 
 
+def test_the_hardest_braking_leaves_out_the_last_tick_into_standstill():
+    # 2 m/s² down to 0.45 m/s, then one tick to 0 (4.5 m/s² on paper): below Apollo's near_stop_speed
+    # (0.5 m/s) that is the stop itself, not braking; a 6 m/s² tick at speed still counts
+    v = np.array([1.25, 1.05, 0.85, 0.65, 0.45, 0.0])
+    a = np.array([0.0, -2.0, -2.0, -2.0, -2.0, -4.5])
+    assert compute_metrics(v, a, np.full(6, np.inf), 0.1, "arrived").max_decel_mps2 == pytest.approx(2.0)
+    hard = np.array([0.0, -6.0, -2.0, -2.0, -2.0, -4.5])
+    assert compute_metrics(v, hard, np.full(6, np.inf), 0.1, "arrived").max_decel_mps2 == pytest.approx(6.0)
+
+
 # ------------------------------------------------------------------ executors
 
 

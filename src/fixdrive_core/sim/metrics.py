@@ -10,7 +10,8 @@ the suite reports that one.
 
 What the repair judge reads besides (``docs/repair.md``, "Judging a repair"): comfort as
 jerk (the change of acceleration per second, average and max magnitude), the hardest
-braking (``max_decel_mps2``), the time stood still inside a junction, and the footprint
+braking (``max_decel_mps2``, at the ticks the car drove at least Apollo's ``near_stop_speed``
+of 0.5 m/s: the last tick into standstill is a discretisation step, not braking), the time stood still inside a junction, and the footprint
 counts: ``decision_ticks`` planned ticks at which the controller's decision differed from
 the Apollo 9.0 defaults, of ``planned_ticks``.
 ``wrong_way_s`` is the time the ego's centre spent in an opposite-direction lane while no lane
@@ -58,6 +59,22 @@ class Metrics:
         return asdict(self)
 
 
+# Apollo's ``near_stop_speed`` (0.5 m/s): below it, just before a stop, the planner hands the last
+# centimetres to control at ``near_stop_deceleration`` (-1.0 m/s², "so that control can keep up");
+# the tick that takes the car from below it to standstill says nothing about how hard it braked
+NEAR_STOP_SPEED_MPS = 0.5
+
+
+def _max_decel(speed: np.ndarray, signed: np.ndarray) -> float:
+    """The hardest braking (m/s², positive) over the ticks that began or ended at ``NEAR_STOP_SPEED_MPS`` or more."""
+    n = min(len(speed), len(signed))
+    if not n:
+        return 0.0
+    v = speed[:n]
+    moving = np.maximum(v, np.concatenate([v[:1], v[:-1]])) >= NEAR_STOP_SPEED_MPS
+    return float(max(0.0, -signed[:n][moving].min())) if moving.any() else 0.0
+
+
 def compute_metrics(
     speed_mps: np.ndarray,
     accel_mps2: np.ndarray,
@@ -96,7 +113,7 @@ def compute_metrics(
         duration_s=float(max(len(speed) - 1, 0) * dt_s),
         avg_jerk_mps3=float(jerk.mean()) if len(jerk) else 0.0,
         max_jerk_mps3=float(jerk.max()) if len(jerk) else 0.0,
-        max_decel_mps2=float(max(0.0, -signed.min())) if len(signed) else 0.0,
+        max_decel_mps2=_max_decel(speed, signed),
         junction_stop_time_s=float((stopped & in_j).sum() * dt_s),
         decision_ticks=int(decision_ticks),
         planned_ticks=int(planned_ticks),
