@@ -575,7 +575,11 @@ class SearchProposer:
         approach_list: list[Condition] = []
         for k in (far_k, early_k):
             lead = scenes_time(request.record, near_k) - scenes_time(request.record, k)
-            for c in context_conditions(states[k], viol, self.catalogue, exclude=[c.name for c in conditions], at_violation=False):
+            # the law's own conditions are valued again here: the light 90 m ahead on the approach is
+            # another guard than the light 20 m ahead at the near miss (only an identical one is dropped)
+            for c in context_conditions(states[k], viol, self.catalogue, at_violation=False):
+                if any(c.name == o.name and c.args == o.args for o in conditions):
+                    continue
                 if c not in context and c.name not in {a.name for a in approach_list}:
                     why = c.why.replace("at the near miss", f"{lead:.0f} s before the near miss")
                     approach_list.append(Condition(c.name, c.args, c.negated, why))
@@ -748,6 +752,32 @@ class SearchProposer:
             for g in guards[: cfg.localise_guards]:
                 localise.append(Candidate(((g, c.rules[0][1]),), "localise"))
         evaluate(localise, seeds, search_budget)
+
+        # 3b. narrow the guards that pass: a distance or time threshold halfway and a quarter of the way
+        # down (the approach's 90 m may be more than the repair needs, and a narrower guard acts less
+        # in other driving)
+        narrow: list[Candidate] = []
+        done: set[str] = set()
+        for c, s in self._ranked(trail, base_score):
+            if s.pass_rate < 1.0 or len(c.rules) != 1 or not c.rules[0][0]:
+                continue
+            guard, acts = c.rules[0]
+            key = repr(guard)
+            if key in done:
+                continue
+            done.add(key)
+            for i, cond in enumerate(guard):
+                spec = self.catalogue.condition(cond.name)
+                if spec.sensed.comparison != "<=" or len(cond.args) != 1 or not isinstance(cond.args[0], (int, float)) or isinstance(cond.args[0], bool):
+                    continue
+                for f in (0.5, 0.75):
+                    thr = _round_up(float(cond.args[0]) * f - 0.5)
+                    if thr < float(cond.args[0]):
+                        tighter = guard[:i] + (Condition(cond.name, (thr,), cond.negated, cond.why + f", narrowed to {_fmt(thr)}"),) + guard[i + 1 :]
+                        narrow.append(Candidate(((tighter, acts),), "narrow"))
+            if len(done) >= cfg.refine_top:
+                break
+        evaluate(narrow, seeds, search_budget)
 
         # 4. combine when nothing passes yet
         if not any(s.pass_rate == 1.0 for _, s in trail.items):

@@ -193,3 +193,24 @@ def test_visibility_guards_only_weather_that_limits_it():
     fog = SensedState(visibility_m=40.0, foggy=True)
     conds = {c.name: c for c in conditions_for(atoms, fog, fog, cat)}
     assert conds["visibility_leq"].args == (45.0,) and "is_foggy" in conds
+
+
+def test_passing_guards_are_tried_again_with_narrower_thresholds(left_turn_search):
+    import re
+
+    _, _, _, proposals = left_turn_search
+    tried = {t["program"]: t for t in proposals.tried}
+    narrowed = [t for t in proposals.tried if t["stage"] == "narrow"]
+    assert narrowed
+    passing = [p for p, t in tried.items() if t["pass_rate"] == 1.0 and "condition" in p]
+
+    def thresholds(text):
+        return {m.group(1): float(m.group(2)) for m in re.finditer(r"(\w+_leq)\(([\d.]+)\)", text)}
+
+    for t in narrowed:
+        mine = thresholds(t["program"])
+        # each comes from a passing guard with one threshold lowered and the rest kept
+        assert any(
+            set(mine) == set(thresholds(p)) and sum(mine[k] < thresholds(p)[k] for k in mine) == 1 and all(mine[k] <= thresholds(p)[k] for k in mine)
+            for p in passing
+        ), t["program"]
