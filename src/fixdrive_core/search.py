@@ -27,11 +27,13 @@ the law on replays with a candidate applied). ``docs/repair.md`` walks through i
    (an unconditional ``stop`` or ``wait`` can never finish a journey, so manoeuvres always
    get a guard), each on ``screen_seeds`` runs, the violating seed first; the score is
    (pass, ρ, how late the first violation comes, progress to the destination), averaged
-   over the runs — ρ alone is flat for laws made of flags;
+   over the runs — ρ alone is flat for laws made of flags. Passes under ``always`` end the
+   screen only once half its budget is spent (guarded passes end it at once);
 2. *refine*: for the ``refine_top`` actions that raised the score most, more values along
    the direction that helped (towards the default and beyond the best value);
-3. *localise*: each passing action again under each guard, so a repair can act only in the
-   situation the law is about;
+3. *localise*: each passing action, and each manoeuvre that helped under its guard, again
+   under each guard, so a repair can act only in the situation the law is about; then
+   *narrow* the passing guards (each ``≤`` threshold halved and lowered by a quarter);
 4. *combine*: when nothing passes, the best actions two by two in one rule;
 5. *confirm*: the best candidates on ``confirm_seeds`` runs. Candidates are returned by
    pass rate; among those that pass, the smallest program (rules + conditions + actions)
