@@ -43,7 +43,9 @@ One tick (10 Hz, §10) does, in order:
     borrow; ``lane_follow`` forbids one.
 
 Longitudinal control tracks the limited speed and brakes for each fence at exactly the
-deceleration it needs once that reaches 2 m/s²; accelerations are bounded to
+deceleration it needs once that reaches 2 m/s²; a cruise, expected or planning speed that a
+rule lowers below the car's speed is reached at that comfortable 2 m/s² (the speed
+optimiser's reference is a cost, not a bound); accelerations are bounded to
 [−6, +2] m/s² (Apollo's vehicle ``max_deceleration`` / ``max_acceleration``).
 """
 
@@ -94,13 +96,14 @@ CROSSWALK_EXPAND_M = 2.0
 CROSSWALK_STRICT_L_M = 4.0
 KEEP_CLEAR_PASS_M = 2.0
 KEEP_CLEAR_LAST_SPEED_MPS = 0.8
-BORROW_MAX_SPEED_MPS = 5.0
-BORROW_CYCLES = 3
-BORROW_CLEARANCE_M = 20.0
-BORROW_RANGE_M = 35.0
-BORROW_BLOCKED_BY_M = 15.0
-BORROW_LOOKAHEAD_M = 100.0
-BORROW_RETURN_CYCLES = 6
+# Apollo 9.0's lane borrow (lane_borrow_path.cc, obstacle_blocking_analyzer.cc; docs/simulator.md step 8)
+BORROW_MAX_SPEED_MPS = 5.0  # lane_borrow_max_speed
+BORROW_CYCLES = 3  # long_term_blocking_obstacle_cycle_threshold
+BORROW_CLEARANCE_M = 20.0  # kIntersectionClearanceDist (to a traffic-light or stop-sign overlap)
+BORROW_RANGE_M = 35.0  # kAdcDistanceThreshold (the non-movable test)
+BORROW_BLOCKED_BY_M = 15.0  # kObstaclesDistanceThreshold ("blocked by another obstacle")
+BORROW_LOOKAHEAD_M = 100.0  # the borrowable-boundary check range
+BORROW_RETURN_CYCLES = 6  # clear self-lane cycles before the return
 STATIC_NUDGE_L_BUFFER_M = 0.3
 LANE_CHANGE_FREEZE_S = 3.0
 LANE_CHANGE_MIN_GAP_M = 10.0
@@ -376,6 +379,11 @@ class Planner:
 
         # longitudinal control
         acc = SPEED_GAIN_PER_S * (v_target - v) + (feed if v_target >= v_env - 1e-9 else 0.0)
+        if v_target >= cap - 1e-9 and v_target < v_env - 1e-9:
+            # the cruise speed is the speed optimiser's reference, a cost and not a bound (Apollo's
+            # piecewise-jerk speed optimiser weighs it with `ref_v_weight`): a rule that lowers it is
+            # reached at the comfortable deceleration, not by braking at the vehicle's maximum
+            acc = max(acc, -COMFORT_DECEL_MPS2)
         if follow is not None:
             g, vl = follow
             desired = max(params.follow_time_buffer_s * v, params.follow_min_distance_m)
