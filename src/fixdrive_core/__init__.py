@@ -39,7 +39,7 @@ _EXPORTS: dict[str, str] = {
     "render_moment": "fixdrive_core.render",
     "build_prompt": "fixdrive_core.prompt",
     "Prompt": "fixdrive_core.prompt",
-    "law_statement": "fixdrive_core.prompt",
+    "law_statement": "fixdrive_core.laws",
     "LlmProposer": "fixdrive_core.llm",
     "OpenAiClient": "fixdrive_core.llm",
     "LlmClient": "fixdrive_core.protocols",
@@ -68,7 +68,7 @@ _EXPORTS: dict[str, str] = {
     "load_scenario": "fixdrive_core.scenarios.catalog",
     "Scenario": "fixdrive_core.scenarios.schema",
 }
-_SUBMODULES: set[str] = {"scene", "records", "errors", "localise", "render", "prompt", "llm", "protocols", "testing", "config", "search", "verify", "pipeline", "report", "benchmark", "sim", "scenarios"}
+_SUBMODULES: set[str] = {"scene", "records", "errors", "localise", "render", "prompt", "laws", "scene_facts", "llm", "protocols", "testing", "config", "search", "verify", "pipeline", "report", "benchmark", "sim", "scenarios"}
 
 
 

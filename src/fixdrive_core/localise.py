@@ -44,6 +44,7 @@ moment is the culprit (ρ of a conjunction is the min of its conjuncts, eq. ∧ 
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -52,8 +53,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from PIL import Image, ImageDraw
 
+import stlrobust
+from stlrobust.results import split_subrules
+
+from . import fonts
 from .errors import FixdriveInputError
+from .records import signals
 
 if TYPE_CHECKING:  # pragma: no cover
     from stlrobust import Spec, Trace
@@ -225,8 +232,6 @@ def split_sub_rules(formula: Any, definitions: Mapping[str, Any], law: str) -> l
     """Split a law's formula into named conjuncts: ``stlrobust.results.split_subrules``,
     so a sub-rule has the same name here, in ``stlrobust eval`` and in the report
     (``law38_sub2_2``); a formula that does not split is one part named after the law."""
-    from stlrobust.results import split_subrules
-
     return split_subrules(formula, definitions, law)
 
 
@@ -294,8 +299,6 @@ def _law_specs(spec: "Spec", laws: Sequence[str] | None) -> list[tuple[str, "Spe
     out = []
     for name in laws:
         if name not in available:
-            import difflib
-
             close = difflib.get_close_matches(name, list(available), n=1)
             raise FixdriveInputError(
                 f"the spec has no law named {name!r}",
@@ -308,8 +311,6 @@ def _law_specs(spec: "Spec", laws: Sequence[str] | None) -> list[tuple[str, "Spe
 @lru_cache(maxsize=512)
 def _compiled(node: Any) -> "Spec":
     # AST nodes are frozen and hashable: a sub-rule is compiled once per process
-    import stlrobust
-
     return stlrobust.compile(node)
 
 
@@ -424,8 +425,6 @@ def localise_record(
 
     Trace sample k is scene k of the record, so a moment's ``index`` picks the scene to draw.
     """
-    from .records import signals
-
     kwargs = {} if profile is None else {"profile": profile}
     trace = signals.to_trace(record, **kwargs)
     return localise(spec, trace, delta=delta, mode=mode, laws=laws, semantics=semantics, sub_rules=sub_rules), trace
@@ -529,17 +528,13 @@ def tick_label(v: float) -> str:
 
 
 def _plot_pillow(loc: Localisation, chosen: list[LawMoments], path: Path) -> None:
-    from PIL import Image, ImageDraw
-
-    from .render import _font
-
     W, H, L, R, T, B = 960, 480, 84, 20, 40, 56
     img = Image.new("RGB", (W, H), (255, 255, 255))
     d = ImageDraw.Draw(img)
     t = loc.time
     t0, t1 = float(t[0]), float(t[-1]) if t[-1] > t[0] else float(t[0]) + 1.0
     lo, hi = _finite_range([_upper(lm.prefix) for lm in chosen], loc.delta)
-    font = _font(14)
+    font = fonts.font(14)
 
     def xy(tt: float, v: float) -> tuple[float, float]:
         v = min(max(v, lo), hi)

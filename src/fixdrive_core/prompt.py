@@ -22,27 +22,20 @@ import hashlib
 import json
 import math
 import re
-from collections.abc import Mapping
 from dataclasses import dataclass, field
-from functools import lru_cache
-from importlib import resources
 from pathlib import Path
-from types import MappingProxyType
-from typing import TYPE_CHECKING, Any
+from typing import Any
+
+from mudrive.parameters import APOLLO_9_DEFAULTS, PARAMETER_UNITS, PlannerParameters
 
 from .errors import FixdriveInputError
+from .laws import LawStatement, law_statement
+from .localise import NEAR_MISS_RULES, LawMoments, Moment
+from .render import RenderOptions, data_url, png_bytes, render_moment
 from .scene import Agent, AgentType, LightColor, Record, Scene, TurnSignal
-
-if TYPE_CHECKING:  # pragma: no cover
-    from mudrive.parameters import PlannerParameters
-
-    from .localise import LawMoments, Moment
-    from .render import RenderOptions
+from .scene_facts import box_distance_m, describe_weather, light_ahead, longitudinal_accel_mps2, signed_text
 
 __all__ = [
-    "LawStatement",
-    "law_statement",
-    "law_statements",
     "PromptParts",
     "PromptImage",
     "TokenEstimate",
@@ -56,57 +49,6 @@ __all__ = [
 
 #: The tool the prompt asks the model to call when no tool definition is given.
 DEFAULT_TOOL_NAME = "mudrive_program"
-
-
-# ------------------------------------------------------------------ the laws in English
-
-
-@dataclass(frozen=True, slots=True)
-class LawStatement:
-    """A law in plain English: what the article asks, what the spec checks, its parts."""
-
-    name: str
-    title: str
-    article: str
-    text: str
-    checks: str
-    parts: Mapping[str, str]
-
-
-@lru_cache(maxsize=1)
-def law_statements() -> Mapping[str, LawStatement]:
-    """Every law statement shipped in ``fixdrive_core/laws_en.json``, by law name."""
-    raw = json.loads(resources.files("fixdrive_core").joinpath("laws_en.json").read_text(encoding="utf-8"))
-    out = {}
-    for name, entry in raw.items():
-        if name.startswith("_"):
-            continue
-        out[name] = LawStatement(
-            name=name,
-            title=entry["title"],
-            article=entry["article"],
-            text=entry["text"],
-            checks=entry["checks"],
-            parts=MappingProxyType(dict(entry.get("parts", {}))),
-        )
-    return MappingProxyType(out)
-
-
-def _normal_law_name(name: str) -> str:
-    # "law_46" and "Law46" both mean law46
-    return name.lower().replace("law_", "law")
-
-
-def law_statement(name: str) -> LawStatement | None:
-    """The statement of law ``name`` (``law38``, ``law_46``, ``no_collision``), or ``None``."""
-    table = law_statements()
-    if name in table:
-        return table[name]
-    key = _normal_law_name(name)
-    for law, stmt in table.items():
-        if _normal_law_name(law) == key:
-            return stmt
-    return None
 
 
 def _part_text(stmt: LawStatement, sub_rule: str | None) -> str | None:
@@ -201,8 +143,6 @@ class PromptImage:
 
     @property
     def data_url(self) -> str:
-        from .render import data_url
-
         return data_url(self.png)
 
     def to_dict(self) -> dict[str, Any]:
@@ -346,10 +286,6 @@ def _rule_text(law: str, sub_rule: str | None, formula: str | None) -> str:
 
 
 def _sequence_text(moments: "LawMoments", record: Record, text_only: bool) -> str:
-    from .localise import NEAR_MISS_RULES
-
-    from .render import signed_text
-
     what = "description" if text_only else "image"
     violation = moments.violation
     near = moments.shown_near_miss
@@ -411,8 +347,6 @@ _NONE_TEXT = {"scenario_preparation_distance_m": "each scenario's own default"}
 
 
 def _defaults_text(defaults: "PlannerParameters") -> str:
-    from mudrive.parameters import PARAMETER_UNITS
-
     lines = ["Default: the ADS's current planner settings are"]
     for name, value in defaults.to_dict().items():
         # a parameter added later without a phrase still reads well: its name without the unit
@@ -463,11 +397,9 @@ def describe_scene(
 ) -> str:
     """The content of one picture in words: the text-only variant of the prompt.
 
-    ``accel_mps2`` is the signed longitudinal acceleration (``render.longitudinal_accel_mps2``);
+    ``accel_mps2`` is the signed longitudinal acceleration (``scene_facts.longitudinal_accel_mps2``);
     without it the scene's magnitude is given as such.
     """
-    from .render import box_distance_m, describe_weather, light_ahead, signed_text
-
     ego = scene.ego
     lines = [f"The {label} (t = {scene.time_s:.2f} s):"]
     steer = ego.steering_deg
@@ -549,8 +481,6 @@ def build_prompt(
     estimate and the tool name; ``formula`` (the law's STL text) is added to the rule part
     when ``include_formula`` is true, and always for a property ``laws_en.json`` does not state.
     """
-    from .render import longitudinal_accel_mps2, png_bytes, render_moment
-
     if moments.violation is None:
         raise FixdriveInputError(
             f"law {moments.law!r} is not violated on this record: there is nothing to repair",
@@ -563,8 +493,6 @@ def build_prompt(
         if m is not None and not 0 <= m.index < n:
             raise FixdriveInputError(f"the {m.kind} moment (index {m.index}) is outside the record's {n} scenes")
     if defaults is None:
-        from mudrive.parameters import APOLLO_9_DEFAULTS
-
         defaults = APOLLO_9_DEFAULTS
     if tool_name is None:
         tool_name = tools[0]["function"]["name"] if tools else DEFAULT_TOOL_NAME

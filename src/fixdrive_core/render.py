@@ -33,9 +33,13 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from PIL import Image, ImageDraw, ImageFont
+from PIL import Image, ImageDraw
 
+from . import fonts
+from .errors import FixdriveInputError
+from .laws import law_statement
 from .scene import Agent, AgentType, Box, LightColor, Record, RoadMap, Scene, TurnSignal
+from .scene_facts import box_corners, box_distance_m, describe_weather, light_ahead, longitudinal_accel_mps2, signed_text
 
 __all__ = [
     "RenderOptions",
@@ -118,61 +122,6 @@ class RenderOptions:
     @property
     def size(self) -> tuple[int, int]:
         return (self.view_px + self.panel_px, self.view_px)
-
-
-@lru_cache(maxsize=16)
-def _font(size_px: int) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:
-    # Pillow >= 10.1 ships a scalable default font (needs FreeType, which wheels include)
-    return ImageFont.load_default(size=size_px)
-
-
-# ------------------------------------------------------------------- geometry
-
-
-def _box_corners(box: Box) -> np.ndarray:
-    """The four corners (front-left, front-right, rear-right, rear-left), map frame."""
-    c, s = math.cos(box.heading_rad), math.sin(box.heading_rad)
-    hl, hw = box.length_m / 2.0, box.width_m / 2.0
-    local = np.array([[hl, hw], [hl, -hw], [-hl, -hw], [-hl, hw]])
-    rot = np.array([[c, -s], [s, c]])
-    return local @ rot.T + np.array([box.x_m, box.y_m])
-
-
-def _points_to_segments_m(points: np.ndarray, poly: np.ndarray) -> float:
-    """The smallest distance from any of ``points`` to any edge of the closed ``poly``."""
-    a = poly
-    ab = np.roll(poly, -1, axis=0) - a  # (edges, 2)
-    ap = points[:, None, :] - a[None, :, :]  # (points, edges, 2)
-    denom = np.einsum("ij,ij->i", ab, ab)
-    denom[denom == 0.0] = 1.0
-    t = np.clip(np.einsum("pej,ej->pe", ap, ab) / denom, 0.0, 1.0)
-    closest = a[None, :, :] + t[..., None] * ab[None, :, :]
-    return float(np.sqrt(((points[:, None, :] - closest) ** 2).sum(axis=-1)).min())
-
-
-def _separated(pa: np.ndarray, pb: np.ndarray) -> bool:
-    # separating-axis test for two convex quadrilaterals
-    for poly in (pa, pb):
-        for i in range(4):
-            edge = poly[(i + 1) % 4] - poly[i]
-            axis = np.array([-edge[1], edge[0]])
-            a, b = pa @ axis, pb @ axis
-            if a.max() < b.min() or b.max() < a.min():
-                return True
-    return False
-
-
-def box_distance_m(a: Box, b: Box) -> float:
-    """Distance between two oriented boxes' outlines in metres; 0 when they overlap.
-
-    The same measure LawBreaker's ``distToEgo`` uses (polygon to polygon,
-    ``notes/lawbreaker-dialect.md`` §2).
-    """
-    pa, pb = _box_corners(a), _box_corners(b)
-    if not _separated(pa, pb):
-        return 0.0
-    # for two disjoint convex polygons the closest pair involves a vertex of one of them
-    return min(_points_to_segments_m(pa, pb), _points_to_segments_m(pb, pa))
 
 
 class _View:
@@ -266,7 +215,7 @@ def _dashed(draw: ImageDraw.ImageDraw, pts: np.ndarray, fill: Rgb, width: int, l
 def _text_mask(text: str, size_px: int) -> tuple[Image.Image, int, int]:
     """The text rasterised once as an antialiased mask (FreeType rendering is the slowest
     part of drawing text, and captions, legend names and labels repeat across frames)."""
-    font = _font(size_px)
+    font = fonts.font(size_px)
     l, t, r, b = font.getbbox(text)
     mask = Image.new("L", (max(1, r - l), max(1, b - t)), 0)
     ImageDraw.Draw(mask).text((-l, -t), text, fill=255, font=font)
@@ -292,25 +241,6 @@ def _label(draw: ImageDraw.ImageDraw, xy: tuple[float, float], text: str, fill: 
 
 
 # ------------------------------------------------------------------- the scene
-
-
-def light_ahead(scene: Scene):
-    """The traffic light that governs the ego: the one with the nearest stop line, else the first."""
-    lights = scene.traffic_lights
-    if not lights:
-        return None
-    with_dist = [tl for tl in lights if tl.stop_line_distance_m is not None]
-    if with_dist:
-        return min(with_dist, key=lambda tl: tl.stop_line_distance_m)
-    return lights[0]
-
-
-def describe_weather(scene: Scene) -> str:
-    """One phrase: "clear, visibility 100 m" or "rain 0.6, fog 0.3, visibility 40 m"."""
-    w = scene.weather
-    parts = [f"{name} {value:.1f}" for name, value in (("rain", w.rain), ("fog", w.fog), ("snow", w.snow)) if value > 0.05]
-    head = ", ".join(parts) if parts else "clear"
-    return f"{head}, visibility {w.visibility_m:.0f} m"
 
 
 def _visible_part(view: _View, line: np.ndarray, margin_px: float) -> np.ndarray | None:
@@ -480,7 +410,7 @@ def _draw_agents(draw: ImageDraw.ImageDraw, view: _View, scene: Scene, opts: Ren
     """Draw paths, boxes and labels; return how many agents are outside the view."""
     hidden = 0
     # the ego and its EGO label are drawn on top: labels must not hide under them
-    ego = view.px(_box_corners(scene.ego.box))
+    ego = view.px(box_corners(scene.ego.box))
     ex, ey = ego.mean(axis=0)
     taken: list[tuple[float, float, float, float]] = [
         (float(ego[:, 0].min()) - 2, float(ego[:, 1].min()) - 2, float(ego[:, 0].max()) + 2, float(ego[:, 1].max()) + 2),
@@ -489,7 +419,7 @@ def _draw_agents(draw: ImageDraw.ImageDraw, view: _View, scene: Scene, opts: Ren
     drawn: list[tuple[Agent, np.ndarray, Rgb]] = []
     for agent in scene.agents:
         colour = COLOURS[_AGENT_KEY.get(agent.type, "unknown")]
-        corners = view.px(_box_corners(agent.box))
+        corners = view.px(box_corners(agent.box))
         if len(agent.predicted_path) >= 2:
             path = view.px(agent.predicted_path)
             if view.visible(path):
@@ -543,7 +473,7 @@ def _place_label(
 
 
 def _draw_ego(draw: ImageDraw.ImageDraw, view: _View, scene: Scene, opts: RenderOptions) -> None:
-    corners = view.px(_box_corners(scene.ego.box))
+    corners = view.px(box_corners(scene.ego.box))
     draw.polygon(_poly(corners), fill=COLOURS["ego"], outline=(255, 255, 255), width=2)
     # an arrow in the box pointing along the heading
     fl, fr, rr, rl = corners
@@ -616,37 +546,6 @@ def _time_of_day(hours: float) -> str:
     return f"{h:02d}:{m:02d}"
 
 
-def signed_text(value: float, digits: int = 2, *, plus: bool = False) -> str:
-    """``value`` with ``digits`` decimals, never "-0.00": a value that rounds to zero prints
-    as 0 unless it is not zero, then with enough significant digits to show its sign (a
-    robustness of -0.004 is a violation and must not read as 0.00)."""
-    text = f"{value:.{digits}f}"
-    if float(text) == 0.0:
-        if value == 0.0 or not math.isfinite(value):
-            return ("+" if plus else "") + f"{0.0:.{digits}f}"
-        text = f"{value:.2g}"
-    return ("+" if plus and value > 0 else "") + text
-
-
-def longitudinal_accel_mps2(record: Record, index: int) -> float:
-    """The ego's signed longitudinal acceleration at scene ``index``: dv/dt of the record's
-    speeds (central difference; one-sided at the ends), negative while the car slows down.
-
-    Records hold the acceleration's magnitude (LawBreaker's ``acc``, ``Ego.accel_mps2``),
-    which reads "+2.02 m/s²" while the car brakes; the speeds carry the sign.
-    """
-    scenes = record.scenes
-    n = len(scenes)
-    if n < 2:
-        return 0.0
-    index = index % n
-    a, b = max(0, index - 1), min(n - 1, index + 1)
-    dt = scenes[b].time_s - scenes[a].time_s
-    if dt <= 0:
-        return 0.0
-    return (scenes[b].ego.speed_mps - scenes[a].ego.speed_mps) / dt
-
-
 def _draw_stop_sign(draw: ImageDraw.ImageDraw, cx: float, cy: float, r: float) -> None:
     octagon = [(cx + r * math.cos(math.pi / 8 + j * math.pi / 4), cy + r * math.sin(math.pi / 8 + j * math.pi / 4)) for j in range(8)]
     draw.polygon(octagon, fill=COLOURS["red"], outline=(255, 255, 255))
@@ -669,7 +568,7 @@ def _draw_panel(
     W = opts.panel_px
     draw.rectangle([x0, 0, x0 + W, opts.view_px], fill=COLOURS["panel"])
     draw.line([(x0, 0), (x0, opts.view_px)], fill=(70, 74, 80), width=2)
-    f, fs = _font(opts.font_px), _font(opts.font_px - 2)
+    f, fs = fonts.font(opts.font_px), fonts.font(opts.font_px - 2)
     pad = x0 + 16
     y = 12
     if moment:
@@ -839,15 +738,11 @@ def render_moment(
     options: RenderOptions | None = None,
 ) -> Image.Image:
     """Draw scene ``index`` of ``record`` with the record's map (when it has one)."""
-    from .errors import FixdriveInputError
-
     n = len(record.scenes)
     if not -n <= index < n:
         raise FixdriveInputError(f"scene index {index} is outside the record (it has {n} scenes, 0..{n - 1})")
     title = None
     if law:
-        from .prompt import law_statement
-
         stmt = law_statement(law)
         title = stmt.title if stmt else None
     return render_scene(

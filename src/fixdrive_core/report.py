@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .render import signed_text
+from .scene_facts import signed_text
 
 __all__ = ["Step", "CandidateResult", "RepairReport", "REPORT_FILES", "VERDICTS", "metric_label"]
 

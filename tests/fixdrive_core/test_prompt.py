@@ -13,7 +13,8 @@ from PIL import Image
 
 from fixdrive_core.errors import FixdriveInputError
 from fixdrive_core.localise import localise
-from fixdrive_core.prompt import build_prompt, describe_scene, image_tokens, law_statement, law_statements
+from fixdrive_core.laws import law_statement, law_statements
+from fixdrive_core.prompt import build_prompt, describe_scene, image_tokens
 from fixdrive_core.scene import Weather
 from mudrive.parameters import APOLLO_9_DEFAULTS
 

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from fixdrive_core.errors import FixdriveInputError
-from fixdrive_core.render import COLOURS, RenderOptions, box_distance_m, render_moment, render_scene
+from fixdrive_core.render import COLOURS, RenderOptions, render_moment, render_scene
+from fixdrive_core.scene_facts import box_distance_m
 from fixdrive_core.scene import (
     Agent,
     AgentType,
@@ -322,7 +323,7 @@ def _braking_record(speeds_mps=(10.0, 9.7, 9.4), dt_s=0.1) -> Record:
 
 
 def test_the_acceleration_shown_is_signed_and_longitudinal():
-    from fixdrive_core.render import longitudinal_accel_mps2
+    from fixdrive_core.scene_facts import longitudinal_accel_mps2
 
     rec = _braking_record()
     assert longitudinal_accel_mps2(rec, 1) == pytest.approx(-3.0)
@@ -334,7 +335,7 @@ def test_the_acceleration_shown_is_signed_and_longitudinal():
 
 def test_the_text_description_gives_the_signed_acceleration_too():
     from fixdrive_core.prompt import describe_scene
-    from fixdrive_core.render import longitudinal_accel_mps2
+    from fixdrive_core.scene_facts import longitudinal_accel_mps2
 
     rec = _braking_record()
     text = describe_scene(rec.scenes[1], label="violation moment", accel_mps2=longitudinal_accel_mps2(rec, 1))
@@ -347,7 +348,7 @@ def test_the_text_description_gives_the_signed_acceleration_too():
     [(-0.004, 2, False, "-0.004"), (-0.0, 2, False, "0.00"), (0.0, 1, True, "+0.0"), (-0.04, 1, True, "-0.04"), (1.234, 2, True, "+1.23"), (-2.5, 2, False, "-2.50")],
 )
 def test_numbers_never_read_minus_zero(value, digits, plus, text):
-    from fixdrive_core.render import signed_text
+    from fixdrive_core.scene_facts import signed_text
 
     assert signed_text(value, digits, plus=plus) == text
 
