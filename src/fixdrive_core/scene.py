@@ -12,8 +12,6 @@ ego's ``x_m, y_m`` is the centre of its box.
 
 from __future__ import annotations
 
-import os
-
 from dataclasses import dataclass, field
 from enum import Enum, IntEnum
 
@@ -282,8 +280,8 @@ class RecordMeta:
 class Record:
     """A driving record: scenes in time order plus metadata.
 
-    ``save`` / ``load`` use the project's record format (JSON lines, optionally Parquet;
-    ``fixdrive_core.records.format``, docs/records.md).
+    ``fixdrive_core.records.save_record`` / ``load_record`` write and read it in the
+    project's record format (JSON lines, optionally Parquet; docs/records.md).
     """
 
     scenes: tuple[Scene, ...]
@@ -291,16 +289,3 @@ class Record:
 
     def __len__(self) -> int:
         return len(self.scenes)
-
-    def save(self, path: str | os.PathLike[str]) -> None:
-        """Write the record to ``path`` (``.jsonl`` / ``.jsonl.gz``; ``.parquet`` needs pyarrow)."""
-        from .records.format import save_record
-
-        save_record(self, path)
-
-    @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> "Record":
-        """Read a record written by ``save`` (errors name the line and the JSON path)."""
-        from .records.format import load_record
-
-        return load_record(path)

@@ -12,6 +12,7 @@ from fixdrive_core.errors import PipelineError
 from fixdrive_core.llm import LlmProposer, OpenAiClient
 from fixdrive_core.pipeline import Pipeline, regression_check
 from fixdrive_core.protocols import SimulationResult
+from fixdrive_core.records.format import save_record
 from fixdrive_core.sim import BuiltinSimulator, LocalExecutor, ProgramController, simulate
 from fixdrive_core.verify import Verifier, judge_record
 from repair_helpers import REGRESSION_SAMPLE, s5_report, small_config  # noqa: F401 (fixture)
@@ -44,7 +45,7 @@ def test_the_chosen_program_passes_when_replayed_independently(s5_report):
 def test_the_pipeline_repairs_a_record_the_simulator_wrote(tmp_path, s5_report):
     out = simulate(scenarios.load("S5"), 1)
     path = tmp_path / "s5.jsonl"
-    out.record.save(path)
+    save_record(out.record, path)
     with Pipeline(config=small_config(regression=False, render=False)) as pipe:
         rep = pipe.run(str(path))
     assert rep.record_seed == 1 and rep.law == "law44" and rep.pass_rate == 1.0
@@ -146,7 +147,7 @@ def test_a_record_of_a_users_scenario_file_replays_that_scenario(tmp_path):
     path = tmp_path / "mine.json"
     path.write_text(scen.model_dump_json())
     result = BuiltinSimulator().run(SimulationRequest(scenarios.load_file(path), 1, keep_record=True))
-    result.record.save(tmp_path / "run.jsonl")
+    save_record(result.record, tmp_path / "run.jsonl")
     tgt = resolve_target(str(tmp_path / "run.jsonl"))
     assert tgt.scenario == scenarios.load_file(path) and tgt.record is not None
     assert read_record(tmp_path / "run.jsonl").meta.scenario == "my_fast_lane"

@@ -25,6 +25,7 @@ from fixdrive_core.errors import FixdriveError  # noqa: E402
 from fixdrive_core.records import RecordError  # noqa: E402
 from fixdrive_core.records.apollo_record import read_apollo_record  # noqa: E402
 from fixdrive_core.records.apollo_writer import obstacles_message, write_apollo_record  # noqa: E402
+from fixdrive_core.records.format import load_record  # noqa: E402
 from fixdrive_core.records.io import read_record, record_kind  # noqa: E402
 from fixdrive_core.records.signals import to_trace  # noqa: E402
 from fixdrive_core.scenarios import load  # noqa: E402
@@ -201,7 +202,7 @@ def test_cli_writes_an_apollo_record_beside_each_record(tmp_path):
     road_map = tmp_path / f"{scen.name}.map.json"
     assert road_map.exists()
     for path in jsonl:
-        sim = Record.load(path)
+        sim = load_record(path)
         apollo = path.with_suffix(".record")
         assert record_kind(apollo) == "apollo"
         back = read_record(apollo, road_map=road_map)

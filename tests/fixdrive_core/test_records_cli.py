@@ -9,6 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from fixdrive_core.cli import app
+from fixdrive_core.records.format import save_record
 from fixdrive_core.records.io import read_record, record_kind
 from fixdrive_core.records.lawbreaker_json import read_lawbreaker_json
 from fixdrive_core.records.signals import to_trace
@@ -69,7 +70,7 @@ def test_read_record_chooses_the_reader_by_content(example, tmp_path):
     record = read_lawbreaker_json(example)
     assert record_kind(example) == "lawbreaker-json"
     for name in ("r.jsonl", "r.jsonl.gz", "r.any"):
-        record.save(tmp_path / name)
+        save_record(record, tmp_path / name)
         assert record_kind(tmp_path / name) == "fixdrive"
         assert read_record(tmp_path / name) == record
     (tmp_path / "x.bin").write_bytes(b"\x00\x01garbage")

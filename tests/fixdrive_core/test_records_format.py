@@ -92,7 +92,7 @@ def test_file_round_trips_of_the_example_record(shared_reference, tmp_path):
     for name in ("r.jsonl", "r.jsonl.gz", "r.parquet"):
         save_record(record, tmp_path / name)
         assert load_record(tmp_path / name) == record, name
-    assert Record.load(tmp_path / "r.jsonl") == record
+    assert load_record(tmp_path / "r.jsonl") == record
     # one header line plus one line per scene; infinity is spelled as a string
     lines = (tmp_path / "r.jsonl").read_text().splitlines()
     assert len(lines) == 69 and json.loads(lines[0])["format"] == "fixdrive-record"

@@ -229,7 +229,7 @@ def test_ray_gives_the_same_results_as_serial():
 
 def test_cli_lists_and_simulates(tmp_path):
     from fixdrive_core.cli import app
-    from fixdrive_core.scene import Record
+    from fixdrive_core.records.format import load_record
 
     runner = CliRunner()
     listed = runner.invoke(app, ["scenarios", "--kind", "benchmark"])
@@ -239,7 +239,7 @@ def test_cli_lists_and_simulates(tmp_path):
     assert "passed 0/2" in res.output and "finish rate 100%" in res.output
     files = sorted(tmp_path.glob("*.jsonl"))
     assert len(files) == 2
-    rec = Record.load(files[0])
+    rec = load_record(files[0])
     assert rec.meta.outcome == "arrived" and rec.meta.source == "fixdrive-sim" and len(rec) > 100
 
 

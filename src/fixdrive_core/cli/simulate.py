@@ -109,6 +109,7 @@ def simulate_cmd(
 
     from ..errors import FixdriveError
     from ..protocols import SimulationRequest
+    from ..records.format import save_record
     from ..records.signals import to_trace
     from ..scenarios import load
     from ..sim.executor import LocalExecutor, RayExecutor
@@ -183,7 +184,7 @@ def simulate_cmd(
         metrics.append(m)
         if output is not None:
             try:
-                res.record.save(output / f"{scen.name}_seed{res.seed}.jsonl")
+                save_record(res.record, output / f"{scen.name}_seed{res.seed}.jsonl")
             except OSError as exc:
                 _fail(f"{output / f'{scen.name}_seed{res.seed}.jsonl'}: cannot write the record: {exc.strerror or exc}")
             if apollo_record:
