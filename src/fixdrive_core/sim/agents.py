@@ -17,13 +17,21 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .kernels import idm_accel, idm_prepare, idm_ratio, idm_step, integrate_agents, leaders
-from .world import BEHAVIOUR_IDM, BEHAVIOUR_SCRIPTED, BEHAVIOUR_STATIC, World
 
-__all__ = ["AgentState", "IDM_T_S", "IDM_S0_M", "IDM_A_MPS2", "IDM_B_MPS2"]
+if TYPE_CHECKING:  # pragma: no cover
+    # world.py builds its agent tables in this module's terms (behaviour codes, braking
+    # envelopes); this module only reads a built World
+    from .world import World
+
+__all__ = ["AgentState", "IDM_T_S", "IDM_S0_M", "IDM_A_MPS2", "IDM_B_MPS2", "BEHAVIOUR_IDM", "BEHAVIOUR_SCRIPTED", "BEHAVIOUR_STATIC"]
+
+# how an agent moves: the codes of AgentStatic.behaviour and World.behaviours
+BEHAVIOUR_IDM, BEHAVIOUR_SCRIPTED, BEHAVIOUR_STATIC = 0, 1, 2
 
 IDM_T_S = 1.5
 IDM_S0_M = 2.0

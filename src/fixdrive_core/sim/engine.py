@@ -18,16 +18,18 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from mudrive.parameters import APOLLO_9_DEFAULTS
+from mudrive.parameters import APOLLO_9_DEFAULTS, KMH_PER_MPS
 
 from .. import scene as sc
 from . import scenebuild as sb
 from ..scenarios import schema as S
+from ..sensing import BACK_HALF_ANGLE_DEG, FRONT_HALF_ANGLE_DEG, JUNCTION_FRONT_HALF_ANGLE_DEG, SECTOR_FIELDS, SensedStateBuilder, oncoming_vehicle
 from .agents import AgentState
 from .controller import Controller, DefaultController
-from .kernels import ego_gaps, observe, priority_scan
+from .kernels import ego_gaps, observe, priority_scan, sector_scan
 from .metrics import Metrics, compute_metrics
 from .planner import STOPPED_MPS, AgentView, PlanOutput, Planner
+from .requests import SimulationTimeout
 from .roads import NEIGHBOUR_REVERSE, NEIGHBOUR_REVERSE_SOLID
 from .world import World, build_world
 
@@ -159,15 +161,9 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     # a controller that takes a sensed state (ProgramController) gets it without a pass over the scene's agents
     step_state = getattr(ctrl, "step_state", None)
     if step_state is not None:
-        from mudrive.parameters import KMH_PER_MPS
-
-        from ..sensing import BACK_HALF_ANGLE_DEG, FRONT_HALF_ANGLE_DEG, JUNCTION_FRONT_HALF_ANGLE_DEG, SECTOR_FIELDS, SensedStateBuilder
-        from .kernels import sector_scan
-
         front_deg, front_deg_j, back_deg = FRONT_HALF_ANGLE_DEG, JUNCTION_FRONT_HALF_ANGLE_DEG, 180.0 - BACK_HALF_ANGLE_DEG
         sectors_out = np.empty(len(SECTOR_FIELDS))
         # the scene's numbers straight into a SensedState (sensing.sensed_state of this tick's scene, the same state)
-        from ..sensing import oncoming_vehicle
 
         sense = SensedStateBuilder(weather.rain, weather.snow, weather.fog, weather.visibility_m)
         vehicle_l = [int(c) == 0 for c in world.type_codes]  # the scene's AgentType.VEHICLE
@@ -181,8 +177,6 @@ def _run(world: World, controller: Controller | None, dt_s: float, deadline_s: f
     for k in range(steps + 1):
         t = k * dt_s
         if deadline_s is not None and k % 50 == 0 and time.perf_counter() > deadline_s:
-            from .simulator import SimulationTimeout
-
             raise SimulationTimeout(f"the run went over its time budget at t = {t:.1f} s of {scen.duration_s:.0f} s")
         # ---------------------------------------------------------------- observe
         # the route is sampled uniformly (geometry.polyline_path), so the segment is an index

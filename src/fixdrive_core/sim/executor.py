@@ -13,7 +13,12 @@ on start-up and transfer than the second core gave back.
 
 from __future__ import annotations
 
+import multiprocessing
 import os
+import pickle
+import weakref
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -38,8 +43,6 @@ def _call_raw(fn: Callable[[Any], Any], item: Any) -> tuple[bool, Any]:
     try:
         return True, fn(item)
     except Exception as exc:  # noqa: BLE001
-        import pickle
-
         try:
             pickle.dumps(exc)
         except Exception:  # noqa: BLE001 - an exception that cannot travel back is sent as text
@@ -104,12 +107,10 @@ class LocalExecutor:
 
     def _ensure_pool(self) -> Any:
         if self._pool is None:
-            import multiprocessing
-            import weakref
-            from concurrent.futures import ProcessPoolExecutor
-
             if multiprocessing.get_start_method(allow_none=False) == "fork":
                 # forked workers inherit compiled code: compile the simulator's kernels once, here
+                # (imported here: the kernels load numba, which a serial run through this
+                # module never needs)
                 from .kernels import warm_up
 
                 warm_up()
@@ -136,9 +137,6 @@ class LocalExecutor:
         items = list(items)
         if self.workers <= 1 or len(items) <= 1:
             return SerialExecutor().map(fn, items, on_error=on_error, progress=progress)
-        from concurrent.futures import as_completed
-        from concurrent.futures.process import BrokenProcessPool
-
         results: list[Any] = [None] * len(items)
         done = [False] * len(items)
         count = 0

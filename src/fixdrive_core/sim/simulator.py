@@ -8,11 +8,18 @@ error text. ``run_many(requests, executor)`` runs a batch on any executor, in or
 from __future__ import annotations
 
 import time
-import traceback
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any
 
+from mudrive.errors import MudriveError
+from stlrobust.errors import StlError
+
+from ..errors import FixdriveError, FixdriveInputError
 from ..protocols import SimulationRequest, SimulationResult
+from ..scenarios.catalog import shipped
+from .executor import SerialExecutor
+from .requests import SimulationTimeout, defect_text, error_result, request_controller, request_scenario
 
 __all__ = ["BuiltinSimulator", "run_request", "SimulationTimeout", "SIMULATORS", "simulator_named"]
 
@@ -20,39 +27,19 @@ __all__ = ["BuiltinSimulator", "run_request", "SimulationTimeout", "SIMULATORS",
 SIMULATORS = ("builtin", "sumo")
 
 
-class SimulationTimeout(RuntimeError):
-    """A run went over its wall-clock budget."""
-
-
-def _scenario(obj: Any):
-    from ..scenarios import load
-    from ..scenarios.schema import Scenario
-
-    return obj if isinstance(obj, Scenario) else load(str(obj))
-
-
-def _controller(request: SimulationRequest):
-    from .controller import FixedController
-    from .mudrive_controller import ProgramController
-
-    if request.program is not None:
-        return ProgramController(request.program)
-    if request.parameters is not None:
-        return FixedController(request.parameters)
-    return None
-
-
 def run_request(request: SimulationRequest) -> SimulationResult:
     """Run one request (a top-level function, so process pools can pickle it)."""
+    # the engine and the world load the numba kernels (about 0.6 s): imported when a run
+    # starts, not when a configuration names this simulator
     from .engine import run_world
     from .world import build_world
 
     t0 = time.perf_counter()
     name = getattr(request.scenario, "name", str(request.scenario))
     try:
-        scenario = _scenario(request.scenario)
+        scenario = request_scenario(request.scenario)
         name = scenario.name
-        out = run_world(build_world(scenario, request.seed), _controller(request), deadline_s=(t0 + request.time_budget_s) if request.time_budget_s else None)
+        out = run_world(build_world(scenario, request.seed), request_controller(request), deadline_s=(t0 + request.time_budget_s) if request.time_budget_s else None)
         return SimulationResult(
             scenario=name,
             seed=request.seed,
@@ -62,17 +49,10 @@ def run_request(request: SimulationRequest) -> SimulationResult:
             wall_time_s=time.perf_counter() - t0,
         )
     except Exception as exc:  # noqa: BLE001 - reported for this run, never raised into the batch
-        from mudrive.errors import MudriveError
-        from stlrobust.errors import StlError
-
-        from ..errors import FixdriveError
-
         if isinstance(exc, (StlError, MudriveError, FixdriveError)):
             error = str(exc)  # a message for the user, which names its own place
         else:  # a defect: where it happened helps the report of it
-            last = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
-            where = f" ({last.filename.rsplit('/', 1)[-1]}:{last.lineno})" if last else ""
-            error = f"{type(exc).__name__}: {exc}{where}"
+            error = defect_text(exc)
         return SimulationResult(scenario=name, seed=request.seed, outcome="error", error=error, wall_time_s=time.perf_counter() - t0)
 
 
@@ -83,10 +63,6 @@ def _with_scenario(record: Any, scenario: Any) -> Any:
     """A record of a scenario that is not shipped (a user's file) carries the scenario itself
     (attribute ``scenario_json``), so ``fixdrive repair RECORD`` can replay it wherever the
     file went; a shipped scenario's record names it, as before."""
-    from dataclasses import replace
-
-    from ..scenarios.catalog import shipped
-
     if shipped(scenario):
         return record
     meta = record.meta
@@ -102,14 +78,8 @@ class BuiltinSimulator:
         return run_request(request)
 
     def run_many(self, requests: Sequence[SimulationRequest], executor: Any = None, *, progress: Any = None) -> list[SimulationResult]:
-        from .executor import SerialExecutor
-
         ex = executor or SerialExecutor()
-        return ex.map(run_request, list(requests), on_error=_error_result, progress=progress)
-
-
-def _error_result(request: SimulationRequest, exc: BaseException) -> SimulationResult:
-    return SimulationResult(scenario=str(getattr(request.scenario, "name", request.scenario)), seed=request.seed, outcome="error", error=f"{type(exc).__name__}: {exc}")
+        return ex.map(run_request, list(requests), on_error=error_result, progress=progress)
 
 
 def simulator_named(name: str) -> Any:
@@ -117,9 +87,8 @@ def simulator_named(name: str) -> Any:
     if name == "builtin":
         return BuiltinSimulator()
     if name == "sumo":
+        # the sumo extra; its module loads the numba kernels
         from .sumo import SumoSimulator
 
         return SumoSimulator()
-    from ..errors import FixdriveInputError
-
     raise FixdriveInputError(f"unknown simulator {name!r}", hint=f"use one of: {', '.join(SIMULATORS)}")

@@ -33,24 +33,30 @@ scenario seed, speed deviation and driver imperfection are 0, insertion is immed
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
+import io
 import math
 import os
 import threading
 import time
-import traceback
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from .. import scene as sc
+from ..errors import PluginError
 from ..protocols import SimulationRequest, SimulationResult
 from ..scenarios import schema as S
-from .agents import IDM_A_MPS2, IDM_B_MPS2, IDM_S0_M, IDM_T_S, AgentState
+from .agents import BEHAVIOUR_IDM, BEHAVIOUR_SCRIPTED, BEHAVIOUR_STATIC, IDM_A_MPS2, IDM_B_MPS2, IDM_S0_M, IDM_T_S, AgentState
+from .engine import DT_S, run_world
+from .executor import SerialExecutor
 from .lights import COLOR_CODES
+from .requests import defect_text, error_result, request_controller, request_scenario
 from .roads import _exit_arm
-from .sumo_net import SumoNetwork, build_network, traffic_light_phases
-from .world import BEHAVIOUR_IDM, BEHAVIOUR_SCRIPTED, BEHAVIOUR_STATIC, World
+from .sumo_net import SumoNetwork, build_network, netconvert_binary, traffic_light_phases, work_dir
+from .world import World, build_world
 
 __all__ = ["SumoSimulator", "SumoAgents", "run_request", "sumo_available", "unsupported_features"]
 
@@ -66,11 +72,8 @@ _COLOUR_NAMES = {v: k for k, v in COLOR_CODES.items()}
 def _libsumo():
     """``libsumo``, imported without the version note on pyarrow it prints to stdout (it concerns
     SUMO's Parquet output, which no run here writes)."""
-    import contextlib
-    import io
-
     with contextlib.redirect_stdout(io.StringIO()):
-        import libsumo
+        import libsumo  # the sumo extra
     return libsumo
 
 
@@ -81,8 +84,6 @@ def sumo_available() -> str | None:
     except ImportError as exc:
         return f"libsumo is not installed ({exc}); pip install -e \".[sumo]\""
     try:
-        from .sumo_net import netconvert_binary
-
         netconvert_binary()
     except FileNotFoundError as exc:
         return str(exc)
@@ -391,8 +392,6 @@ def _project(xs: list[float], ys: list[float], path, x: float, y: float, k: int)
 
 
 def _start_sumo(network: SumoNetwork, demand_xml: str, seed: int, dt_s: float) -> None:
-    from .sumo_net import work_dir
-
     traci = _libsumo()
     try:
         traci.close()
@@ -410,25 +409,15 @@ def _start_sumo(network: SumoNetwork, demand_xml: str, seed: int, dt_s: float) -
     )
 
 
-def _scenario(obj: Any) -> S.Scenario:
-    from ..scenarios import load
-
-    return obj if isinstance(obj, S.Scenario) else load(str(obj))
-
-
 def run_request(request: SimulationRequest) -> SimulationResult:
     """Run one request in SUMO (a top-level function, so process pools can pickle it)."""
-    from .engine import DT_S, run_world
-    from .simulator import _controller
-    from .world import build_world
-
     t0 = time.perf_counter()
     name = getattr(request.scenario, "name", str(request.scenario))
     try:
         why = sumo_available()
         if why is not None:
             raise RuntimeError(why)
-        scenario = _scenario(request.scenario)
+        scenario = request_scenario(request.scenario)
         name = scenario.name
         world = build_world(scenario, request.seed)
         network = build_network(scenario.layout, walkers=_has_walkers(scenario))
@@ -442,7 +431,7 @@ def run_request(request: SimulationRequest) -> SimulationResult:
         with _LOCK:
             try:
                 deadline = (t0 + request.time_budget_s) if request.time_budget_s else None
-                out = run_world(world, _controller(request), dt_s=DT_S, deadline_s=deadline, agent_state=make)
+                out = run_world(world, request_controller(request), dt_s=DT_S, deadline_s=deadline, agent_state=make)
             finally:
                 _libsumo().close()
         record = out.record
@@ -454,16 +443,10 @@ def run_request(request: SimulationRequest) -> SimulationResult:
             record=record if request.keep_record else None, wall_time_s=time.perf_counter() - t0, notes=unsupported,
         )
     except Exception as exc:  # noqa: BLE001 - reported for this run, never raised into the batch
-        last = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
-        where = f" ({last.filename.rsplit('/', 1)[-1]}:{last.lineno})" if last else ""
-        return SimulationResult(
-            scenario=name, seed=request.seed, outcome="error", error=f"{type(exc).__name__}: {exc}{where}", wall_time_s=time.perf_counter() - t0
-        )
+        return SimulationResult(scenario=name, seed=request.seed, outcome="error", error=defect_text(exc), wall_time_s=time.perf_counter() - t0)
 
 
 def _replace_meta(meta: sc.RecordMeta, **changes) -> sc.RecordMeta:
-    import dataclasses
-
     return dataclasses.replace(meta, **changes)
 
 
@@ -479,16 +462,11 @@ class SumoSimulator:
     def __init__(self) -> None:
         why = sumo_available()
         if why is not None:
-            from ..errors import PluginError
-
             raise PluginError("sumo", why, hint='pip install -e ".[sumo]" (libsumo and eclipse-sumo)')
 
     def run(self, request: SimulationRequest) -> SimulationResult:
         return run_request(request)
 
     def run_many(self, requests: Sequence[SimulationRequest], executor: Any = None, *, progress: Any = None) -> list[SimulationResult]:
-        from .executor import SerialExecutor
-        from .simulator import _error_result
-
         ex = executor or SerialExecutor()
-        return ex.map(run_request, list(requests), on_error=_error_result, progress=progress)
+        return ex.map(run_request, list(requests), on_error=error_result, progress=progress)

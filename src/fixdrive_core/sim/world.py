@@ -20,14 +20,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..scenarios import schema as S
+from .agents import AGENT_CENTRIPETAL_MPS2, BEHAVIOUR_IDM, BEHAVIOUR_SCRIPTED, BEHAVIOUR_STATIC, IDM_B_MPS2, _envelope
 from .geometry import Path, project_points
 from .lights import PhasePlan
 from .roads import RoadWorld, RouteFeatures, RouteTable, build_road
 
-__all__ = ["AgentStatic", "World", "build_world", "TYPE_CODES", "BEHAVIOUR_IDM", "BEHAVIOUR_SCRIPTED", "BEHAVIOUR_STATIC"]
+__all__ = ["AgentStatic", "World", "build_world", "TYPE_CODES"]
 
 TYPE_CODES = {"vehicle": 0, "pedestrian": 1, "cyclist": 2, "unknown": 3}
-BEHAVIOUR_IDM, BEHAVIOUR_SCRIPTED, BEHAVIOUR_STATIC = 0, 1, 2
 _DEFAULT_SIZE = {"vehicle": (5.0, 2.0), "pedestrian": (0.6, 0.6), "cyclist": (1.8, 0.7), "unknown": (1.0, 1.0)}
 # an agent-path sample farther than this from the ego route has no meaningful projection
 _PROJECTION_RANGE_M = 8.0
@@ -235,8 +235,6 @@ def _agent_tables_cached(scenario: S.Scenario, route: Path, paths, offsets, agen
 
 
 def _envelopes(paths: list[Path], agents: list[AgentStatic], table_g: np.ndarray) -> np.ndarray:
-    from .agents import AGENT_CENTRIPETAL_MPS2, IDM_B_MPS2, _envelope
-
     if not paths:
         return np.full(len(table_g), np.inf)
     out = []
