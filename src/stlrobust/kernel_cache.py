@@ -35,6 +35,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import hashlib
+import inspect
 import os
 import pickle
 import shutil
@@ -55,7 +56,6 @@ __all__ = [
     "enabled",
     "info",
     "clear",
-    "warm",
     "jit",
     "cfunc",
     "lark_parser",
@@ -65,10 +65,6 @@ __all__ = [
 
 ENV_DIR = "STLROBUST_CACHE_DIR"
 ENV_DISABLE = "STLROBUST_DISABLE_CACHE"
-# entry points of this group are called by ``warm()`` (a package that has cached kernels of
-# its own registers its warm-up function there, so ``stlrobust cache warm`` needs no import
-# of it here)
-WARMERS_GROUP = "stlrobust.kernel_cache_warmers"
 _ENTRY_SUFFIX = ".nbk"
 _STAMP_NAME = "namespace.txt"
 
@@ -195,8 +191,6 @@ def _classes() -> Any:
     by a process that runs kernels)."""
     if _numba_classes:
         return _numba_classes["FunctionCache"]
-    import inspect
-
     from numba.core import caching
     from numba.core.serialize import dumps
 
@@ -458,30 +452,6 @@ def clear(*, stale_only: bool = False, namespaces: list[Namespace] | None = None
         shutil.rmtree(item.path, ignore_errors=True)
         removed.append(item.path)
     return removed
-
-
-def warm(progress: Callable[[str], None] | None = None) -> list[str]:
-    """Compile (or load) every kernel this package and the installed packages registered
-    under ``stlrobust.kernel_cache_warmers`` use, so that later processes only load them:
-    a step for a container image or a CI job. Returns the names of what was warmed."""
-    from importlib.metadata import entry_points
-
-    done = []
-    tasks: list[tuple[str, Callable[[], object]]] = [("stlrobust", _warm_stlrobust)]
-    for ep in sorted(entry_points(group=WARMERS_GROUP), key=lambda e: e.name):
-        tasks.append((ep.name, ep.load()))
-    for name, task in tasks:
-        if progress is not None:
-            progress(name)
-        task()
-        done.append(name)
-    return done
-
-
-def _warm_stlrobust() -> None:
-    from .warmup import warm_up
-
-    warm_up()
 
 
 STLROBUST = Namespace("stlrobust", Path(__file__).resolve().parent)

@@ -42,6 +42,7 @@ evaluated prefix by prefix (quadratic).
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -51,6 +52,7 @@ import numpy as np
 
 from . import ast
 from .errors import StlEvaluationError, TraceError
+from .prefix import _delta
 
 if TYPE_CHECKING:  # pragma: no cover
     from .spec import Spec
@@ -476,8 +478,6 @@ class _Windowed:
         return k >= self.start_k
 
     def value(self, k: int) -> float:
-        import bisect
-
         t_last = self.time[k - 1]
         rho = math.inf
         for psi, future, past, starts, running in self.laws:
@@ -505,8 +505,6 @@ def first_below(spec: "Spec | ast.Node", trace: "Trace", delta: Any = 0.0, **kwa
     """The smallest prefix index k with ρ(trace[:k+1]) <= δ, or ``None``; a sequence of
     deltas gives a list of answers. A prefix without an answer (NaN) is never below δ. The
     scan stops once every δ is answered."""
-    from .prefix import _delta
-
     many = isinstance(delta, (Sequence, np.ndarray))
     deltas = [_delta(d) for d in delta] if many else [_delta(delta)]
     found: list[int | None] = [None] * len(deltas)

@@ -20,6 +20,7 @@ Which surface a text is (``dialect``):
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib.resources
 import math
@@ -416,8 +417,6 @@ def _span_of(value: Any) -> SourceSpan | None:
 
 
 def _with_span(node: ast.Node, span: SourceSpan | None) -> ast.Node:
-    import dataclasses
-
     return dataclasses.replace(node, span=span)  # type: ignore[type-var]
 
 

@@ -13,6 +13,7 @@ stamps (eq. 9), so there is no seconds -> samples conversion anywhere in the eng
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -20,6 +21,7 @@ import numpy as np
 
 from . import ast
 from .errors import StlEvaluationError
+from .normalize import normalize
 
 __all__ = ["OpSpec", "OPS", "Program", "compile_program", "NEED_ALL", "NEED_FIRST", "Shape", "decompose", "merge_shapes"]
 
@@ -94,8 +96,6 @@ def _lower(node: ast.Node, rtamt: bool = False) -> ast.Node:
     if rtamt and isinstance(node, (ast.Iff, ast.Xor)):
         return node
     if isinstance(node, (ast.Xor, ast.Unless, ast.Rise, ast.Fall)):
-        from .normalize import normalize
-
         return normalize(node)
     if isinstance(node, ast.Implies):
         return ast.Or(ast.Not(node.left), node.right, span=node.span)
@@ -353,8 +353,6 @@ def compile_program(formula: ast.Node, *, fuse_laws: bool = False, rtamt: bool =
     and xor (docs/semantics.md §6; pass ``normalize(formula, "rtamt")``).
     """
     b = _Builder(rtamt)
-    import sys
-
     limit = sys.getrecursionlimit()
     try:
         sys.setrecursionlimit(max(limit, 20_000))

@@ -17,6 +17,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from . import ast
+from .evaluation import check_semantics, evaluate, truncated_only
+from .normalize import normalize
+from .offline import mode_code
 from .prefix import _delta, first_below_array, prefix_robustness
 from .trace import Trace
 
@@ -148,8 +151,6 @@ def split_subrules(formula: ast.Node, definitions: Mapping[str, Any], law: str) 
 def subrules(law: Any, definitions: Mapping[str, ast.Node], name: str) -> list[tuple[str, ast.Node]]:
     """The sub-rules of ``law`` (a Spec) as ``split_subrules`` names them, each as a kernel
     formula; empty when the law does not split."""
-    from .normalize import normalize
-
     parts = split_subrules(law.formula, definitions, name)
     if len(parts) < 2:
         return []
@@ -157,8 +158,6 @@ def subrules(law: Any, definitions: Mapping[str, ast.Node], name: str) -> list[t
 
 
 def _rule(name: str, formula: Any, trace: Trace, deltas: tuple[float, ...], mode: str, prefix: bool, semantics: str):
-    from .spec import evaluate
-
     rho = evaluate("robustness", formula, trace, semantics, {})
     values = evaluate("prefix_robustness", formula, trace, semantics, {"mode": mode}) if prefix else None
     moments = []
@@ -195,13 +194,9 @@ def evaluate_laws(
     ``prefix=False`` skips the every-prefix pass (robustness only, no moments).
     ``semantics``: "textbook", "rtamt" or "lawbreaker" (docs/semantics.md).
     """
-    from .spec import check_semantics, truncated_only
-
     check_semantics(semantics, {})
     if semantics != "textbook":
         truncated_only(mode, semantics)
-    from .offline import mode_code
-
     # a NaN threshold would answer "none" for every law (nothing is <= NaN), which reads as
     # "never violated": refused with the mode, before the first pass
     ds = tuple(_delta(d) for d in deltas)

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 from . import ast
 from .errors import StlEvaluationError
-from .normalize import SEMANTICS
+from .evaluation import check_semantics, evaluate, truncated_only
 
 if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
@@ -21,7 +21,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .online import OnlineMonitor
     from .trace import Trace
 
-__all__ = ["Spec", "evaluate", "check_semantics"]
+__all__ = ["Spec"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,6 +59,8 @@ class Spec:
     # ``semantics`` (docs/semantics.md): "textbook" (default, eqs. 1-20), "rtamt" (rtamt
     # 0.4.10's discrete until, since, iff and xor, §6) or "lawbreaker" (LawBreaker's own
     # numbers: rtamt 0.2.8 dense time, ``stlrobust.lawbreaker``)
+    # The engines (results, online, offline) are imported by the method that runs them:
+    # compiling or checking a spec loads none of them (about 0.3 s of numpy-heavy modules).
     def robustness(self, trace: "Trace", *, semantics: str = "textbook", **kwargs: Any) -> float:
         """ρ(φ, trace) at the first sample (offline)."""
         return evaluate("robustness", self, trace, semantics, kwargs)
@@ -103,46 +105,3 @@ class Spec:
 
             return OnlineMonitor(rtamt_view(self), **kwargs)
         return OnlineMonitor(self, **kwargs)
-
-
-def check_semantics(semantics: Any, kwargs: Mapping[str, Any]) -> None:
-    """Refuse an unknown ``semantics`` and the old spelling ``profile=``."""
-    if "profile" in kwargs:
-        old = kwargs["profile"]
-        raise StlEvaluationError(
-            f"profile={old!r} is not an evaluation option: 'profile' is the signal profile of "
-            "fixdrive_core.records.to_trace; the evaluation semantics is chosen with semantics=",
-            hint=f"write semantics={old!r}" if old in SEMANTICS else f"use semantics= one of {', '.join(SEMANTICS)}",
-        )
-    if semantics not in SEMANTICS:
-        raise StlEvaluationError(f"unknown semantics {semantics!r}", hint=f"use one of {', '.join(SEMANTICS)}")
-
-
-def truncated_only(mode: Any, semantics: str) -> None:
-    """The peers' semantics have no interval mode: each prefix is a trace that ends there."""
-    if mode != "truncated":
-        raise StlEvaluationError(
-            f"the {semantics} semantics has no {mode!r} prefix mode: {_PEER[semantics]} evaluates each prefix as if "
-            "the trace ended there", hint="use mode='truncated'",
-        )
-
-
-_PEER = {"rtamt": "rtamt 0.4.10", "lawbreaker": "LawBreaker (rtamt 0.2.8)"}
-
-
-def evaluate(what: str, spec: Any, trace: "Trace", semantics: str, kwargs: dict[str, Any], *args: Any) -> Any:
-    """Run the evaluation ``what`` (robustness, robustness_signal, prefix_robustness or
-    first_below) of ``spec`` (a Spec or a formula) under ``semantics``."""
-    check_semantics(semantics, kwargs)
-    if semantics == "lawbreaker":
-        from . import lawbreaker as engine
-    elif what in ("robustness", "robustness_signal"):
-        from . import offline as engine
-    else:
-        from . import prefix as engine
-    if semantics == "rtamt":
-        from .offline import rtamt_view
-
-        truncated_only(kwargs.get("mode", "truncated"), "rtamt")
-        spec = rtamt_view(spec)
-    return getattr(engine, what)(spec, trace, *args, **kwargs)

@@ -7,6 +7,7 @@ Validation happens once, here, so the kernels can assume clean arrays. Every pro
 from __future__ import annotations
 
 import csv
+import difflib
 
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
@@ -305,8 +306,6 @@ def _time_column(header: list[str], time: str, time_unit: str | None, where: str
 
 
 def _suggest(name: str, known: Mapping[str, Any]) -> str | None:
-    import difflib
-
     close = difflib.get_close_matches(name, list(known), n=1)
     return f"did you mean {close[0]!r}?" if close else None
 

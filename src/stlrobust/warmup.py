@@ -9,11 +9,23 @@ calls use on traces of any length.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from importlib.metadata import entry_points
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["warm_up", "ONLINE_LENGTHS"]
+from . import tier
+from .compiler import compile as compile_spec
+from .past import PastMonitor
+from .trace import Trace
+
+__all__ = ["warm", "warm_up", "ONLINE_LENGTHS", "WARMERS_GROUP"]
+
+# entry points of this group are called by ``warm()`` (a package that has cached kernels of
+# its own registers its warm-up function there, so ``stlrobust cache warm`` needs no import
+# of it here)
+WARMERS_GROUP = "stlrobust.kernel_cache_warmers"
 
 # the online step is compiled per number of signals a monitor reads; these are warmed ahead
 # (a monitor of another count compiles its own in about 0.1 s)
@@ -34,8 +46,6 @@ _FORMULAS = (
 
 
 def _trace(names: tuple[str, ...], n: int = 40):
-    from .trace import Trace
-
     t = np.arange(n, dtype=np.float64) * 0.5
     cols = {name: np.abs(np.sin(t * (i + 1))) * 10.0 for i, name in enumerate(names)}
     return Trace(t, cols)
@@ -43,10 +53,6 @@ def _trace(names: tuple[str, ...], n: int = 40):
 
 def warm_up() -> None:
     """Activate the compiled tier and run every kind of evaluation once."""
-    from . import tier
-    from .compiler import compile as compile_spec
-    from .past import PastMonitor
-
     tier.activate()
     specs = [compile_spec(text) for text in _FORMULAS]
     laws = Path(__file__).resolve().parent / "examples" / "traffic_laws.txt"
@@ -73,3 +79,19 @@ def warm_up() -> None:
         past.update_holds(float(k) + 0.5, {"speed": 1.0, "dist": 2.0})
     trace = _trace(("dist", "speed"))
     past.evaluate(trace.time, {"dist": trace["dist"], "speed": trace["speed"]})
+
+
+def warm(progress: Callable[[str], None] | None = None) -> list[str]:
+    """Compile (or load) every kernel this package and the installed packages registered
+    under ``stlrobust.kernel_cache_warmers`` use, so that later processes only load them:
+    a step for a container image or a CI job. Returns the names of what was warmed."""
+    done = []
+    tasks: list[tuple[str, Callable[[], object]]] = [("stlrobust", warm_up)]
+    for ep in sorted(entry_points(group=WARMERS_GROUP), key=lambda e: e.name):
+        tasks.append((ep.name, ep.load()))
+    for name, task in tasks:
+        if progress is not None:
+            progress(name)
+        task()
+        done.append(name)
+    return done

@@ -154,7 +154,7 @@ _rtamt_formulas = st.one_of(
 @settings(max_examples=150)
 @given(_rtamt_formulas, sts.traces(SIGNALS, max_size=8))
 def test_rtamt_semantics_equals_reference_offline_every_prefix_and_online(phi, trace):
-    from stlrobust.spec import evaluate
+    from stlrobust.evaluation import evaluate
 
     sig = _sig(trace)
     got = evaluate("robustness_signal", phi, trace, "rtamt", {})
@@ -177,7 +177,7 @@ _windowed = st.one_of(st.builds(ast.Until, _leaf, _leaf, _wide), st.builds(ast.S
 @settings(max_examples=60)
 @given(_windowed, sts.traces(SIGNALS, max_size=40, steps=(0.1, 0.25, 0.5)), st.booleans())
 def test_bounded_until_and_since_over_long_windows_equal_reference(phi, trace, rtamt):
-    from stlrobust.spec import evaluate
+    from stlrobust.evaluation import evaluate
 
     sig = _sig(trace)
     semantics = "rtamt" if rtamt else "textbook"

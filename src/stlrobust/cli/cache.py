@@ -61,13 +61,14 @@ def clear(stale: bool = typer.Option(False, "--stale", help="remove only what th
 def warm() -> None:
     """Compile every kernel now (or load it when it is cached already)."""
     from .. import kernel_cache as kc
+    from ..warmup import warm as warm_all
 
     if not kc.enabled():
         typer.echo(f"the kernel cache is off ({kc.ENV_DISABLE} is set): nothing would be kept", err=True)
         raise typer.Exit(1)
     t0 = time.perf_counter()
     try:
-        done = kc.warm(progress=lambda name: typer.echo(f"warming {name} ..."))
+        done = warm_all(progress=lambda name: typer.echo(f"warming {name} ..."))
     except Exception as exc:  # a kernel that fails to compile is a bug: say which, plainly
         typer.echo(f"error: warming the kernels failed: {type(exc).__name__}: {exc}", err=True)
         raise typer.Exit(1) from None

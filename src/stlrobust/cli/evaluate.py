@@ -58,7 +58,7 @@ def evaluate(
 
     try:
         # checked before any work (docs/semantics.md lists the three)
-        from ..spec import check_semantics, truncated_only
+        from ..evaluation import check_semantics, truncated_only
 
         check_semantics(semantics, {})
         if mode not in ("truncated", "interval"):
