@@ -56,6 +56,7 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 import stlrobust
+from stlrobust.jsonnum import json_number
 from stlrobust.results import split_subrules
 
 from . import fonts
@@ -217,12 +218,7 @@ class Localisation:
 
 
 def _json_float(v: float | None) -> float | str | None:
-    if v is None:
-        return None
-    v = float(v)
-    if math.isinf(v):
-        return "inf" if v > 0 else "-inf"
-    return v
+    return None if v is None else json_number(float(v))
 
 
 # ------------------------------------------------------------------ sub-rules

@@ -16,13 +16,14 @@ the replays, and a memo makes every (program, seed) one simulator run.
 
 from __future__ import annotations
 
-import math
 import re
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from stlrobust.jsonnum import json_number
 
 from .config import PipelineConfig
 from .errors import FixdriveError, PipelineError, ProposalError
@@ -223,7 +224,7 @@ def _suite_metrics(verdicts: Sequence[RunVerdict]) -> dict[str, Any]:
 
     items = [Metrics(**v.metrics) for v in verdicts if v.metrics]
     out = suite_metrics(items).to_dict()
-    return {k: (("inf" if v > 0 else "-inf") if isinstance(v, float) and math.isinf(v) else v) for k, v in out.items()}
+    return {k: json_number(v) if isinstance(v, float) else v for k, v in out.items()}
 
 
 def regression_check(

@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from stlrobust.jsonnum import json_number
+
 from .scene_facts import signed_text
 
 __all__ = ["Step", "CandidateResult", "RepairReport", "REPORT_FILES", "VERDICTS", "metric_label"]
@@ -45,11 +47,7 @@ VERDICTS: dict[str, str] = {
 
 def _jf(v: Any) -> Any:
     if isinstance(v, float):
-        if math.isnan(v):
-            return None
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return round(v, 6)
+        return None if math.isnan(v) else json_number(v, 6)
     return v
 
 

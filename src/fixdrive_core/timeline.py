@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from stlrobust.jsonnum import json_number
+
 from .localise import nice_ticks, tick_label
 
 __all__ = ["LawTimeline", "MomentMark", "robustness_timelines", "timeline_svg"]
@@ -81,10 +83,7 @@ class LawTimeline:
 
 
 def _jf(v: float) -> float | str:
-    v = float(v)
-    if math.isinf(v):
-        return "inf" if v > 0 else "-inf"
-    return round(v, 6)
+    return json_number(float(v), 6)
 
 
 def _series(record: Any, spec: Any, delta: float, mode: str) -> tuple[np.ndarray, dict[str, Any]]:

@@ -18,6 +18,7 @@ from typing import Any
 
 from . import ast
 from .evaluation import check_semantics, evaluate, truncated_only
+from .jsonnum import json_number
 from .normalize import normalize
 from .offline import mode_code
 from .prefix import _delta, first_below_array, prefix_robustness
@@ -27,8 +28,8 @@ __all__ = ["Moment", "RuleResult", "LawResult", "LawReport", "evaluate_laws", "s
 
 
 def _num(x: float) -> float | str:
-    # JSON has no infinities: print them as strings
-    return x if math.isfinite(x) else ("inf" if x > 0 else "-inf")
+    # a NaN robustness (LawBreaker's semantics has no answer there) has always been written "-inf"
+    return "-inf" if math.isnan(x) else json_number(x)
 
 
 @dataclass(frozen=True)

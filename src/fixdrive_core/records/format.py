@@ -33,6 +33,8 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+from stlrobust.jsonnum import json_number
+
 from .. import scene as sc
 from .errors import RecordError
 
@@ -48,9 +50,7 @@ _MISSING = dataclasses.MISSING
 def _encode_float(x: float) -> float | str:
     if math.isnan(x):
         raise ValueError("NaN cannot be stored in a record")
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    return x
+    return json_number(x)
 
 
 def _default_of(f: dataclasses.Field) -> Any:
