@@ -21,8 +21,9 @@ borrow was active and its lateral target lay there too (a return from a borrow i
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
-from dataclasses import asdict, dataclass
+from collections.abc import Callable, Iterable
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
 
 import numpy as np
 
@@ -121,25 +122,60 @@ def compute_metrics(
     )
 
 
+def _over(rule: str, of: str | None = None) -> Any:
+    """A suite field: ``rule`` (a key of ``AGGREGATES``) applied to the runs' ``of`` field
+    (the suite field's own name when ``None``)."""
+    return field(metadata={"rule": rule, "of": of})
+
+
+def _share(items: list[Metrics], of: str) -> float:
+    # "decision_ticks/planned_ticks": a ratio of the totals over every run
+    top, bottom = of.split("/")
+    planned = sum(getattr(m, bottom) for m in items)
+    return sum(getattr(m, top) for m in items) / planned if planned else 0.0
+
+
+def _finite_mean(items: list[Metrics], of: str) -> float:
+    # runs with no other road user in sight (an infinite average distance) do not count
+    finite = [getattr(m, of) for m in items if math.isfinite(getattr(m, of))]
+    return float(np.mean(finite)) if finite else math.inf
+
+
+# how a suite field is made from its runs' field, and its value for an empty suite
+AGGREGATES: dict[str, Callable[[list[Metrics], str], Any]] = {
+    "count": lambda items, of: len(items),
+    "rate": lambda items, of: sum(getattr(m, of) for m in items) / len(items) if items else 0.0,
+    "number": lambda items, of: sum(getattr(m, of) for m in items),
+    "total": lambda items, of: float(sum(getattr(m, of) for m in items)),
+    "mean": lambda items, of: float(np.mean([getattr(m, of) for m in items])) if items else 0.0,
+    "finite_mean": _finite_mean,
+    "max": lambda items, of: max(getattr(m, of) for m in items) if items else 0.0,
+    "min": lambda items, of: min(getattr(m, of) for m in items) if items else math.inf,
+    "share": _share,
+}
+
+
 @dataclass(frozen=True, slots=True)
 class SuiteMetrics:
-    runs: int
-    finish_rate: float
-    accidents: int
-    avg_speed_mps: float
-    max_speed_mps: float
-    avg_accel_mps2: float
-    max_accel_mps2: float
-    avg_obstacle_distance_m: float
-    min_obstacle_distance_m: float
-    stop_time_s: float
-    traction_energy_j: float
-    travel_time_s: float
-    avg_jerk_mps3: float
-    max_jerk_mps3: float
-    max_decel_mps2: float
-    junction_stop_time_s: float
-    footprint: float
+    """A suite of runs: each field names how it is made from the runs' ``Metrics``."""
+
+    runs: int = _over("count", "finished")
+    finish_rate: float = _over("rate", "finished")
+    accidents: int = _over("number", "accident")
+    avg_speed_mps: float = _over("mean")
+    max_speed_mps: float = _over("max")
+    avg_accel_mps2: float = _over("mean")
+    max_accel_mps2: float = _over("max")
+    avg_obstacle_distance_m: float = _over("finite_mean")
+    min_obstacle_distance_m: float = _over("min")
+    stop_time_s: float = _over("total")
+    traction_energy_j: float = _over("total")
+    travel_time_s: float = _over("total", "duration_s")
+    avg_jerk_mps3: float = _over("mean")
+    max_jerk_mps3: float = _over("max")
+    max_decel_mps2: float = _over("max")
+    junction_stop_time_s: float = _over("total")
+    footprint: float = _over("share", "decision_ticks/planned_ticks")
 
     def to_dict(self) -> dict[str, float | int]:
         return asdict(self)
@@ -150,26 +186,4 @@ def suite_metrics(runs: Iterable[Metrics]) -> SuiteMetrics:
     totals of stop time, traction energy and travel time (the runs' durations), and the
     footprint: decision ticks over planned ticks, over every run."""
     items = list(runs)
-    if not items:
-        return SuiteMetrics(0, 0.0, 0, 0.0, 0.0, 0.0, 0.0, math.inf, math.inf, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    planned = sum(m.planned_ticks for m in items)
-    finite_avg = [m.avg_obstacle_distance_m for m in items if math.isfinite(m.avg_obstacle_distance_m)]
-    return SuiteMetrics(
-        runs=len(items),
-        finish_rate=sum(m.finished for m in items) / len(items),
-        accidents=sum(m.accident for m in items),
-        avg_speed_mps=float(np.mean([m.avg_speed_mps for m in items])),
-        max_speed_mps=max(m.max_speed_mps for m in items),
-        avg_accel_mps2=float(np.mean([m.avg_accel_mps2 for m in items])),
-        max_accel_mps2=max(m.max_accel_mps2 for m in items),
-        avg_obstacle_distance_m=float(np.mean(finite_avg)) if finite_avg else math.inf,
-        min_obstacle_distance_m=min(m.min_obstacle_distance_m for m in items),
-        stop_time_s=float(sum(m.stop_time_s for m in items)),
-        traction_energy_j=float(sum(m.traction_energy_j for m in items)),
-        travel_time_s=float(sum(m.duration_s for m in items)),
-        avg_jerk_mps3=float(np.mean([m.avg_jerk_mps3 for m in items])),
-        max_jerk_mps3=max(m.max_jerk_mps3 for m in items),
-        max_decel_mps2=max(m.max_decel_mps2 for m in items),
-        junction_stop_time_s=float(sum(m.junction_stop_time_s for m in items)),
-        footprint=sum(m.decision_ticks for m in items) / planned if planned else 0.0,
-    )
+    return SuiteMetrics(**{f.name: AGGREGATES[f.metadata["rule"]](items, f.metadata["of"] or f.name) for f in fields(SuiteMetrics)})
