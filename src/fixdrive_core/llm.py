@@ -42,6 +42,8 @@ from functools import lru_cache
 from typing import Any
 from urllib.parse import urlsplit
 
+from mudrive import strict_json
+
 from .errors import FixdriveInputError, PluginError, ProposalError
 from .protocols import (
     LlmCallRecord,
@@ -365,31 +367,12 @@ def _json_path(parts: Any) -> str:
     return out
 
 
-def _no_constants(name: str) -> Any:
-    raise ValueError(f"{name} is not valid JSON (use a number)")
-
-
-def _where(exc: json.JSONDecodeError) -> str:
-    # some of json's messages end in "at" ("Unterminated string starting at")
-    joint = " " if exc.msg.endswith(" at") else " at "
-    return f"{exc.msg}{joint}line {exc.lineno}, column {exc.colno}"
-
-
-def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in pairs:
-        if key in out:
-            raise ValueError(f"duplicate key {key!r} in an object")
-        out[key] = value
-    return out
-
-
 def _parse_json(text: str) -> Any:
     try:
-        return json.loads(text, parse_constant=_no_constants, object_pairs_hook=_no_duplicates)
+        return strict_json.loads(text)
     except json.JSONDecodeError as exc:
         raise AnswerRejected(
-            "json", [_diag(f"not valid JSON: {_where(exc)}", code="json")]
+            "json", [_diag(f"not valid JSON: {strict_json.where(exc)}", code="json")]
         ) from None
     except (ValueError, RecursionError) as exc:
         raise AnswerRejected("json", [_diag(f"not valid JSON: {exc}", code="json")]) from None

@@ -22,7 +22,7 @@ import json
 import math
 from typing import Any
 
-from . import ast
+from . import ast, strict_json
 from .catalogue import Catalogue, ParamSpec, default_catalogue
 from .checker import bind, normalize, param_expectation
 from .errors import Diagnostic, JsonPath, MudriveError, MudriveSchemaError
@@ -71,33 +71,14 @@ def to_json(program: ast.Program, *, catalogue: Catalogue | None = None) -> dict
 # ----------------------------------------------------------------------------- reading
 
 
-def _reject_constant(name: str) -> Any:
-    raise ValueError(f"{name} is not a JSON number")
-
-
-def _where(exc: json.JSONDecodeError) -> str:
-    # some of json's messages end in "at" ("Unterminated string starting at")
-    joint = " " if exc.msg.endswith(" at") else " at "
-    return f"{exc.msg}{joint}line {exc.lineno}, column {exc.colno}"
-
-
-def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in pairs:
-        if key in out:
-            raise ValueError(f"duplicate key {key!r}")
-        out[key] = value
-    return out
-
-
 def _loads(text: str | bytes, source_name: str) -> Any:
     try:
-        return json.loads(text, object_pairs_hook=_no_duplicates, parse_constant=_reject_constant)
+        return strict_json.loads(text)
     except json.JSONDecodeError as exc:
         raise MudriveSchemaError(
             [
                 Diagnostic(
-                    f"not valid JSON: {_where(exc)}",
+                    f"not valid JSON: {strict_json.where(exc)}",
                     JsonPath(),
                     "json",
                     source_name=source_name,
