@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from stlrobust.errors import HintedError
+
 __all__ = [
     "FixdriveError",
     "FixdriveInputError",
@@ -20,19 +22,11 @@ __all__ = [
 ]
 
 
-class FixdriveError(Exception):
+class FixdriveError(HintedError):
     """Root of every error fixdrive_core raises."""
 
-    def __init__(self, message: str, *, hint: str | None = None) -> None:
-        super().__init__(message)
-        self.message = message
-        self.hint = hint
-
-    def __str__(self) -> str:
-        return self.message if not self.hint else f"{self.message}\nhint: {self.hint}"
-
     def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"error": type(self).__name__, "message": self.message, "hint": self.hint}
+        out = super().to_dict()
         cause = self.__cause__
         if cause is not None:
             to_dict = getattr(cause, "to_dict", None)

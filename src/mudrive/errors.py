@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from stlrobust.errors import HintedError
 from stlrobust.span import SourceSpan, render_excerpt
 
 __all__ = [
@@ -127,19 +128,11 @@ class Diagnostic:
         )
 
 
-class MudriveError(Exception):
+class MudriveError(HintedError):
     """Root of every error mudrive raises on bad input."""
 
-    def __init__(self, message: str, *, hint: str | None = None) -> None:
-        super().__init__(message)
-        self.message = message
-        self.hint = hint
-
-    def __str__(self) -> str:
-        return self.message if not self.hint else f"{self.message}\nhint: {self.hint}"
-
     def to_dict(self) -> dict[str, Any]:
-        return {"error": type(self).__name__, "message": self.message, "hint": self.hint, "diagnostics": []}
+        return {**super().to_dict(), "diagnostics": []}
 
 
 class _DiagnosticError(MudriveError):

@@ -17,6 +17,7 @@ from .span import SourceSpan, render_excerpt
 
 __all__ = [
     "Diagnostic",
+    "HintedError",
     "StlError",
     "StlSyntaxError",
     "StlCheckError",
@@ -66,8 +67,13 @@ class Diagnostic:
         }
 
 
-class StlError(Exception):
-    """Root of every error stlrobust raises on bad input."""
+class HintedError(Exception):
+    """An error for a person to read: a ``message``, an optional ``hint`` on how to fix it,
+    ``str()`` showing both and ``to_dict()`` the same fields as JSON.
+
+    The pattern of every error root of the project: ``StlError`` here, ``MudriveError`` and
+    ``FixdriveError`` build on it (each package keeps its own root to catch).
+    """
 
     def __init__(self, message: str, *, hint: str | None = None) -> None:
         super().__init__(message)
@@ -79,6 +85,10 @@ class StlError(Exception):
 
     def to_dict(self) -> dict[str, Any]:
         return {"error": type(self).__name__, "message": self.message, "hint": self.hint}
+
+
+class StlError(HintedError):
+    """Root of every error stlrobust raises on bad input."""
 
 
 class _DiagnosticError(StlError):
