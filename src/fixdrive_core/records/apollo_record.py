@@ -56,47 +56,33 @@ from ..scene import (
     TrafficLightState,
     TurnSignal,
 )
+from .apollo_codes import (
+    CHASSIS,
+    EGO_GPS_OFFSET_M,
+    EGO_LENGTH_M,
+    EGO_WIDTH_M,
+    LOCALIZATION,
+    MANUAL_INTERVENTION,
+    OBSTACLE_AGENT_TYPES,
+    OBSTACLES,
+    PLANNING,
+    ROUTING,
+    TOPICS,
+    TRAFFIC_LIGHT,
+    UNKNOWN_UNMOVABLE,
+    cyber_record_class,
+)
 from .errors import RecordError
 
 __all__ = ["read_apollo_record", "TOPICS"]
-
-LOCALIZATION = "/apollo/localization/pose"
-CHASSIS = "/apollo/canbus/chassis"
-OBSTACLES = "/apollo/perception/obstacles"
-TRAFFIC_LIGHT = "/apollo/perception/traffic_light"
-PLANNING = "/apollo/planning"
-ROUTING = "/apollo/routing_response"
-TOPICS: dict[str, str] = {
-    LOCALIZATION: "apollo.localization.LocalizationEstimate",
-    CHASSIS: "apollo.canbus.Chassis",
-    OBSTACLES: "apollo.perception.PerceptionObstacles",
-    TRAFFIC_LIGHT: "apollo.perception.TrafficLightDetection",
-    PLANNING: "apollo.planning.ADCTrajectory",
-    ROUTING: "apollo.routing.RoutingResponse",
-}
-_MANUAL_INTERVENTION = 3  # apollo.canbus.Chassis.ErrorCode
-_AGENT_TYPES = {3: AgentType.PEDESTRIAN, 4: AgentType.CYCLIST, 5: AgentType.VEHICLE}
-_UNMOVABLE = 2
-
-
-def _cyber_record():
-    try:
-        from cyber_record.record import Record as CyberRecord
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise RecordError(
-            f"reading Apollo records needs the cyber_record package ({exc})",
-            hint="pip install 'fixdrive[apollo]'",
-        ) from None
-    return CyberRecord
-
 
 def read_apollo_record(
     path: str | Path,
     *,
     road_map: RoadMap | None = None,
-    ego_length_m: float = 4.7,
-    ego_width_m: float = 2.06,
-    gps_offset_m: float = 1.348649,
+    ego_length_m: float = EGO_LENGTH_M,
+    ego_width_m: float = EGO_WIDTH_M,
+    gps_offset_m: float = EGO_GPS_OFFSET_M,
     time_of_day_h: float = 12.0,
 ) -> Record:
     """Read an Apollo cyber record (see the module docstring for what is taken from where).
@@ -107,7 +93,7 @@ def read_apollo_record(
     """
     path = Path(path)
     source = str(path)
-    CyberRecord = _cyber_record()
+    CyberRecord = cyber_record_class("reading")
     files = sorted(p for p in path.iterdir() if ".record" in p.name) if path.is_dir() else [path]
     if not files:
         raise RecordError("the folder holds no .record files", source=source)
@@ -334,7 +320,7 @@ def _ego(box: Box, chassis: Any, plan: Any, pose: Any, accel: float) -> Ego:
         engine_on=bool(chassis.engine_started),
         turn_signal=TurnSignal(turn) if turn in (0, 1, 2, 3) else TurnSignal.NONE,
         planned_turn=PlannedTurn(planned) if planned in (0, 1, 2, 3) else PlannedTurn.FORWARD,
-        manual_intervention=int(chassis.error_code) == _MANUAL_INTERVENTION,
+        manual_intervention=int(chassis.error_code) == MANUAL_INTERVENTION,
     )
 
 
@@ -353,10 +339,10 @@ def _parse_obstacles(msg: Any) -> tuple[list[tuple[str, AgentType, Box, float, b
         specs.append(
             (
                 str(o.id),
-                _AGENT_TYPES.get(int(o.type), AgentType.UNKNOWN),
+                OBSTACLE_AGENT_TYPES.get(int(o.type), AgentType.UNKNOWN),
                 box,
                 math.sqrt(sum(_f(v, c) ** 2 for c in "xyz")),
-                int(o.type) == _UNMOVABLE,
+                int(o.type) == UNKNOWN_UNMOVABLE,
             )
         )
     return specs, polys

@@ -47,8 +47,21 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..scene import Agent, AgentType, Ego, PlannedTurn, Record, TrafficLightState
-from .apollo_record import CHASSIS, LOCALIZATION, OBSTACLES, PLANNING, ROUTING, TRAFFIC_LIGHT
+from ..scene import Agent, Ego, PlannedTurn, Record, TrafficLightState
+from .apollo_codes import (
+    AGENT_OBSTACLE_TYPES,
+    CHASSIS,
+    EGO_GPS_OFFSET_M,
+    LOCALIZATION,
+    MANUAL_INTERVENTION,
+    OBSTACLES,
+    PLANNING,
+    ROUTING,
+    TRAFFIC_LIGHT,
+    UNKNOWN_MOVABLE,
+    UNKNOWN_UNMOVABLE,
+    cyber_record_class,
+)
 from .errors import RecordError
 
 __all__ = [
@@ -65,10 +78,6 @@ __all__ = [
     "routing_message",
 ]
 
-# apollo.perception.PerceptionObstacle.Type
-_VEHICLE, _PEDESTRIAN, _BICYCLE, _UNKNOWN_MOVABLE, _UNKNOWN_UNMOVABLE = 5, 3, 4, 1, 2
-_APOLLO_TYPES = {AgentType.VEHICLE: _VEHICLE, AgentType.PEDESTRIAN: _PEDESTRIAN, AgentType.CYCLIST: _BICYCLE}
-_MANUAL_INTERVENTION = 3  # apollo.canbus.Chassis.ErrorCode
 _COMPLETE_MANUAL, _COMPLETE_AUTO_DRIVE = 0, 1  # apollo.canbus.Chassis.DrivingMode
 _INT32_MAX = 2**31 - 1
 _OVERTAKE_MARK_M = 1.0  # the scene keeps only the flag, not the planner's buffer
@@ -101,21 +110,10 @@ def _pb():
     return chassis_pb2, localization_pb2, perception_obstacle_pb2, traffic_light_detection_pb2, planning_pb2, routing_pb2
 
 
-def _cyber_writer():
-    try:
-        from cyber_record.record import Record as CyberRecord
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise RecordError(
-            f"writing Apollo records needs the cyber_record package ({exc})",
-            hint="pip install 'fixdrive[apollo]'",
-        ) from None
-    return CyberRecord
-
-
 def require_apollo_extra() -> None:
     """Raise ``RecordError`` (naming the ``apollo`` extra) unless cyber_record and
     wheelos-msgs import: lets a caller fail before a long batch instead of after it."""
-    _cyber_writer()
+    cyber_record_class("writing")
     _pb()
 
 
@@ -126,7 +124,7 @@ def _header(msg: Any, time_s: float, module: str, sequence_num: int | None = Non
         msg.header.sequence_num = sequence_num
 
 
-def localization_message(ego: Ego, time_s: float, *, sequence_num: int | None = None, gps_offset_m: float = 1.348649) -> Any:
+def localization_message(ego: Ego, time_s: float, *, sequence_num: int | None = None, gps_offset_m: float = EGO_GPS_OFFSET_M) -> Any:
     """``apollo.localization.LocalizationEstimate`` of the ego at ``time_s`` (seconds).
 
     Apollo localises the rear axle: the position is ``gps_offset_m`` behind the box centre
@@ -180,7 +178,7 @@ def chassis_message(ego: Ego, time_s: float) -> Any:
     msg.signal.emergency_light = ego.hazard_lights
     if ego.manual_intervention:
         msg.driving_mode = _COMPLETE_MANUAL
-        msg.error_code = _MANUAL_INTERVENTION
+        msg.error_code = MANUAL_INTERVENTION
     else:
         msg.driving_mode = _COMPLETE_AUTO_DRIVE
     return msg
@@ -208,10 +206,10 @@ def obstacles_message(agents: Iterable[Agent], time_s: float, *, ids: dict[str, 
         o.velocity.y = agent.speed_mps * math.sin(box.heading_rad)
         o.velocity.z = 0.0
         o.length, o.width, o.height = box.length_m, box.width_m, height_m
-        if agent.type in _APOLLO_TYPES:
-            o.type = _APOLLO_TYPES[agent.type]
+        if agent.type in AGENT_OBSTACLE_TYPES:
+            o.type = AGENT_OBSTACLE_TYPES[agent.type]
         else:
-            o.type = _UNKNOWN_UNMOVABLE if agent.is_static else _UNKNOWN_MOVABLE
+            o.type = UNKNOWN_UNMOVABLE if agent.is_static else UNKNOWN_MOVABLE
         for px, py in box_corners(box).tolist():
             p = o.polygon_point.add()
             p.x, p.y, p.z = px, py, 0.0
@@ -287,7 +285,7 @@ def apollo_messages(
     record: Record,
     *,
     start_ns: int = 0,
-    gps_offset_m: float = 1.348649,
+    gps_offset_m: float = EGO_GPS_OFFSET_M,
     ids: dict[str, int] | None = None,
 ) -> Iterable[tuple[str, Any, int]]:
     """``(topic, message, t_ns)`` of ``record`` in time order (see the module docstring).
@@ -337,7 +335,7 @@ def write_apollo_record(
     path: str | Path,
     *,
     start_ns: int = 0,
-    gps_offset_m: float = 1.348649,
+    gps_offset_m: float = EGO_GPS_OFFSET_M,
 ) -> ApolloRecordWritten:
     """Write ``record`` as an Apollo cyber record at ``path`` (see the module docstring).
 
@@ -363,7 +361,7 @@ def write_apollo_messages(path: str | Path, messages: Iterable[tuple[str, Any, i
     (a reader would take it for a record) and names it.
     """
     path = Path(path)
-    CyberRecord = _cyber_writer()
+    CyberRecord = cyber_record_class("writing")
     _pb()
     count = 0
     try:

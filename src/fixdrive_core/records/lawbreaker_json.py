@@ -27,7 +27,6 @@ from typing import Any
 
 from ..scene import (
     Agent,
-    AgentType,
     Box,
     Ego,
     LightColor,
@@ -42,27 +41,15 @@ from ..scene import (
 )
 from . import _fastjson
 from ._gc import gc_paused
+from .apollo_codes import EGO_GPS_OFFSET_M, OBSTACLE_AGENT_TYPES, UNKNOWN_UNMOVABLE
 from .errors import RecordError
 
 __all__ = ["read_lawbreaker_json", "parse_lawbreaker_json", "from_lawbreaker_dict", "EGO_GPS_OFFSET_M", "NO_FEATURE_M"]
 
-# TracePreprocess.get_ego_polygon: the localisation point sits 1.348649 m behind the centre
-# of the ego's box (gps_offset = -1.348649; the front edge is at length/2 - gps_offset).
-EGO_GPS_OFFSET_M = 1.348649
 # The bridge writes 200 for "no crosswalk / junction / stop line / stop sign within the
 # 200 m look-ahead rectangle" (notes §2); scenes store that as +inf ("none ahead").
 NO_FEATURE_M = 200.0
 
-# Apollo PerceptionObstacle.Type (modules/perception/proto/perception_obstacle.proto)
-_OBSTACLE_TYPES = {
-    0: AgentType.UNKNOWN,  # UNKNOWN
-    1: AgentType.UNKNOWN,  # UNKNOWN_MOVABLE
-    2: AgentType.UNKNOWN,  # UNKNOWN_UNMOVABLE
-    3: AgentType.PEDESTRIAN,
-    4: AgentType.CYCLIST,  # BICYCLE
-    5: AgentType.VEHICLE,
-}
-_UNMOVABLE = 2
 
 # Bridge flags that become signals of the same name (TracePreprocess appends them as 0/1).
 _FLAG_EXTRAS = ("isLaneChanging", "isOverTaking", "isTurningAround", "PriorityNPCAhead", "PriorityPedsAhead")
@@ -346,10 +333,10 @@ def _scene_fast(state: dict, time_s: float, seq: int, weather: Weather, time_of_
         type_code = _code(obs["type"], 6)
         agent = Agent(
             id=name,
-            type=_OBSTACLE_TYPES[type_code],
+            type=OBSTACLE_AGENT_TYPES[type_code],
             box=Box(_n(pos["x"]), _n(pos["y"]), _n(obs["theta"]), _n(obs["length"]), _n(obs["width"])),
             speed_mps=_n(obs["speed"]),
-            is_static=type_code == _UNMOVABLE,
+            is_static=type_code == UNKNOWN_UNMOVABLE,
             distance_to_ego_m=_n(obs["distToEgo"]),
         )
         agents.append(agent)
