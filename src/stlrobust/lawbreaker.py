@@ -51,6 +51,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from . import ast
+from .check import collect_signals
 from .errors import StlEvaluationError, TraceError
 from .prefix import _delta
 
@@ -322,18 +323,7 @@ def _formula_of(spec: Any) -> ast.Node:
     return node
 
 
-def _signal_names(node: ast.Node) -> set[str]:
-    names: set[str] = set()
-    stack = [node]
-    while stack:
-        n = stack.pop()
-        if isinstance(n, ast.Signal):
-            names.add(n.name)
-        stack.extend(ast.children(n))
-    return names
-
-
-def _points(trace: "Trace", names: set[str], k: int | None = None) -> dict[str, Points]:
+def _points(trace: "Trace", names: frozenset[str], k: int | None = None) -> dict[str, Points]:
     trace.require(names)
     time = trace.time if k is None else trace.time[:k]
     t = time.tolist()
@@ -347,7 +337,7 @@ def _points(trace: "Trace", names: set[str], k: int | None = None) -> dict[str, 
 def evaluate(spec: "Spec | ast.Node", trace: "Trace") -> list[tuple[float, float]]:
     """The robustness signal as rtamt 0.2.8 returns it: ``[(t, rho), ...]`` change points."""
     node = _formula_of(spec)
-    result = _Evaluator(_points(trace, _signal_names(node))).formula(node)
+    result = _Evaluator(_points(trace, collect_signals(node))).formula(node)
     return [(float(t), float(v)) for t, v in result]
 
 
@@ -355,7 +345,7 @@ def robustness(spec: "Spec | ast.Node", trace: "Trace", **kwargs: Any) -> float:
     """ρ at the first time stamp, as LawBreaker reports it (``rob[0][1]`` of rtamt 0.2.8)."""
     _no_options(kwargs)
     node = _formula_of(spec)
-    return _first(_Evaluator(_points(trace, _signal_names(node))).formula(node))
+    return _first(_Evaluator(_points(trace, collect_signals(node))).formula(node))
 
 
 def _first(result: Points) -> float:
@@ -390,7 +380,7 @@ def _prefixes(spec: "Spec | ast.Node", trace: "Trace", kwargs: dict[str, Any]):
         raise StlEvaluationError(f"the lawbreaker semantics has no {mode!r} prefix mode", hint="use mode='truncated'")
     _no_options(kwargs)
     node = _formula_of(spec)
-    full = _points(trace, _signal_names(node))
+    full = _points(trace, collect_signals(node))
     windowed = _Windowed.build(node, full, trace.time.tolist())
     for k in range(1, len(trace) + 1):
         if windowed is not None and windowed.applies(k):
