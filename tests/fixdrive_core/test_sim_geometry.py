@@ -13,6 +13,8 @@ from fixdrive_core.records.geometry import polygon_distance
 from fixdrive_core.scene import Box
 from fixdrive_core.sim.geometry import box_corners, box_distances, polyline_path, project_points
 
+import sim_reference as reference
+
 coord = st.floats(-30, 30)
 size = st.floats(0.3, 8)
 angle = st.floats(-math.pi, math.pi)
@@ -85,7 +87,7 @@ def test_the_leader_kernel_matches_its_array_formulation():
             state.v = rng.uniform(0, 12, state.n)
             lane = state.effective_lane()
             g1, v1 = state._leaders(lane)
-            g2, v2 = state._leaders_numpy(lane)
+            g2, v2 = reference.leaders(state, lane)
             np.testing.assert_allclose(g1, g2)
             np.testing.assert_allclose(v1, v2)
 

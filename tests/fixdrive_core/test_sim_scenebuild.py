@@ -14,6 +14,8 @@ from fixdrive_core import scene as sc
 from fixdrive_core.records.format import dumps_record
 from fixdrive_core.sim import scenebuild as sb
 
+import sim_reference as reference
+
 
 @pytest.mark.parametrize("cls", list(sb.FIELDS))
 def test_builders_set_every_field_in_order(cls):
@@ -66,13 +68,13 @@ def test_the_agents_builder_equals_the_per_agent_builders(data):
 def test_the_priority_kernel_matches_its_array_formulation(ex, ey, heading, turning, agents_data):
     from types import SimpleNamespace
 
-    from fixdrive_core.sim.engine import _priority, _priority_numpy
+    from fixdrive_core.sim.engine import _priority
 
     ax, ay, ah, v = (np.array(c, dtype=float) for c in list(zip(*agents_data))[:4])
     types = np.array([a[4] for a in agents_data], dtype=np.int64)
     world, agents = SimpleNamespace(type_codes=types), SimpleNamespace(v=v)
     for plan in (None, SimpleNamespace(priority_npc=False, priority_ped=True)):
-        assert _priority(plan, int(turning), ex, ey, heading, agents, ax, ay, ah, world) == _priority_numpy(plan, int(turning), ex, ey, heading, agents, ax, ay, ah, world)
+        assert _priority(plan, int(turning), ex, ey, heading, agents, ax, ay, ah, world) == reference.priority(plan, int(turning), ex, ey, heading, agents, ax, ay, ah, world)
 
 
 @settings(max_examples=40, deadline=None)
@@ -80,7 +82,7 @@ def test_the_priority_kernel_matches_its_array_formulation(ex, ey, heading, turn
 def test_the_integrate_and_ego_gap_kernels_give_the_same_bits_as_the_arrays(seed, name):
     from fixdrive_core.scenarios import load
     from fixdrive_core.sim.agents import AgentState
-    from fixdrive_core.sim.engine import _ego_gaps, _ego_gaps_numpy
+    from fixdrive_core.sim.engine import _ego_gaps
     from fixdrive_core.sim.world import build_world
 
     rng = np.random.default_rng(seed)
@@ -93,13 +95,13 @@ def test_the_integrate_and_ego_gap_kernels_give_the_same_bits_as_the_arrays(seed
         state.a = rng.uniform(-6, 2, n) if state is fast else fast.a.copy()
         state.lat_target = rng.choice([0.0, 3.5, -3.5], n) if state is fast else fast.lat_target.copy()
     fast.integrate(0.1)
-    plain._integrate_numpy(0.1)
+    reference.integrate(plain, 0.1)
     for got, want in ((fast.s, plain.s), (fast.v, plain.v), (fast.lat, plain.lat)):
         assert got.tobytes() == want.tobytes()
     es, el, al = rng.uniform(-20, 200, n), rng.uniform(-6, 6, n), rng.uniform(-1, 1, n)
     ego_s, d = float(rng.uniform(0, 150)), float(rng.uniform(-2, 2))
     got = _ego_gaps(ego_s, d, 4.7, es, el, al, world.lengths_m, 3.5, fast)
-    assert got.tobytes() == _ego_gaps_numpy(ego_s, d, 4.7, es, el, al, world.lengths_m, 3.5, fast).tobytes()
+    assert got.tobytes() == reference.ego_gaps(ego_s, d, 4.7, es, el, al, world.lengths_m, 3.5, fast).tobytes()
 
 
 @settings(max_examples=60, deadline=None)
@@ -107,7 +109,7 @@ def test_the_integrate_and_ego_gap_kernels_give_the_same_bits_as_the_arrays(seed
 def test_the_idm_kernels_give_the_same_bits_as_the_array_formulation(seed, n):
     import math
 
-    from fixdrive_core.sim.agents import IDM_A_MPS2, IDM_B_MPS2, IDM_S0_M, IDM_T_S, AgentState
+    from fixdrive_core.sim.agents import IDM_A_MPS2, IDM_B_MPS2, IDM_S0_M, IDM_T_S
     from fixdrive_core.sim.kernels import idm_accel, idm_ratio
 
     rng = np.random.default_rng(seed)
@@ -119,7 +121,7 @@ def test_the_idm_kernels_give_the_same_bits_as_the_array_formulation(seed, n):
     idm_ratio(v, v0, env, idx, q)
     out = np.zeros(n)
     idm_accel(v, gap[idx], v_lead[idx], q**4, idx, IDM_S0_M, IDM_T_S, 2 * math.sqrt(IDM_A_MPS2 * IDM_B_MPS2), IDM_A_MPS2, out)
-    want = AgentState._idm(v[idx], gap[idx], v_lead[idx], np.minimum(v0[idx], env[idx]))
+    want = reference.idm(v[idx], gap[idx], v_lead[idx], np.minimum(v0[idx], env[idx]))
     assert out[idx].tobytes() == want.tobytes()
 
 
@@ -232,7 +234,7 @@ _AGENT_SCENARIOS = ["lane_change_left_traffic2", "lane_change_right_traffic2", "
 
 def _assert_same_agent_step(fast, plain, t, ego_gap, ego_speed, colors):
     fast.accelerations(t, 0.0, ego_gap, ego_speed, colors, 0.1)
-    plain._accelerations_numpy(t, 0.0, ego_gap, ego_speed, colors, 0.1)
+    reference.accelerations(plain, t, 0.0, ego_gap, ego_speed, colors, 0.1)
     for key in ("a", "lat_target", "sign_served", "stopped_s", "_env_now"):
         assert getattr(fast, key).tobytes() == getattr(plain, key).tobytes(), (t, key)
     fast.integrate(0.1)
@@ -299,11 +301,11 @@ def test_the_agent_step_kernels_give_the_same_bits_as_the_array_formulation(seed
 @given(st.floats(0, 40), st.floats(-5, 300), st.floats(0, 40), st.floats(0, 40))
 def test_the_idm_kernel_of_one_vehicle_gives_the_bits_of_python_floats(v, gap, v_lead, v0):
     # Python's float ** int is libm's pow, which numba's kernels call as libm_pow
-    from fixdrive_core.sim.agents import IDM_A_MPS2, IDM_B_MPS2, IDM_S0_M, IDM_T_S, AgentState
+    from fixdrive_core.sim.agents import IDM_A_MPS2, IDM_B_MPS2, IDM_S0_M, IDM_T_S
     from fixdrive_core.sim.kernels import _idm_one
 
     got = _idm_one(v, gap, v_lead, v0, IDM_S0_M, IDM_T_S, 2 * math.sqrt(IDM_A_MPS2 * IDM_B_MPS2), IDM_A_MPS2)
-    assert np.float64(got).tobytes() == np.float64(AgentState._idm_one(v, gap, v_lead, v0)).tobytes()
+    assert np.float64(got).tobytes() == np.float64(reference.idm_one(v, gap, v_lead, v0)).tobytes()
 
 
 @settings(max_examples=200, deadline=None)
@@ -330,7 +332,6 @@ def test_the_fused_observation_kernel_gives_what_the_separate_steps_give(seed, n
     from types import SimpleNamespace
 
     from fixdrive_core.scenarios import load
-    from fixdrive_core.sim.engine import _ego_gaps_numpy, _priority_numpy
     from fixdrive_core.sim.kernels import agent_poses, ego_distances, observe, scene_rows
     from fixdrive_core.sim.world import build_world
 
@@ -356,11 +357,11 @@ def test_the_fused_observation_kernel_gives_what_the_separate_steps_give(seed, n
     ax, ay, ah = want_pose[:, 0], want_pose[:, 1], want_pose[:, 2]
     ego_distances(ex, ey, eh, 4.7, 2.06, ax, ay, ah, world.lengths_m, world.widths_m, want_dist)
     scene_rows(want_pose, v, want_dist, 5.0, want_rows)
-    want_gap = _ego_gaps_numpy(ego_s, d, 4.7, want_pose[:, 3], want_pose[:, 4], want_pose[:, 5], world.lengths_m, route.lane_width_m, None)
+    want_gap = reference.ego_gaps(ego_s, d, 4.7, want_pose[:, 3], want_pose[:, 4], want_pose[:, 5], world.lengths_m, route.lane_width_m, None)
     for a, b in ((g, want_g), (pose, want_pose), (dist, want_dist), (rows, want_rows), (gap, want_gap)):
         assert a.tobytes() == b.tobytes()
     min_dist = float(want_dist.min())
-    near = _priority_numpy(None, int(turning), ex, ey, eh, SimpleNamespace(v=v), ax, ay, ah, SimpleNamespace(type_codes=world.type_codes))
+    near = reference.priority(None, int(turning), ex, ey, eh, SimpleNamespace(v=v), ax, ay, ah, SimpleNamespace(type_codes=world.type_codes))
     jam = int(((np.abs(ax) <= jh) & (np.abs(ay) <= jh) & (world.type_codes == 0) & (v < 1.0)).sum())
     assert got == (min_dist, *(near if min_dist < 30.0 else (False, False)), jam)
 

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .kernels import idm_accel, idm_prepare, idm_ratio, idm_step, integrate_agents, leaders
+from .kernels import idm_prepare, idm_step, integrate_agents, leaders
 
 if TYPE_CHECKING:  # pragma: no cover
     # world.py builds its agent tables in this module's terms (behaviour codes, braking
@@ -136,23 +136,6 @@ class AgentState:
         leaders(self.s, self.v, lane.astype(np.float64), self.length, self._same_group, self._same_movement, self._approach_end, _FAR, gap, v_lead)
         return gap, v_lead
 
-    def _leaders_numpy(self, lane: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The array formulation of ``_leaders`` (the kernel is tested against it)."""
-        n = self.n
-        if n < 2:
-            return np.full(n, _FAR), np.zeros(n)
-        ds = self.s[None, :] - self.s[:, None]
-        same = self._same_group & (lane[:, None] == lane[None, :])
-        # different movements share only the approach
-        shared = self._same_movement | ((self.s[:, None] < self._approach_end[:, None]) & (self.s[None, :] < self._approach_end[None, :] + 5.0))
-        gap = ds - 0.5 * (self.length[:, None] + self.length[None, :])
-        valid = same & shared & (ds > 0)
-        np.fill_diagonal(valid, False)
-        gap = np.where(valid, gap, _FAR)
-        j = np.argmin(gap, axis=1)
-        g = gap[np.arange(n), j]
-        return g, np.where(g < _FAR, self.v[j], 0.0)
-
     # ------------------------------------------------------------------ step
     def accelerations(
         self, time_s: float, ego_s: float, ego_gap: np.ndarray, ego_speed: float, colors: dict[str, int], dt_s: float, path_g_m: np.ndarray | None = None
@@ -163,7 +146,8 @@ class AgentState:
         caller has them for this tick already (the engine does, for the poses).
 
         Two kernels (``kernels.idm_prepare``, ``kernels.idm_step``) around numpy's 4th power;
-        ``_accelerations_numpy`` is the array formulation they are tested against, bit for bit.
+        ``tests/fixdrive_core/sim_reference.py`` holds the array formulation they are tested
+        against, bit for bit.
         """
         n = self.n
         if n == 0:
@@ -224,126 +208,10 @@ class AgentState:
         a[idx] = np.where(rem < self.v[idx] ** 2 / (2 * 3.0) + 1.0, np.minimum(a[idx], -need), a[idx])
         return a
 
-    def _accelerations_numpy(
-        self, time_s: float, ego_s: float, ego_gap: np.ndarray, ego_speed: float, colors: dict[str, int], dt_s: float, path_g_m: np.ndarray | None = None
-    ) -> None:
-        """The array formulation of ``accelerations`` (the kernels are tested against it)."""
-        w = self.world
-        n = self.n
-        if n == 0:
-            return
-        # scripted: move towards the script's current target speed (the same code as the kernels' path)
-        a = self._scripted_accelerations(time_s, ego_s, dt_s)
-        if len(self.idm_idx):
-            g = w.path_offset_m + np.minimum(self.s, self.path_len) if path_g_m is None else path_g_m
-            self._env_now = np.interp(g, w.table_g_m, self._env_table)
-            lane = self.effective_lane()
-            gap, v_lead = self._leaders(lane)
-            use_ego = ego_gap < gap
-            gap = np.where(use_ego, ego_gap, gap)
-            v_lead = np.where(use_ego, ego_speed, v_lead)
-            idx = self.idm_idx
-            g, vl = gap[idx], v_lead[idx]
-            # stop lines: red/yellow lights and unserved stop signs are virtual stopped leaders
-            # Python floats here: the same IEEE arithmetic as numpy's scalars (``**`` is libm's pow
-            # in both) without a numpy scalar per operation
-            s_l, v_l, len_l = (self.s.tolist(), self.v.tolist(), self.length.tolist()) if self._idm_stop_lines else ((), (), ())
-            for k, i, ag in self._idm_stop_lines:
-                front = s_l[i] + 0.5 * len_l[i]
-                d = ag.stop_line_s_m - front
-                if d < -0.5:
-                    continue
-                stop = False
-                v_i = v_l[i]
-                if ag.light_id is not None and colors.get(ag.light_id, 3) in (1, 2, 0):
-                    stop = v_i**2 / (2 * max(d, 0.05)) <= 3.0 or v_i < 0.1
-                elif ag.stop_sign and not self.sign_served[i]:
-                    stop = True
-                    if d < 2.0 and v_i < 0.1:
-                        self.stopped_s[i] += dt_s
-                        if self.stopped_s[i] >= STOP_SIGN_WAIT_S:
-                            self.sign_served[i] = True
-                            stop = False
-                if stop and d + 0.5 < g[k]:
-                    g[k] = max(d + 0.5, 0.01)
-                    vl[k] = 0.0
-            q = np.empty(len(idx))
-            idm_ratio(self.v, self.v0, self._env_now, idx, q)
-            idm_accel(self.v, g, vl, q**4, idx, IDM_S0_M, IDM_T_S, 2 * math.sqrt(IDM_A_MPS2 * IDM_B_MPS2), IDM_A_MPS2, a)
-            self._step += 1
-            if self._step % MOBIL_PERIOD_STEPS == 0 and self._mobil.any():
-                self._mobil_step(lane, gap, v_lead, ego_gap)
-        a[self._static] = 0.0
-        self.a = a
-
-    def _v0_eff(self, idx: np.ndarray) -> np.ndarray:
-        return np.minimum(self.v0[idx], self._env_now[idx])
-
-    def _v0_one(self, i: int) -> float:
-        return min(float(self.v0[i]), float(self._env_now[i]))
-
-    @staticmethod
-    def _idm_one(v: float, gap: float, v_lead: float, v0: float) -> float:
-        """The IDM acceleration of one vehicle (scalar twin of ``_idm``)."""
-        s_star = IDM_S0_M + max(0.0, v * IDM_T_S + v * (v - v_lead) / (2 * math.sqrt(IDM_A_MPS2 * IDM_B_MPS2)))
-        acc = IDM_A_MPS2 * (1.0 - (v / max(v0, 0.1)) ** 4 - (s_star / max(gap, 0.1)) ** 2)
-        return min(max(acc, -6.0), IDM_A_MPS2)
-
-    @staticmethod
-    def _idm(v: np.ndarray, gap: np.ndarray, v_lead: np.ndarray, v0: np.ndarray) -> np.ndarray:
-        s_star = IDM_S0_M + np.maximum(0.0, v * IDM_T_S + v * (v - v_lead) / (2 * math.sqrt(IDM_A_MPS2 * IDM_B_MPS2)))
-        free = 1.0 - (v / np.maximum(v0, 0.1)) ** 4
-        inter = (s_star / np.maximum(gap, 0.1)) ** 2
-        acc = IDM_A_MPS2 * (free - inter)
-        return np.clip(acc, -6.0, IDM_A_MPS2)
-
-    def _mobil_step(self, lane: np.ndarray, gap: np.ndarray, v_lead: np.ndarray, ego_gap: np.ndarray) -> None:
-        # only a vehicle held up by its leader can gain from a change (MOBIL's incentive term)
-        held = self._mobil & self.idm & (gap < MOBIL_LOOKAHEAD_M) & (v_lead < self.v0 - 0.5)
-        for i in np.flatnonzero(held):
-            if abs(self.lat[i] - self.lat_target[i]) > 0.05:
-                continue  # already changing
-            a_cur = self._idm_one(float(self.v[i]), float(gap[i]), float(v_lead[i]), self._v0_one(i))
-            best, best_gain = None, MOBIL_THRESHOLD_MPS2
-            for step in (-1, 1):
-                new_lane = lane[i] + step
-                if not 0 <= new_lane < self._lane_count[i]:
-                    continue
-                same = self._same_group[i] & (lane == new_lane)
-                same[i] = False
-                ds = self.s - self.s[i]
-                half = 0.5 * (self.length + self.length[i])
-                ahead = same & (ds > 0)
-                behind = same & (ds <= 0)
-                if (same & (np.abs(ds) < half + 1.0)).any():
-                    continue
-                g_new = (ds - half)[ahead].min() if ahead.any() else _FAR
-                vl_new = self.v[ahead][np.argmin((ds - half)[ahead])] if ahead.any() else 0.0
-                a_new = self._idm_one(float(self.v[i]), float(g_new), float(vl_new), self._v0_one(i))
-                gain = a_new - a_cur
-                if behind.any():
-                    f = np.flatnonzero(behind)[np.argmax(ds[behind])]
-                    g_f = -ds[f] - half[f]
-                    a_f_new = self._idm_one(float(self.v[f]), float(g_f), float(self.v[i]), self._v0_one(f))
-                    if a_f_new < -MOBIL_B_SAFE_MPS2:
-                        continue
-                    gain += MOBIL_POLITENESS * (a_f_new - self.a[f])
-                if gain > best_gain:
-                    best, best_gain = step, gain
-            if best is not None:
-                self.lat_target[i] = self.lat[i] + best * self.lane_width[i]
-
     def integrate(self, dt_s: float) -> None:
         """Move every agent by one step, in place (numba kernel)."""
         integrate_agents(self.s, self.v, self.a, self.lat, self.lat_target, self.path_len, dt_s, LATERAL_SPEED_MPS * dt_s)
 
-    def _integrate_numpy(self, dt_s: float) -> None:
-        """The array formulation of ``integrate`` (the kernel is tested against it)."""
-        v_new = np.maximum(self.v + self.a * dt_s, 0.0)
-        self.s = np.minimum(self.s + 0.5 * (self.v + v_new) * dt_s, self.path_len)
-        self.v = np.where(self.s >= self.path_len, 0.0, v_new)
-        dlat = np.clip(self.lat_target - self.lat, -LATERAL_SPEED_MPS * dt_s, LATERAL_SPEED_MPS * dt_s)
-        self.lat = self.lat + dlat
 
 
 def _approach_end(a) -> float:

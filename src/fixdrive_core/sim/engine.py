@@ -392,13 +392,6 @@ def _ego_gaps(s, d, L, aes, ael, al, lengths, lane_w, agents) -> np.ndarray:
     return out
 
 
-def _ego_gaps_numpy(s, d, L, aes, ael, al, lengths, lane_w, agents) -> np.ndarray:
-    """The array formulation of ``_ego_gaps`` (the kernel ``ego_gaps`` is tested against it)."""
-    same = (al > 0.7) & (np.abs(ael - d) < 0.5 * lane_w + 0.5) & (aes < s)
-    gap = s - aes - 0.5 * (L + lengths)
-    return np.where(same, np.maximum(gap, 0.01), math.inf)
-
-
 def _priority(plan, turn, ex, ey, heading, agents, ax, ay, ah, world) -> tuple[bool, bool]:
     """LawBreaker's PriorityNPCAhead / PriorityPedsAhead (bridge ``_sub_Find_Priority_NPCs_and_Peds``), approximately.
 
@@ -412,26 +405,3 @@ def _priority(plan, turn, ex, ey, heading, agents, ax, ay, ah, world) -> tuple[b
         return npc, ped
     near_npc, near_ped = priority_scan(ex, ey, heading, math.cos(heading), math.sin(heading), bool(turn), ax, ay, ah, agents.v, world.type_codes)
     return npc or near_npc, ped or near_ped
-
-
-def _priority_numpy(plan, turn, ex, ey, heading, agents, ax, ay, ah, world) -> tuple[bool, bool]:
-    """The array formulation of ``_priority`` (the kernel ``priority_scan`` is tested against it)."""
-    npc = plan is not None and plan.priority_npc
-    ped = plan is not None and plan.priority_ped
-    if ax is None:
-        return npc, ped
-    dx, dy = ax - ex, ay - ey
-    c, s_ = math.cos(heading), math.sin(heading)
-    lon = dx * c + dy * s_
-    latd = -dx * s_ + dy * c
-    rng = np.hypot(dx, dy)
-    types = world.type_codes
-    if turn:
-        diff = np.abs(np.remainder(ah - heading + math.pi, 2 * math.pi) - math.pi)
-        crossing = (diff > math.pi / 4) & (diff < 3 * math.pi / 4) & (lon > 0) & (rng < 30.0) & (types == 0) & (agents.v > 0.5)
-        npc = npc or bool(crossing.any())
-        ped = ped or bool(((types == 1) & (rng < 10.0) & (lon > -2.0)).any())
-    ahead = (lon > 0) & (np.abs(latd) < 2.0)
-    npc = npc or bool((ahead & (types == 0) & (rng < 3.0 + 2.5)).any())
-    ped = ped or bool((ahead & (types == 1) & (rng < 3.0 + 2.5)).any())
-    return npc, ped

@@ -5,8 +5,8 @@ the planner ``path_ahead`` (path tests and the agents ahead) and ``static_blocke
 agents ``idm_prepare`` / ``idm_step`` (envelope, lanes, leaders, stop lines, IDM, MOBIL) and
 ``integrate_agents``, a program's sensing ``sector_scan``. Each kernel has a plain numpy or
 Python counterpart it is tested against, bit for bit where the record depends on it
-(``geometry.box_distances``, ``numpy.interp``, the ``_numpy`` / ``_python`` twins in the
-simulator's modules); they exist because a tick touches every agent several times and the
+(``geometry.box_distances``, ``numpy.interp``, the reference formulations of
+``tests/fixdrive_core/sim_reference.py`` and the planner's ``_numpy`` / ``_python`` twins); they exist because a tick touches every agent several times and the
 per-call cost of small numpy operations dominated the run time. No ``fastmath``, so no fused
 multiply-adds: the same operations in the same order give the same bits. Compiled lazily on
 the first call, never at import, and kept in stlrobust's on-disk kernel cache under the
@@ -160,7 +160,7 @@ def leaders(s, v, lane, length, same_group, same_movement, approach_end, far, ga
     """Gap to and speed of the nearest agent ahead in the same lane of the same road, per agent.
 
     Agents of different movements share a lane only on the approach (before the junction).
-    The twin of ``AgentState._leaders_numpy``.
+    The twin of ``leaders`` in tests/fixdrive_core/sim_reference.py.
     """
     n = len(s)
     for i in range(n):
@@ -274,7 +274,7 @@ def static_blocker(s, lat_buffer, ego_wid, static_speed, es, el, al, v, width):
 
 @_jit
 def priority_scan(ex, ey, heading, c, s_, turning, ax, ay, ah, v, types):
-    """The array tests of ``engine._priority`` (the twin of ``engine._priority_numpy``): (npc, ped).
+    """The array tests of ``engine._priority`` (the twin of ``priority`` in tests/fixdrive_core/sim_reference.py): (npc, ped).
 
     While turning, a moving vehicle crossing (heading difference in (π/4, 3π/4)) within 30 m
     ahead, or a pedestrian within 10 m not behind; always, a vehicle or pedestrian within
@@ -307,7 +307,7 @@ def priority_scan(ex, ey, heading, c, s_, turning, ax, ay, ah, v, types):
 
 @_jit
 def integrate_agents(s, v, a, lat, lat_target, path_len, dt, lat_step):
-    """One trapezoidal step of every agent, in place (the twin of ``AgentState._integrate_numpy``).
+    """One trapezoidal step of every agent, in place (the twin of ``integrate`` in tests/fixdrive_core/sim_reference.py).
 
     Speeds never go below 0 and stop at the end of the path; the lateral offset moves
     towards its target by at most ``lat_step``. The same operations in the same order as
@@ -331,7 +331,7 @@ def integrate_agents(s, v, a, lat, lat_target, path_len, dt, lat_step):
 def ego_gaps(s, d, ego_len, es, el, al, length, lane_w, out):
     """Gap from each agent to the ego when the ego drives ahead of it in its lane (IDM leader), else inf.
 
-    The twin of ``engine._ego_gaps_numpy``.
+    The twin of ``ego_gaps`` in tests/fixdrive_core/sim_reference.py.
     """
     half_lane = 0.5 * lane_w + 0.5
     for i in range(len(es)):
@@ -407,7 +407,7 @@ def idm_prepare(
     ego_gap, ego_speed, v0, idm_idx, sl_pos, sl_agent, sl_line_s, sl_color, sl_sign, sign_served, stopped_s, dt, wait_s,
     lane, gap, v_lead, env_now, g_idm, vl_idm, q,
 ):
-    """The IDM agents' inputs for one tick, the twin of the first half of ``AgentState._accelerations_numpy``.
+    """The IDM agents' inputs for one tick, the twin of the first half of ``accelerations`` in tests/fixdrive_core/sim_reference.py.
 
     Fills the curve-speed envelope at each agent's position (``numpy.interp``), the effective
     lane (route lane + ``numpy.rint`` of lat / lane width), the leader gap and speed
@@ -459,7 +459,7 @@ def idm_prepare(
 
 @_jit
 def _idm_one(v, gap, v_lead, v0, s0, t_gap, comfort, a_max):
-    """``AgentState._idm_one``: Python's ``**`` is libm's pow."""
+    """The IDM acceleration of one vehicle (``idm_one`` of tests/fixdrive_core/sim_reference.py): Python's ``**`` is libm's pow."""
     s_star = s0 + max(0.0, v * t_gap + v * (v - v_lead) / comfort)
     acc = a_max * (1.0 - libm_pow(v / max(v0, 0.1), 4.0) - libm_pow(s_star / max(gap, 0.1), 2.0))
     return min(max(acc, -6.0), a_max)
@@ -473,7 +473,7 @@ def idm_step(
 ):
     """IDM's accelerations into ``a`` (``idm_accel``), MOBIL's lane choice on the ticks it runs, static agents at 0.
 
-    MOBIL is the twin of ``AgentState._mobil_step``: a vehicle held up by its leader (gap
+    MOBIL is the twin of ``_mobil_step`` in tests/fixdrive_core/sim_reference.py: a vehicle held up by its leader (gap
     below ``lookahead``, leader slower than v0 − 0.5) that is not changing already looks at
     the lane below, then the lane above. A lane with a vehicle within half the two lengths
     + 1 m of it is out; the incentive is its IDM acceleration there minus here (``gap`` and
