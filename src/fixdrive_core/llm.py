@@ -1,6 +1,6 @@
 """μDrive repairs from an LLM: an OpenAI-compatible client and the validating proposer.
 
-FixDrive step 3 (``notes/fixdrive-method.md``): the prompt goes to the model with the
+FixDrive step 3 (the paper, arXiv 2502.08260; docs/fixdrive.md §4): the prompt goes to the model with the
 μDrive JSON Schema as a function (OpenAI "function calling", strict mode, the function
 forced), so an answer is structured by construction. The model is still outside our
 control, so every answer goes through the same gate:

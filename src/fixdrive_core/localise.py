@@ -1,7 +1,7 @@
 """Problem localisation: the violation and near-miss moments of a trace (FixDrive step 1).
 
 For a property φ and a trace π = ⟨π0 … πn⟩, with π^k the prefix ⟨π0 … πk⟩
-(``notes/fixdrive-method.md``, "Pipeline"):
+(the FixDrive paper's definition; docs/fixdrive.md §1):
 
 * the **violation moment** is the smallest k with ρ(φ, π^k) ≤ 0, when the violation is
   inevitable there: in ``interval`` mode that is what the upper bound says; in

@@ -5,7 +5,7 @@ the two moments → propose repairs (search or LLM) → verify every candidate o
 (in parallel, through the executor) → choose the most frequently successful → check the
 regression suite (no new violation or accident, finish rate not lower) → report.
 
-``notes/fixdrive-method.md`` is the method; ``docs/repair.md`` this loop. With the LLM
+The FixDrive paper (arXiv 2502.08260) is the method; ``docs/repair.md`` this loop. With the LLM
 proposer a second round sends the verification results back as feedback when no
 candidate passes every seed (``PipelineConfig.feedback_rounds``).
 

@@ -1,6 +1,6 @@
 """The multimodal prompt of FixDrive step 2: six text parts and two pictures.
 
-The paper's parts (``notes/fixdrive-method.md``, "Pipeline", step 2), in order:
+The paper's parts (the FixDrive paper, arXiv 2502.08260, step 2; docs/fixdrive.md §3), in order:
 
 1. **identity**: the model acts as a driver (and writes μDrive rules);
 2. **weather**: one sentence on rain, fog, snow and visibility ("nothing noteworthy" when

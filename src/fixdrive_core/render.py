@@ -1,7 +1,7 @@
 """Bird's-eye pictures of one scene: the images of the FixDrive prompt.
 
 The FixDrive paper sends two Apollo Dreamview screenshots to the model (the near-miss and
-the violation moment; ``notes/fixdrive-method.md``, step 2). Dreamview cannot run here, so
+the violation moment; the paper's step 2, docs/fixdrive.md §2). Dreamview cannot run here, so
 this module draws the same content with Pillow:
 
 * the ego as a solid blue box with a white outline and an arrow (labelled ``EGO``);

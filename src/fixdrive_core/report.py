@@ -9,7 +9,7 @@ regression suite's metrics before and after, with the change in percent), and th
 The HTML page is self-contained: the pictures are embedded as ``data:`` URLs, there is no
 script and no external resource, so it opens offline from any folder.
 
-Fix and Pass (``notes/fixdrive-method.md``, evaluation): *Fix* is the share of the proposed
+Fix and Pass (the FixDrive paper's evaluation, arXiv 2502.08260): *Fix* is the share of the proposed
 candidates that make the violating replay pass (the record's own seed); *Pass* is the pass
 rate over every seed of the chosen (most frequently successful, regression-free) repair.
 """

@@ -57,7 +57,7 @@ def box_distance_m(a: Box, b: Box) -> float:
     """Distance between two oriented boxes' outlines in metres; 0 when they overlap.
 
     The same measure LawBreaker's ``distToEgo`` uses (polygon to polygon,
-    ``notes/lawbreaker-dialect.md`` §2).
+    LawBreaker's ``bridge/lgsvl_method.py``).
     """
     pa, pb = box_corners(a), box_corners(b)
     if not _separated(pa, pb):

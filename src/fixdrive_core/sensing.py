@@ -2,7 +2,7 @@
 
 The dependency runs this way (fixdrive_core builds on mudrive; mudrive never imports
 fixdrive_core). The derivation follows PlanGuard's ``OnLanePlanning::envrionment_monitor``
-(notes/mudrive-language.md §2.1) as far as a scene without a map allows:
+(docs/interpreter.md §6) as far as a scene without a map allows:
 
 * ego: speed (m/s -> km/h), acceleration; ``ego_stopped`` below 0.5 km/h (the threshold
   LawBreaker's laws use for "stopped");

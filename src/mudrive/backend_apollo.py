@@ -1,4 +1,4 @@
-"""Compile a μDrive program to the ``once.txt`` format of the μDrive Apollo fork (notes §1.4).
+"""Compile a μDrive program to the ``once.txt`` format of the μDrive Apollo fork (docs/mudrive.md §5).
 
 The format, as read by ``UserIntercation::Read_real``
 (AnonymouName/PlanGuard ``planning/planning_base/common/user_intercation.cc``)::
@@ -15,7 +15,7 @@ event, condition and action its atom or lines and the value format (``as_written
 number as the program writes it; speeds become m/s through ``mudrive.parameters.kmh_to_mps``).
 
 The backend is level-triggered and has no names, no negation, no ``until`` and no edges
-(notes §3), so the compiler **refuses**, with one located diagnostic per problem:
+(PlanGuard's ``UserIntercation::Update_real``), so the compiler **refuses**, with one located diagnostic per problem:
 
 * ``until`` (the backend cannot latch a rule);
 * a command event trigger (``stopping``, ...: a one-tick user command has no sensed key);
@@ -24,12 +24,13 @@ The backend is level-triggered and has no names, no negation, no ``until`` and n
   ``>=``; ``!is_traffic_light(red)`` has no single-atom complement;
 * names with no backend key (``obstacle_distance_leq``, ``all_change_lane``, ...);
 * values <= 0 written from a parameter: the backend reads 0 as "unset" and keeps its
-  baseline (notes §3.6b), so ``cruise_speed(0)`` would silently do nothing (use ``stop``);
+  baseline (``UserIntercation::Get_value``: ``real > 0 ? real : ...``), so ``cruise_speed(0)`` would silently do nothing (use ``stop``);
 * two keyed rules whose headers end in the same atom: the backend keys rules by their last
-  atom and the later one would silently replace the earlier (notes §3.1).
+  atom and the later one would silently replace the earlier (``UserIntercation::Read_real``'s
+  ``std::map``).
 
 An edge trigger (``entering_junction``) compiles to its level atom (``is_intercation(1)``):
-without ``until`` a μDrive rule is active while the trigger's state holds (notes §7.3.2),
+without ``until`` a μDrive rule is active while the trigger's state holds (docs/interpreter.md §3),
 which is what the backend does. The compiler warns when rules conflict, because the backend
 resolves conflicts in its own order (always-rules first, then keyed rules by key), not by
 program order.

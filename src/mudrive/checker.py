@@ -20,7 +20,7 @@ otherwise returns the warnings. What is checked (diagnostic ``code`` in brackets
 * rules that fight over one parameter (``conflict``, warning): two rules that can be active
   in the same tick set one planner parameter to different values, or request clashing
   manoeuvres (stop and launch); the later rule wins (last writer in program order,
-  notes §7.3.5);
+  docs/interpreter.md §4);
 * duplicate rule names (``duplicate-name``, warning: they occur in the wild).
 
 (The module is ``mudrive.checker``, not ``mudrive.check``: a submodule of that name would

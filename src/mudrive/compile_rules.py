@@ -15,7 +15,8 @@ the weak one), and each atom and its complement are written so that "> 0" is exa
 * ``x <= d`` is ``x < d⁺`` with d⁺ = nextafter(d, +inf) (robustness d⁺ - x, > 0 exactly
   when x <= d: IEEE subtraction keeps the sign); its complement ``x > d`` is > 0 exactly
   when x > d. ``x >= d`` is ``x > d⁻``, complement ``x < d``. The backend's
-  ``v_f_disL(10)`` passes at exactly 10 m (notes §3.3), and so does
+  ``v_f_disL(10)`` passes at exactly 10 m (``UserIntercation::Update_real`` fails an ``L`` atom
+  only when the sensed value is greater), and so does
   ``front_vehicle_closer_than(10)`` here;
 * a flag (stored 0/1) is ``b > 0.5``, complement ``b < 0.5``;
 * an enum (stored as its index in the catalogue's value list) equal to c is
@@ -25,7 +26,7 @@ An atom may score 0 only where it is false, and ``and``/``or`` (min/max), ``prev
 ``since`` keep "> 0" exact over operands that are exact, so every formula reads exactly.
 (``not`` would not: the complement of an atom that scores 0 would score 0 too.)
 
-Events (notes §7.3.1, the catalogue's event classes):
+Events (docs/interpreter.md §2, the catalogue's event classes):
 
 * a ``state`` event reads its predicate (``always`` is ``true``);
 * an ``edge`` event fires on the tick its predicate becomes true:
@@ -35,7 +36,7 @@ Events (notes §7.3.1, the catalogue's event classes):
 * a ``command`` event is the signal ``command.<name>``: 1 on the ticks where the caller
   injects it (``Interpreter.step(..., commands={"stopping"})``), else 0.
 
-Rules (notes §7.3.2-3):
+Rules (docs/interpreter.md §3):
 
 * without ``until`` (level): ``state(trigger) and c1 and ... and cn``, where the state of an
   edge event is its predicate (``entering_junction`` reads "inside the junction") and the

@@ -9,7 +9,7 @@
     decision.manoeuvres                               # stop / launch / wait / change lane ...
     interp.reset()                                    # a new run
 
-Semantics (docs/interpreter.md; notes/mudrive-language.md §7.3):
+Semantics (docs/interpreter.md):
 
 1. Rule activity comes from one online monitor over the program's stlrobust formulas
    (``mudrive.compile_rules``: ``stlrobust.PastMonitor``, one output per rule): level
@@ -82,7 +82,7 @@ def _conservative_rule(name: str) -> str:
     Speeds and speed ratios (``*_nudge_speed_ratio``: 1 = no slow-down) take the minimum;
     distances, time buffers, and the weather reduction / expansion fractions (larger =
     slower, farther) take the maximum; a permission (``allow_*``) takes the minimum, so a
-    rule that forbids wins (notes §7.3.5).
+    rule that forbids wins (docs/interpreter.md §4).
     """
     if name.endswith("_kmh") or name.endswith("_speed_ratio") or name.startswith("allow_"):
         return "min"
@@ -266,7 +266,7 @@ class Interpreter:
         policy: ``"last_writer"`` (default) or ``"most_conservative"``.
         recheck_conditions_while_latched: a latched rule also switches off as soon as one
             of its conditions stops holding (default False: conditions guard the switch-on
-            only, notes §7.3.3).
+            only, docs/interpreter.md §3).
         catalogue: the catalogue to resolve names against (default: the shipped one).
     """
 

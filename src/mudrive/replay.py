@@ -30,7 +30,7 @@ from .state import FIELD_NAMES, SensedState
 
 __all__ = ["replay", "Timeline", "Segment", "Switch", "DEFAULT_DT_S"]
 
-# the planning loop rate is 10 Hz (FLAGS_planning_loop_rate, notes §2.4)
+# the planning loop rate is 10 Hz (Apollo's FLAGS_planning_loop_rate)
 DEFAULT_DT_S = 0.1
 
 

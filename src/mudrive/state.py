@@ -1,6 +1,6 @@
 """``SensedState``: what the interpreter sees at one planning tick.
 
-The μDrive sensed variables (notes/mudrive-language.md §2.1, the ``yueshu`` keys that
+The μDrive sensed variables (docs/mudrive.md, "Sensed variables": the ``yueshu`` keys that
 PlanGuard's ``OnLanePlanning::envrionment_monitor`` fills on every cycle) under names that
 carry their unit. The names of the fields the catalogue's conditions read are the
 catalogue's ``sensed`` names (``ego_speed_kmh``, ``front_vehicle_distance_m``, ...; a test
@@ -78,7 +78,7 @@ class SensedStateError(MudriveError, ValueError):
 
 @dataclass(frozen=True, slots=True)
 class SensedState:
-    """The sensed variables of one tick (notes §2.1), units in the names.
+    """The sensed variables of one tick (docs/interpreter.md §6), units in the names.
 
     Every field has the value it takes when nothing of its kind is sensed, so
     ``SensedState()`` is "an empty road": no obstacles, no light, not in a lane.
@@ -307,7 +307,7 @@ def lawbreaker_columns(trace: Any, *, none_beyond_m: float | None = None) -> dic
     ``trace`` is an ``stlrobust.Trace`` holding at least ``LAWBREAKER_INPUTS`` (what
     ``fixdrive_core.records.to_trace`` produces, either profile). Numbers are float arrays,
     flags bool arrays, enums arrays of words. The mapping (LawBreaker names from
-    notes/lawbreaker-dialect.md §2):
+    docs/records.md §4):
 
     * ``ego_speed_kmh`` = ``speed`` (km/h); ``ego_acceleration_mps2`` = ``acc``;
       ``ego_stopped`` = ``speed < 0.5`` km/h (LawBreaker's own "stopped" threshold);

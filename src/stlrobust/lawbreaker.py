@@ -2,7 +2,7 @@
 
 LawBreaker evaluates its laws offline with rtamt 0.2.8's dense-time monitor
 (``STLDenseTimeSpecification``, STANDARD semantics) and reports the robustness at the
-first time stamp (``rob[0][1]``, notes/lawbreaker-dialect.md §5). This module evaluates
+first time stamp (``rob[0][1]``; docs/records.md §7). This module evaluates
 a formula the same way, so a LawBreaker user gets the numbers LawBreaker gives:
 
 * signals are piecewise constant: a signal is a list of points ``(t_k, v_k)`` meaning
@@ -15,7 +15,7 @@ a formula the same way, so a LawBreaker user gets the numbers LawBreaker gives:
   one included;
 * bounded ``eventually[a,b]`` / ``always[a,b]`` take the max/min over the window of the
   pieces ``[t_k, t_{k+1})`` for k < n: **the last point is not seen**, and the output
-  domain ends at ``t_n - a`` (notes §5: ``F[0,2](y > 0.5)`` with y = 0,0,0,0,0,1 is -0.5);
+  domain ends at ``t_n - a`` (in rtamt 0.2.8 ``F[0,2](y > 0.5)`` with y = 0,0,0,0,0,1 is -0.5);
 * ``until`` follows the same construction; ``next`` and the past-time operators are not
   implemented by rtamt 0.2.8's dense-time monitor and are refused here too.
 

@@ -1,7 +1,7 @@
 """Plane geometry for records: box corners, convex-polygon distance and overlap (numpy).
 
 LawBreaker measures agent distances with shapely's ``Polygon.distance`` (0 when the
-polygons overlap, notes §2); for simple polygons the same number is the smallest
+polygons overlap; LawBreaker's ``bridge/lgsvl_method.py``); for simple polygons the same number is the smallest
 point-to-segment distance between the two boundaries, or 0 when one polygon meets the
 other.
 """
@@ -43,7 +43,7 @@ def box_corners(box: Box) -> np.ndarray:
 
 def ahead_rectangle(box: Box, length_m: float, *, from_rear: bool = False) -> np.ndarray:
     """The rectangle of the ego's width reaching ``length_m`` ahead of its front bumper
-    (of its rear bumper with ``from_rear``), as LawBreaker's bridge draws it (notes §2)."""
+    (of its rear bumper with ``from_rear``), as LawBreaker's bridge (``bridge/lgsvl_method.py``) draws it."""
     c, s = math.cos(box.heading_rad), math.sin(box.heading_rad)
     start = -box.length_m / 2.0 if from_rear else box.length_m / 2.0
     hw = box.width_m / 2.0

@@ -1,7 +1,7 @@
 """LawBreaker / LGSVL JSON records -> ``Record`` of scenes.
 
 The format is the one LawBreaker's bridge writes (``bridge/lgsvl_method.py``) and its
-``TracePreprocess.py`` reads; ``notes/lawbreaker-dialect.md`` §2 and §4 describe it. A top
+``TracePreprocess.py`` reads; docs/records.md §3 describes it. A top
 level object with ``time``, ``weather``, ``ego``, ``AgentNames``, ... and ``trace``: one
 state per localisation message with ``timestamp`` (the localisation
 ``header.sequence_num``), ``ego`` (pose, size, ``Chasis``, ``currentLane``, the map
@@ -47,7 +47,7 @@ from .errors import RecordError
 __all__ = ["read_lawbreaker_json", "parse_lawbreaker_json", "from_lawbreaker_dict", "EGO_GPS_OFFSET_M", "NO_FEATURE_M"]
 
 # The bridge writes 200 for "no crosswalk / junction / stop line / stop sign within the
-# 200 m look-ahead rectangle" (notes §2); scenes store that as +inf ("none ahead").
+# 200 m look-ahead rectangle" (``bridge/lgsvl_method.py``); scenes store that as +inf ("none ahead").
 NO_FEATURE_M = 200.0
 
 
@@ -392,7 +392,7 @@ def _weather(ctx: _Ctx, w: dict) -> Weather:
 def _seconds_per_step(ctx: _Ctx, states: list, stamps: list[int], order: list[int], warnings: list[str]) -> float:
     """Seconds per sequence number, from the chassis clock (whole seconds) over the record.
 
-    LawBreaker itself never converts: its time unit is sequence/10 (notes §4). The chassis
+    LawBreaker itself never converts: its time unit is sequence/10 (docs/records.md §3). The chassis
     clock gives the real rate (about 12.3 Hz on the example record); with less than 5 s of
     clock the rate is unknown and 10 sequence numbers are taken as one second.
     """

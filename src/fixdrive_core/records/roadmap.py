@@ -15,7 +15,7 @@ Coordinates are map metres, the frame of the scenes. The fields are those of
 ``fixdrive_core.scene.RoadMap`` (``Lane``, ``Junction``, ...).
 
 ``road_context(ego_box, road_map)`` measures what LawBreaker's bridge measures with its map
-(notes/lawbreaker-dialect.md §2): the distance from the ego's footprint to the nearest
+(``bridge/lgsvl_method.py``; docs/records.md §5): the distance from the ego's footprint to the nearest
 junction / crosswalk / stop-sign stop line that meets the rectangle of the ego's width
 reaching 200 m ahead of its front bumper; the stop line distance over traffic-light and
 stop-sign stop lines with the rectangle starting at the rear bumper (0 once the car is over
@@ -62,7 +62,7 @@ __all__ = [
 ]
 
 MAP_FORMAT = "fixdrive-map"
-LOOK_AHEAD_M = 200.0  # LawBreaker's look-ahead rectangle (bridge, notes §2)
+LOOK_AHEAD_M = 200.0  # LawBreaker's look-ahead rectangle (``bridge/lgsvl_method.py``)
 
 
 def parse_road_map(data: Any, *, source: str = "<string>") -> RoadMap:

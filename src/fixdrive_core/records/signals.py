@@ -8,7 +8,7 @@ only (ego, agents, traffic lights, ``RoadContext``, weather, extras), so a simul
 converts without a map; ``fixdrive_core.records.roadmap`` fills ``RoadContext`` from a map
 beforehand when one is known.
 
-Two profiles (notes/lawbreaker-dialect.md §2 and "Implications"):
+Two profiles (docs/records.md §4):
 
 ``lawbreaker``
     What LawBreaker's ``TracePreprocess.py`` + ``monitor.py`` compute, quirks included:
@@ -124,10 +124,10 @@ RTAMT_NAMES: dict[str, str] = {
     "Time": "Time",
 }
 LAWBREAKER_SIGNAL_NAMES: tuple[str, ...] = tuple(RTAMT_NAMES)
-# ``dest``: distance to the destination (m), FixDrive's extension (notes §6)
+# ``dest``: distance to the destination (m), FixDrive's extension (the paper's ``finish_journey``)
 SIGNAL_NAMES: tuple[str, ...] = (*LAWBREAKER_SIGNAL_NAMES, "dest")
 
-# LawBreaker's stand-ins for "nothing there" (TracePreprocess / bridge, notes §5)
+# LawBreaker's stand-ins for "nothing there" (``TracePreprocess.py`` / ``bridge/lgsvl_method.py``)
 _LB_NO_FEATURE_M = 200.0
 _LB_NO_AGENT_M = 1000.0
 _AHEAD_M = 200.0  # bridge: look-ahead rectangle for NPCAhead and the map distances

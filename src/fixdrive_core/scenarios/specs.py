@@ -1,9 +1,9 @@
 """The specs the scenarios are judged by, as LawBreaker-dialect text (time bounds in seconds).
 
 The traffic laws are LawBreaker's China road-traffic-law formulas (``law38`` with its green,
-yellow and red rules, ``law44``, ``law46``, ``law53``; ``../notes/lawbreaker-dialect.md`` §3,
+yellow and red rules, ``law44``, ``law46``, ``law53``; LawBreaker's shipped specification files,
 with ``law44``'s named parts inlined); ``no_collision`` and ``finish_journey`` are FixDrive's
-(notes §6). ``dest(r)`` is this project's extension: distance to the destination ≤ r m.
+(the FixDrive paper). ``dest(r)`` is this project's extension: distance to the destination ≤ r m.
 Traces of the built-in simulator are in seconds, so ``F[0,20]`` is twenty seconds.
 
 ``spec_text(*names)`` assembles a file with the named definitions and a ``trace |=`` line

@@ -5,7 +5,7 @@ arc length ``s_m``, heading and curvature per sample. Positions along a path are
 interpolation (``numpy.interp``), so moving many agents is a handful of array calls.
 
 Distances between boxes are exact polygon distances (0 when the boxes overlap), as
-LawBreaker's bridge computes ``distToEgo`` with shapely (``../notes/lawbreaker-dialect.md`` §2).
+LawBreaker's bridge computes ``distToEgo`` with shapely (``bridge/lgsvl_method.py``).
 """
 
 from __future__ import annotations
