@@ -170,7 +170,7 @@ def _law(law_spec, name):
 
 @pytest.mark.parametrize("name", sorted(LAW_GOLDEN))
 def test_every_law_on_the_example_record_matches_lawbreaker(law_spec, example_signals, name):
-    from stlrobust.printer import to_lawbreaker_rtamt
+    from stlrobust.dialects.lawbreaker import to_lawbreaker_rtamt
     from stlrobust.signals import LAWBREAKER_SIGNALS
 
     spec = _law(law_spec, name)

@@ -18,7 +18,7 @@ from . import app
 
 
 def _render_law(formula: Any, form: str) -> str:
-    from ..printer import to_lawbreaker, to_lawbreaker_rtamt
+    from ..dialects.lawbreaker import to_lawbreaker, to_lawbreaker_rtamt
     from ..signals import LAWBREAKER_SIGNALS
 
     if form == "lawbreaker":
