@@ -22,7 +22,7 @@ from common import ROOT, fmt, machine, write_section
 
 import stlrobust as stl
 from stlrobust.parser import parse_document
-from stlrobust.dialects.lawbreaker import to_lawbreaker_rtamt
+from stlrobust.dialects.lawbreaker.printer import to_lawbreaker_rtamt
 
 WARMUP, RUNS = 20, 200
 

@@ -175,7 +175,7 @@ def bench_lawbreaker_profile(states: int) -> list[str]:
     against rtamt 0.4.10's dense-time monitor (the installed peer; LawBreaker's 0.2.8
     cannot share the environment), on the same data in this process."""
     import stlrobust
-    from stlrobust.dialects.lawbreaker import to_lawbreaker_rtamt
+    from stlrobust.dialects.lawbreaker.printer import to_lawbreaker_rtamt
 
     from fixdrive_core.records.lawbreaker_json import from_lawbreaker_dict
     from fixdrive_core.records.signals import RTAMT_NAMES

@@ -35,7 +35,7 @@ sys.path.insert(0, str(ROOT / "src"))
 os.environ.setdefault("STLROBUST_TIER", "compiled")
 
 from stlrobust import Trace  # noqa: E402
-from stlrobust.signals import LAWBREAKER_SIGNALS  # noqa: E402
+from stlrobust.dialects.lawbreaker.signals import LAWBREAKER_SIGNALS  # noqa: E402
 
 N = 30_000
 SEED = 20250212

@@ -324,7 +324,7 @@ def _part_value(part: "Spec", trace: "Trace", k: int, mode: str, extra: dict[str
 #: stlrobust's ``semantics`` keyword (docs/semantics.md): ``textbook``, the quantitative
 #: semantics of the paper and of stlrobust's engine; ``rtamt``, rtamt 0.4.10's discrete
 #: departures (until, since, iff); ``lawbreaker``, LawBreaker's own numbers (rtamt 0.2.8
-#: dense time, ``stlrobust.lawbreaker``).
+#: dense time, ``stlrobust.dialects.lawbreaker.semantics``).
 SEMANTICS = ("textbook", "rtamt", "lawbreaker")
 
 

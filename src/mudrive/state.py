@@ -279,7 +279,7 @@ LAWBREAKER_STOPPED_KMH = 0.5
 _LB_COLORS = {0: "black", 1: "red", 2: "yellow", 3: "green", 4: "black"}
 _LB_TURNS = {0: "none", 1: "left", 2: "right"}
 
-# The LawBreaker signals the adapter reads (stlrobust.signals.LAWBREAKER_SIGNALS names).
+# The LawBreaker signals the adapter reads (stlrobust.dialects.lawbreaker.signals.LAWBREAKER_SIGNALS names).
 LAWBREAKER_INPUTS: tuple[str, ...] = (
     "speed",
     "acc",

@@ -43,9 +43,9 @@ _EXPORTS = {
     "StlEvaluationError": "stlrobust.errors",
     "SignalInfo": "stlrobust.signals",
     "SignalTable": "stlrobust.signals",
-    "LAWBREAKER_SIGNALS": "stlrobust.signals",
+    "LAWBREAKER_SIGNALS": "stlrobust.dialects.lawbreaker.signals",
 }
-_SUBMODULES = {"ast", "strategies", "signals", "normalize", "errors", "printer", "lawbreaker", "kernel_cache", "tier"}
+_SUBMODULES = {"ast", "strategies", "signals", "normalize", "errors", "printer", "dialects", "kernel_cache", "tier"}
 
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -56,7 +56,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from .past import PastMonitor
     from .results import LawReport, evaluate_laws
     from .parser import parse
-    from .signals import LAWBREAKER_SIGNALS, SignalInfo, SignalTable
+    from .dialects.lawbreaker.signals import LAWBREAKER_SIGNALS
+    from .signals import SignalInfo, SignalTable
     from .span import SourceSpan
     from .spec import Spec
     from .trace import Trace

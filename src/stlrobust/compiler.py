@@ -19,7 +19,8 @@ from .check import check, check_document, collect_signals
 from .errors import Diagnostic, StlError
 from .normalize import normalize
 from .parser import Dialect, Document, parse_document
-from .signals import LAWBREAKER_SIGNALS, SignalInfo, SignalTable
+from .dialects.lawbreaker.signals import LAWBREAKER_SIGNALS
+from .signals import SignalInfo, SignalTable
 from .spec import Spec
 
 __all__ = ["compile"]

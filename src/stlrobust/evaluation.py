@@ -51,7 +51,7 @@ def evaluate(what: str, spec: Any, trace: "Trace", semantics: str, kwargs: dict[
     check_semantics(semantics, kwargs)
     # the engines are imported on the first evaluation: compiling or checking a spec needs none
     if semantics == "lawbreaker":
-        from . import lawbreaker as engine
+        from .dialects.lawbreaker import semantics as engine
     elif what in ("robustness", "robustness_signal"):
         from . import offline as engine
     else:

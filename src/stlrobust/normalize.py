@@ -31,7 +31,7 @@ __all__ = ["normalize", "fold_term", "SEMANTICS"]
 
 #: the semantics a Spec evaluates in (docs/semantics.md): the textbook equations, rtamt
 #: 0.4.10's discrete departures from them (§6), or LawBreaker's own numbers
-#: (``stlrobust.lawbreaker``: rtamt 0.2.8 dense time)
+#: (``stlrobust.dialects.lawbreaker.semantics``: rtamt 0.2.8 dense time)
 SEMANTICS = ("textbook", "rtamt", "lawbreaker")
 
 

@@ -33,8 +33,9 @@ from lark import Lark, Token
 from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from . import ast
-from .dialects import DIALECTS, lawbreaker
+from .dialects import plain
 from .dialects.base import Definition, Document, _span_at, _span_of_token, _syntax_error
+from .dialects.lawbreaker import syntax as lawbreaker
 from .errors import Diagnostic, StlSyntaxError
 from .kernel_cache import lark_parser
 from .span import SourceSpan
@@ -42,6 +43,8 @@ from .span import SourceSpan
 __all__ = ["parse", "parse_document", "Document", "Definition", "Dialect"]
 
 Dialect = Literal["auto", "lawbreaker", "plain"]
+# each dialect's module: its grammar file, document builder and syntax-error hints
+DIALECTS = {"lawbreaker": lawbreaker, "plain": plain}
 
 # ------------------------------------------------------------------------ grammar loading
 

@@ -58,7 +58,7 @@ class Spec:
     # ------------------------------------------------------------ evaluation
     # ``semantics`` (docs/semantics.md): "textbook" (default, eqs. 1-20), "rtamt" (rtamt
     # 0.4.10's discrete until, since, iff and xor, §6) or "lawbreaker" (LawBreaker's own
-    # numbers: rtamt 0.2.8 dense time, ``stlrobust.lawbreaker``)
+    # numbers: rtamt 0.2.8 dense time, ``stlrobust.dialects.lawbreaker.semantics``)
     # The engines (results, online, offline) are imported by the method that runs them:
     # compiling or checking a spec loads none of them (about 0.3 s of numpy-heavy modules).
     def robustness(self, trace: "Trace", *, semantics: str = "textbook", **kwargs: Any) -> float:

@@ -64,7 +64,8 @@ from hypothesis import strategies as st
 
 from . import ast
 from .errors import StlError
-from .signals import LAWBREAKER_SIGNALS, SignalInfo, SignalTable
+from .dialects.lawbreaker.signals import LAWBREAKER_SIGNALS
+from .signals import SignalInfo, SignalTable
 from .trace import Trace
 
 __all__ = [

@@ -7,7 +7,7 @@ import sys
 
 import fixdrive_core.records as records
 from fixdrive_core.records.signals import LAWBREAKER_SIGNAL_NAMES, RTAMT_NAMES, SIGNAL_NAMES
-from stlrobust.signals import LAWBREAKER_SIGNALS
+from stlrobust.dialects.lawbreaker.signals import LAWBREAKER_SIGNALS
 
 
 def test_every_export_resolves():

@@ -10,7 +10,8 @@ import pytest
 
 import stlrobust as stl
 from stlrobust import ast
-from stlrobust.signals import LAWBREAKER_CONSTANTS, LAWBREAKER_SIGNALS, SignalInfo, SignalTable
+from stlrobust.dialects.lawbreaker.signals import LAWBREAKER_CONSTANTS, LAWBREAKER_SIGNALS
+from stlrobust.signals import SignalInfo, SignalTable
 
 # The 49 variables LawBreaker's monitor declares on its example trace (notes §2, the rtamt
 # column of the signal table), written out here independently of stlrobust.signals.

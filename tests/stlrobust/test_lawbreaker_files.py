@@ -25,7 +25,7 @@ from pathlib import Path
 import pytest
 
 import stlrobust as stl
-from stlrobust.dialects.lawbreaker import to_lawbreaker_rtamt
+from stlrobust.dialects.lawbreaker.printer import to_lawbreaker_rtamt
 
 GOLDEN = Path(__file__).parent / "fixtures" / "lawbreaker_laws.txt"
 MONITOR_NAMES = {name: info.monitor_name for name, info in stl.LAWBREAKER_SIGNALS.items()}
@@ -201,7 +201,7 @@ def test_rtamt_parses_every_translated_law(shared_reference: Path) -> None:
 
 
 def test_every_reference_law_round_trips_through_both_printers(shared_reference: Path) -> None:
-    from stlrobust.dialects.lawbreaker import to_lawbreaker
+    from stlrobust.dialects.lawbreaker.printer import to_lawbreaker
 
     for path in _spec_files(shared_reference):
         for law in stl.compile(path).laws.values():
@@ -214,7 +214,7 @@ def test_the_rtamt_form_does_not_claim_lawbreakers_text() -> None:
     # KuoHaoWithGeneral node) and prints distance bounds as floats; ours parenthesises each
     # node once. Same formula, different text: the printer, the CLI and the docs say so.
     from stlrobust.cli import app
-    from stlrobust.dialects import lawbreaker as printer  # the dialect's printers
+    from stlrobust.dialects.lawbreaker import printer
 
     ours = to_lawbreaker_rtamt(stl.parse("G(stoplineAhead(2))", dialect="lawbreaker"), MONITOR_NAMES)
     assert ours == "(always (stoplineAhead<=2))"

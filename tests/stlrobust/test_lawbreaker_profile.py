@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stlrobust import ast, lawbreaker
+from stlrobust import ast
+from stlrobust.dialects.lawbreaker import semantics as lawbreaker
 from stlrobust.errors import StlEvaluationError, TraceError
 from stlrobust.spec import Spec
 from stlrobust.trace import Trace
@@ -150,7 +151,7 @@ def law_spec(shared_reference):
 @pytest.fixture(scope="module")
 def example_signals():
     """The example record's signals by canonical name, as the goldens were computed on."""
-    from stlrobust.signals import LAWBREAKER_SIGNALS
+    from stlrobust.dialects.lawbreaker.signals import LAWBREAKER_SIGNALS
 
     by_rtamt = {info.monitor_name: name for name, info in LAWBREAKER_SIGNALS.items()}
     sig = LAW_INPUTS["signals"]
@@ -170,8 +171,8 @@ def _law(law_spec, name):
 
 @pytest.mark.parametrize("name", sorted(LAW_GOLDEN))
 def test_every_law_on_the_example_record_matches_lawbreaker(law_spec, example_signals, name):
-    from stlrobust.dialects.lawbreaker import to_lawbreaker_rtamt
-    from stlrobust.signals import LAWBREAKER_SIGNALS
+    from stlrobust.dialects.lawbreaker.printer import to_lawbreaker_rtamt
+    from stlrobust.dialects.lawbreaker.signals import LAWBREAKER_SIGNALS
 
     spec = _law(law_spec, name)
     golden = LAW_GOLDEN[name]

@@ -17,7 +17,7 @@ from typer.testing import CliRunner
 import stlrobust as stl
 from stlrobust import ast
 from stlrobust.cli import app
-from stlrobust.dialects.lawbreaker import to_lawbreaker
+from stlrobust.dialects.lawbreaker.printer import to_lawbreaker
 
 EXAMPLES = Path(stl.__file__).parent / "examples"
 x, y = ast.Signal("x"), ast.Signal("y")

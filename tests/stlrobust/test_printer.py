@@ -11,7 +11,7 @@ from hypothesis import given
 import stlrobust as stl
 from stlrobust import ast
 from stlrobust.normalize import normalize
-from stlrobust.dialects.lawbreaker import to_lawbreaker, to_lawbreaker_rtamt
+from stlrobust.dialects.lawbreaker.printer import to_lawbreaker, to_lawbreaker_rtamt
 from stlrobust.printer import format_number, to_text
 
 

@@ -18,8 +18,8 @@ from . import app
 
 
 def _render_law(formula: Any, form: str) -> str:
-    from ..dialects.lawbreaker import to_lawbreaker, to_lawbreaker_rtamt
-    from ..signals import LAWBREAKER_SIGNALS
+    from ..dialects.lawbreaker.printer import to_lawbreaker, to_lawbreaker_rtamt
+    from ..dialects.lawbreaker.signals import LAWBREAKER_SIGNALS
 
     if form == "lawbreaker":
         try:

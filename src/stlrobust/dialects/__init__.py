@@ -1,11 +1,5 @@
-"""The specification dialects, one module each: ``plain`` (plain STL, the base) and
-``lawbreaker`` (LawBreaker's traffic-law files). ``DIALECTS`` is the table the parser
-driver (``stlrobust.parser``) looks a dialect up in."""
-
-from __future__ import annotations
-
-from . import lawbreaker, plain
-
-__all__ = ["DIALECTS"]
-
-DIALECTS = {"lawbreaker": lawbreaker, "plain": plain}
+"""The specification dialects: ``plain`` (plain STL, the base) and ``lawbreaker`` (a
+package: LawBreaker's traffic-law files, their signals, printers and semantics). Each
+brings its grammar file, tree builder, document assembly and syntax-error hints to the
+parser driver (``stlrobust.parser``, whose ``DIALECTS`` table names them); adding a dialect
+is a module here and a row there."""

@@ -50,14 +50,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from . import ast
-from .check import collect_signals
-from .errors import StlEvaluationError, TraceError
-from .prefix import _delta
+from ... import ast
+from ...check import collect_signals
+from ...errors import StlEvaluationError, TraceError
+from ...prefix import _delta
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .spec import Spec
-    from .trace import Trace
+    from ...spec import Spec
+    from ...trace import Trace
 
 __all__ = ["robustness", "robustness_signal", "prefix_robustness", "first_below", "evaluate"]
 
