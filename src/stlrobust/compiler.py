@@ -18,8 +18,7 @@ from . import ast
 from .check import check, check_document, collect_signals
 from .errors import Diagnostic, StlError
 from .normalize import normalize
-from .parser import Dialect, Document, parse_document
-from .dialects.lawbreaker.signals import LAWBREAKER_SIGNALS
+from .parser import DIALECTS, Dialect, Document, parse_document
 from .signals import SignalInfo, SignalTable
 from .spec import Spec
 
@@ -88,8 +87,8 @@ def _compile(
     else:
         raise TypeError(f"compile() expects a str, a pathlib.Path or an ast node, got {type(source).__name__}")
     doc = parse_document(text, dialect=dialect, source_name=source_name or "<string>")
-    if table is None and doc.dialect == "lawbreaker":
-        table = LAWBREAKER_SIGNALS
+    if table is None:  # the dialect's own table (LawBreaker's; none for plain STL)
+        table = DIALECTS[doc.dialect].DEFAULT_SIGNALS
     warnings = check_document(doc, table)
     return _document_spec(doc, name, options, warnings)
 

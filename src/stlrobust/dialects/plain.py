@@ -15,9 +15,11 @@ from lark import Token, Tree
 from .. import ast
 from .base import Document, _Builder, _Ident, _meta_span, _span_of_token
 
-__all__ = ["GRAMMAR_FILE", "document", "character_hint", "token_hint", "relevant_terminals", "shown_expected"]
+__all__ = ["GRAMMAR_FILE", "DEFAULT_SIGNALS", "document", "character_hint", "token_hint", "relevant_terminals", "shown_expected"]
 
 GRAMMAR_FILE = "plain_stl.lark"
+# plain STL resolves no names: any identifier is a signal
+DEFAULT_SIGNALS = None
 
 
 class _PlainBuilder(_Builder):

@@ -15,7 +15,7 @@ from lark import Lark, Token, Tree
 from lark.exceptions import UnexpectedInput
 
 from ... import ast
-from .signals import LAWBREAKER_CONSTANTS
+from .signals import LAWBREAKER_CONSTANTS, LAWBREAKER_SIGNALS
 from ...span import SourceSpan
 from ..base import (
     Definition,
@@ -37,6 +37,7 @@ from ..base import (
 
 __all__ = [
     "GRAMMAR_FILE",
+    "DEFAULT_SIGNALS",
     "SCENARIO_CALLS",
     "document",
     "claims_file",
@@ -48,6 +49,8 @@ __all__ = [
 ]
 
 GRAMMAR_FILE = "lawbreaker_stl.lark"
+# the names a LawBreaker text reads unless the caller passes its own table
+DEFAULT_SIGNALS = LAWBREAKER_SIGNALS
 
 # LawBreaker's scenario constructors and frames (AVScenarios.g4): a call to one of these is a
 # scenario value, kept out of every formula.
