@@ -16,6 +16,8 @@ the replays, and a memo makes every (program, seed) one simulator run.
 
 from __future__ import annotations
 
+import io
+import json
 import re
 import time
 from collections.abc import Callable, Sequence
@@ -23,12 +25,25 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import stlrobust
+from mudrive.parameters import APOLLO_9_DEFAULTS
 from stlrobust.jsonnum import json_number
 
+from . import scenarios
 from .config import PipelineConfig
-from .errors import FixdriveError, PipelineError, ProposalError
+from .errors import FixdriveError, FixdriveInputError, PipelineError, ProposalError
+from .localise import check_laws, localise_record
 from .protocols import Proposals, RepairCandidate, RepairRequest
-from .verify import RunVerdict, Summary, Task, Verifier, run_task, run_tasks
+from .records.io import read_record
+from .render import render_moment
+from .report import CandidateResult, RepairReport, Step
+from .scenarios.catalog import ScenarioError, check_buildable, parse_scenario
+from .scene import Record
+from .sim import LocalExecutor
+from .sim.metrics import Metrics, suite_metrics
+from .sim.simulator import simulator_named
+from .timeline import record_seed, robustness_timelines
+from .verify import RunVerdict, Summary, Task, Verifier, judge_against_defaults, run_task, run_tasks
 
 __all__ = ["Pipeline", "Progress", "resolve_target", "regression_check", "RegressionResult"]
 
@@ -63,12 +78,6 @@ def resolve_target(target: Any, spec: str | Path | None = None) -> _Target:
     (a ``Path``, or a ``str`` naming an existing file or ending in a spec suffix) or the spec's
     text; it is compiled here, so a bad spec is reported before any run, under its own file name.
     """
-    import stlrobust
-
-    from . import scenarios
-    from .errors import FixdriveInputError
-    from .scene import Record
-
     record = None
     scen = None
     source = str(target)
@@ -78,8 +87,6 @@ def resolve_target(target: Any, spec: str | Path | None = None) -> _Target:
         text = str(target)
         path = Path(text)
         if path.is_file() and not _is_scenario_file(path):
-            from .records.io import read_record
-
             record = read_record(path)
         else:
             scen = scenarios.load(text)
@@ -93,10 +100,6 @@ def resolve_target(target: Any, spec: str | Path | None = None) -> _Target:
         embedded = dict(record.meta.attributes).get("scenario_json")
         if isinstance(embedded, str):
             # a record of a user's scenario file carries that scenario (sim.simulator._with_scenario)
-            import json
-
-            from .scenarios.catalog import ScenarioError, check_buildable, parse_scenario
-
             where = f"{source}: meta.attributes.scenario_json"
             try:
                 data = json.loads(embedded)
@@ -139,8 +142,6 @@ def _is_scenario_file(path: Path) -> bool:
     (a LawBreaker JSON record has neither at the top level)."""
     if path.suffix != ".json":
         return False
-    import json
-
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError):
@@ -220,8 +221,6 @@ def _change(before: Sequence[RunVerdict], after: Sequence[RunVerdict], key: str)
 
 
 def _suite_metrics(verdicts: Sequence[RunVerdict]) -> dict[str, Any]:
-    from .sim.metrics import Metrics, suite_metrics
-
     items = [Metrics(**v.metrics) for v in verdicts if v.metrics]
     out = suite_metrics(items).to_dict()
     return {k: json_number(v) if isinstance(v, float) else v for k, v in out.items()}
@@ -246,10 +245,6 @@ def regression_check(
     ``STOP_TIME_SLACK_S``), or a suite whose total stop time grows by more than half.
     ``memo`` (keyed by scenario, program, seed) lets the defaults be run once for many programs.
     """
-    from .verify import judge_against_defaults
-
-    from . import scenarios
-
     memo = {} if memo is None else memo
     scen = {n: scenarios.load(n) for n in names}
     keys = [(n, p, s) for p in (None, program) for n in names for s in seeds]
@@ -293,8 +288,6 @@ def regression_check(
 
 def _default_executor(workers: int | None) -> Any:
     """The simulator's local process pool of ``workers`` processes (one worker runs in-process)."""
-    from .sim import LocalExecutor
-
     return LocalExecutor(workers or 1)
 
 
@@ -333,6 +326,7 @@ class Pipeline:
     ) -> None:
         self.config = config or PipelineConfig()
         if proposer is None and self.config.proposer == "llm":
+            # the chosen proposer's module only (the LLM client's needs the llm extra to run)
             from .llm import LlmProposer
 
             proposer = LlmProposer()  # server, model and key from the environment
@@ -342,8 +336,6 @@ class Pipeline:
             proposer = SearchProposer(config=self.config.search)
         self.proposer = proposer
         if simulator is None and self.config.simulator != "builtin":
-            from .sim.simulator import simulator_named
-
             simulator = simulator_named(self.config.simulator)
         self.simulator = simulator
         self._executor = executor
@@ -376,12 +368,6 @@ class Pipeline:
     # ------------------------------------------------------------------ the story
     def run(self, target: Any, *, spec: str | None = None) -> Any:
         """Repair ``target`` (a scenario, its name, or a record of it) and return a ``RepairReport``."""
-        import stlrobust
-        from mudrive.parameters import APOLLO_9_DEFAULTS
-
-        from .localise import localise_record
-        from .report import CandidateResult, RepairReport
-
         cfg = self.config
         steps: list[Any] = []
         tgt = resolve_target(target, spec)
@@ -390,8 +376,6 @@ class Pipeline:
         except stlrobust.StlError as exc:
             raise PipelineError(f"the spec does not compile: {exc}", stage="localise") from exc
         if cfg.law is not None:  # before the baseline runs: a wrong name costs nothing
-            from .localise import check_laws
-
             check_laws(spec_obj, [cfg.law])
         seeds = cfg.seed_list()
         verifier = Verifier(
@@ -488,8 +472,6 @@ class Pipeline:
         chosen = order[0] if order and not cfg.regression else None
         scope = None
         if cfg.regression and order:
-            from . import scenarios
-
             names = list(cfg.regression_scenarios or scenarios.normal_names())
             reg_seeds = tuple(range(cfg.first_seed, cfg.first_seed + cfg.regression_seeds))
             for i in order[: cfg.max_regression_checks]:
@@ -520,8 +502,6 @@ class Pipeline:
         # 9. robustness over time for the report: the chosen repair on every seed, with records
         timelines: tuple[Any, ...] = ()
         if cfg.render:
-            from .timeline import robustness_timelines
-
             clock = _Clock("robustness over time", self.progress, len(seeds) if chosen is not None else 1)
             runs_before = verifier.runs
             after_records: list[Any] = []
@@ -582,16 +562,12 @@ class _Clock:
             self.progress(self.step, n, self.total)
 
     def done(self, **costs: Any) -> Any:
-        from .report import Step
-
         self.advance(self.total - self.advanced, self.total)
         return Step(self.step, time.perf_counter() - self.t0, **costs)
 
 
 def _seed_of(record: Any) -> int | None:
     """The seed a simulated record was made with (its ``seed`` attribute), or None."""
-    from .timeline import record_seed
-
     return record_seed(record)
 
 
@@ -604,10 +580,6 @@ def _fixes(summary: Summary, seed: int | None) -> bool:
 
 
 def _render(record: Any, moments: Any) -> dict[str, bytes]:
-    import io
-
-    from .render import render_moment
-
     out: dict[str, bytes] = {}
     # the near miss shown follows the documented rule (localise.NEAR_MISS_RULES)
     for kind, moment in (("near_miss", moments.shown_near_miss), ("violation", moments.violation)):
