@@ -28,6 +28,7 @@ provenance and error messages.
 
 from __future__ import annotations
 
+import ipaddress
 import json
 import logging
 import os
@@ -42,9 +43,11 @@ from functools import lru_cache
 from typing import Any
 from urllib.parse import urlsplit
 
+import mudrive
 from mudrive import strict_json
 
 from .errors import FixdriveInputError, PluginError, ProposalError
+from .prompt import build_prompt
 from .protocols import (
     LlmCallRecord,
     LlmClient,
@@ -134,8 +137,6 @@ def server_label(base_url: str | None) -> str | None:
 
 
 def _is_local(host: str | None) -> bool:
-    import ipaddress
-
     if not host or host == "localhost":
         return True
     try:
@@ -379,7 +380,7 @@ def _parse_json(text: str) -> Any:
 
 
 def _validator(schema: Mapping[str, Any]) -> Any:
-    import jsonschema
+    import jsonschema  # about 0.2 s to import: only a process that checks an answer pays it
 
     validator_cls = jsonschema.validators.validator_for(schema, default=jsonschema.Draft202012Validator)
     return validator_cls(schema)
@@ -388,8 +389,6 @@ def _validator(schema: Mapping[str, Any]) -> Any:
 @lru_cache(maxsize=1)
 def _default_validator() -> Any:
     # the μDrive schema is generated once per process; building its validator is the slow part
-    import mudrive
-
     return _validator(mudrive.json_schema())
 
 
@@ -533,8 +532,6 @@ def validate_answer(
     schema: Mapping[str, Any] | None = None,
 ) -> _Accepted:
     """Run one answer through the gate; raise ``AnswerRejected`` at the first failing stage."""
-    import mudrive
-
     if mode == "tools":
         calls = [c for c in reply.tool_calls if c.name == tool_name]
         if not calls:
@@ -658,8 +655,6 @@ class LlmProposer:
 
     # -- the request pieces
     def _tool(self) -> dict[str, Any]:
-        import mudrive
-
         return mudrive.tool_definition()
 
     def _tool_name(self) -> str:
@@ -671,8 +666,6 @@ class LlmProposer:
         return (usage.prompt_tokens * self.price_in_per_mtok + usage.completion_tokens * self.price_out_per_mtok) / 1e6
 
     def _request(self, messages: list[dict[str, Any]], candidate: int) -> LlmRequest:
-        import mudrive
-
         seed = None if self.seed is None else self.seed + candidate
         if self.mode == "tools":
             tool = self._tool()
@@ -695,8 +688,6 @@ class LlmProposer:
         )
 
     def build_prompt(self, request: RepairRequest):
-        from .prompt import build_prompt
-
         tools = [self._tool()] if self.mode == "tools" else None
         return build_prompt(
             request.record,

@@ -24,9 +24,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import mudrive
 from stlrobust.jsonnum import json_number
 
+from .localise import NEAR_MISS_RULES
 from .scene_facts import signed_text
+from .timeline import timeline_svg
 
 __all__ = ["Step", "CandidateResult", "RepairReport", "REPORT_FILES", "VERDICTS", "metric_label"]
 
@@ -339,8 +342,6 @@ class RepairReport:
         lm = self.moments
         if lm is None or lm.violation is None:
             return None
-        from .localise import NEAR_MISS_RULES
-
         v = lm.violation
         text = (
             f"Law {self.law} (sub-rule {v.sub_rule or self.law}) on seed {self.record_seed}: violation (ρ ≤ 0) at "
@@ -469,8 +470,6 @@ class RepairReport:
 
     def html(self) -> str:
         """A self-contained page (pictures as data URLs, plots as inline SVG, no script, no external resource)."""
-        from .timeline import timeline_svg
-
         e = html.escape
         c = self.chosen_result
         parts = [
@@ -569,8 +568,6 @@ class RepairReport:
     def save(self, directory: str | Path) -> Path:
         """Write report.json, report.html, report.md, the pictures, the robustness plots
         (``robustness_<law>.svg``) and the chosen program; returns the HTML path."""
-        from .timeline import timeline_svg
-
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
         names: dict[str, str] = {}
@@ -626,8 +623,6 @@ def _one_line(text: str) -> str:
 def _canonical(text: str) -> str:
     """A program's text in canonical form (the search's trail is not formatted), else its words."""
     try:
-        import mudrive
-
         return mudrive.format(mudrive.parse(text))
     except Exception:  # an unparsable trail entry is compared by its words
         return " ".join(text.split())

@@ -26,7 +26,7 @@ import numpy as np
 
 from stlrobust.jsonnum import json_number
 
-from .localise import nice_ticks, tick_label
+from .localise import localise_record, nice_ticks, tick_label
 
 __all__ = ["LawTimeline", "MomentMark", "robustness_timelines", "timeline_svg"]
 
@@ -87,8 +87,6 @@ def _jf(v: float) -> float | str:
 
 
 def _series(record: Any, spec: Any, delta: float, mode: str) -> tuple[np.ndarray, dict[str, Any]]:
-    from .localise import localise_record
-
     loc, trace = localise_record(record, spec, delta=delta, mode=mode, sub_rules=False)
     times = np.asarray([s.time_s for s in record.scenes], dtype=float)
     return times, {lm.law: lm for lm in loc.laws}

@@ -68,6 +68,7 @@ def read_record(
 ) -> Record:
     """Read the record at ``path`` with the reader its content calls for."""
     kind = record_kind(path)
+    # each reader is imported when its kind is read (the Apollo one needs the apollo extra)
     if isinstance(road_map, (str, Path)):
         from .roadmap import load_road_map
 

@@ -37,8 +37,9 @@ from typing import Any
 
 import numpy as np
 
-from ..scene import Box, Record, RoadContext, RoadMap, Scene
+from ..scene import Box, Crosswalk, Junction, Lane, Record, RoadContext, RoadMap, Scene, StopLine, StopSign, TrafficLightSite
 from .errors import RecordError
+from .format import _DecodeError, from_jsonable, to_jsonable
 from .geometry import (
     ahead_rectangle,
     box_corners,
@@ -67,8 +68,6 @@ LOOK_AHEAD_M = 200.0  # LawBreaker's look-ahead rectangle (``bridge/lgsvl_method
 
 def parse_road_map(data: Any, *, source: str = "<string>") -> RoadMap:
     """A ``RoadMap`` from the parsed JSON object; errors name the JSON path."""
-    from .format import _DecodeError, from_jsonable
-
     if not isinstance(data, dict):
         raise RecordError("expected a map object", source=source, path="$")
     if data.get("format", MAP_FORMAT) != MAP_FORMAT:
@@ -127,8 +126,6 @@ def load_road_map(path: str | Path) -> RoadMap:
 
 
 def save_road_map(road_map: RoadMap, path: str | Path) -> None:
-    from .format import to_jsonable
-
     data = {"format": MAP_FORMAT, "version": 1, **to_jsonable(road_map)}
     Path(path).write_text(json.dumps(data, indent=1, allow_nan=False) + "\n", encoding="utf-8")
 
@@ -280,8 +277,6 @@ def _curve_points(curve: Any) -> tuple[tuple[float, float], ...]:
 
 def apollo_map_to_road_map(hdmap: Any) -> RoadMap:
     """An ``apollo.hdmap.Map`` message as a ``RoadMap`` (see ``read_apollo_map``)."""
-    from ..scene import Crosswalk, Junction, Lane, StopLine, StopSign, TrafficLightSite
-
     road_of = {lane_id.id: road.id.id for road in hdmap.road for section in road.section for lane_id in section.lane_id}
     lanes = []
     for lane in hdmap.lane:

@@ -52,6 +52,8 @@ from operator import attrgetter
 from typing import Any
 
 import numpy as np
+from stlrobust.errors import TraceError
+from stlrobust.trace import Trace
 
 from ..scene import AgentType, LightColor, Record, Scene, TurnSignal
 from ._gc import gc_paused
@@ -162,9 +164,6 @@ def to_trace(record: Record | Sequence[Scene], *, profile: str = DEFAULT_PROFILE
     The trace's ``time_unit`` is ``"lb"`` (LawBreaker's sequence/10) under the
     ``lawbreaker`` profile when every scene has a sequence number, else ``"s"``.
     """
-    from stlrobust.errors import TraceError
-    from stlrobust.trace import Trace
-
     _check_profile(profile)
     scenes = _scenes_of(record)
     time, unit = _time_axis(scenes, profile)

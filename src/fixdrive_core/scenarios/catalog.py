@@ -9,8 +9,11 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
+import stlrobust
+
 from ..errors import FixdriveInputError
 from .schema import Scenario
+from .templates import fixed_suite, normal_suite, sampled_suite
 
 __all__ = ["ScenarioError", "names", "shipped", "NORMAL_SUBSETS", "benchmark_names", "normal_names", "load", "load_scenario", "load_file", "parse_scenario", "check_buildable"]
 
@@ -56,8 +59,6 @@ def _benchmarks() -> dict[str, Scenario]:
 
 @cache
 def _normals() -> dict[str, Scenario]:
-    from .templates import normal_suite
-
     return {s.name: s for s in normal_suite()}
 
 
@@ -76,8 +77,6 @@ NORMAL_SUBSETS = ("fixed", "sampled")
 
 @cache
 def _subset(subset: str) -> tuple[str, ...]:
-    from .templates import fixed_suite, sampled_suite
-
     return tuple(s.name for s in (fixed_suite() if subset == "fixed" else sampled_suite()))
 
 
@@ -119,6 +118,7 @@ def load(name: str) -> Scenario:
 def check_buildable(scenario: Scenario, source: str = "<string>") -> Scenario:
     """Build the scenario's roads and routes once, so a lane or arm that does not exist is a
     ``ScenarioError`` at load time rather than a failed run per seed."""
+    # the world builder loads the simulator's numba kernels: only when a file is checked
     from ..sim.world import build_world
 
     try:
@@ -139,8 +139,6 @@ def load_file(path: str | Path) -> Scenario:
     except json.JSONDecodeError as exc:
         raise ScenarioError(f"not JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})", source=str(p)) from None
     scenario = check_buildable(parse_scenario(data, str(p)), str(p))
-    import stlrobust
-
     try:  # a spec that does not compile is an error of this file, not of every run
         stlrobust.compile(scenario.spec, source_name=f"{p} (spec)")
     except stlrobust.StlError as exc:
