@@ -57,7 +57,9 @@ from typing import Any
 
 import numpy as np
 
+from stlrobust import PastMonitor, TraceError
 from stlrobust import ast as stl
+from stlrobust.check import collect_signals
 
 from . import ast
 from .catalogue import Catalogue, EventSpec, Predicate, default_catalogue
@@ -251,8 +253,6 @@ class CompiledProgram:
     @property
     def signals(self) -> tuple[str, ...]:
         """Every signal the program reads: sensed variables and ``command.<event>``."""
-        from stlrobust.check import collect_signals
-
         return tuple(sorted(collect_signals(self.formula)))
 
     def text(self) -> str:
@@ -335,8 +335,6 @@ class ProgramMonitor:
     """
 
     def __init__(self, compiled: CompiledProgram, *, signals: Sequence[str] | None = None) -> None:
-        from stlrobust import PastMonitor
-
         self.compiled = compiled
         self._mon = PastMonitor([r.active for r in compiled.rules], signals=signals)
         self.past = self._mon  # the stlrobust monitor itself (its update_holds is the per-tick call)
@@ -356,8 +354,6 @@ class ProgramMonitor:
 
     def error(self, exc: Exception, time_s: float) -> MudriveRuntimeError:
         """The interpreter's error for an input ``update`` refused (``exc``, stlrobust's)."""
-        from stlrobust import TraceError
-
         k = len(self._mon)
         if isinstance(exc, TraceError) and exc.signal == "time" and "not after" in exc.message:
             return MudriveRuntimeError(

@@ -280,6 +280,7 @@ class Interpreter:
         catalogue: Catalogue | None = None,
     ) -> None:
         if isinstance(program, str):
+            # the parser loads Lark and the grammar: only for a program given as text
             from .parser import parse
 
             program = parse(program)

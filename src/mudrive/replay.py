@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from . import ast
+from .compile_rules import MudriveRuntimeError
 from .interpreter import Decision, Interpreter, Policy
 from .parameters import APOLLO_9_DEFAULTS, PARAMETER_UNITS, PlannerParameters
 from .state import FIELD_NAMES, SensedState
@@ -225,8 +226,6 @@ def replay(
         columns = _columns_of_states(states, wanted)
     t = np.arange(n, dtype=np.float64) * float(dt_s) if time_s is None else np.array(time_s, dtype=np.float64)
     if t.shape != (n,):
-        from .compile_rules import MudriveRuntimeError
-
         raise MudriveRuntimeError(f"time_s has {t.shape[0] if t.ndim else 0} stamps for {n} states")
     cmd_columns: Mapping[str, Any] | None
     if commands is None or isinstance(commands, Mapping):
@@ -246,8 +245,6 @@ def replay(
                 if k < n:
                     col[k] = True
         if count != n:
-            from .compile_rules import MudriveRuntimeError
-
             raise MudriveRuntimeError(f"commands has {count} ticks for {n} states")
         cmd_columns = cols
     active = interp.activity(t, columns, cmd_columns)
@@ -255,6 +252,4 @@ def replay(
 
 
 def _bad_state(i: int, s: Any) -> SensedState:
-    from .compile_rules import MudriveRuntimeError
-
     raise MudriveRuntimeError(f"state {i}: expected a mudrive.SensedState or a mapping, got {type(s).__name__}")

@@ -30,6 +30,7 @@ one (it lives there because mudrive never imports fixdrive_core).
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -200,8 +201,6 @@ class SensedState:
         for name, raw in values.items():
             kind = _KINDS.get(name)
             if kind is None:
-                import difflib
-
                 close = difflib.get_close_matches(str(name), list(FIELD_NAMES), n=1)
                 raise SensedStateError(
                     f"{where}unknown sensed variable {name!r}",

@@ -73,6 +73,8 @@ from .apollo_codes import (
     cyber_record_class,
 )
 from .errors import RecordError
+from .geometry import box_corners, boxes_corners, convex_distance_pairs, pad_polygons, point_box_distances, polyline_distance
+from .roadmap import _lane_of, _Prepared, road_context
 
 __all__ = ["read_apollo_record", "TOPICS"]
 
@@ -121,8 +123,6 @@ def read_apollo_record(
     site_lines = _light_stop_lines(road_map)
     prepared = None
     if road_map is not None:
-        from .roadmap import _Prepared
-
         prepared = _Prepared(road_map)
     destination: tuple[float, float] | None = None
 
@@ -155,14 +155,10 @@ def read_apollo_record(
             for poly in parsed[row[5]][1]:
                 pair_scene.append(i)
                 pair_poly.append(poly)
-    from .geometry import boxes_corners
-
     ego_boxes = np.array([[b.x_m, b.y_m, b.heading_rad, b.length_m, b.width_m] for b in (row[3] for row in rows)])
     ego_polys = boxes_corners(*ego_boxes.T)
     distances = np.zeros(0)
     if pair_poly:
-        from .geometry import convex_distance_pairs, pad_polygons
-
         distances = convex_distance_pairs(np.stack([ego_polys[i] for i in pair_scene]), pad_polygons(pair_poly))
 
     # the routing end point each scene sees, and the distance from the ego's box to it
@@ -208,8 +204,6 @@ def read_apollo_record(
             extras = (("isOverTaking", overtaking_cache[plan_at]),)
         road = RoadContext()
         if prepared is not None:
-            from .roadmap import _lane_of, road_context
-
             road = road_context(box, prepared)
             if ego.lane_id is None:
                 lane = _lane_of(prepared, box)
@@ -326,8 +320,6 @@ def _ego(box: Box, chassis: Any, plan: Any, pose: Any, accel: float) -> Ego:
 
 def _parse_obstacles(msg: Any) -> tuple[list[tuple[str, AgentType, Box, float, bool]], list[np.ndarray]]:
     """The agents of one perception message (without distances) and their polygons."""
-    from .geometry import box_corners
-
     specs, polys = [], []
     for o in msg.perception_obstacle:
         box = Box(_f(o.position, "x"), _f(o.position, "y"), _f(o, "theta"), _f(o, "length"), _f(o, "width"))
@@ -358,8 +350,6 @@ def _light_stop_lines(road_map: RoadMap | None) -> dict[str, np.ndarray]:
 def _lights(msg: Any, site_lines: dict[str, np.ndarray], ego_poly: np.ndarray) -> tuple[TrafficLightState, ...]:
     if msg is None or not msg.contain_lights:
         return ()
-    from .geometry import polyline_distance
-
     out = []
     for light in msg.traffic_light:
         line = site_lines.get(light.id)
@@ -389,8 +379,6 @@ def _overtaking(plan: Any) -> bool:
 
 def _destination_distances(points: list[tuple[float, float] | None], boxes: list[Box]) -> list[float | None]:
     """Distance from each ego box to its scene's destination point (0 when inside)."""
-    from .geometry import point_box_distances
-
     known = [k for k, p in enumerate(points) if p is not None]
     out: list[float | None] = [None] * len(points)
     if not known:

@@ -63,6 +63,7 @@ from .apollo_codes import (
     cyber_record_class,
 )
 from .errors import RecordError
+from .geometry import box_corners
 
 __all__ = [
     "ApolloRecordWritten",
@@ -191,8 +192,6 @@ def obstacles_message(agents: Iterable[Agent], time_s: float, *, ids: dict[str, 
     it does not hold (see the module docstring); without it a whole-number id is kept and
     another id raises ``RecordError``.
     """
-    from .geometry import box_corners
-
     pb = _pb()[2]
     msg = pb.PerceptionObstacles()
     _header(msg, time_s, "perception")

@@ -12,6 +12,8 @@ is judged by the same conjunction: no collision, finish the journey, and the law
 
 from __future__ import annotations
 
+import random
+
 from .schema import Scenario
 from .specs import spec_text
 
@@ -194,8 +196,6 @@ class _Sampler:
     Python versions, unlike ``choice`` / ``randrange``)."""
 
     def __init__(self, seed: int) -> None:
-        import random
-
         self._rng = random.Random(seed)
 
     def uniform(self, lo: float, hi: float, step: float = 1.0) -> float:
