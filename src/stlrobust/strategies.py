@@ -510,6 +510,7 @@ _PLANS: dict[int, tuple[Any, dict[tuple, _Plan]]] = {}
 
 def _as_spec(spec: Any) -> Any:
     if isinstance(spec, (str, ast.Node)):
+        # the compiler loads the parser (Lark and the grammars): only for a spec given as text or a tree
         from .compiler import compile as compile_spec
 
         return compile_spec(spec)
