@@ -1,6 +1,6 @@
 """FixDrive's front half on a 30,000-scene record: localise, draw both moments, build the prompt.
 
-The paper (notes/fixdrive-method.md, "Cost per violation") spends 134–205 s on localisation
+The FixDrive paper (arXiv 2502.08260, its cost per violation) spends 134–205 s on localisation
 and 0.16–0.24 s on the prompt per violation, 210–708 s in all before the query (trace
 building 61–529 s included). The target here: localise + render both moments + prompt
 ≤ 1 s after warm-up (numba compiles on first use; that time is reported on its own line).

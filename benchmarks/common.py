@@ -3,7 +3,7 @@
 * ``anchor_trace()``: 30,000 samples at 100 Hz (5 min), signals ``speed`` (km/h),
   ``dist`` (m, to the vehicle ahead) and ``light`` (1 red, 2 yellow, 3 green), fixed seed;
   time stamps are sample indices, so interval bounds count samples (as in
-  notes/anchors.md). A car cruises, runs a red light at sample 1463, stops at three
+  docs/benchmarks.md). A car cruises, runs a red light at sample 1463, stops at three
   later red lights, and stands behind a stopped vehicle (dist 4 m) for 150 samples from
   sample 18700 before moving on.
 * ``PHI1``, ``PHI2``: the two formulas of the anchors, in plain STL.
@@ -82,7 +82,7 @@ def lawbreaker_trace(n: int = N, seed: int = SEED) -> Trace:
     dt = rng.choice([0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 1.0, 1.5], size=n, p=[0.1, 0.15, 0.2, 0.2, 0.15, 0.1, 0.06, 0.04])
     time = np.concatenate([[0.0], np.cumsum(dt[1:])])
     cols = {name: np.full(n, float(LAWBREAKER_SIGNALS[name].default)) for name in LAWBREAKER_SIGNALS}
-    # one LawBreaker time unit is ~0.8 s (notes/lawbreaker-dialect.md §4)
+    # one LawBreaker time unit is ~0.8 s (docs/records.md §3)
     pos = 0.0
     v = 30.0
     next_line = 150.0

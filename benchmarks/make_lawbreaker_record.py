@@ -2,7 +2,7 @@
 
     python benchmarks/make_lawbreaker_record.py OUT.json [--states 30000] [--seed 0]
 
-Every state has the fields LawBreaker's bridge writes (notes/lawbreaker-dialect.md §4),
+Every state has the fields LawBreaker's bridge writes (``bridge/lgsvl_method.py``; docs/records.md §3),
 with the same nesting and the same per-obstacle payload as LawBreaker's example record
 (polygon, measurements, ...), so parsing costs what a real record costs. The ego drives
 along a straight road through a sequence of signalised junctions; up to five NPC vehicles

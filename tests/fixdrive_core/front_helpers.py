@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 # LawBreaker's example record starts in lane_540 (ego.start): the scenario of this spec file
-# (the law block is the same in every file of traffic_rule_tests, notes/lawbreaker-dialect.md §3).
+# (the law block is the same in every file of LawBreaker's traffic_rule_tests).
 LB_SPEC = "lawbreaker/test_cases/traffic_rule_tests/Intersection_with_Double-Direction_Roads.txt"
 LB_RECORD = "lawbreaker/example_trace/test.json"
 

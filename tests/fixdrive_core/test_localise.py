@@ -62,7 +62,7 @@ def test_issue_14_a_cut_off_eventually_is_no_violation_when_the_whole_run_satisf
 
 
 def test_the_papers_worked_example():
-    # notes/fixdrive-method.md: G(speed < 60) on 0, 1, ..., 90 km/h; δ = 5 -> near-miss 55, violation 60
+    # the FixDrive paper's example: G(speed < 60) on 0, 1, ..., 90 km/h; δ = 5 -> near-miss 55, violation 60
     spec = stlrobust.compile("always (speed < 60)")
     trace = stlrobust.Trace(np.arange(91.0), {"speed": np.arange(91.0)})
     loc = localise(spec, trace, delta=5)
@@ -273,7 +273,7 @@ def test_cli_reads_project_format_records_too(tmp_path, lawbreaker_record, lawbr
 
 
 def test_lawbreaker_semantics_gives_lawbreakers_violation_moment(lawbreaker_localised, lawbreaker_spec):
-    # notes/lawbreaker-dialect.md §5: under LawBreaker's own monitor law38 drops to 0 at the
+    # under LawBreaker's own monitor law38 drops to 0 at the
     # first yellow sample with the stop line a few metres ahead
     _, trace = lawbreaker_localised
     lb = localise(lawbreaker_spec, trace, laws=["law38"], semantics="lawbreaker").laws[0]

@@ -1,7 +1,7 @@
 """LawBreaker JSON records -> scenes -> LawBreaker's 49 signals (+ dest).
 
 The reference below recomputes every signal straight from the JSON, following
-LawBreaker's TracePreprocess.py / monitor.py as notes/lawbreaker-dialect.md §2 describes
+LawBreaker's TracePreprocess.py / monitor.py as docs/records.md §4 describes
 them, so the scene model and the converter are checked end to end against the definition.
 """
 
@@ -30,7 +30,7 @@ def example(example_path):
 
 
 def lawbreaker_reference(data: dict) -> tuple[list[float], dict[str, list[float]]]:
-    """LawBreaker's signals from the raw record, by rtamt variable name (notes §2)."""
+    """LawBreaker's signals from the raw record, by rtamt variable name (docs/records.md §4)."""
     states = data["trace"]
     t0 = states[0]["timestamp"]
     time = [(s["timestamp"] - t0) / 10 for s in states]
@@ -86,7 +86,7 @@ def test_example_record_gives_lawbreakers_49_signals(example, example_path):
 
 def test_example_record_facts(example_path):
     trace = to_trace(read_lawbreaker_json(example_path), profile="lawbreaker")
-    # notes §4: time runs 0 ... 35.7; the light turns yellow a few metres before the line
+    # LawBreaker's example trace: time runs 0 ... 35.7; the light turns yellow a few metres before the line
     assert trace.time[-1] == pytest.approx(35.7)
     first_yellow = int(np.flatnonzero(trace["trafficLightAhead.color"] == 2)[0])
     assert 0 < trace["stoplineAhead"][first_yellow] < 3.5
@@ -97,7 +97,7 @@ def test_example_record_facts(example_path):
 
 def test_scene_time_is_seconds_from_the_chassis_clock(example_path):
     record = read_lawbreaker_json(example_path)
-    # the chassis clock runs 17:51:05 -> 17:51:34 over the record (notes §4)
+    # the chassis clock runs 17:51:05 -> 17:51:34 over the record (the example trace)
     assert record.scenes[0].time_s == 0.0
     assert record.scenes[-1].time_s == pytest.approx(29.0)
     assert [s.sequence_num for s in record.scenes[:2]] == [306419, 306421]

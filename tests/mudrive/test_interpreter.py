@@ -37,7 +37,7 @@ def test_level_rule_is_active_exactly_while_its_conditions_hold_boundary_include
         'rule "close" trigger always condition front_vehicle_closer_than(10) then follow_dist(12) end',
         [EMPTY.replace(front_vehicle_distance_m=g) for g in gaps],
     )
-    # the backend's v_f_disL(10) passes at exactly 10 m (notes §3.3)
+    # the backend's v_f_disL(10) passes at exactly 10 m (UserIntercation::Update_real)
     assert [bool(d.active) for d in ds] == [g <= 10.0 for g in gaps]
     assert [d.parameters.follow_min_distance_m for d in ds] == [12.0 if g <= 10 else 3.0 for g in gaps]
 
@@ -236,7 +236,7 @@ def test_manoeuvre_requests_carry_their_arguments_and_rule():
 
 
 def test_zero_speed_is_a_value_not_unset():
-    # notes §3.6b: the backend reads 0 as "unset"; here a max speed of 0 means stop
+    # UserIntercation::Get_value: the backend reads 0 as "unset"; here a max speed of 0 means stop
     (d,) = run('rule "z" trigger always then max_plan_speed(0) end', [EMPTY])
     assert d.parameters.max_planning_speed_kmh == 0.0
 

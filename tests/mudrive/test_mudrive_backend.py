@@ -114,7 +114,7 @@ def test_agentspec_plans_are_reproduced(plan: str, shared_reference: Path) -> No
 
 
 def test_agentspec_s10_zero_speeds_are_refused_not_silently_ignored() -> None:
-    # s10.txt writes Max_planning_speed=0.00, which the backend reads as "unset" (notes §3.6b).
+    # s10.txt writes Max_planning_speed=0.00, which the backend reads as "unset" (UserIntercation::Get_value).
     text = 'rule "jam" trigger always condition is_jam(true) intersection_distance_leq(10) then max_plan_speed(0) stop end'
     with pytest.raises(mudrive.MudriveCompileError, match="Max_planning_speed=0.00, which the backend reads as 'unset'"):
         _compile(text)

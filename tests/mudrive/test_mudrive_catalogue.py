@@ -15,7 +15,7 @@ from mudrive.parameters import APOLLO_9_DEFAULTS, Manoeuvre, PlannerParameters, 
 
 def test_aliases_seen_in_the_wild_resolve_to_one_record() -> None:
     cat = default_catalogue()
-    # notes §7.1
+    # docs/mudrive.md §2
     assert cat.action("obstacle_stop_dist") is cat.action("dynamic_obstacle_stop_dist") is cat.action("stop_dist")
     assert cat.action("obstacle_decrease_ratio") is cat.action("dynamic_obstacle_decrease_ratio")
     assert cat.condition("is_traffic_light") is cat.condition("traffic_light_color")

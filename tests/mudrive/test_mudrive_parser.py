@@ -87,7 +87,7 @@ def test_layout_comments_and_spaces_before_parentheses() -> None:
     """
     rule = mudrive.parse(text).rules[0]
     assert rule.name == "single quoted"
-    # identifiers that start with a keyword stay identifiers (notes §1.1)
+    # identifiers that start with a keyword stay identifiers (docs/mudrive.md §1)
     assert [c.name for c in rule.conditions] == ["end_dist", "until_x", "rule_1"]
     assert rule.conditions[2].args == ()  # rule_1() is the bare call rule_1
     assert [a.name for a in rule.actions] == ["follow_dist", "then_x"]

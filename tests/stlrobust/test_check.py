@@ -13,7 +13,7 @@ from stlrobust import ast
 from stlrobust.dialects.lawbreaker.signals import LAWBREAKER_CONSTANTS, LAWBREAKER_SIGNALS
 from stlrobust.signals import SignalInfo, SignalTable
 
-# The 49 variables LawBreaker's monitor declares on its example trace (notes §2, the rtamt
+# The 49 variables LawBreaker's monitor declares on its example trace (monitor.py, the rtamt
 # column of the signal table), written out here independently of stlrobust.signals.
 LAWBREAKER_RTAMT_VARIABLES = {
     "speed", "acc", "brake", "gear", "engineOn", "highBeamOn", "lowBeamOn", "hornOn", "turnSignal",
@@ -34,7 +34,7 @@ def test_table_holds_lawbreakers_49_signals_plus_dest() -> None:
     monitor_names = {info.monitor_name for info in LAWBREAKER_SIGNALS.values()}
     assert monitor_names == LAWBREAKER_RTAMT_VARIABLES | {"dest"}
     assert LAWBREAKER_SIGNALS["speed"].unit == "km/h"
-    assert LAWBREAKER_SIGNALS["NPCAhead.speed"].unit == "m/s"  # mixed units, as LawBreaker (notes §5)
+    assert LAWBREAKER_SIGNALS["NPCAhead.speed"].unit == "m/s"  # mixed units, as LawBreaker's TracePreprocess.py
     assert LAWBREAKER_SIGNALS["stoplineAhead"].default == 200.0
     assert LAWBREAKER_SIGNALS["NearestNPC"].default == 1000.0
     assert LAWBREAKER_SIGNALS["trafficLightAhead.color"].default == LAWBREAKER_CONSTANTS["green"]

@@ -6,8 +6,8 @@ Evidence, three ways:
 * a golden file (fixtures/lawbreaker_laws.txt) with every law of every file in the canonical
   plain form and in LawBreaker's rtamt form;
 * hand translations of several laws written after LawBreaker's
-  ``AssertionExtraction.SingleAssertion.translate`` (notes §1 "How LB translates to rtamt",
-  §6), compared token by token with ours: with parentheses dropped and ``2.0`` read as
+  ``AssertionExtraction.SingleAssertion.translate`` (and FixDrive's
+  no_collision), compared token by token with ours: with parentheses dropped and ``2.0`` read as
   ``2``, since LawBreaker's text keeps the spec file's own parentheses and prints distance
   bounds as floats, and ``to_lawbreaker_rtamt`` does neither (it does not claim LawBreaker's
   exact text);
@@ -136,10 +136,10 @@ def test_translation_matches_lawbreakers_by_hand(shared_reference: Path, file: s
 
 
 def test_fixdrive_no_collision_translates_as_in_the_notes() -> None:
-    # notes §6: G(~NearestNPC(0.1)) becomes (always ((not NearestNPCAhead<=0.1)))
+    # FixDrive's no_collision: G(~NearestNPC(0.1)) becomes (always ((not NearestNPCAhead<=0.1)))
     ours = to_lawbreaker_rtamt(stl.parse("G(~NearestNPC(0.1))", dialect="lawbreaker"), MONITOR_NAMES)
     assert _tokens(ours) == _tokens("(always ((not NearestNPCAhead<=0.1)))")
-    # notes §1: currentLane.number .+ 1 == 0 becomes (currentLanenumber+1)==0
+    # SingleAssertion.translate: currentLane.number .+ 1 == 0 becomes (currentLanenumber+1)==0
     ours = to_lawbreaker_rtamt(stl.parse("currentLane.number .+ 1 == 0", dialect="lawbreaker"), MONITOR_NAMES)
     assert ours == "((currentLanenumber+1)==0)"
 

@@ -75,7 +75,7 @@ def _y_gt(c: float) -> ast.Node:
 
 
 def test_last_sample_is_not_seen_by_bounded_eventually():
-    # notes/lawbreaker-dialect.md §5: F[0,2](y > 0.5) with y = 0,0,0,0,0,1 is -0.5 everywhere
+    # rtamt 0.2.8: F[0,2](y > 0.5) with y = 0,0,0,0,0,1 is -0.5 everywhere
     trace = Trace([0, 1, 2, 3, 4, 5], {"y": [0, 0, 0, 0, 0, 1]})
     node = ast.Eventually(_y_gt(0.5), ast.Interval(0, 2))
     assert lawbreaker.evaluate(node, trace) == [(0.0, -0.5), (5.0, -0.5)]
@@ -85,7 +85,7 @@ def test_last_sample_is_not_seen_by_bounded_eventually():
 
 
 def test_piecewise_constant_without_interpolation():
-    # notes §5: a >= 4 on [[0,0],[2,10]] is -4 on [0, 2)
+    # rtamt 0.2.8: a >= 4 on [[0,0],[2,10]] is -4 on [0, 2)
     trace = Trace([0, 2], {"a": [0, 10]})
     node = ast.Compare(">=", ast.Signal("a"), ast.Const(4))
     assert lawbreaker.evaluate(node, trace) == [(0.0, -4.0), (2.0, 6.0)]
@@ -185,7 +185,7 @@ def test_every_law_on_the_example_record_matches_lawbreaker(law_spec, example_si
 
 
 def test_the_example_record_facts_lawbreaker_reports(law_spec, example_signals):
-    # notes §5: the full spec scores exactly 0.0 (the yellow-light sub-rule), every other
+    # LawBreaker's monitor: the full spec scores exactly 0.0 (the yellow-light sub-rule), every other
     # law above 0; the violation moment of law38 is the first yellow sample near the line
     assert law_spec.robustness(example_signals, semantics="lawbreaker") == 0.0
     others = {n: s.robustness(example_signals, semantics="lawbreaker") for n, s in law_spec.laws.items() if n != "law38"}

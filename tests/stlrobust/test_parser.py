@@ -1,4 +1,4 @@
-"""The two surfaces: what each construct means as a tree (LawBreaker notes §1, §3)."""
+"""The two surfaces: what each construct means as a tree (LawBreaker's AVScenarios.g4 and its shipped law files)."""
 
 from __future__ import annotations
 
@@ -36,7 +36,7 @@ def b(name: str) -> ast.Compare:
 
 
 def test_unary_temporal_binds_tighter_than_implication() -> None:
-    # `G a -> b` is `(G a) -> b` (notes §1): the shipped laws always write G( ... -> ... )
+    # `G a -> b` is `(G a) -> b` (AVScenarios.g4): the shipped laws always write G( ... -> ... )
     assert LB("G a -> b") == ast.Implies(ast.Always(b("a")), b("b"))
 
 
