@@ -22,7 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from stlrobust.errors import HintedError
+from stlrobust.errors import DiagnosedError, HintedError
 from stlrobust.span import SourceSpan, render_excerpt
 
 __all__ = [
@@ -135,19 +135,12 @@ class MudriveError(HintedError):
         return {**super().to_dict(), "diagnostics": []}
 
 
-class _DiagnosticError(MudriveError):
+class _DiagnosticError(DiagnosedError, MudriveError):
     """An error made of one or more diagnostics (errors first, then any warnings)."""
 
-    def __init__(self, diagnostics: list[Diagnostic] | tuple[Diagnostic, ...]) -> None:
-        diagnostics = tuple(diagnostics)
-        if not diagnostics:
-            raise ValueError("an error needs at least one diagnostic")
-        ordered = tuple(d for d in diagnostics if d.severity == "error") + tuple(
-            d for d in diagnostics if d.severity != "error"
-        )
-        first = ordered[0]
-        super().__init__(first.message, hint=first.hint)
-        self.diagnostics = ordered
+    @staticmethod
+    def _ordered(diagnostics: tuple[Diagnostic, ...]) -> tuple[Diagnostic, ...]:
+        return tuple(d for d in diagnostics if d.severity == "error") + tuple(d for d in diagnostics if d.severity != "error")
 
     @property
     def errors(self) -> tuple[Diagnostic, ...]:
@@ -157,20 +150,8 @@ class _DiagnosticError(MudriveError):
     def location(self) -> Location:
         return self.diagnostics[0].location
 
-    @property
-    def expected(self) -> tuple[str, ...]:
-        return self.diagnostics[0].expected
-
-    def __str__(self) -> str:
-        return "\n\n".join(d.render() for d in self.diagnostics)
-
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "error": type(self).__name__,
-            "message": self.message,
-            "hint": self.hint,
-            "diagnostics": [d.to_dict() for d in self.diagnostics],
-        }
+        return {**HintedError.to_dict(self), "diagnostics": [d.to_dict() for d in self.diagnostics]}
 
 
 class MudriveSyntaxError(_DiagnosticError, ValueError):

@@ -10,6 +10,7 @@ an LLM).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,6 +19,7 @@ from .span import SourceSpan, render_excerpt
 __all__ = [
     "Diagnostic",
     "HintedError",
+    "DiagnosedError",
     "StlError",
     "StlSyntaxError",
     "StlCheckError",
@@ -87,20 +89,45 @@ class HintedError(Exception):
         return {"error": type(self).__name__, "message": self.message, "hint": self.hint}
 
 
-class StlError(HintedError):
-    """Root of every error stlrobust raises on bad input."""
+class DiagnosedError(HintedError):
+    """A ``HintedError`` made of one or more diagnostics (any class with ``message``,
+    ``hint``, ``expected``, ``render()`` and ``to_dict()``): the first gives the message and
+    the hint, ``str()`` renders them all. The pattern of ``StlSyntaxError`` /
+    ``StlCheckError`` here and of mudrive's diagnostic errors."""
 
-
-class _DiagnosticError(StlError):
-    """An error made of one or more diagnostics located in a source text."""
-
-    def __init__(self, diagnostics: list[Diagnostic] | tuple[Diagnostic, ...]) -> None:
-        diagnostics = tuple(diagnostics)
+    def __init__(self, diagnostics: Iterable[Any]) -> None:
+        diagnostics = self._ordered(tuple(diagnostics))
         if not diagnostics:
             raise ValueError("an error needs at least one diagnostic")
         first = diagnostics[0]
         super().__init__(first.message, hint=first.hint)
         self.diagnostics = diagnostics
+
+    @staticmethod
+    def _ordered(diagnostics: tuple[Any, ...]) -> tuple[Any, ...]:
+        return diagnostics
+
+    @property
+    def expected(self) -> tuple[str, ...]:
+        return self.diagnostics[0].expected
+
+    def __str__(self) -> str:
+        return "\n\n".join(d.render() for d in self.diagnostics)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "error": type(self).__name__,
+            "message": self.message,
+            "diagnostics": [d.to_dict() for d in self.diagnostics],
+        }
+
+
+class StlError(HintedError):
+    """Root of every error stlrobust raises on bad input."""
+
+
+class _DiagnosticError(DiagnosedError, StlError):
+    """An error made of one or more diagnostics located in a source text."""
 
     # The first diagnostic's fields, for callers that handle one error at a time.
     @property
@@ -120,20 +147,6 @@ class _DiagnosticError(StlError):
     def column(self) -> int | None:
         span = self.diagnostics[0].span
         return None if span is None else span.column
-
-    @property
-    def expected(self) -> tuple[str, ...]:
-        return self.diagnostics[0].expected
-
-    def __str__(self) -> str:
-        return "\n\n".join(d.render() for d in self.diagnostics)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "error": type(self).__name__,
-            "message": self.message,
-            "diagnostics": [d.to_dict() for d in self.diagnostics],
-        }
 
 
 class StlSyntaxError(_DiagnosticError, ValueError):
