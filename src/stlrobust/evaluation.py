@@ -15,9 +15,10 @@ from .errors import StlEvaluationError
 from .normalize import SEMANTICS
 
 if TYPE_CHECKING:  # pragma: no cover
+    from .online import OnlineMonitor
     from .trace import Trace
 
-__all__ = ["evaluate", "check_semantics", "truncated_only"]
+__all__ = ["evaluate", "online_monitor", "check_semantics", "truncated_only"]
 
 
 def check_semantics(semantics: Any, kwargs: Mapping[str, Any]) -> None:
@@ -62,3 +63,22 @@ def evaluate(what: str, spec: Any, trace: "Trace", semantics: str, kwargs: dict[
         truncated_only(kwargs.get("mode", "truncated"), "rtamt")
         spec = rtamt_view(spec)
     return getattr(engine, what)(spec, trace, *args, **kwargs)
+
+
+def online_monitor(spec: Any, semantics: str, kwargs: dict[str, Any]) -> "OnlineMonitor":
+    """A fresh ``OnlineMonitor`` of ``spec`` under ``semantics`` ("textbook" or "rtamt")."""
+    check_semantics(semantics, kwargs)
+    if semantics == "lawbreaker":
+        raise StlEvaluationError(
+            "the lawbreaker semantics has no online monitor: rtamt 0.2.8's dense-time numbers of a prefix "
+            "depend on the samples after it",
+            hint="use spec.prefix_robustness(trace, semantics='lawbreaker') on the record",
+        )
+    from .online import OnlineMonitor  # the engine, imported on the first monitor
+
+    if semantics == "rtamt":
+        truncated_only(kwargs.get("mode", "truncated"), "rtamt")
+        from .offline import rtamt_view
+
+        return OnlineMonitor(rtamt_view(spec), **kwargs)
+    return OnlineMonitor(spec, **kwargs)

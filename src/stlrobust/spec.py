@@ -1,7 +1,8 @@
 """``Spec``: a checked, immutable STL specification, ready to evaluate.
 
-Built by ``stlrobust.compile``. The evaluation methods are thin wrappers: the work
-happens in ``offline``, ``prefix`` and ``online`` (one module per engine stage).
+Built by ``stlrobust.compile``. The evaluation methods are thin wrappers: ``evaluation``
+chooses the engine for the semantics, and the work happens in ``offline``, ``prefix``,
+``online`` and ``dialects.lawbreaker.semantics`` (one module per engine stage).
 """
 
 from __future__ import annotations
@@ -12,8 +13,7 @@ from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
 from . import ast
-from .errors import StlEvaluationError
-from .evaluation import check_semantics, evaluate, truncated_only
+from .evaluation import evaluate, online_monitor
 
 if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
@@ -59,8 +59,8 @@ class Spec:
     # ``semantics`` (docs/semantics.md): "textbook" (default, eqs. 1-20), "rtamt" (rtamt
     # 0.4.10's discrete until, since, iff and xor, §6) or "lawbreaker" (LawBreaker's own
     # numbers: rtamt 0.2.8 dense time, ``stlrobust.dialects.lawbreaker.semantics``)
-    # The engines (results, online, offline) are imported by the method that runs them:
-    # compiling or checking a spec loads none of them (about 0.3 s of numpy-heavy modules).
+    # The engines are imported by the call that runs them (results here, the others in
+    # evaluation.py): compiling or checking a spec loads none of them (about 0.3 s of numpy-heavy modules).
     def robustness(self, trace: "Trace", *, semantics: str = "textbook", **kwargs: Any) -> float:
         """ρ(φ, trace) at the first sample (offline)."""
         return evaluate("robustness", self, trace, semantics, kwargs)
@@ -90,18 +90,4 @@ class Spec:
     def monitor(self, *, semantics: str = "textbook", **kwargs: Any) -> "OnlineMonitor":
         """A fresh online monitor: ``update(time, sample)`` returns the current prefix
         robustness (``semantics`` "textbook" or "rtamt")."""
-        from .online import OnlineMonitor
-
-        check_semantics(semantics, kwargs)
-        if semantics == "lawbreaker":
-            raise StlEvaluationError(
-                "the lawbreaker semantics has no online monitor: rtamt 0.2.8's dense-time numbers of a prefix "
-                "depend on the samples after it",
-                hint="use spec.prefix_robustness(trace, semantics='lawbreaker') on the record",
-            )
-        if semantics == "rtamt":
-            truncated_only(kwargs.get("mode", "truncated"), "rtamt")
-            from .offline import rtamt_view
-
-            return OnlineMonitor(rtamt_view(self), **kwargs)
-        return OnlineMonitor(self, **kwargs)
+        return online_monitor(self, semantics, kwargs)
