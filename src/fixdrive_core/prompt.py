@@ -30,7 +30,7 @@ from mudrive.parameters import APOLLO_9_DEFAULTS, PARAMETER_UNITS, PlannerParame
 
 from .errors import FixdriveInputError
 from .laws import LawStatement, law_statement
-from .localise import NEAR_MISS_RULES, LawMoments, Moment
+from .localise import NEAR_MISS_RULES, LawMoments
 from .render import RenderOptions, data_url, png_bytes, render_moment
 from .scene import Agent, AgentType, LightColor, Record, Scene, TurnSignal
 from .scene_facts import box_distance_m, describe_weather, light_ahead, longitudinal_accel_mps2, signed_text
