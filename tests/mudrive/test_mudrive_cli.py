@@ -133,3 +133,12 @@ def test_issue_17_replay_takes_the_time_column_of_a_trace_or_names_the_accepted_
     assert unknown.exit_code == 1 and "s.csv: " in unknown.output and "'speed'" in unknown.output
     plot = runner.invoke(app, ["replay", str(program), str(trace), "--plot", str(tmp_path / "nope" / "p.png")])
     assert plot.exit_code == 2 and "nope does not exist" in plot.output
+
+
+def test_replay_of_an_unreadable_trace_names_the_file(tmp_path: Path) -> None:
+    program = _write(tmp_path, "p.mud", PROGRAM)
+    binary = tmp_path / "t.csv"
+    binary.write_bytes(b"time,ego_speed_kmh\n0,\xff\xfe\n")  # not UTF-8
+    result = runner.invoke(app, ["replay", str(program), str(binary)])
+    assert result.exit_code == 2 and isinstance(result.exception, SystemExit), result.output
+    assert f"cannot read {binary}" in result.output

@@ -256,7 +256,7 @@ def replay_and_print(
         except MudriveError:
             raise
         except (OSError, UnicodeDecodeError, csv.Error) as exc:
-            typer.echo(f"mudrive: cannot read {trace}: {getattr(exc, 'strerror', None) or exc}", err=True)
+            typer.echo(f"mudrive: cannot read {source}: {getattr(exc, 'strerror', None) or exc}", err=True)
             raise typer.Exit(2) from None
         except Exception as exc:  # a reader of another package (stlrobust, fixdrive_core) refused the file
             if type(exc).__module__.split(".")[0] in ("stlrobust", "fixdrive_core"):
