@@ -173,7 +173,7 @@ def main() -> None:
             "between the update() and compiled-step columns, the rest is the compiled step: a fixed part per call (storing "
             "and checking the sample, the evaluator's C callback, the per-row loops; docs/engine.md §4-5) and the formula's "
             "own work, which update_many shows per sample.")
-    # bounded until / since online: window-independent (docs/engine.md §3a, §4)
+    # bounded until / since / once / historically online: window-independent (docs/engine.md §3a, §4)
     out("")
     out("| formula, window w | update() per call | update_many per sample |")
     out("|---|---|---|")
@@ -181,6 +181,8 @@ def main() -> None:
     for label, template in (
         ("until", "always((dist > 5) until[0,{w}] (speed > 0.5))"),
         ("since", "always((dist > 5) since[0,{w}] (speed > 0.5))"),
+        ("once", "always((dist > 5) | once[0,{w}] (speed > 0.5))"),
+        ("historically", "always((dist > 5) | historically[0,{w}] (speed > 0.5))"),
     ):
         for w in (200, 2000):
             spec = stl.compile(template.format(w=w))
@@ -204,8 +206,9 @@ def main() -> None:
     out("")
     out("Online time ratio w = 2000 / w = 200 (target ≤ 1.3): " + ", ".join(
         f"{label} update() {v[2000][0] / v[200][0]:.2f}, update_many {v[2000][1] / v[200][1]:.2f}" for label, v in window.items()
-    ) + ". The until law is one fused row (the law kernel of F[0,w] and the clamp fold); the since row resumes its "
-        "window from the previous step.")
+    ) + ". The until law is one fused row (the law kernel of F[0,w] and the clamp fold); the since, once and "
+        "historically rows resume their windows from the previous step (the once / historically row a monotone deque, "
+        "docs/engine.md §3b).")
     laws = stl.compile(lawbreaker_spec_path())
     lt = lawbreaker_trace()
     names = sorted(laws.signals)

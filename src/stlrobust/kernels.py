@@ -103,7 +103,9 @@ PH_SIZE = PH_SIZES + 13
 LS_UG, LS_UH, LS_UT = 24, 25, 26
 # TC_SS + SS_COLS * p + SS_*: the window state of a bounded since row in plane p, kept
 # between steps (_window_until): candidate deque slots, gap deque slots, the window's near
-# and far ends, the farthest candidate not pushed yet, the next sample to resume at
+# and far ends, the farthest candidate not pushed yet, the next sample to resume at; a
+# bounded once / historically row keeps its deque slots in SS_H, SS_TL, the next sample to
+# push in SS_NR and the next sample to resume at in SS_NEXT (_window_minmax)
 TC_SS = 27
 SS_H, SS_TL, SS_DH, SS_DT, SS_NR, SS_FR, SS_PB, SS_NEXT = range(8)
 SS_COLS = 8
@@ -374,6 +376,66 @@ def slide(src, dst, t, k, lo_i, hi_i, a, b, is_max, S):
 
 
 @_jit
+def _window_minmax(src, dst, t, lo_i, hi_i, a, b, is_max, D, scratch, S, srow, so):
+    """dst[i] = max (or min) of src[j] over the samples j with t[i] - b <= t[j] <= t[i] - a
+    (bounded once / historically, eqs. 14-15), for i in [lo_i, hi_i]; an empty window
+    gives -inf (max) / +inf (min).
+
+    A call that starts where the previous one ended (lo_i = the stored next sample, which
+    happens only when the previous samples became final, so the window's samples are final
+    too) resumes the streaming maximum of Lemire ("Streaming maximum-minimum filter using no
+    more than three comparisons per element", 2006; the form of Donzé, Ferrère and Maler,
+    CAV 2013): a deque of the window's sample indices (D, slots [h, tl), oldest first) whose
+    values decrease (max) from the oldest to the newest, so the oldest is the window's
+    maximum. Every sample enters and leaves the deque once: an online step costs O(1)
+    amortised whatever the window's length. A call that cannot resume (an offline pass, or
+    samples that were not final) computes lo_i .. hi_i - 1 with ``slide`` (cheaper for a
+    whole trace: no data-dependent branches) and rebuilds the deque for hi_i alone.
+
+    Ties go to the later sample (a new sample removes the older ones it equals), as in
+    ``slide``: the value is the last sample attaining the maximum (-0.0 and 0.0 compare
+    equal but differ in bits). Indices are stored as floats (exact below 2^53). The
+    comparisons with the window ends are ``slide``'s (t[j] >= t[i] + (-b),
+    t[j] <= t[i] + (-a)), so the two give the same windows."""
+    ident = -INF if is_max else INF
+    lo = lo_i
+    if S[srow, so + SS_NEXT] == lo_i:
+        h = S[srow, so + SS_H]
+        tl = S[srow, so + SS_TL]
+        r = S[srow, so + SS_NR]  # the next sample to push
+    else:
+        if hi_i > lo_i:
+            slide(src, dst, t, hi_i, lo_i, hi_i - 1, -b, -a, is_max, scratch)
+            lo = hi_i
+        h = 0
+        tl = 0
+        r = lower_bound(t, t[lo] + -b, 0, lo)
+    for i in range(lo, hi_i + 1):
+        ta = t[i] + -b
+        tb = t[i] + -a
+        # samples after i lie after t[i] >= tb: r never passes i + 1
+        while r <= i and t[r] <= tb:
+            if t[r] >= ta:
+                v = src[r]
+                if is_max:
+                    while tl > h and src[np.int64(D[tl - 1])] <= v:
+                        tl -= 1
+                else:
+                    while tl > h and src[np.int64(D[tl - 1])] >= v:
+                        tl -= 1
+                D[tl] = r
+                tl += 1
+            r += 1
+        while tl > h and t[np.int64(D[h])] < ta:
+            h += 1
+        dst[i] = src[np.int64(D[h])] if tl > h else ident
+    S[srow, so + SS_H] = h
+    S[srow, so + SS_TL] = tl
+    S[srow, so + SS_NR] = r
+    S[srow, so + SS_NEXT] = hi_i + 1
+
+
+@_jit
 def _closed(T, FB, t, nd, i, k):
     """Is node nd's value at sample i final once samples 0..k are known? (docs/engine.md)"""
     o = T[nd, TC_OP]
@@ -544,9 +606,14 @@ def run_packed(I, F, sig, t, k0, k1, out):
                                 W[p, nd, i] = aux[p, r, pe] if pe >= 0 else ident
                         T[nd, TC_AUXFIN] = min(T[ca, TC_FIN], k + 1)
                     else:
+                        # the window's monotone deque persists in the row's auxiliary row
+                        # and its T columns, so that an online step resumes it
+                        r = T[nd, TC_AUX]
+                        aux = _aux_view(I, F)
                         scratch = F[I[PO_TMP]: I[PO_TMP] + cap + 2]
                         for p in range(nplanes):
-                            slide(W[p, ca], W[p, nd], t, k, lo_i, hi_i, -b, -a, is_max, scratch)
+                            _window_minmax(W[p, ca], W[p, nd], t, lo_i, hi_i, a, b, is_max, aux[p, r], scratch, T,
+                                           nd, TC_SS + SS_COLS * p)
                 else:  # OP_S
                     if b == INF:
                         r = T[nd, TC_AUX]

@@ -3,8 +3,8 @@
 The monitor runs the incremental evaluator of ``kernels`` (docs/engine.md): each update
 recomputes only the values that are not final yet, so an update costs O(window) for
 bounded future formulas in general, O(1) amortised for the fused law rows (the law shapes
-and the until laws ``G (A | L U[a,b] B)``) and for bounded since rows (their window is
-resumed), and an unbounded top-level ``always`` is fine (it is folded over the final
+and the until laws ``G (A | L U[a,b] B)``) and for bounded since, once and historically
+rows (their window is resumed), and an unbounded top-level ``always`` is fine (it is folded over the final
 values of its operand). The value after the k-th update equals
 ``spec.prefix_robustness(trace)[k]`` for the trace of the samples given so far.
 """

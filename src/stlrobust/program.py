@@ -280,6 +280,11 @@ class _Builder:
             # indices, the gap deque (kernels._window_until)
             aux = self.naux
             self.naux += 3
+        elif code in (OP_O, OP_H):
+            # a bounded once / historically keeps its window's monotone deque between
+            # steps (kernels._window_minmax)
+            aux = self.naux
+            self.naux += 1
         self.nodes.append(node)
         self.rows.append((code, c1, c2, lo, hi, flag, ts, te, aux, -1, -1))
         return len(self.nodes) - 1

@@ -201,3 +201,37 @@ def test_bounded_until_and_since_over_long_windows_equal_reference(phi, trace, r
     names = mon.signals
     got = [mon.update(float(t), tuple(float(short[n][i]) for n in names)) for i, t in enumerate(short.time)]
     _same(got, reference.prefix_values(getattr(view, "kernel", view), short.time, _sig(short), rtamt=rtamt))
+
+
+# bounded once / historically (kernels._window_minmax): the window's monotone deque is
+# resumed from the previous step when its samples are final (a pointwise operand), and
+# rebuilt when they are not (an operand with a future window)
+_past_op = st.sampled_from([ast.Once, ast.Historically])
+_past_operand = st.one_of(_leaf, st.builds(lambda x: ast.Eventually(x, ast.Interval(0.0, 0.5)), _leaf))
+_past_law = st.builds(lambda c, op, b, iv: ast.Always(ast.Or(c, op(b, iv))), _leaf, _past_op, _past_operand, _wide)
+
+
+@settings(max_examples=80)
+@given(st.one_of(_past_law, st.builds(lambda op, b, iv: op(b, iv), _past_op, _past_operand, _wide)),
+       sts.traces(SIGNALS, max_size=40, steps=(0.1, 0.25, 0.5)), st.booleans(), st.sampled_from(["truncated", "interval"]))
+def test_bounded_once_and_historically_online_equal_reference(phi, trace, rtamt, mode):
+    from stlrobust.spec import evaluate
+
+    if rtamt and mode == "interval":
+        mode = "truncated"  # the rtamt semantics is truncated only
+    sig = _sig(trace)
+    semantics = "rtamt" if rtamt else "textbook"
+    _same(evaluate("robustness_signal", phi, trace, semantics, {}), reference.signal_at(phi, trace.time, sig, rtamt=rtamt))
+    view = offline.rtamt_view(phi) if rtamt else phi
+    kernel = getattr(view, "kernel", view)
+    expected = reference.prefix_values(kernel, trace.time, sig, mode, rtamt=rtamt)
+    mon = OnlineMonitor(view, mode=mode, capacity=16)
+    names = mon.signals
+    got = [mon.update(float(t), tuple(float(trace[n][i]) for n in names)) for i, t in enumerate(trace.time)]
+    _same(got, expected)
+    # a chunk resumes the windows the updates left, and reset() forgets them
+    mon.reset()
+    half = len(trace) // 2
+    first = [mon.update(float(t), tuple(float(trace[n][i]) for n in names)) for i, t in enumerate(trace.time[:half])]
+    rest = mon.update_many(trace.time[half:], {n: v[half:] for n, v in sig.items()})
+    _same(np.concatenate([np.asarray(first, dtype=float).reshape((-1,) + rest.shape[1:]), rest]), expected)
