@@ -181,8 +181,8 @@ def main() -> None:
     for label, template in (
         ("until", "always((dist > 5) until[0,{w}] (speed > 0.5))"),
         ("since", "always((dist > 5) since[0,{w}] (speed > 0.5))"),
-        ("once", "always((dist > 5) | once[0,{w}] (speed > 0.5))"),
-        ("historically", "always((dist > 5) | historically[0,{w}] (speed > 0.5))"),
+        ("once", "always((dist > 5) or once[0,{w}] (speed > 0.5))"),
+        ("historically", "always((dist > 5) or historically[0,{w}] (speed > 0.5))"),
     ):
         for w in (200, 2000):
             spec = stl.compile(template.format(w=w))
@@ -208,7 +208,7 @@ def main() -> None:
         f"{label} update() {v[2000][0] / v[200][0]:.2f}, update_many {v[2000][1] / v[200][1]:.2f}" for label, v in window.items()
     ) + ". The until law is one fused row (the law kernel of F[0,w] and the clamp fold); the since, once and "
         "historically rows resume their windows from the previous step (the once / historically row a monotone deque, "
-        "docs/engine.md §3b).")
+        "docs/engine.md §2).")
     laws = stl.compile(lawbreaker_spec_path())
     lt = lawbreaker_trace()
     names = sorted(laws.signals)
