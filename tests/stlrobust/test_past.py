@@ -16,25 +16,27 @@ from stlrobust import ast
 from stlrobust import strategies as sts
 
 
-def past_formulas(signals=("x", "y"), max_depth: int = 4) -> st.SearchStrategy:
+# the past-time operators, and the binary ones each formula set adds (Implies and Fall in the
+# default semantics; Iff and Xor, which semantics="rtamt" scores differently)
+_PAST_UNARY = (ast.Not, ast.Rise)
+_PAST_BINARY = (ast.And, ast.Or)
+
+
+def past_formulas(signals=("x", "y"), max_depth: int = 4, unary=(ast.Fall,), binary=(ast.Implies,)) -> st.SearchStrategy:
     """Random formulas over the past-time operators only (every interval kind)."""
     leaf = sts.atoms(signals)
     if max_depth <= 1:
         return leaf
-    sub = past_formulas(signals, max_depth - 1)
+    sub = past_formulas(signals, max_depth - 1, unary, binary)
     return st.deferred(
         lambda: st.one_of(
             leaf,
-            st.builds(ast.Not, sub),
-            st.builds(ast.And, sub, sub),
-            st.builds(ast.Or, sub, sub),
-            st.builds(ast.Implies, sub, sub),
+            *(st.builds(op, sub) for op in _PAST_UNARY + tuple(unary)),
+            *(st.builds(op, sub, sub) for op in _PAST_BINARY + tuple(binary)),
             st.builds(ast.Once, sub, sts.intervals()),
             st.builds(ast.Historically, sub, sts.intervals()),
             st.builds(ast.Previous, sub, st.booleans()),
             st.builds(ast.Since, sub, sub, sts.intervals()),
-            st.builds(ast.Rise, sub),
-            st.builds(ast.Fall, sub),
         )
     )
 
@@ -194,25 +196,7 @@ def test_evaluate_rejects_bad_batches():
 # xor |a - b| (eq. 8r); against the literal reference evaluator (and against rtamt 0.4.10
 # in test_rtamt.py)
 def _rtamt_past(max_depth: int = 4) -> st.SearchStrategy:
-    leaf = sts.atoms(("x", "y"))
-    if max_depth <= 1:
-        return leaf
-    sub = _rtamt_past(max_depth - 1)
-    return st.deferred(
-        lambda: st.one_of(
-            leaf,
-            st.builds(ast.Not, sub),
-            st.builds(ast.And, sub, sub),
-            st.builds(ast.Or, sub, sub),
-            st.builds(ast.Iff, sub, sub),
-            st.builds(ast.Xor, sub, sub),
-            st.builds(ast.Once, sub, sts.intervals()),
-            st.builds(ast.Historically, sub, sts.intervals()),
-            st.builds(ast.Previous, sub, st.booleans()),
-            st.builds(ast.Since, sub, sub, sts.intervals()),
-            st.builds(ast.Rise, sub),
-        )
-    )
+    return past_formulas(max_depth=max_depth, unary=(), binary=(ast.Iff, ast.Xor))
 
 
 @settings(max_examples=150)
