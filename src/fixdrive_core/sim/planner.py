@@ -1,7 +1,15 @@
 """The reference ADS: one rule-based planner for every scenario, after Apollo 9.0's planning logic.
 
-Section numbers (§) refer to ``../notes/apollo-planning.md``, which cites the Apollo sources;
-``docs/simulator.md`` explains every rule. The planner reads exactly the fields of
+``docs/simulator.md`` §2 explains every rule. The marks §1-§10 name the Apollo 9.0 source each
+rule follows (paths under ``modules/planning/``): §1 speed bounds
+(``tasks/speed_bounds_decider/speed_limit_decider.cc``), §2 path and speed decisions on
+obstacles (``tasks/path_decider/``, ``tasks/speed_decider/``, prediction's
+``prediction_total_time``), §3 traffic lights (``traffic_rules/traffic_light/``,
+``scenarios/traffic_light_protected/``), §4 stop signs (``scenarios/stop_sign_unprotected/``),
+§5 crosswalks (``traffic_rules/crosswalk/``), §6 keep-clear zones (``traffic_rules/keep_clear/``),
+§7 lane change and lane borrow (``tasks/lane_change_path/``, ``tasks/lane_borrow_path/``),
+§8 the emergency stop (``scenarios/emergency_stop/``), §9 the planner's inputs (no weather
+field), §10 the planning cycle (``planning_loop_rate``, 10 Hz). The planner reads exactly the fields of
 ``mudrive.PlannerParameters`` and the manoeuvre requests of ``mudrive.ManoeuvreRequest``;
 it has no weather input (§9) and no branch on the scenario it runs in.
 
