@@ -4,7 +4,8 @@ Each function computes with numpy arrays what a kernel computes in a loop, liter
 the model's definition (IDM: Treiber, Hennecke & Helbing 2000; MOBIL: Kesting, Treiber &
 Helbing 2007; ``docs/simulator.md``); the tests in ``test_sim_scenebuild.py`` and
 ``test_sim_geometry.py`` hold the kernels to them, bit for bit where the arithmetic is the
-same. They read and write an ``AgentState`` the way its methods do.
+same. They read and write an ``AgentState`` the way its methods do; ``path_scan``, ``path_ahead`` and
+``static_blocker`` are the planner's path tests, agents ahead and blocking obstacle.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from fixdrive_core.sim.agents import (
     AgentState,
 )
 from fixdrive_core.sim.kernels import idm_accel, idm_ratio
+from fixdrive_core.sim.planner import COLLISION_SAFETY_RANGE_M, STATIC_SPEED_MPS
 
 
 def leaders(state: AgentState, lane: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -197,3 +199,50 @@ def priority(plan, turn, ex, ey, heading, agents, ax, ay, ah, world) -> tuple[bo
     npc = npc or bool((ahead & (types == 0) & (rng < 3.0 + 2.5)).any())
     ped = ped or bool((ahead & (types == 1) & (rng < 3.0 + 2.5)).any())
     return npc, ped
+
+
+def path_scan(planner, s, d, rate, lat_buffer, agents):
+    """The array formulation of ``kernels.path_scan`` (in_path, ahead, beside codes) for ``planner``'s ego."""
+    L, W = planner.length_m, planner.width_m
+    ds = agents.es - s
+    shift = np.clip(planner.d_target - d, -rate * np.maximum(ds, 0.0), rate * np.maximum(ds, 0.0))
+    half_w = 0.5 * (W + agents.width)
+    aligned = np.abs(agents.align) > 0.7
+    in_path = (np.abs(agents.el - (d + shift)) - half_w < lat_buffer) & aligned
+    half_l = 0.5 * (L + agents.length)
+    ahead = in_path & (ds > -half_l + 0.5)
+    gap = np.abs(agents.el - d) - half_w
+    near = aligned & (np.abs(ds) < half_l + 2.0) & (gap > 0.0) & (gap < COLLISION_SAFETY_RANGE_M)
+    beside = np.where(near, np.where(agents.v < STATIC_SPEED_MPS, 1, 2), 0)
+    return in_path, ahead, beside
+
+
+def path_ahead(s, L, stop_distance, ahead, beside, agents):
+    """The planner's step 2 after the path tests in Python floats, the twin of
+    ``kernels.path_ahead``'s second half: (nudge code, fences, follow)."""
+    beside_l = beside.tolist()
+    nudge = (1 if 1 in beside_l else 2) if max(beside_l, default=0) else 0
+    fences, follow = [], None
+    es_l, len_l, av_l, al_l = agents.es.tolist(), agents.length.tolist(), agents.v.tolist(), agents.align.tolist()
+    for j, is_ahead in enumerate(ahead.tolist()):
+        if not is_ahead:
+            continue
+        g = (es_l[j] - s) - 0.5 * (L + len_l[j])
+        if av_l[j] < STATIC_SPEED_MPS:
+            fences.append((np.float64(es_l[j] - 0.5 * len_l[j] - stop_distance - 0.5 * L), "stop-obstacle"))
+        elif al_l[j] < 0:
+            x = g - stop_distance
+            fences.append((s + (0.0 if 0.0 > x else np.float64(x)), "stop-oncoming"))
+        elif follow is None or g < follow[0]:
+            follow = (np.float64(g), av_l[j])
+    return nudge, fences, follow
+
+
+def static_blocker(planner, s, params, agents) -> int | None:
+    """The array formulation of ``kernels.static_blocker``: the nearest static, aligned agent ahead in the self lane."""
+    ds = agents.es - s
+    cand = (agents.v < STATIC_SPEED_MPS) & (np.abs(agents.el) - 0.5 * (planner.width_m + agents.width) < params.lat_buffer_m) & (np.abs(agents.align) > 0.7) & (ds > 0)
+    if not cand.any():
+        return None
+    idx = np.flatnonzero(cand)
+    return int(idx[np.argmin(ds[idx])])

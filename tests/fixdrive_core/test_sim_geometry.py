@@ -111,7 +111,7 @@ def test_the_path_scan_kernel_matches_its_array_formulation(s, d, d_target, agen
     n = len(es)
     in_path, ahead, beside = np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, np.int64)
     any_ahead = path_scan(s, d, d_target, 0.3, 4.7, 2.06, 0.4, STATIC_SPEED_MPS, COLLISION_SAFETY_RANGE_M, es, el, al, v, length, width, in_path, ahead, beside)
-    want = planner._path_scan_numpy(s, d, 0.3, 0.4, view)
+    want = reference.path_scan(planner, s, d, 0.3, 0.4, view)
     np.testing.assert_array_equal(in_path, want[0])
     np.testing.assert_array_equal(ahead, want[1])
     np.testing.assert_array_equal(beside, want[2])
@@ -130,7 +130,7 @@ def test_the_path_ahead_kernel_gives_the_fences_and_follow_of_the_python_loop(s,
     from types import SimpleNamespace
 
     from fixdrive_core.sim.kernels import path_ahead
-    from fixdrive_core.sim.planner import COLLISION_SAFETY_RANGE_M, STATIC_SPEED_MPS, Planner
+    from fixdrive_core.sim.planner import COLLISION_SAFETY_RANGE_M, STATIC_SPEED_MPS
 
     es, el, al, v, length, width = (np.array(c, dtype=float) for c in zip(*agents_data))
     n = len(es)
@@ -141,7 +141,7 @@ def test_the_path_ahead_kernel_gives_the_fences_and_follow_of_the_python_loop(s,
         in_path, ahead, beside, kind, value,
     )
     view = SimpleNamespace(es=es, el=el, align=al, v=v, length=length, width=width)
-    want_nudge, want_fences, want_follow = Planner._path_ahead_python(s, 4.7, stop_m, ahead, beside, view)
+    want_nudge, want_fences, want_follow = reference.path_ahead(s, 4.7, stop_m, ahead, beside, view)
     assert any_ahead == bool(ahead.any()) and nudge == want_nudge
     fences = [
         (np.float64(x), "stop-obstacle") if k == 0 else (s + (0.0 if 0.0 > x else np.float64(x)), "stop-oncoming")
@@ -172,7 +172,7 @@ def test_the_lane_borrow_blocker_kernel_matches_its_array_formulation(s, lat_buf
     es[len(es) // 2 :] = es[0]  # ties: the first of the nearest
     got = static_blocker(s, lat_buffer, 2.06, STATIC_SPEED_MPS, es, el, al, v, width)
     view = SimpleNamespace(es=es, el=el, align=al, v=v, width=width)
-    want = planner._static_blocker_numpy(s, SimpleNamespace(lat_buffer_m=lat_buffer), view)
+    want = reference.static_blocker(planner, s, SimpleNamespace(lat_buffer_m=lat_buffer), view)
     assert (None if got < 0 else got) == want
 
 

@@ -6,7 +6,7 @@ agents ``idm_prepare`` / ``idm_step`` (envelope, lanes, leaders, stop lines, IDM
 ``integrate_agents``, a program's sensing ``sector_scan``. Each kernel has a plain numpy or
 Python counterpart it is tested against, bit for bit where the record depends on it
 (``geometry.box_distances``, ``numpy.interp``, the reference formulations of
-``tests/fixdrive_core/sim_reference.py`` and the planner's ``_numpy`` / ``_python`` twins); they exist because a tick touches every agent several times and the
+``tests/fixdrive_core/sim_reference.py``, the planner's among them); they exist because a tick touches every agent several times and the
 per-call cost of small numpy operations dominated the run time. No ``fastmath``, so no fused
 multiply-adds: the same operations in the same order give the same bits. Compiled lazily on
 the first call, never at import, and kept in stlrobust's on-disk kernel cache under the
@@ -184,7 +184,7 @@ def leaders(s, v, lane, length, same_group, same_movement, approach_end, far, ga
 
 @_jit
 def path_scan(s, d, d_target, rate, ego_len, ego_wid, lat_buffer, static_speed, safety_range, es, el, al, v, length, width, in_path, ahead, beside):
-    """The planner's per-agent path tests (planner.py step 2), the twin of ``Planner._path_scan_numpy``.
+    """The planner's per-agent path tests (planner.py step 2), the twin of ``sim_reference.path_scan`` in the tests.
 
     Fills ``in_path`` (the agent meets the planned lateral path), ``ahead`` (in the path and
     not behind the ego) and ``beside`` (0 none, 1 a static, 2 a moving obstacle within the
@@ -258,7 +258,7 @@ def path_ahead(
 @_jit
 def static_blocker(s, lat_buffer, ego_wid, static_speed, es, el, al, v, width):
     """The lane borrow's blocking obstacle (planner ``_lane_borrow``, the twin of
-    ``Planner._static_blocker_numpy``): the nearest agent ahead (es > s) that is static, aligned
+    ``sim_reference.static_blocker`` in the tests): the nearest agent ahead (es > s) that is static, aligned
     (|align| > 0.7) and within ``lat_buffer`` of the ego's lane centre line by its edge, the
     first of them on a tie; -1 when there is none."""
     best = -1

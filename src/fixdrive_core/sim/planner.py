@@ -275,8 +275,8 @@ class Planner:
         if n:
             es, al, av = agents.es, agents.align, agents.v
             in_path, fence_kind, fence_value = self._in_path, self._fence_kind, self._fence_value
-            # the path tests and the agents ahead in the path in one kernel (kernels.path_ahead; the twin of
-            # _path_ahead_python below)
+            # the path tests and the agents ahead in the path in one kernel (kernels.path_ahead; its plain twin
+            # is tests/fixdrive_core/sim_reference.path_ahead)
             any_ahead, nudge, follow_j, follow_g, n_fences = path_ahead(
                 s, d, self.d_target, rate, L, W, params.lat_buffer_m, STATIC_SPEED_MPS, COLLISION_SAFETY_RANGE_M,
                 params.obstacle_stop_distance_m, es, agents.el, al, av, agents.length, agents.width, in_path, self._ahead,
@@ -426,42 +426,6 @@ class Planner:
         if v <= 0.0 and acc < 0:
             acc = 0.0
         return PlanOutput(acc, self.d_target, rate, lane_changing, borrowing, overtaking or borrowing, priority_npc, priority_ped, reason)
-
-    @staticmethod
-    def _path_ahead_python(s, L, stop_distance, ahead, beside, agents):
-        """The planner's step 2 after the path tests as it was written in Python floats, the twin of
-        ``kernels.path_ahead``'s second half: (nudge code, fences, follow)."""
-        beside_l = beside.tolist()
-        nudge = (1 if 1 in beside_l else 2) if max(beside_l, default=0) else 0
-        fences, follow = [], None
-        es_l, len_l, av_l, al_l = agents.es.tolist(), agents.length.tolist(), agents.v.tolist(), agents.align.tolist()
-        for j, is_ahead in enumerate(ahead.tolist()):
-            if not is_ahead:
-                continue
-            g = (es_l[j] - s) - 0.5 * (L + len_l[j])
-            if av_l[j] < STATIC_SPEED_MPS:
-                fences.append((_F64(es_l[j] - 0.5 * len_l[j] - stop_distance - 0.5 * L), "stop-obstacle"))
-            elif al_l[j] < 0:
-                x = g - stop_distance
-                fences.append((s + (0.0 if 0.0 > x else _F64(x)), "stop-oncoming"))
-            elif follow is None or g < follow[0]:
-                follow = (_F64(g), av_l[j])
-        return nudge, fences, follow
-
-    def _path_scan_numpy(self, s, d, rate, lat_buffer, agents):
-        """The array formulation of ``kernels.path_scan`` (in_path, ahead, beside codes)."""
-        L, W = self.length_m, self.width_m
-        ds = agents.es - s
-        shift = np.clip(self.d_target - d, -rate * np.maximum(ds, 0.0), rate * np.maximum(ds, 0.0))
-        half_w = 0.5 * (W + agents.width)
-        aligned = np.abs(agents.align) > 0.7
-        in_path = (np.abs(agents.el - (d + shift)) - half_w < lat_buffer) & aligned
-        half_l = 0.5 * (L + agents.length)
-        ahead = in_path & (ds > -half_l + 0.5)
-        gap = np.abs(agents.el - d) - half_w
-        near = aligned & (np.abs(ds) < half_l + 2.0) & (gap > 0.0) & (gap < COLLISION_SAFETY_RANGE_M)
-        beside = np.where(near, np.where(agents.v < STATIC_SPEED_MPS, 1, 2), 0)
-        return in_path, ahead, beside
 
     # ------------------------------------------------------------------ parts
     def _conflicts(self, s: float, v: float, params: PlannerParameters, agents: "AgentView", v_target: float):
@@ -719,15 +683,6 @@ class Planner:
         self.borrow_clear_cycles = 0
         fences[:] = [f for f in fences if f[1] != "stop-obstacle" or not self._passing(f, agents, s)]
         return True
-
-    def _static_blocker_numpy(self, s, params, agents) -> int | None:
-        """The array formulation of ``kernels.static_blocker`` as ``_lane_borrow`` had it."""
-        ds = agents.es - s
-        cand = (agents.v < STATIC_SPEED_MPS) & (np.abs(agents.el) - 0.5 * (self.width_m + agents.width) < params.lat_buffer_m) & (np.abs(agents.align) > 0.7) & (ds > 0)
-        if not cand.any():
-            return None
-        idx = np.flatnonzero(cand)
-        return int(idx[np.argmin(ds[idx])])
 
     def _left_is_reverse(self, s: float) -> bool:
         return int(self._left[self._idx(s)]) in (NEIGHBOUR_REVERSE, NEIGHBOUR_REVERSE + 1)
