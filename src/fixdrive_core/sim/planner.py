@@ -376,7 +376,7 @@ class Planner:
 
         # 8. lane change and lane borrow (§7)
         lane_changing = self._lane_change(time_s, s, v, d, params, requests, agents)
-        borrowing = self._lane_borrow(s, v, d, params, kinds, agents, fences)
+        borrowing, fences = self._lane_borrow(s, v, d, params, kinds, agents, fences)
 
         # 10. manoeuvres
         hold_decel = None
@@ -612,8 +612,11 @@ class Planner:
                     return False
         return True
 
-    def _lane_borrow(self, s, v, d, params, kinds, agents, fences) -> bool:
-        """Apollo's IsNecessaryToBorrowLane (§7.2); a ``borrow_lane`` request skips its tests but the neighbour check."""
+    def _lane_borrow(self, s, v, d, params, kinds, agents, fences) -> tuple[bool, list[tuple[float, str]]]:
+        """Apollo's IsNecessaryToBorrowLane (§7.2); a ``borrow_lane`` request skips its tests but the neighbour check.
+
+        Returns whether the ego borrows and the fences that then hold: ``fences`` itself, or a new
+        list without the stop fences of the obstacles the borrow path goes around."""
         L = self.length_m
         front = s + 0.5 * L
         blocker = None
@@ -634,55 +637,53 @@ class Planner:
                 # offset the borrow reached (2.5-2.8 m) rounds to the neighbour lane, so it is not rounded
                 self.borrow_active = False
                 self.d_target = self.borrow_home_d
-                return False
+                return False, fences
             # the obstacles being passed are beside the planned path, not on it
-            fences[:] = [f for f in fences if f[1] != "stop-obstacle" or not self._passing(f, agents, s)]
-            return True
+            return True, [f for f in fences if f[1] != "stop-obstacle" or not self._passing(f, agents, s)]
         if blocker is None:
             self.blocking_id, self.blocking_cycles = -1, 0
-            return False
+            return False, fences
         if blocker == self.blocking_id:
             self.blocking_cycles += 1
         else:
             self.blocking_id, self.blocking_cycles = blocker, 1
         forced = Manoeuvre.BORROW_LANE in kinds
         if Manoeuvre.LANE_FOLLOW in kinds:
-            return False
+            return False, fences
         if not forced:
             if not params.allow_lane_borrow or self.lane_change_dir or self.world.scenario.ego.target_lane not in (None, self.lane_facts(s, d)[1]):
-                return False  # a change-lane reference line exists, or borrowing is off
+                return False, fences  # a change-lane reference line exists, or borrowing is off
             if v >= BORROW_MAX_SPEED_MPS or self.blocking_cycles < BORROW_CYCLES:
-                return False
+                return False, fences
             obs_front = agents.es[blocker] + 0.5 * agents.length[blocker]
             obs_rear = agents.es[blocker] - 0.5 * agents.length[blocker]
             for line in self.stop_lines:
                 if line.s_m > obs_front - 1.0 and line.s_m - obs_front < BORROW_CLEARANCE_M:
-                    return False
+                    return False, fences
             if obs_front > self.world.destination_s_m:
-                return False
+                return False, fences
             if obs_rear - front > BORROW_RANGE_M:
-                return False
+                return False, fences
             if not self._parked[blocker]:
                 ds2 = agents.es - obs_front
                 other = (np.abs(agents.el - agents.el[blocker]) < 0.5 * (agents.width + agents.width[blocker])) & (ds2 - 0.5 * agents.length > 0.0) & (ds2 - 0.5 * agents.length < BORROW_BLOCKED_BY_M)
                 other[blocker] = False
                 if other.any():
-                    return False  # "blocked by another obstacle": it will move later
+                    return False, fences  # "blocked by another obstacle": it will move later
         reach = agents.es[blocker] + 0.5 * agents.length[blocker] + 10.0 if forced else s + BORROW_LOOKAHEAD_M
         side = self._borrow_side(s, reach, forced)
         if side == 0:
-            return False
+            return False, fences
         if forced and agents.es[blocker] - 0.5 * agents.length[blocker] - front > BORROW_RANGE_M:
-            return False  # start passing only near the obstacle
+            return False, fences  # start passing only near the obstacle
         if not self._borrow_gap_clear(s, v, blocker, side, params, agents):
-            return False  # the borrowed lane is not free for as long as the pass takes
+            return False, fences  # the borrowed lane is not free for as long as the pass takes
         self.borrow_home_d = self.d_target
         offset = agents.el[blocker] + side * (0.5 * (agents.width[blocker] + self.width_m) + max(params.lat_buffer_m, STATIC_NUDGE_L_BUFFER_M) + 0.1)
         self.d_target = float(offset)
         self.borrow_active = True
         self.borrow_clear_cycles = 0
-        fences[:] = [f for f in fences if f[1] != "stop-obstacle" or not self._passing(f, agents, s)]
-        return True
+        return True, [f for f in fences if f[1] != "stop-obstacle" or not self._passing(f, agents, s)]
 
     def _left_is_reverse(self, s: float) -> bool:
         return int(self._left[self._idx(s)]) in (NEIGHBOUR_REVERSE, NEIGHBOUR_REVERSE + 1)
