@@ -107,6 +107,11 @@ class DiagnosedError(HintedError):
     def _ordered(diagnostics: tuple[Any, ...]) -> tuple[Any, ...]:
         return diagnostics
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        # rebuilt from its diagnostics (``args`` holds only the first message), so the error
+        # crosses a process boundary intact: a worker of a process pool that raises it
+        return (type(self), (self.diagnostics,), {k: v for k, v in self.__dict__.items() if k != "diagnostics"})
+
     @property
     def expected(self) -> tuple[str, ...]:
         return self.diagnostics[0].expected

@@ -152,3 +152,27 @@ def test_check_accepts_a_catalogue(tmp_path) -> None:
     assert mudrive.check(program) == ()
     with pytest.raises(mudrive.MudriveCheckError, match="unknown action 'stop'"):
         mudrive.check(program, catalogue=load_catalogue(path))
+
+
+def test_a_check_error_crosses_a_process_boundary() -> None:
+    # a worker of a process pool that raises it sends it pickled: it must come back whole
+    # (before, rebuilding it from its first message failed, and a pool waiting on it hung)
+    import concurrent.futures
+    import pickle
+
+    import pytest
+
+    program = 'rule "r" trigger always condition no_such_condition then stop end'
+    with pytest.raises(mudrive.MudriveCheckError) as caught:
+        mudrive.check(mudrive.parse(program))
+    back = pickle.loads(pickle.dumps(caught.value))
+    assert type(back) is mudrive.MudriveCheckError
+    assert str(back) == str(caught.value) and back.to_dict() == caught.value.to_dict()
+    with concurrent.futures.ProcessPoolExecutor(1) as pool:
+        future = pool.submit(_check, program)
+        with pytest.raises(mudrive.MudriveCheckError, match="no_such_condition"):
+            future.result(timeout=60)
+
+
+def _check(text: str) -> None:
+    mudrive.check(mudrive.parse(text))
