@@ -248,6 +248,10 @@ def test_past_monitor_rtamt_semantics_equals_rtamt_discrete(formula, data):
 
     xs = data.draw(_values)
     ys = data.draw(st.lists(st.sampled_from([-2.0, -1.0, 0.0, 0.5, 1.0, 2.0]), min_size=len(xs), max_size=len(xs)))
+    # as in the offline test above: rtamt's NaN for an iff / xor of two equal infinities
+    # (an empty once / historically window) spreads through the operators above it, or is
+    # dropped by a min / max that meets it second; such inputs are left out below the root
+    assume(not _equal_infinities_under_iff(formula, Trace(np.arange(len(xs), dtype=float), {"x": xs, "y": ys})))
     mon = stl.PastMonitor([formula], signals=SIGNALS, semantics="rtamt")
     ours = np.array([mon.update(float(k), [xs[k], ys[k]])[0] for k in range(len(xs))])
     _close(ours, rtamt_signal(formula, {"x": xs, "y": ys}), to_rtamt(formula))
