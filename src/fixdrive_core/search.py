@@ -10,8 +10,8 @@ the law on replays with a candidate applied). ``docs/repair.md`` walks through i
 
 * *Conditions* come from the law's atoms. Every signal the violated sub-rule reads
   (``trafficLightAhead.color``, ``stoplineAhead``, ``NPCAhead``, ``isTrafficJam``, ...) maps
-  to the μDrive sensed variables that measure the same thing (``LAWBREAKER_SENSED``, after
-  ``mudrive.state.lawbreaker_columns``); every catalogue condition reading one of those is
+  to the μDrive sensed variables that measure the same thing (``mudrive.state.LAWBREAKER_SENSED``:
+  what ``lawbreaker_columns`` derives from it, then the stand-ins); every catalogue condition reading one of those is
   instantiated with the value the scene had at the moments: a distance threshold is the
   larger of the near-miss and violation values rounded up (the rule is on from the near
   miss to the violation), an enum or flag is its value at the violation moment. A guard is
@@ -50,41 +50,13 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from typing import Any
 
+from mudrive.state import LAWBREAKER_SENSED
+
 from .config import SearchConfig
 from .errors import FixdriveInputError, ProposalError
 from .protocols import Proposals, Provenance, RepairCandidate, RepairRequest
 
-__all__ = ["LAWBREAKER_SENSED", "Condition", "Action", "Candidate", "SearchProposer", "spec_atoms", "conditions_for", "actions_for"]
-
-# LawBreaker signal -> the μDrive sensed variables that measure it (mudrive.state.lawbreaker_columns
-# documents the one-to-one part; NearestNPC and the priority flags have no omnidirectional
-# sensed variable, so the nearest-ahead ones stand in for them).
-LAWBREAKER_SENSED: dict[str, tuple[str, ...]] = {
-    "speed": ("ego_speed_kmh",),
-    "acc": (),
-    "trafficLightAhead.color": ("traffic_light_color",),
-    "signalAhead": ("traffic_light_distance_m",),
-    "stoplineAhead": ("traffic_light_distance_m", "stop_sign_distance_m"),
-    "stopSignAhead": ("stop_sign_distance_m",),
-    "junctionAhead": ("junction_distance_m", "in_junction"),
-    "currentLane.number": ("in_junction", "in_fast_lane"),
-    "direction": ("turn_type",),
-    "NPCAhead": ("front_vehicle_distance_m",),
-    "NPCAhead.speed": ("front_vehicle_speed_kmh",),
-    "NearestNPC": (
-        "front_obstacle_distance_m", "front_vehicle_distance_m", "left_vehicle_distance_m", "right_vehicle_distance_m",
-        "oncoming_vehicle_distance_m", "oncoming_vehicle_time_s",
-    ),
-    "PriorityNPCAhead": ("front_vehicle_distance_m",),
-    "PriorityPedsAhead": ("front_obstacle_distance_m",),
-    "isTrafficJam": ("junction_jammed",),
-    "isLaneChanging": ("changing_lane",),
-    "rain": ("raining",),
-    "snow": ("snowing",),
-    "fog": ("foggy", "visibility_m"),
-    "visibility": ("visibility_m", "foggy"),
-    "dest": (),
-}
+__all__ = ["Condition", "Action", "Candidate", "SearchProposer", "spec_atoms", "conditions_for", "actions_for"]
 
 # The road situation of a scene (where the ego is, what it is doing): guards built from these
 # say *where* a repair acts, whatever the law reads (the issue: "conditions from the spec's

@@ -49,6 +49,9 @@ __all__ = [
     "SENSED_UNITS",
     "from_lawbreaker_trace",
     "lawbreaker_columns",
+    "LAWBREAKER_SENSED",
+    "LAWBREAKER_MEASURED",
+    "LAWBREAKER_STAND_INS",
     "states_from_columns",
     "states_from_rows",
     "FIELD_NAMES",
@@ -300,13 +303,68 @@ LAWBREAKER_INPUTS: tuple[str, ...] = (
 )
 
 
+# LawBreaker signal -> the sensed variables ``lawbreaker_columns`` derives from it (a sensed
+# variable only, not the flags derived from sensed variables: ``ego_stopped`` is ``ego_speed_kmh``
+# below 0.5 km/h, ``lane_following`` is ``in_lane`` and not ``changing_lane``). ``currentLane.number``
+# is the number of lanes of the ego's road, 0 in a junction (LAWBREAKER_SIGNALS): it says whether
+# the ego is in a junction or a lane, never which lane, so it gives no ``in_fast_lane``
+# (``fixdrive_core.sensing`` likewise derives ``in_lane`` from the lane count and ``in_fast_lane``
+# from the road's own fast-lane flag). A test perturbs each signal and checks its variables move.
+LAWBREAKER_MEASURED: dict[str, tuple[str, ...]] = {
+    "speed": ("ego_speed_kmh",),
+    "acc": ("ego_acceleration_mps2",),
+    "trafficLightAhead.color": ("traffic_light_color",),
+    "signalAhead": ("traffic_light_distance_m",),
+    "stoplineAhead": ("traffic_light_distance_m",),
+    "stopSignAhead": ("stop_sign_distance_m",),
+    "crosswalkAhead": ("crosswalk_distance_m",),
+    "junctionAhead": ("junction_distance_m",),
+    "currentLane.number": ("in_junction", "in_lane"),
+    "direction": ("turn_type",),
+    "NPCAhead": ("front_vehicle_distance_m",),
+    "NPCAhead.speed": ("front_vehicle_speed_kmh",),
+    "isTrafficJam": ("junction_jammed",),
+    "isLaneChanging": ("changing_lane",),
+    "rain": ("raining",),
+    "snow": ("snowing",),
+    "fog": ("foggy",),
+    "visibility": ("visibility_m",),
+}
+
+# LawBreaker signal -> sensed variables that measure the same thing where the adapter has no column
+# for it: a stop line ahead is a light's or a stop sign's, the junction ahead at 0 m is the junction
+# the ego is in, fog is what limits the visibility a law reads (and the other way round), and
+# NearestNPC and the priority flags have no omnidirectional sensed variable, so the nearest-ahead
+# ones stand in for them. ``dest`` (the destination reached) has none.
+LAWBREAKER_STAND_INS: dict[str, tuple[str, ...]] = {
+    "stoplineAhead": ("stop_sign_distance_m",),
+    "junctionAhead": ("in_junction",),
+    "NearestNPC": (
+        "front_obstacle_distance_m", "front_vehicle_distance_m", "left_vehicle_distance_m", "right_vehicle_distance_m",
+        "oncoming_vehicle_distance_m", "oncoming_vehicle_time_s",
+    ),
+    "PriorityNPCAhead": ("front_vehicle_distance_m",),
+    "PriorityPedsAhead": ("front_obstacle_distance_m",),
+    "fog": ("visibility_m",),
+    "visibility": ("foggy",),
+    "dest": (),
+}
+
+# LawBreaker signal -> every sensed variable that measures it, the derived ones first: the table
+# the repair search builds a law's conditions from (``fixdrive_core.search.conditions_for``).
+LAWBREAKER_SENSED: dict[str, tuple[str, ...]] = {
+    signal: LAWBREAKER_MEASURED.get(signal, ()) + LAWBREAKER_STAND_INS.get(signal, ())
+    for signal in (*LAWBREAKER_MEASURED, *(s for s in LAWBREAKER_STAND_INS if s not in LAWBREAKER_MEASURED))
+}
+
+
 def lawbreaker_columns(trace: Any, *, none_beyond_m: float | None = None) -> dict[str, np.ndarray]:
     """The sensed variables of every sample of a trace of LawBreaker signals, as columns.
 
     ``trace`` is an ``stlrobust.Trace`` holding at least ``LAWBREAKER_INPUTS`` (what
     ``fixdrive_core.records.to_trace`` produces, either profile). Numbers are float arrays,
     flags bool arrays, enums arrays of words. The mapping (LawBreaker names from
-    docs/records.md §4):
+    docs/records.md §4; ``LAWBREAKER_MEASURED`` is its table):
 
     * ``ego_speed_kmh`` = ``speed`` (km/h); ``ego_acceleration_mps2`` = ``acc``;
       ``ego_stopped`` = ``speed < 0.5`` km/h (LawBreaker's own "stopped" threshold);

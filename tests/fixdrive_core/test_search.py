@@ -13,10 +13,10 @@ from fixdrive_core.config import SearchConfig
 from fixdrive_core.errors import FixdriveInputError, ProposalError
 from fixdrive_core.protocols import RepairProposer, RepairRequest
 from fixdrive_core.scenarios.specs import spec_text
-from fixdrive_core.search import LAWBREAKER_SENSED, SearchProposer, actions_for, conditions_for, spec_atoms
+from fixdrive_core.search import SearchProposer, actions_for, conditions_for, spec_atoms
 from fixdrive_core.verify import Verifier
 from mudrive.parameters import APOLLO_9_DEFAULTS
-from mudrive.state import FIELD_NAMES, SensedState
+from mudrive.state import FIELD_NAMES, LAWBREAKER_SENSED, SensedState
 
 
 def test_atoms_of_the_yellow_light_rule_name_its_signals_and_constants():

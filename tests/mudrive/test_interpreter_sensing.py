@@ -9,7 +9,15 @@ import pytest
 
 from fixdrive_core.scene import Agent, AgentType, Box, Ego, LightColor, RoadContext, Scene, TrafficLightState, Weather
 from fixdrive_core.sensing import sensed_state
-from mudrive.state import SensedStateError, from_lawbreaker_trace, lawbreaker_columns
+from mudrive.state import (
+    FIELD_NAMES,
+    LAWBREAKER_MEASURED,
+    LAWBREAKER_SENSED,
+    LAWBREAKER_STAND_INS,
+    SensedStateError,
+    from_lawbreaker_trace,
+    lawbreaker_columns,
+)
 import stlrobust
 
 
@@ -103,3 +111,59 @@ def test_lawbreaker_trace_adapter_maps_each_signal():
     del base["NPCAhead"]
     with pytest.raises(SensedStateError, match="NPCAhead"):
         lawbreaker_columns(stlrobust.Trace(np.arange(n) * 0.1, base))
+
+
+# a trace of one ordinary sample: in a two-lane road, a red light's stop line 8 m ahead
+_ORDINARY = {
+    "speed": 10.0, "acc": 0.0, "currentLane.number": 2.0, "junctionAhead": 40.0, "stoplineAhead": 8.0,
+    "signalAhead": 1.0, "trafficLightAhead.color": 1.0, "stopSignAhead": 30.0, "crosswalkAhead": 30.0,
+    "direction": 0.0, "NPCAhead": 12.0, "NPCAhead.speed": 5.0, "isTrafficJam": 0.0, "isLaneChanging": 0.0,
+    "rain": 0.0, "snow": 0.0, "fog": 0.0, "visibility": 100.0,
+}
+# another value of each signal, one a driver would see change
+_CHANGED = {
+    "speed": 20.0, "acc": 1.0, "currentLane.number": 0.0, "junctionAhead": 10.0, "stoplineAhead": 20.0,
+    "signalAhead": 0.0, "trafficLightAhead.color": 3.0, "stopSignAhead": 10.0, "crosswalkAhead": 10.0,
+    "direction": 1.0, "NPCAhead": 20.0, "NPCAhead.speed": 3.0, "isTrafficJam": 1.0, "isLaneChanging": 1.0,
+    "rain": 1.0, "snow": 1.0, "fog": 1.0, "visibility": 40.0,
+}
+
+
+def _columns(**changes: float) -> dict:
+    values = {**_ORDINARY, **changes}
+    return lawbreaker_columns(stlrobust.Trace(np.array([0.0]), {k: np.array([v]) for k, v in values.items()}))
+
+
+@pytest.mark.parametrize("signal", sorted(LAWBREAKER_MEASURED))
+def test_each_measured_variable_follows_its_lawbreaker_signal(signal):
+    # the table the repair search reads says what the adapter derives from each signal: every
+    # variable listed moves when the signal does
+    before, after = _columns(), _columns(**{signal: _CHANGED[signal]})
+    moved = {name for name in before if before[name][0] != after[name][0]}
+    assert set(LAWBREAKER_MEASURED[signal]) <= moved, signal
+
+
+def test_a_lane_count_says_in_a_junction_or_a_lane_never_which_lane():
+    # currentLane.number is the number of lanes of the ego's road, 0 in a junction
+    # (stlrobust's LAWBREAKER_SIGNALS): no lane count makes the ego's lane the fast one
+    for lanes in (0.0, 1.0, 2.0, 3.0):
+        cols = _columns(**{"currentLane.number": lanes})
+        assert bool(cols["in_junction"][0]) == (lanes == 0.0)
+        assert bool(cols["in_lane"][0]) == (lanes > 0.0)
+        assert "in_fast_lane" not in cols
+    assert "in_fast_lane" not in LAWBREAKER_SENSED["currentLane.number"]
+    # the scene adapter agrees: the lane count gives in_lane, the road's fast-lane flag in_fast_lane
+    for fast in (False, True):
+        state = sensed_state(Scene(time_s=0.0, ego=Ego(box=Box(0.0, 0.0, 0.0, 4.7, 2.06), speed_mps=5.0), road=RoadContext(lane_number=2, is_fast_lane=fast)))
+        assert state.in_lane and state.in_fast_lane == fast
+
+
+def test_the_sensed_table_is_the_measured_part_then_the_stand_ins():
+    known = set(FIELD_NAMES)
+    for signal, variables in LAWBREAKER_SENSED.items():
+        assert set(variables) <= known, signal
+        measured = LAWBREAKER_MEASURED.get(signal, ())
+        assert variables[: len(measured)] == measured
+        assert set(variables[len(measured):]) == set(LAWBREAKER_STAND_INS.get(signal, ()))
+        assert len(set(variables)) == len(variables), signal
+    assert set(LAWBREAKER_SENSED) == set(LAWBREAKER_MEASURED) | set(LAWBREAKER_STAND_INS)
