@@ -2,9 +2,9 @@
 
 ``run_benchmark`` repairs every benchmark scenario (S1–S8) with one proposer through one
 ``Pipeline`` (one executor, one regression memo, so the normal suite runs at the defaults
-once) and measures, per scenario, what the paper's table reports (``notes/fixdrive-method.md``,
-evaluation): the ADS's pass rate at the defaults, Fix, Pass, the law's robustness before and
-after, the candidates tried and the seconds spent (RQ1, RQ3). It then applies every chosen
+once) and measures, per scenario, what the paper's table reports (the FixDrive paper, arXiv
+2502.08260, its evaluation; docs/repair.md, "The benchmark"): the ADS's pass rate at the
+defaults, Fix, Pass, the law's robustness before and after, the candidates tried and the seconds spent (RQ1, RQ3). It then applies every chosen
 repair together to the normal suite and compares the paper's trajectory metrics with the
 defaults (RQ2, "generality").
 """

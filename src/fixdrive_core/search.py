@@ -59,8 +59,8 @@ from .protocols import Proposals, Provenance, RepairCandidate, RepairRequest
 __all__ = ["Condition", "Action", "Candidate", "SearchProposer", "spec_atoms", "conditions_for", "actions_for"]
 
 # The road situation of a scene (where the ego is, what it is doing): guards built from these
-# say *where* a repair acts, whatever the law reads (the issue: "conditions from the spec's
-# atoms and the scene at the near-miss moment").
+# say *where* a repair acts, whatever the law reads (docs/repair.md, "Conditions from the
+# scene": the law says what broke, the scene where and who was there).
 CONTEXT_SENSED: tuple[str, ...] = (
     # the road users involved: an oncoming vehicle (its gap and time to reach the ego), a static obstacle ahead
     "oncoming_vehicle_distance_m",

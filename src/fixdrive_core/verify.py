@@ -1,10 +1,10 @@
 """Verification: replay a scenario with a μDrive program on seeded repetitions and judge each run.
 
-FixDrive only counts verified repairs (``notes/fixdrive-method.md``, step 3: the repair is
-applied and verified in the simulator). One *task* is (scenario, seed, program text or
-none); its *verdict* is what the repair loop needs and nothing heavier: the spec's
-robustness on the run's record (per law), the first violation's time, the outcome, the
-paper's trajectory metrics and whether the run passes.
+FixDrive only counts verified repairs (the FixDrive paper, arXiv 2502.08260: a repair is
+applied and verified in the simulator before it counts; docs/repair.md, "Judging a repair").
+One *task* is (scenario, seed, program text or none); its *verdict* is what the repair loop
+needs and nothing heavier: the spec's robustness on the run's record (per law), the first
+violation's time, the outcome, the paper's trajectory metrics and whether the run passes.
 
 A run **passes** when every law of the spec holds (ρ > 0) and, unless the configuration
 switches it off, the run neither collides nor ends stuck (``PipelineConfig``). A run of the
@@ -255,7 +255,7 @@ def run_task(task: Task) -> RunVerdict:
             wall_s=time.perf_counter() - t0,
             record=result.record if task.keep_record else None,
         )
-    except Exception as exc:  # a crashing run is a verdict, never a dead batch (issue: simulator failures)
+    except Exception as exc:  # a crashing run is a verdict, never a dead batch (one bad seed must not lose the others)
         return _error_verdict(task, _describe(exc), time.perf_counter() - t0)
 
 
