@@ -50,6 +50,7 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from typing import Any
 
+from mudrive.parameters import APOLLO_9_DEFAULTS
 from mudrive.state import LAWBREAKER_SENSED
 
 from .config import SearchConfig
@@ -474,6 +475,48 @@ class _Trail:
     by_text: dict[str, tuple[Candidate, Any]] = field(default_factory=dict)
 
 
+@dataclass
+class _Run:
+    """One search's budget and trail: the stages evaluate through it, so the budget is shared."""
+
+    verifier: Any
+    catalogue: Any
+    seeds: tuple[int, ...]
+    budget: int
+    search_budget: int  # the budget less what confirming the finalists needs
+    start_runs: int
+    base_score: tuple[float, ...]
+    trail: _Trail = field(default_factory=_Trail)
+
+    def spent(self) -> int:
+        return self.verifier.runs - self.start_runs
+
+    def evaluate(self, cands: Sequence[Candidate], limit: int) -> None:
+        """Evaluate the new, valid candidates on the screen's seeds, as many as ``limit`` leaves room for."""
+        fresh: list[Candidate] = []
+        for c in cands:
+            text = c.text()
+            if text in self.trail.by_text or text in {f.text() for f in fresh} or not _valid(text, self.catalogue):
+                continue
+            fresh.append(c)
+        # respect the budget: cut the batch to what is left
+        left = limit - self.spent()
+        fresh = fresh[: max(0, left // max(1, len(self.seeds)))]
+        if not fresh:
+            return
+        summaries = self.verifier.evaluate([c.text() for c in fresh], self.seeds)
+        for c, s in zip(fresh, summaries):
+            self.trail.items.append((c, s))
+            self.trail.by_text[c.text()] = (c, s)
+
+    def passing(self) -> int:
+        return sum(s.pass_rate == 1.0 for _, s in self.trail.items)
+
+    def situational(self) -> int:
+        """Passing programs with a guard."""
+        return sum(s.pass_rate == 1.0 and any(g for g, _ in c.rules) for c, s in self.trail.items)
+
+
 class SearchProposer:
     """``RepairProposer`` that searches μDrive programs and verifies them in the simulator.
 
@@ -610,57 +653,45 @@ class SearchProposer:
 
     # -- the protocol
     def propose(self, request: RepairRequest, n: int) -> Proposals:
+        """The five stages of the module docstring, in order, on one budget of simulator runs."""
         if n < 1:
             raise FixdriveInputError(f"n must be at least 1, got {n}")
         if self.verifier is None:
             raise ProposalError(self.name, "the search proposer has no simulator to verify with", hint="use Pipeline, or SearchProposer(verifier=...)")
-        from mudrive.parameters import APOLLO_9_DEFAULTS
-
-        cfg = self.config
-        ver = self.verifier
         sit = self.situation(request)
         defaults = request.defaults or APOLLO_9_DEFAULTS
         actions = actions_for(
             self.catalogue, defaults, speed_constants_kmh=sit["speed_constants_kmh"], ego_speed_kmh=float(sit["near"].ego_speed_kmh)
         )
         guards = self.guards(sit["conditions"], sit["context"], sit["approach"])
+        run = self._start(request, n)
+        self._screen(run, actions, guards)
+        self._refine(run)
+        self._localise(run, guards)
+        self._narrow(run)
+        if not run.passing():
+            self._combine(run)
+        order, confirmed = self._confirm(run, sit["states"], n)
+        return self._proposals(order[:n], run.trail, confirmed, sit, run.base_score, n, run.spent())
+
+    # -- the stages
+    def _start(self, request: RepairRequest, n: int) -> _Run:
+        """The budget and the baseline: the scenario at the defaults on the screen's seeds."""
+        cfg = self.config
+        ver = self.verifier
         seeds = self._screen_seeds(request)
         budget = cfg.budget_runs
-        trail = _Trail()
         start_runs = ver.runs
-
-        def spent() -> int:
-            return ver.runs - start_runs
-
-        def evaluate(cands: list[Candidate], on: Sequence[int], limit: int = budget) -> None:
-            fresh: list[Candidate] = []
-            for c in cands:
-                text = c.text()
-                if text in trail.by_text or text in {f.text() for f in fresh} or not _valid(text, self.catalogue):
-                    continue
-                fresh.append(c)
-            # respect the budget: cut the batch to what is left
-            left = limit - spent()
-            fresh = fresh[: max(0, left // max(1, len(on)))]
-            if not fresh:
-                return
-            summaries = ver.evaluate([c.text() for c in fresh], on)
-            for c, s in zip(fresh, summaries):
-                trail.items.append((c, s))
-                trail.by_text[c.text()] = (c, s)
-
-        def passing() -> int:
-            return sum(s.pass_rate == 1.0 for _, s in trail.items)
-
         baseline = ver.evaluate([None], seeds)[0]
-        base_score = baseline.score
         # keep enough of the budget to confirm the finalists
         reserve = min(budget // 3, cfg.confirm_seeds * max(n, cfg.confirm_top))
-        search_budget = budget - reserve
+        return _Run(ver, self.catalogue, seeds, budget, budget - reserve, start_runs, baseline.score)
 
-        # 1. screen, in rounds: the first value of every action, then the second, ...; parameter
-        # actions under `always`, manoeuvres under the guards (and under `always` unless they hold
-        # the car); stop early once enough candidates pass
+    def _screen(self, run: _Run, actions: Sequence[Action], guards: Sequence[tuple[Condition, ...]]) -> None:
+        """1. screen, in rounds: the first value of every action, then the second, ...; parameter
+        actions under `always`, manoeuvres under the guards (and under `always` unless they hold
+        the car); stop early once enough candidates pass."""
+        cfg = self.config
         params = [a for a in actions if not a.manoeuvre]
         manoeuvres = [a for a in actions if a.manoeuvre]
         by_param: dict[str, list[Candidate]] = {}
@@ -676,23 +707,22 @@ class SearchProposer:
         lists = [x for pair in zip(p_lists, m_lists) for x in pair]
         lists += p_lists[len(lists) // 2 :] + m_lists[len(lists) // 2 :]
         screen = [v[r] for r in range(max((len(v) for v in lists), default=0)) for v in lists if r < len(v)]
-        def situational() -> int:
-            return sum(s.pass_rate == 1.0 and any(g for g, _ in c.rules) for c, s in trail.items)
-
         for k in range(0, len(screen), _CHUNK):
-            evaluate(screen[k : k + _CHUNK], seeds, search_budget)
+            run.evaluate(screen[k : k + _CHUNK], run.search_budget)
             # passes under `always` end the screen only once half its budget is spent: the pipeline
             # prefers a repair that acts in the situation only, and the manoeuvres under their guards
             # come in the later rounds (the rest of the budget is the refine and localise stages')
-            if situational() >= cfg.stop_after_passing or spent() >= search_budget:
+            if run.situational() >= cfg.stop_after_passing or run.spent() >= run.search_budget:
                 break
-            if passing() >= cfg.stop_after_passing and spent() >= search_budget // 2:
+            if run.passing() >= cfg.stop_after_passing and run.spent() >= run.search_budget // 2:
                 break
 
-        # 2. refine the values of the actions that helped most
+    def _refine(self, run: _Run) -> None:
+        """2. refine the values of the actions that helped most."""
+        trail = run.trail
         singles = [(c, s) for c, s in trail.items if len(c.rules) == 1 and len(c.rules[0][1]) == 1]
         singles_text = {c.text() for c, _ in singles}
-        helped = [cs for cs in self._ranked(trail, base_score) if cs[0].text() in singles_text and cs[1].score > base_score]
+        helped = [cs for cs in self._ranked(trail, run.base_score) if cs[0].text() in singles_text and cs[1].score > run.base_score]
         refined: list[Candidate] = []
         seen_actions: set[str] = set()
         for c, _s in helped:
@@ -702,12 +732,14 @@ class SearchProposer:
             seen_actions.add(act.name)
             for args in self._refinements(act):
                 refined.append(Candidate(((guard, (Action(act.name, args, act.sets, act.default),)),), "refine"))
-            if len(seen_actions) >= cfg.refine_top:
+            if len(seen_actions) >= self.config.refine_top:
                 break
-        evaluate(refined, seeds, search_budget)
+        run.evaluate(refined, run.search_budget)
 
-        # 3. localise what passes (or helped most) under the guards
-        ranked = self._ranked(trail, base_score)
+    def _localise(self, run: _Run, guards: Sequence[tuple[Condition, ...]]) -> None:
+        """3. localise what passes (or helped most) under the guards."""
+        cfg = self.config
+        ranked = self._ranked(run.trail, run.base_score)
         localise = []
         for c, s in [cs for cs in ranked if not cs[0].rules[0][0]][: cfg.localise_top]:
             for g in guards[: cfg.localise_guards]:
@@ -717,7 +749,7 @@ class SearchProposer:
         # on unguarded passes before it reached the guard where the manoeuvre belongs
         moves: list[Candidate] = []
         for c, s in ranked:
-            if len(c.rules) == 1 and c.rules[0][0] and len(c.rules[0][1]) == 1 and c.rules[0][1][0].manoeuvre and s.score > base_score:
+            if len(c.rules) == 1 and c.rules[0][0] and len(c.rules[0][1]) == 1 and c.rules[0][1][0].manoeuvre and s.score > run.base_score:
                 if all(m.rules[0][1] != c.rules[0][1] for m in moves):
                     moves.append(c)
             if len(moves) >= cfg.localise_top:
@@ -725,14 +757,15 @@ class SearchProposer:
         for c in moves:
             for g in guards[: cfg.localise_guards]:
                 localise.append(Candidate(((g, c.rules[0][1]),), "localise"))
-        evaluate(localise, seeds, search_budget)
+        run.evaluate(localise, run.search_budget)
 
-        # 3b. narrow the guards that pass: a distance or time threshold halfway and a quarter of the way
-        # down (the approach's 90 m may be more than the repair needs, and a narrower guard acts less
-        # in other driving)
+    def _narrow(self, run: _Run) -> None:
+        """3b. narrow the guards that pass: a distance or time threshold halfway and a quarter of the
+        way down (the approach's 90 m may be more than the repair needs, and a narrower guard acts
+        less in other driving)."""
         narrow: list[Candidate] = []
         done: set[str] = set()
-        for c, s in self._ranked(trail, base_score):
+        for c, s in self._ranked(run.trail, run.base_score):
             if s.pass_rate < 1.0 or len(c.rules) != 1 or not c.rules[0][0]:
                 continue
             guard, acts = c.rules[0]
@@ -749,41 +782,45 @@ class SearchProposer:
                     if thr < float(cond.args[0]):
                         tighter = guard[:i] + (Condition(cond.name, (thr,), cond.negated, cond.why + f", narrowed to {_fmt(thr)}"),) + guard[i + 1 :]
                         narrow.append(Candidate(((tighter, acts),), "narrow"))
-            if len(done) >= cfg.refine_top:
+            if len(done) >= self.config.refine_top:
                 break
-        evaluate(narrow, seeds, search_budget)
+        run.evaluate(narrow, run.search_budget)
 
-        # 4. combine when nothing passes yet
-        if not any(s.pass_rate == 1.0 for _, s in trail.items):
-            best = []
-            names: set[str] = set()
-            for c, s in self._ranked(trail, base_score):
-                if len(c.rules) == 1 and len(c.rules[0][1]) == 1 and c.rules[0][1][0].name not in names:
-                    names.add(c.rules[0][1][0].name)
-                    best.append(c)
-                if len(best) >= cfg.combine_top:
-                    break
-            combos: list[Candidate] = []
-            for i in range(len(best)):
-                for j in range(i + 1, len(best)):
-                    (g1, (a1,)), (g2, (a2,)) = best[i].rules[0], best[j].rules[0]
-                    if g1 == g2:
-                        combos.append(Candidate(((g1, (a1, a2)),), "combine"))
-                    else:
-                        combos.append(Candidate(((g1, (a1,)), (g2, (a2,))), "combine"))
-            evaluate(combos, seeds, search_budget)
+    def _combine(self, run: _Run) -> None:
+        """4. combine (when nothing passes yet): the best actions two by two in one program."""
+        best = []
+        names: set[str] = set()
+        for c, s in self._ranked(run.trail, run.base_score):
+            if len(c.rules) == 1 and len(c.rules[0][1]) == 1 and c.rules[0][1][0].name not in names:
+                names.add(c.rules[0][1][0].name)
+                best.append(c)
+            if len(best) >= self.config.combine_top:
+                break
+        combos: list[Candidate] = []
+        for i in range(len(best)):
+            for j in range(i + 1, len(best)):
+                (g1, (a1,)), (g2, (a2,)) = best[i].rules[0], best[j].rules[0]
+                if g1 == g2:
+                    combos.append(Candidate(((g1, (a1, a2)),), "combine"))
+                else:
+                    combos.append(Candidate(((g1, (a1,)), (g2, (a2,))), "combine"))
+        run.evaluate(combos, run.search_budget)
 
-        # 5. confirm the finalists on more seeds
+    def _confirm(self, run: _Run, states: Sequence[Any], n: int) -> tuple[list[Candidate], dict[str, Any]]:
+        """5. confirm the finalists on more seeds: the finalists in the order they are returned in,
+        and the summaries of those confirmed."""
+        cfg = self.config
+        ver = run.verifier
+        trail = run.trail
         # the smallest passing program first, then alternately guarded and unguarded ones, so that
         # a repair the regression suite rejects has a differently shaped runner-up
-        ranked = self._ranked(trail, base_score)
+        ranked = self._ranked(trail, run.base_score)
         passing = [c for c, s in ranked if s.pass_rate == 1.0]
         rest = [c for c, s in ranked if s.pass_rate < 1.0]
         free = [c for c in passing if not any(g for g, _ in c.rules)]
         # situational repairs first: a guard acts only where it holds, so the narrower the guard on the
         # record (the share of its ticks where it holds), the less the repair touches other driving
         # (the regression suite measures that; this is the search's own estimate from the scenario)
-        states = sit["states"]
         guarded = sorted(
             (c for c in passing if any(g for g, _ in c.rules)),
             key=lambda c: (round(max(guard_activity(self.catalogue, g, states) for g, _ in c.rules), 2), c.size, c.change),
@@ -799,8 +836,8 @@ class SearchProposer:
         mixed = firsts + seconds + free
         # when something passes, only what passes is worth the pipeline's verification
         finalists = (mixed or rest)[: max(n, cfg.confirm_top)]
-        confirm = tuple(ver.seeds[: cfg.confirm_seeds]) if ver.seeds else seeds
-        left = budget - spent()
+        confirm = tuple(ver.seeds[: cfg.confirm_seeds]) if ver.seeds else run.seeds
+        left = run.budget - run.spent()
         todo = finalists[: max(0, left // max(1, len(confirm)))] if left > 0 else []
         confirmed: dict[str, Any] = {}
         if todo:
@@ -811,7 +848,7 @@ class SearchProposer:
             finalists,
             key=lambda c: -(confirmed[c.text()].pass_rate if c.text() in confirmed else trail.by_text[c.text()][1].pass_rate * 0.99),
         )
-        return self._proposals(order[:n], trail, confirmed, sit, base_score, n, spent())
+        return order, confirmed
 
     # -- helpers
     def _screen_seeds(self, request: RepairRequest) -> tuple[int, ...]:
