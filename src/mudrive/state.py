@@ -52,6 +52,7 @@ __all__ = [
     "LAWBREAKER_SENSED",
     "LAWBREAKER_MEASURED",
     "LAWBREAKER_STAND_INS",
+    "LAWBREAKER_EVERYWHERE",
     "states_from_columns",
     "states_from_rows",
     "FIELD_NAMES",
@@ -333,12 +334,14 @@ LAWBREAKER_MEASURED: dict[str, tuple[str, ...]] = {
 
 # LawBreaker signal -> sensed variables that measure the same thing where the adapter has no column
 # for it: a stop line ahead is a light's or a stop sign's, the junction ahead at 0 m is the junction
-# the ego is in, fog is what limits the visibility a law reads (and the other way round), and
+# the ego is in, a road of two or more lanes (law44's ``currentLane.number >= 2``) is where there is
+# a fast lane to be in, fog is what limits the visibility a law reads (and the other way round), and
 # NearestNPC and the priority flags have no omnidirectional sensed variable, so the nearest-ahead
 # ones stand in for them. ``dest`` (the destination reached) has none.
 LAWBREAKER_STAND_INS: dict[str, tuple[str, ...]] = {
     "stoplineAhead": ("stop_sign_distance_m",),
     "junctionAhead": ("in_junction",),
+    "currentLane.number": ("in_fast_lane",),
     "NearestNPC": (
         "front_obstacle_distance_m", "front_vehicle_distance_m", "left_vehicle_distance_m", "right_vehicle_distance_m",
         "oncoming_vehicle_distance_m", "oncoming_vehicle_time_s",
@@ -350,10 +353,17 @@ LAWBREAKER_STAND_INS: dict[str, tuple[str, ...]] = {
     "dest": (),
 }
 
-# LawBreaker signal -> every sensed variable that measures it, the derived ones first: the table
-# the repair search builds a law's conditions from (``fixdrive_core.search.conditions_for``).
+# Sensed variables that hold on every tick of ordinary driving: a guard on one would act everywhere
+# (as a visibility guard would in clear weather, docs/repair.md), so the repair search builds none.
+LAWBREAKER_EVERYWHERE: frozenset[str] = frozenset({"in_lane"})
+
+# LawBreaker signal -> every sensed variable that measures it, the derived ones first, less those
+# that hold everywhere: the table the repair search builds a law's conditions from
+# (``fixdrive_core.search.conditions_for``).
 LAWBREAKER_SENSED: dict[str, tuple[str, ...]] = {
-    signal: LAWBREAKER_MEASURED.get(signal, ()) + LAWBREAKER_STAND_INS.get(signal, ())
+    signal: tuple(
+        v for v in LAWBREAKER_MEASURED.get(signal, ()) + LAWBREAKER_STAND_INS.get(signal, ()) if v not in LAWBREAKER_EVERYWHERE
+    )
     for signal in (*LAWBREAKER_MEASURED, *(s for s in LAWBREAKER_STAND_INS if s not in LAWBREAKER_MEASURED))
 }
 

@@ -11,6 +11,7 @@ from fixdrive_core.scene import Agent, AgentType, Box, Ego, LightColor, RoadCont
 from fixdrive_core.sensing import sensed_state
 from mudrive.state import (
     FIELD_NAMES,
+    LAWBREAKER_EVERYWHERE,
     LAWBREAKER_MEASURED,
     LAWBREAKER_SENSED,
     LAWBREAKER_STAND_INS,
@@ -151,7 +152,8 @@ def test_a_lane_count_says_in_a_junction_or_a_lane_never_which_lane():
         assert bool(cols["in_junction"][0]) == (lanes == 0.0)
         assert bool(cols["in_lane"][0]) == (lanes > 0.0)
         assert "in_fast_lane" not in cols
-    assert "in_fast_lane" not in LAWBREAKER_SENSED["currentLane.number"]
+    # so the fast lane is at most a stand-in for a law on the lane count, never what the adapter derives
+    assert "in_fast_lane" not in LAWBREAKER_MEASURED["currentLane.number"]
     # the scene adapter agrees: the lane count gives in_lane, the road's fast-lane flag in_fast_lane
     for fast in (False, True):
         state = sensed_state(Scene(time_s=0.0, ego=Ego(box=Box(0.0, 0.0, 0.0, 4.7, 2.06), speed_mps=5.0), road=RoadContext(lane_number=2, is_fast_lane=fast)))
@@ -162,8 +164,16 @@ def test_the_sensed_table_is_the_measured_part_then_the_stand_ins():
     known = set(FIELD_NAMES)
     for signal, variables in LAWBREAKER_SENSED.items():
         assert set(variables) <= known, signal
-        measured = LAWBREAKER_MEASURED.get(signal, ())
+        measured = tuple(v for v in LAWBREAKER_MEASURED.get(signal, ()) if v not in LAWBREAKER_EVERYWHERE)
         assert variables[: len(measured)] == measured
-        assert set(variables[len(measured):]) == set(LAWBREAKER_STAND_INS.get(signal, ()))
+        assert set(variables[len(measured):]) == set(LAWBREAKER_STAND_INS.get(signal, ())) - LAWBREAKER_EVERYWHERE
         assert len(set(variables)) == len(variables), signal
+        assert not set(variables) & LAWBREAKER_EVERYWHERE, signal
     assert set(LAWBREAKER_SENSED) == set(LAWBREAKER_MEASURED) | set(LAWBREAKER_STAND_INS)
+
+
+def test_the_everywhere_variables_hold_on_an_ordinary_road():
+    # a guard on them would act on every tick of ordinary driving: in a lane of a two-lane road, and of a one-lane road
+    for lanes in (1.0, 2.0):
+        cols = _columns(**{"currentLane.number": lanes})
+        assert all(bool(cols[v][0]) for v in LAWBREAKER_EVERYWHERE)
