@@ -77,8 +77,10 @@ def cyber_record_class(doing: str) -> Any:
     try:
         from cyber_record.record import Record as CyberRecord  # the apollo extra
     except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise RecordError(
-            f"{doing} Apollo records needs the cyber_record package ({exc})",
-            hint="pip install 'fixdrive[apollo]'",
-        ) from None
+        raise apollo_extra_missing(f"{doing} Apollo records", "the cyber_record package", exc) from None
     return CyberRecord
+
+
+def apollo_extra_missing(doing: str, package: str, exc: ImportError) -> RecordError:
+    """The error for an Apollo file read or written without the ``apollo`` extra."""
+    return RecordError(f"{doing} needs {package} ({exc})", hint="pip install 'fixdrive[apollo]'")

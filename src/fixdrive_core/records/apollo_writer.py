@@ -60,6 +60,7 @@ from .apollo_codes import (
     TRAFFIC_LIGHT,
     UNKNOWN_MOVABLE,
     UNKNOWN_UNMOVABLE,
+    apollo_extra_missing,
     cyber_record_class,
 )
 from .errors import RecordError
@@ -104,10 +105,7 @@ def _pb():
         from wheelos_msgs.planning_msgs import planning_pb2
         from wheelos_msgs.routing_msgs import routing_pb2
     except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise RecordError(
-            f"writing Apollo records needs the wheelos-msgs package ({exc})",
-            hint="pip install 'fixdrive[apollo]'",
-        ) from None
+        raise apollo_extra_missing("writing Apollo records", "the wheelos-msgs package", exc) from None
     return chassis_pb2, localization_pb2, perception_obstacle_pb2, traffic_light_detection_pb2, planning_pb2, routing_pb2
 
 

@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from ..scene import Box, Crosswalk, Junction, Lane, Record, RoadContext, RoadMap, Scene, StopLine, StopSign, TrafficLightSite
+from .apollo_codes import apollo_extra_missing
 from .errors import RecordError
 from .format import _DecodeError, from_jsonable, to_jsonable
 from .geometry import (
@@ -248,7 +249,7 @@ def read_apollo_map(path: str | Path) -> RoadMap:
     try:
         from wheelos_msgs.map_msgs import map_pb2
     except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise RecordError(f"reading Apollo maps needs wheelos-msgs ({exc})", hint="pip install 'fixdrive[apollo]'") from None
+        raise apollo_extra_missing("reading Apollo maps", "wheelos-msgs", exc) from None
     from google.protobuf import text_format
 
     hdmap = map_pb2.Map()
