@@ -79,6 +79,8 @@ def main() -> None:
     repair_seeds = int(sys.argv[sys.argv.index("--repair-seeds") + 1]) if "--repair-seeds" in sys.argv else seeds
     budget = int(sys.argv[sys.argv.index("--repair-budget") + 1]) if "--repair-budget" in sys.argv else None
     builtin_json = Path(sys.argv[sys.argv.index("--builtin-json") + 1]) if "--builtin-json" in sys.argv else None
+    # read (and checked) before anything runs, once
+    builtin_rows, builtin_config = _read_benchmark_json(builtin_json) if builtin_json is not None else ([], "")
     names = benchmark_names()
     executor = LocalExecutor(workers)
     load_before = os.getloadavg()[0]
@@ -109,7 +111,7 @@ def main() -> None:
         if builtin_json is None:
             rows_b = {r.scenario: r for r in run_benchmark(config=PipelineConfig(candidates=5, seeds=seeds, workers=workers, render=False)).rows}
         else:
-            rows_b = {r.scenario: r for r in _rows_from_json(builtin_json)}
+            rows_b = {r.scenario: r for r in builtin_rows}
         for r in rows_b.values():
             if r.program is None:
                 continue
@@ -133,7 +135,7 @@ def main() -> None:
         "",
         f"S1–S8 at Apollo 9.0's defaults, {seeds} seeds each. The built-in repairs: "
         + (f"`fixdrive benchmark --workers {workers} --seeds {seeds} -n 5` (search proposer, regression check on the normal suite)"
-           if builtin_json is None else f"the chosen repairs of a `fixdrive benchmark --json` run ({builtin_json.name}, {_json_command(builtin_json)})")
+           if builtin_json is None else f"the chosen repairs of a `fixdrive benchmark --json` run ({builtin_json.name}, {builtin_config})")
         + f", each chosen program replayed in SUMO on the same {seeds} seeds. The SUMO repairs: `fixdrive benchmark --simulator sumo --workers {workers} --seeds {repair_seeds} -n 5"
         + (f" --search-budget {budget}" if budget is not None else "") + "` (everything in SUMO). "
         f"Machine: {platform.machine()}, {os.cpu_count()} cores, {workers} workers; load average {load_before:.1f} before "
@@ -199,7 +201,8 @@ class _Row:
     pass_rate: float
 
 
-def _rows_from_json(path: Path) -> list[_Row]:
+def _read_benchmark_json(path: Path) -> tuple[list[_Row], str]:
+    """The rows of a ``fixdrive benchmark --json`` file, and its configuration as the table shows it."""
     data = json.loads(path.read_text(encoding="utf-8"))
     if not isinstance(data, dict) or not isinstance(data.get("rows"), list):
         raise SystemExit(f"{path}: expected the JSON `fixdrive benchmark --json` writes (an object with a list `rows`)")
@@ -209,13 +212,9 @@ def _rows_from_json(path: Path) -> list[_Row]:
             out.append(_Row(str(row["scenario"]), str(row["law"]), row.get("program"), float(row["pass_rate"])))
         except (KeyError, TypeError, ValueError) as exc:
             raise SystemExit(f"{path}: $.rows[{k}]: expected scenario, law, program and pass_rate ({exc})") from None
-    return out
-
-
-def _json_command(path: Path) -> str:
-    config = json.loads(path.read_text(encoding="utf-8")).get("config") or {}
+    config = data.get("config") or {}
     shown = ", ".join(f"{k} {config[k]}" for k in ("candidates", "seeds", "workers") if k in config)
-    return shown or "its configuration not recorded"
+    return out, shown or "its configuration not recorded"
 
 
 def _ms(x: dict[str, float], key: str) -> str:
