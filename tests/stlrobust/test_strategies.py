@@ -197,16 +197,23 @@ def test_every_lawbreaker_law_and_sub_law_200_examples(strategy: str) -> None:
         _evidence(name, spec, strategy, 200)
 
 
-def _never_positive(kernel: ast.Node) -> bool:
-    # an equality has ρ = -|d| <= 0; a conjunction with such a conjunct, or a disjunction of
-    # such operands, too
-    if isinstance(kernel, ast.And):
-        return _never_positive(kernel.left) or _never_positive(kernel.right)
-    if isinstance(kernel, ast.Or):
-        return _never_positive(kernel.left) and _never_positive(kernel.right)
-    if isinstance(kernel, ast.Eventually):  # a maximum of such values, or -inf
-        return _never_positive(kernel.arg)
-    return isinstance(kernel, ast.Compare) and kernel.op == "=="
+def _sign_bound(node: ast.Node) -> int:
+    """+1 when ρ(node) ≥ 0 on every trace, -1 when ρ(node) ≤ 0 on every trace, 0 when it can
+    be either (from the equations of docs/semantics.md: `x == c` is -|x - c|, at best 0)."""
+    if isinstance(node, ast.Compare):
+        return -1 if node.op == "==" else (1 if node.op == "!=" else 0)
+    if isinstance(node, ast.BoolConst):
+        return 1 if node.value else -1
+    if isinstance(node, ast.Not):
+        return -_sign_bound(node.arg)
+    if isinstance(node, (ast.And, ast.Or)):
+        l, r = _sign_bound(node.left), _sign_bound(node.right)
+        if isinstance(node, ast.And):  # a minimum is ≤ 0 if one side is, ≥ 0 if both are
+            return -1 if -1 in (l, r) else (1 if l == r == 1 else 0)
+        return 1 if 1 in (l, r) else (-1 if l == r == -1 else 0)
+    if isinstance(node, (ast.Always, ast.Eventually)):
+        return _sign_bound(node.arg)
+    return 0
 
 
 def test_the_premises_with_an_equality_are_reported_unsatisfiable() -> None:
@@ -219,7 +226,7 @@ def test_the_premises_with_an_equality_are_reported_unsatisfiable() -> None:
             found[name] = str(exc)
     # exactly the named sub-formulas built from equalities (a light's colour, a turn
     # signal, a beam that must equal a code) with and, or, eventually; no law or sub-rule
-    assert set(found) == {name for name, spec in laws if _never_positive(spec.kernel)}
+    assert set(found) == {name for name, spec in laws if _sign_bound(spec.kernel) == -1}
     assert {"law38_sub1_1", "law47_sub1", "law59_sub2"} <= set(found)
     assert "`trafficLightAhead.color == 3` never has ρ > 0" in found["law38_sub1_1"]
     assert not set(found) & law_names()
@@ -250,7 +257,9 @@ def test_time_stamps_make_the_windows_matter() -> None:
     law = stl.compile("always ((speed > 50) -> eventually[0,3] (speed < 40))")
     lengths, edge_hits = [], 0
 
-    @settings(max_examples=100, deadline=None, database=None)
+    # a share of 100 examples, so a fixed draw (as the off-by-one tests below use): on random
+    # draws the count sits well above 20 but its low tail comes near it (23-33 in 40 runs)
+    @settings(max_examples=100, deadline=None, database=None, derandomize=True)
     @given(sts.satisfying_traces(law))
     def collect(trace: stl.Trace) -> None:
         nonlocal edge_hits
@@ -471,25 +480,6 @@ def _caught_by_any(spec: stl.Spec, variant: str) -> list[str]:
             continue
         out.append(strategy)
     return out
-
-
-def _sign_bound(node: ast.Node) -> int:
-    """+1 when ρ(node) ≥ 0 on every trace, -1 when ρ(node) ≤ 0 on every trace, 0 when it can
-    be either (from the equations of docs/semantics.md: `x == c` is -|x - c|, at best 0)."""
-    if isinstance(node, ast.Compare):
-        return -1 if node.op == "==" else (1 if node.op == "!=" else 0)
-    if isinstance(node, ast.BoolConst):
-        return 1 if node.value else -1
-    if isinstance(node, ast.Not):
-        return -_sign_bound(node.arg)
-    if isinstance(node, (ast.And, ast.Or)):
-        l, r = _sign_bound(node.left), _sign_bound(node.right)
-        if isinstance(node, ast.And):  # a minimum is ≤ 0 if one side is, ≥ 0 if both are
-            return -1 if -1 in (l, r) else (1 if l == r == 1 else 0)
-        return 1 if 1 in (l, r) else (-1 if l == r == -1 else 0)
-    if isinstance(node, (ast.Always, ast.Eventually)):
-        return _sign_bound(node.arg)
-    return 0
 
 
 def _windows_seen(node: ast.Node) -> bool:
